@@ -1,0 +1,272 @@
+"""gaitlab.polygon against shapely and float64 NumPy references (Eq. 15-17, Fig. 2)."""
+
+import itertools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+import shapely.geometry as sg
+from hypothesis import assume, given
+from hypothesis import strategies as st
+from scipy.spatial import ConvexHull
+
+from gaitlab import polygon as P
+
+pytestmark = pytest.mark.usefixtures("x64")
+
+N_MAX = 8
+project = jax.jit(P.project)
+contains = jax.jit(P.contains)
+intersect = jax.jit(P.intersect)
+shrink = jax.jit(P.shrink)
+area = jax.jit(P.area)
+wedge = jax.jit(P.wedge_edge)
+
+coord = st.floats(-2.0, 2.0, allow_nan=False, width=64)
+point_st = st.tuples(coord, coord)
+cloud_st = st.lists(point_st, min_size=3, max_size=N_MAX)
+
+
+def convex(points, n_max=N_MAX):
+    """Polygon from the hull of random points; skips degenerate draws."""
+    pts = np.asarray(points, np.float64)
+    try:
+        hull = ConvexHull(pts)
+    except Exception:
+        assume(False)
+    assume(hull.volume > 1e-3)
+    return P.from_points(pts[hull.vertices], n_max, np.float64)
+
+
+def shp(poly):
+    return sg.Polygon(np.asarray(poly.vertices_m)[: int(poly.count)])
+
+
+@given(cloud_st, point_st)
+def test_contains_matches_shapely(points, q):
+    poly = convex(points)
+    ref = shp(poly)
+    assume(ref.exterior.distance(sg.Point(q)) > 1e-9)   # exact boundary cases tested below
+    assert bool(contains(poly, jnp.asarray(q))) == ref.contains(sg.Point(q))
+
+
+@given(cloud_st, point_st)
+def test_projection_matches_shapely(points, q):
+    poly = convex(points)
+    ref = shp(poly)
+    res = project(poly, jnp.asarray(q))
+    assert float(res.distance_m) == pytest.approx(ref.distance(sg.Point(q)), abs=1e-9)
+    if not ref.contains(sg.Point(q)):
+        near = np.asarray(sg.Point(q).__class__(ref.exterior.interpolate(
+            ref.exterior.project(sg.Point(q)))).coords[0])
+        np.testing.assert_allclose(np.asarray(res.point_m), near, atol=1e-9)
+        assert ref.exterior.distance(sg.Point(np.asarray(res.point_m))) < 1e-9
+
+
+@given(cloud_st, point_st)
+def test_wedge_search_matches_brute_force(points, q):
+    poly = convex(points)
+    verts = np.asarray(poly.vertices_m)[: int(poly.count)]
+    pc = verts.mean(axis=0)
+    ang = lambda v: np.mod(np.arctan2(v[1], v[0]) - np.arctan2(*(verts[0] - pc)[::-1]), 2 * np.pi)
+    aq = ang(np.asarray(q) - pc)
+    angles = [ang(v - pc) for v in verts]
+    assume(min(abs(aq - a) for a in angles) > 1e-9)
+    expected = max(k for k, a in enumerate(angles) if a <= aq)
+    assert int(wedge(poly, jnp.asarray(q))) == expected
+
+
+@given(cloud_st, cloud_st)
+def test_intersection_area_matches_shapely(a_points, b_points):
+    a, b = convex(a_points), convex(b_points)
+    ref = shp(a).intersection(shp(b)).area
+    out = intersect(a, b)
+    assert out.n_max == 2 * N_MAX
+    got = float(area(out))
+    assert got == pytest.approx(ref, abs=1e-9)
+    if int(out.count) > 0:
+        assert P.validity(out) == P.POLY_OK
+        verts = np.asarray(out.vertices_m)[: int(out.count)]
+        assert _is_convex_ccw(verts)
+
+
+def _halfplane_reference_area(verts, margin):
+    """Float64 erosion by brute force: vertices of the shifted half-plane arrangement."""
+    e = np.roll(verts, -1, axis=0) - verts
+    n = np.stack([e[:, 1], -e[:, 0]], 1) / np.linalg.norm(e, axis=1, keepdims=True)
+    c = np.sum(n * verts, axis=1) - margin
+    corners = []
+    for i, j in itertools.combinations(range(len(verts)), 2):
+        m = np.stack([n[i], n[j]])
+        if abs(np.linalg.det(m)) < 1e-12:
+            continue
+        x = np.linalg.solve(m, [c[i], c[j]])
+        if np.all(n @ x <= c + 1e-12):
+            corners.append(x)
+    if len(corners) < 3:
+        return 0.0
+    try:
+        return ConvexHull(np.asarray(corners)).volume
+    except Exception:
+        return 0.0
+
+
+@given(cloud_st, st.floats(0.0, 0.6))
+def test_shrink_matches_halfplane_reference(points, margin):
+    poly = convex(points)
+    verts = np.asarray(poly.vertices_m)[: int(poly.count)]
+    out = shrink(poly, margin)
+    assert float(area(out)) == pytest.approx(_halfplane_reference_area(verts, margin), abs=1e-8)
+    if int(out.count):
+        pts = np.asarray(out.vertices_m)[: int(out.count)]
+        # Every vertex of the eroded polygon is at least `margin` inside the original.
+        assert min(shp(poly).exterior.distance(sg.Point(p)) for p in pts) >= margin - 1e-9
+
+
+def _is_convex_ccw(verts):
+    v = np.asarray(verts)
+    e = np.roll(v, -1, axis=0) - v
+    cross = e[:, 0] * np.roll(e, -1, axis=0)[:, 1] - e[:, 1] * np.roll(e, -1, axis=0)[:, 0]
+    return np.all(cross >= -1e-12)
+
+
+def test_padding_never_changes_a_result():
+    pts = [(0.0, 0.0), (1.0, 0.0), (1.3, 0.8), (0.2, 1.1), (-0.4, 0.5)]
+    small = P.from_points(pts, 5, np.float64)
+    big = P.from_points(pts, 12, np.float64)
+    garbage = P.Polygon(
+        vertices_m=big.vertices_m.at[5:].set(jnp.array([[50.0, -70.0]])), count=big.count)
+    other = P.rectangle(-0.5, 0.6, 0.2, 2.0, 4, np.float64)
+    for q in [(0.5, 0.5), (2.0, 0.4), (-1.0, -1.0), (0.2, 1.1), (5.0, 5.0)]:
+        q = jnp.asarray(q)
+        ref = project(small, q)
+        for poly in (big, garbage):
+            res = project(poly, q)
+            np.testing.assert_allclose(res.point_m, ref.point_m, atol=1e-12)
+            assert bool(res.inside) == bool(ref.inside) and int(res.edge) == int(ref.edge)
+            assert bool(contains(poly, q)) == bool(contains(small, q))
+    for poly in (big, garbage):
+        assert float(area(poly)) == pytest.approx(float(area(small)))
+        assert float(area(intersect(poly, other))) == pytest.approx(
+            float(area(intersect(small, other))))
+        assert float(area(shrink(poly, 0.1))) == pytest.approx(float(area(shrink(small, 0.1))))
+
+
+def test_jit_and_vmap_equal_the_plain_call():
+    poly = P.from_points([(0, 0), (2, 0), (2.5, 1), (1, 2), (-0.5, 1)], N_MAX, np.float64)
+    qs = jnp.asarray(np.random.default_rng(1).normal(size=(64, 2)) * 2)
+    batched = jax.jit(jax.vmap(P.project, in_axes=(None, 0)))(poly, qs)
+    for i in range(0, 64, 7):
+        plain = P.project(poly, qs[i])
+        np.testing.assert_allclose(batched.point_m[i], plain.point_m, rtol=0, atol=1e-14)
+        assert int(batched.edge[i]) == int(plain.edge)
+
+
+def test_boundary_points_edges_and_vertices():
+    poly = P.rectangle(-0.095, 0.115, -0.065, 0.065, N_MAX, np.float64)
+    for q in [(0.115, 0.0), (-0.095, 0.01), (0.0, 0.065), (0.115, 0.065), (-0.095, -0.065)]:
+        res = project(poly, jnp.asarray(q))
+        assert bool(res.inside) and float(res.distance_m) == 0.0
+        np.testing.assert_array_equal(res.point_m, q)
+
+
+def test_vertical_and_horizontal_edges_project_exactly():
+    poly = P.rectangle(0.0, 1.0, 0.0, 2.0, N_MAX, np.float64)
+    cases = {(1.5, 0.7): (1.0, 0.7), (-3.0, 1.9): (0.0, 1.9), (0.3, 5.0): (0.3, 2.0),
+             (0.3, -1.0): (0.3, 0.0), (2.0, 3.0): (1.0, 2.0), (-1.0, -1.0): (0.0, 0.0)}
+    for q, expected in cases.items():
+        np.testing.assert_allclose(project(poly, jnp.asarray(q)).point_m, expected, atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [3, 5, 6, 7])
+def test_index_wraparound_for_counts_not_powers_of_two(n):
+    """Pitfall: (i - 1) % n on unsigned ints is wrong unless n is a power of two."""
+    ang = 2 * np.pi * np.arange(n) / n + 0.1
+    poly = P.from_points(np.stack([np.cos(ang), np.sin(ang)], 1), N_MAX, np.float64)
+    ref = shp(poly)
+    v = np.asarray(poly.vertices_m)[:n]
+    # Points just outside each vertex and each edge, including the closing edge (n-1, 0).
+    probes = [1.3 * v[k] for k in range(n)] + [0.7 * (v[k] + v[(k + 1) % n]) for k in range(n)]
+    for q in probes:
+        res = project(poly, jnp.asarray(q))
+        assert float(res.distance_m) == pytest.approx(ref.distance(sg.Point(q)), abs=1e-12)
+    assert np.asarray(P.vertex(poly, jnp.int32(-1))).tolist() == v[n - 1].tolist()
+
+
+def test_nearest_edge_walk_goes_both_ways():
+    """Pitfall: a walk in one direction only leaves the point unprojected."""
+    # A long thin polygon: points off its far ends have wedge edges that are not the nearest.
+    poly = P.from_points([(0, 0), (10, 0), (10.5, 0.5), (10, 1), (0, 1), (-0.5, 0.5)], N_MAX,
+                         np.float64)
+    ref = shp(poly)
+    walked = 0
+    for q in [(12.0, 3.0), (-2.0, 3.0), (12.0, -2.0), (-2.0, -2.0), (5.0, 3.0)]:
+        q = np.asarray(q)
+        res = project(poly, jnp.asarray(q))
+        assert float(res.distance_m) == pytest.approx(ref.distance(sg.Point(q)), abs=1e-12)
+        walked += int(wedge(poly, jnp.asarray(q))) != int(res.edge)
+    assert walked == 4   # the wedge edge was wrong in both directions and the walk fixed it
+
+
+def test_degenerate_polygons_give_status_not_nan():
+    q = jnp.asarray([0.3, 0.2])
+    bad = {
+        P.POLY_TOO_FEW_VERTICES: P.Polygon(jnp.zeros((N_MAX, 2)).at[1].set([1.0, 0.0]),
+                                           jnp.int32(2)),
+        P.POLY_ZERO_AREA: P.Polygon(
+            jnp.asarray([[0, 0], [1, 1], [2, 2], [2, 2], [2, 2], [2, 2], [2, 2], [2, 2]],
+                        jnp.float64), jnp.int32(3)),
+        P.POLY_NON_FINITE: P.Polygon(
+            jnp.asarray([[0, 0], [1, 0], [jnp.nan, 1]] + [[0, 0]] * 5, jnp.float64), jnp.int32(3)),
+    }
+    dup = P.Polygon(jnp.asarray([[0, 0], [0, 0], [1, 0], [1, 0]] + [[1, 0]] * 4, jnp.float64),
+                    jnp.int32(4))
+    bad[P.POLY_ZERO_AREA + 10] = dup
+    good = P.rectangle(0.0, 1.0, 0.0, 1.0, N_MAX, np.float64)
+    for code, poly in bad.items():
+        assert int(P.validity(poly)) == code % 10
+        res = project(poly, q)
+        assert not bool(res.valid) and not bool(res.inside)
+        assert np.all(np.isfinite(res.point_m))
+        assert not bool(contains(poly, q))
+        assert int(intersect(poly, good).count) == 0 and int(intersect(good, poly).count) == 0
+        assert int(shrink(poly, 0.01).count) == 0
+    assert int(shrink(good, 0.6).count) == 0       # margin beyond the inradius: empty
+
+
+def test_duplicate_and_collinear_vertices_are_cleaned_by_the_constructor():
+    poly = P.from_points([(0, 0), (0.5, 0), (1, 0), (1, 0), (1, 1), (0, 1)], 4, np.float64)
+    assert int(poly.count) == 4
+    assert float(area(poly)) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("points, message", [
+    (np.zeros((3, 3)), "shape"),
+    ([(0, 0), (1, 0), (np.nan, 1)], "NaN"),
+    ([(0, 0), (1, 1), (2, 2)], "non-collinear"),
+    ([(0, 0), (0, 0), (0, 0)], "non-collinear"),
+    ([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1)], "convex position"),
+    ([(np.cos(a), np.sin(a)) for a in np.linspace(0, 6, 10)], "exceed n_max"),
+])
+def test_constructor_errors_name_the_problem(points, message):
+    with pytest.raises(ValueError, match=message):
+        P.from_points(points, N_MAX)
+
+
+def test_rectangle_and_stack_validate():
+    with pytest.raises(ValueError, match="x_min < x_max"):
+        P.rectangle(1.0, 0.0, 0.0, 1.0)
+    with pytest.raises(ValueError, match="m_max"):
+        P.stack([P.rectangle(0, 1, 0, 1)] * 3, 2)
+
+
+def test_float32_inputs_stay_float32_and_match_float64():
+    pts = [(0.0, 0.0), (1.0, 0.1), (1.2, 0.9), (0.1, 1.0)]
+    p32, p64 = P.from_points(pts, N_MAX, np.float32), P.from_points(pts, N_MAX, np.float64)
+    q = np.array([1.7, 0.4])
+    r32 = project(p32, jnp.asarray(q, jnp.float32))
+    r64 = project(p64, jnp.asarray(q))
+    assert r32.point_m.dtype == jnp.float32
+    np.testing.assert_allclose(r32.point_m, r64.point_m, atol=1e-6)
+    assert intersect(p32, p32).vertices_m.dtype == jnp.float32
