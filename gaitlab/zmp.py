@@ -8,7 +8,7 @@ are arrays of shape (2,) or scalars and broadcast; units are metres and seconds.
 
 import jax.numpy as jnp
 
-MIN_TIME_TO_LIFTOFF_S = 1e-3  # Eq. 10 is singular at T_d = 0; T_d is clamped to this
+MIN_TIME_TO_LIFTOFF_S = 1e-6  # Eq. 10 is singular at T_d = 0; T_d is clamped to this
 
 
 def reference_zmp(t_s, time_to_land_s, time_to_liftoff_s, zmp_cur_m, zmp_next_m):
