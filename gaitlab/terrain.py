@@ -2,8 +2,8 @@
 
 A `Layout` is a fixed pool of K box-shaped stones; slots beyond the stones in use are inactive.
 Every layout is stones only: the paper's ditch (Fig. 7) is two large stones with the ditch
-between them. Below all stones lies a pit floor (`stones.py`), so a gap is a place where a
-foot falls.
+between them. Below all stones lies a pit floor at PIT_FLOOR_Z_M (`stones.py`), so a gap is a
+place where a foot falls.
 
 Stone i is a box with half sizes `half_size_m[i]` = (hx, hy, hz) in its own frame. Its top face
 is centred at `top_center_m[i]` and its orientation is R = Rz(yaw) Ry(pitch) Rx(roll) with
@@ -30,6 +30,7 @@ import numpy as np
 import shapely
 
 MAX_TILT_RAD = math.radians(45.0)  # |roll|, |pitch| above this make a stone a wall, not a foothold
+PIT_FLOOR_Z_M = -1.0               # the floor under every gap, well below all stone tops
 OVERLAP_TOL_M2 = 1e-9              # footholds may touch; overlapping more than this is an error
 
 # The robot starts with both feet around the origin facing +x; EDGE_X_M is where the first
