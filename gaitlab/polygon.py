@@ -420,5 +420,6 @@ def shrink(poly: Polygon, margin_m) -> Polygon:
 
 def transform(poly: Polygon, rotation, translation_m) -> Polygon:
     """Rigid transform x -> R x + t of the vertices (R (2, 2), t (2,)); keeps CCW order."""
-    verts = poly.vertices_m @ rotation.T + translation_m
+    verts = poly.vertices_m @ rotation.T
+    verts = verts + jnp.broadcast_to(translation_m, verts.shape)
     return Polygon(vertices_m=verts, count=poly.count)
