@@ -30,6 +30,7 @@ from gaitlab.terrain import Layout, foothold_polygons
 SHRINK_MARGIN_M = 0.03   # the authors' foothold shrink
 CLOSING_M = 0.03         # footholds closer than 2 * CLOSING_M are joined
 MITRE_LIMIT = 10.0       # mitred offsets keep corners sharper than ~11 deg as corners
+SNAP_M = 1e-9            # foothold coordinates are snapped to this grid before the union
 SIMPLIFY_M = 1e-6        # vertices this close to the line of their neighbours are dropped
 COLLINEAR_TOL = 1e-9     # |cross| / (|a| |b|) below this counts as a straight angle
 SLIVER_WIDTH_M = 0.01    # a convex piece narrower than this (minimum width) is a sliver
@@ -43,7 +44,8 @@ def steppable_area(layout: Layout, *, margin_m=SHRINK_MARGIN_M,
         raise ValueError(f"margin_m: must be a finite number >= 0, got {margin_m}")
     if not (np.isfinite(closing_m) and closing_m >= 0):
         raise ValueError(f"closing_m: must be a finite number >= 0, got {closing_m}")
-    area = shapely.union_all(foothold_polygons(layout))
+    # Snapping to a fine grid makes the edges of touching stones coincide, so they unite.
+    area = shapely.union_all(shapely.set_precision(foothold_polygons(layout), SNAP_M))
     opts = dict(join_style="mitre", mitre_limit=MITRE_LIMIT)
     if closing_m > 0:
         area = area.buffer(closing_m, **opts).buffer(-closing_m, **opts)
