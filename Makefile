@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/gaitlab main
+	$(VENV)/bin/gaitlab decide
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest

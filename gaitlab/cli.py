@@ -1,0 +1,132 @@
+"""The `gaitlab` command. Each subcommand imports its module lazily, so `--help` is fast."""
+
+import argparse
+import pathlib
+import sys
+
+
+def _floats(text):
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}")
+
+
+def _ints(text):
+    try:
+        return [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
+
+
+# --------------------------------------------------------------------------- info
+
+
+def cmd_info(args):
+    import importlib.metadata as md
+    import platform
+
+    import jax
+
+    print(f"python      {platform.python_version()} ({sys.executable})")
+    for name in ("gaitlab", "jax", "jaxlib", "mujoco", "mujoco-mjx", "brax", "flax", "numpy",
+                 "shapely"):
+        try:
+            version = md.version(name)
+        except md.PackageNotFoundError:
+            version = "not installed"
+        print(f"{name:<11} {version}")
+    print(f"backend     {jax.default_backend()}")
+    for d in jax.devices():
+        print(f"device      {d.id}: {getattr(d, 'device_kind', d.platform)}")
+
+
+# --------------------------------------------------------------------------- decide
+
+
+def cmd_decide(args):
+    from gaitlab import decisions, footstep
+
+    for s in args.strategies or []:
+        footstep.strategy_from_name(s)
+    scenario = decisions.DitchScenario(gap_width_m=args.gap_width,
+                                       push_duration_s=args.push_duration, mass_kg=args.mass,
+                                       time_to_liftoff_s=args.time_to_liftoff)
+    rows = decisions.decision_table(args.forces, scenario, args.strategies)
+    print(decisions.format_table(rows, scenario))
+
+
+# --------------------------------------------------------------------------- bench
+
+
+def cmd_bench(args):
+    if args.what == "math":
+        from gaitlab import bench_math
+
+        import jax
+        batches = args.batch or ([256, 1024, 4096] if jax.default_backend() == "cpu"
+                                 else [1024, 4096, 16384, 65536])
+        rows = bench_math.run(batches, args.regions, args.vertices, args.repeats, args.strategy)
+        print(f"device: {bench_math.device_name()}")
+        print(bench_math.format_rows(rows))
+        out = args.out or pathlib.Path("results/bench") / f"math-{jax.default_backend()}.json"
+        bench_math.write(rows, out)
+        print(f"wrote {out}")
+
+
+# --------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="gaitlab",
+        description="Humanoid push recovery on sparse footholds (Kojio et al.), batched in JAX.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+
+    p = sub.add_parser("info", help="versions of gaitlab and its dependencies, JAX devices")
+    p.set_defaults(func=cmd_info)
+
+    p = sub.add_parser(
+        "decide", help="footstep decisions for the paper's ditch scenario across push forces",
+        description="Print the landing point, step time and COG torque that each strategy "
+                    "decides for a push in front of the paper's ditch (Section V-C), from the "
+                    "LIPM state right after the push (no simulation).")
+    p.add_argument("--forces", type=_floats, default=[0, 100, 200, 300, 400, 500, 600, 800],
+                   help="push forces [N], comma-separated (default: 0,100,...,600,800)")
+    p.add_argument("--gap-width", type=float, default=0.35, help="ditch width [m] (0.35)")
+    p.add_argument("--push-duration", type=float, default=0.1, help="push duration [s] (0.1)")
+    p.add_argument("--mass", type=float, default=127.0, help="robot mass [kg] (JAXON: 127)")
+    p.add_argument("--time-to-liftoff", type=float, default=0.35,
+                   help="remaining single-support time when the push ends [s] (0.35)")
+    p.add_argument("--strategies", type=lambda s: s.split(","), default=None,
+                   help="comma-separated subset of none,position,position+region,"
+                        "position+time,full (default: all)")
+    p.set_defaults(func=cmd_decide)
+
+    p = sub.add_parser("bench", help="benchmarks that print a table and write JSON",
+                       description="math: batched step modification, B robots x M regions x "
+                                   "N vertices on the default JAX device.")
+    p.add_argument("what", choices=["math"], help="what to benchmark")
+    p.add_argument("--batch", type=_ints, default=None,
+                   help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
+    p.add_argument("--regions", type=int, default=16, help="regions per robot, M (16)")
+    p.add_argument("--vertices", type=int, default=8, help="vertices per region, N (8)")
+    p.add_argument("--repeats", type=int, default=20, help="timed calls per batch size (20)")
+    p.add_argument("--strategy", default="full", help="strategy to time (full)")
+    p.add_argument("--out", type=pathlib.Path, default=None,
+                   help="JSON output (default: results/bench/math-<backend>.json)")
+    p.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except ValueError as e:
+        parser.exit(2, f"gaitlab {args.command}: error: {e}\n")
+
+
+if __name__ == "__main__":
+    main()
