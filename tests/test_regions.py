@@ -151,3 +151,15 @@ def test_reachable_rectangle_mirrors_for_the_right_foot(reachable):
     assert float(jnp.min(left.vertices_m[:, 1])) == pytest.approx(0.15)
     assert float(jnp.max(right.vertices_m[:, 1])) == pytest.approx(-0.15)
     assert float(polygon.area(right)) > 0   # still counter-clockwise
+
+
+def test_padding_does_not_change_the_reachable_regions():
+    lay = terrain.merged_stones(0.15, k_stones=K, n_blocks=4)
+    xy, yaw = jnp.array([0.5, -0.1]), jnp.array(0.2)
+    small = regions.region_set(lay, m_max=M_MAX, n_max=N_MAX)
+    big = regions.region_set(lay, m_max=M_MAX + 4, n_max=N_MAX + 5)
+    areas = jax.jit(lambda rs: jax.vmap(polygon.area)(regions.reachable_regions(rs, xy, yaw, True)))
+    a, b = areas(small), areas(big)
+    np.testing.assert_allclose(b[:M_MAX], a, atol=1e-7)
+    np.testing.assert_array_equal(b[M_MAX:], 0.0)
+    assert float(jnp.sum(a)) > 0.01
