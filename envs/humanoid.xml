@@ -46,6 +46,7 @@
     <position ctrllimited="true" forcelimited="true"/>
     <default class="sole_contact">
       <geom type="sphere" size="0.01" contype="1" conaffinity="0" condim="3" friction="1.0 0.005 0.0001"
+            solref="0.005 1" solimp="0.95 0.99 0.001"
             material="sole" group="2" mass="0.05"/>
     </default>
     <default class="arm">
@@ -91,7 +92,7 @@
         </body>
       </body>
 
-      <body name="l_hip_yaw_link" pos="0 0.1 -0.1">
+      <body name="l_hip_yaw_link" pos="0 0.09 -0.1">
         <joint name="l_hip_y" axis="0 0 1" range="-0.6 0.6"/>
         <geom name="l_hip_yaw_geom" type="sphere" size="0.05" mass="1.0" material="dark"/>
         <body name="l_hip_roll_link">
@@ -119,7 +120,7 @@
         </body>
       </body>
 
-      <body name="r_hip_yaw_link" pos="0 -0.1 -0.1">
+      <body name="r_hip_yaw_link" pos="0 -0.09 -0.1">
         <joint name="r_hip_y" axis="0 0 1" range="-0.6 0.6"/>
         <geom name="r_hip_yaw_geom" type="sphere" size="0.05" mass="1.0" material="dark"/>
         <body name="r_hip_roll_link">
@@ -153,17 +154,17 @@
        forcerange = torque limit [N m] of a JAXON-class drive. -->
   <actuator>
     <position name="l_hip_y"  joint="l_hip_y"  kp="4000" kv="80"  ctrlrange="-0.6 0.6" forcerange="-250 250"/>
-    <position name="l_hip_r"  joint="l_hip_r"  kp="10000" kv="200" ctrlrange="-0.5 0.7" forcerange="-400 400"/>
-    <position name="l_hip_p"  joint="l_hip_p"  kp="10000" kv="200" ctrlrange="-2.0 0.7" forcerange="-400 400"/>
-    <position name="l_knee"   joint="l_knee"   kp="10000" kv="200" ctrlrange="0 2.4" forcerange="-500 500"/>
-    <position name="l_ankle_p" joint="l_ankle_p" kp="8000" kv="150" ctrlrange="-1.0 0.8" forcerange="-350 350"/>
-    <position name="l_ankle_r" joint="l_ankle_r" kp="8000" kv="150" ctrlrange="-0.5 0.5" forcerange="-250 250"/>
+    <position name="l_hip_r"  joint="l_hip_r"  kp="30000" kv="1500" ctrlrange="-0.5 0.7" forcerange="-400 400"/>
+    <position name="l_hip_p"  joint="l_hip_p"  kp="30000" kv="1500" ctrlrange="-2.0 0.7" forcerange="-400 400"/>
+    <position name="l_knee"   joint="l_knee"   kp="30000" kv="1500" ctrlrange="0 2.4" forcerange="-500 500"/>
+    <position name="l_ankle_p" joint="l_ankle_p" kp="20000" kv="1200" ctrlrange="-1.0 0.8" forcerange="-350 350"/>
+    <position name="l_ankle_r" joint="l_ankle_r" kp="20000" kv="1200" ctrlrange="-0.5 0.5" forcerange="-250 250"/>
     <position name="r_hip_y"  joint="r_hip_y"  kp="4000" kv="80"  ctrlrange="-0.6 0.6" forcerange="-250 250"/>
-    <position name="r_hip_r"  joint="r_hip_r"  kp="10000" kv="200" ctrlrange="-0.7 0.5" forcerange="-400 400"/>
-    <position name="r_hip_p"  joint="r_hip_p"  kp="10000" kv="200" ctrlrange="-2.0 0.7" forcerange="-400 400"/>
-    <position name="r_knee"   joint="r_knee"   kp="10000" kv="200" ctrlrange="0 2.4" forcerange="-500 500"/>
-    <position name="r_ankle_p" joint="r_ankle_p" kp="8000" kv="150" ctrlrange="-1.0 0.8" forcerange="-350 350"/>
-    <position name="r_ankle_r" joint="r_ankle_r" kp="8000" kv="150" ctrlrange="-0.5 0.5" forcerange="-250 250"/>
+    <position name="r_hip_r"  joint="r_hip_r"  kp="30000" kv="1500" ctrlrange="-0.7 0.5" forcerange="-400 400"/>
+    <position name="r_hip_p"  joint="r_hip_p"  kp="30000" kv="1500" ctrlrange="-2.0 0.7" forcerange="-400 400"/>
+    <position name="r_knee"   joint="r_knee"   kp="30000" kv="1500" ctrlrange="0 2.4" forcerange="-500 500"/>
+    <position name="r_ankle_p" joint="r_ankle_p" kp="20000" kv="1200" ctrlrange="-1.0 0.8" forcerange="-350 350"/>
+    <position name="r_ankle_r" joint="r_ankle_r" kp="20000" kv="1200" ctrlrange="-0.5 0.5" forcerange="-250 250"/>
     <position name="waist_y"  joint="waist_y"  kp="4000" kv="100" ctrlrange="-0.8 0.8" forcerange="-300 300"/>
     <position name="waist_p"  joint="waist_p"  kp="8000" kv="200" ctrlrange="-0.3 0.6" forcerange="-400 400"/>
     <position name="l_shoulder_p" joint="l_shoulder_p" kp="1500" kv="40" ctrlrange="-2.5 1.0" forcerange="-200 200"/>
@@ -184,7 +185,12 @@
     <torque name="l_ankle_torque" site="l_ankle"/>
     <force name="r_ankle_force" site="r_ankle"/>
     <torque name="r_ankle_torque" site="r_ankle"/>
+    <framepos name="pelvis_pos" objtype="site" objname="pelvis_site"/>
     <framequat name="pelvis_quat" objtype="site" objname="pelvis_site"/>
+    <framepos name="l_ankle_pos" objtype="site" objname="l_ankle"/>
+    <framepos name="r_ankle_pos" objtype="site" objname="r_ankle"/>
+    <framequat name="l_foot_quat" objtype="site" objname="l_ankle"/>
+    <framequat name="r_foot_quat" objtype="site" objname="r_ankle"/>
     <gyro name="pelvis_gyro" site="pelvis_site"/>
   </sensor>
 </mujoco>

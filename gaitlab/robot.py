@@ -39,7 +39,10 @@ SENSOR_COM_VEL = "com_vel"  # subtreelinvel of the root body [m/s], world frame
 SENSOR_COM_ANGMOM = "com_angmom"  # subtreeangmom about the COM [kg m^2/s], world frame
 SENSOR_ANKLE_FORCE = ("l_ankle_force", "r_ankle_force")  # [N], ankle site frame (foot frame)
 SENSOR_ANKLE_TORQUE = ("l_ankle_torque", "r_ankle_torque")  # [N m], ankle site frame
-SENSOR_PELVIS_QUAT = "pelvis_quat"
+SENSOR_PELVIS_POS = "pelvis_pos"  # [m], world frame
+SENSOR_PELVIS_QUAT = "pelvis_quat"  # (w, x, y, z), world from pelvis
+SENSOR_ANKLE_POS = ("l_ankle_pos", "r_ankle_pos")  # [m], world frame
+SENSOR_FOOT_QUAT = ("l_foot_quat", "r_foot_quat")  # (w, x, y, z), world from foot
 SENSOR_PELVIS_GYRO = "pelvis_gyro"
 
 # Joints and actuators ----------------------------------------------------------------------
@@ -59,7 +62,7 @@ ACTUATOR_NAMES = LEG_JOINTS[0] + LEG_JOINTS[1] + WAIST_JOINTS + ARM_JOINTS[0] + 
 THIGH_LENGTH_M = 0.42
 SHANK_LENGTH_M = 0.42
 ANKLE_HEIGHT_M = 0.10  # ankle point above the sole plane
-HIP_OFFSET_M = np.array([[0.0, 0.1, -0.1], [0.0, -0.1, -0.1]])  # hip point in the pelvis frame
+HIP_OFFSET_M = np.array([[0.0, 0.09, -0.1], [0.0, -0.09, -0.1]])  # hip point in the pelvis frame
 # Sole rectangle relative to the ankle, in the foot frame [m] (JAXON's sole).
 SOLE_X_M = (-0.095, 0.115)
 SOLE_Y_M = (-0.065, 0.065)
@@ -72,7 +75,7 @@ SOLE_CONTACT_RADIUS_M = 0.01
 
 # Nominal posture ---------------------------------------------------------------------------
 NOMINAL_PELVIS_HEIGHT_M = 0.95  # pelvis origin above the sole plane when standing
-NOMINAL_FOOT_SPACING_M = 0.20  # lateral distance between the ankles when standing
+NOMINAL_FOOT_SPACING_M = 0.18  # lateral distance between the ankles when standing
 # Arm posture when idle [rad], per side, ARM_JOINTS order.
 NOMINAL_ARM_Q = np.array([[0.0, 0.15, 0.0, -0.4], [0.0, -0.15, 0.0, -0.4]])
 
@@ -124,6 +127,9 @@ def _resolve() -> dict:
             com_angmom=sensor_slice(SENSOR_COM_ANGMOM),
             ankle_force=tuple(sensor_slice(n) for n in SENSOR_ANKLE_FORCE),
             ankle_torque=tuple(sensor_slice(n) for n in SENSOR_ANKLE_TORQUE),
+            pelvis_pos=sensor_slice(SENSOR_PELVIS_POS),
+            ankle_pos=tuple(sensor_slice(n) for n in SENSOR_ANKLE_POS),
+            foot_quat=tuple(sensor_slice(n) for n in SENSOR_FOOT_QUAT),
             pelvis_quat=sensor_slice(SENSOR_PELVIS_QUAT), pelvis_gyro=sensor_slice(SENSOR_PELVIS_GYRO),
         ),
         timestep_s=float(m.opt.timestep),

@@ -1,0 +1,342 @@
+"""One control tick of the capture-point walking controller: sensors -> actuator targets.
+
+    estimate (COM, COM velocity, CP, contacts, ZMP)                      estimate.py
+    -> gait phase and nominal footstep plan                               gait.py
+    -> footstep decision: landing point, step time, COG torque (Sec. V)   footstep.py
+       recomputed every tick of single support
+    -> ZMP of Eq. 10 from the measured CP, projected onto the support
+       polygon (Sec. III-B, Eq. 15-17)                                    zmp.py, polygon.py
+    -> COM reference from the LIPM (Eq. 1) driven by that ZMP             lipm.py
+    -> ZMP tracking feedback (COM compliance) and swing-foot trajectory
+    -> leg IK, upright torso, arm motion for the COG torque              wholebody.py
+    -> position-servo targets (ctrl)
+
+`tick` is pure and single-instance: jit it, vmap it over robots. It reads only `sensordata`
+(identical in MuJoCo C and MJX), so the same function drives both simulators.
+
+The ZMP tracking feedback a position-controlled robot needs: the COM reference is integrated
+from the desired ZMP, and the commanded COM is shifted by an offset that integrates the
+measured-minus-desired ZMP error (a COM-ZMP regulator in the spirit of Kajita et al. 2010, the
+paper's ref. [1]): when the measured ZMP lags behind the desired one, the commanded COM moves
+ahead, which accelerates the COM and moves the real ZMP back. The offset leaks to zero.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+from flax import struct
+
+from gaitlab import estimate as est_mod
+from gaitlab import footstep, gait, lipm, polygon, robot, wholebody, zmp
+
+SUPPORT_N_MAX = 8  # vertices of the support polygon (hull of two rectangles)
+# JAXON's safe sole (Sec. "Numbers"): +-0.075 x +-0.055 m around the sole centre. The desired
+# ZMP is projected onto it rather than onto the full sole, to keep a margin for tracking errors.
+SAFE_SOLE_HALF_M = (0.075, 0.055)
+
+
+@struct.dataclass
+class Footholds:
+    """Where the robot may step (world frame).
+
+    regions: Polygon set, vertices (M, N, 2) [m], count (M,) (0 = unused slot).
+    top_z_m: (M,) height of each region's surface [m]; the landing height of a step into it.
+    """
+
+    regions: polygon.Polygon
+    top_z_m: jnp.ndarray
+
+    @classmethod
+    def flat(cls, half_extent_m: float = 50.0, n_max: int = 8, dtype=np.float32) -> "Footholds":
+        """One square region around the origin at height 0 (a flat floor)."""
+        sq = polygon.rectangle(-half_extent_m, half_extent_m, -half_extent_m, half_extent_m,
+                               n_max=n_max, dtype=dtype)
+        regions = polygon.stack([sq], m_max=1, n_max=n_max, dtype=dtype)
+        return cls(regions=regions, top_z_m=jnp.zeros((1,), dtype))
+
+
+@struct.dataclass
+class ControllerParams:
+    """Parameters of the controller (pytree of scalars, so sweeps may vary them).
+
+    gait, arm: see gait.GaitParams, wholebody.ArmParams.
+    step: footstep.StepParams of the step modification.
+    strategy: footstep.Strategy as int32 (traced, so one compiled tick serves all strategies).
+    com_height_m: COM height above the sole plane used in Eq. 2 [m].
+    pelvis_height_m: pelvis origin above the support sole plane [m].
+    zmp_feedback_gain_per_s: COM-compliance gain, d(offset)/dt = k (zmp_meas - zmp_des) [1/s].
+    zmp_feedback_leak_per_s: leak of that offset [1/s].
+    zmp_feedback_limit_m: bound of that offset [m].
+    min_horizon_s: lower bound on T_d in Eq. 10 [s]. Eq. 10's CP gain 2 / (1 - e^{-2 w T_d})
+      grows without bound as the double support ends (T_d -> 0); bounding T_d keeps the ZMP from
+      jumping between the polygon's edges at every lift-off.
+    sync_pos_per_s, sync_vel_per_s: rates at which the COM reference position and velocity are
+      pulled towards the measured ones [1/s].
+    min_step_time_s: least time from the swing foot's lift-off to the support foot's lift-off.
+    max_step_time_s: the same, largest.
+    min_remaining_s: below this remaining swing time the step decision is frozen [s].
+    ground_filter_s: time constant of the pelvis height following the support height [s].
+    """
+
+    gait: gait.GaitParams
+    arm: wholebody.ArmParams
+    step: footstep.StepParams
+    strategy: jnp.ndarray
+    com_height_m: float = 0.98
+    pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M
+    zmp_feedback_gain_per_s: float = 15.0
+    zmp_feedback_leak_per_s: float = 2.0
+    zmp_feedback_limit_m: float = 0.05
+    min_horizon_s: float = 0.3
+    sync_pos_per_s: float = 2.0
+    sync_vel_per_s: float = 2.0
+    min_step_time_s: float = 0.5
+    max_step_time_s: float = 2.0
+    min_remaining_s: float = 0.2
+    ground_filter_s: float = 0.2
+
+    @classmethod
+    def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
+        """Defaults for the gaitlab humanoid with a named strategy (footstep.STRATEGY_NAMES)."""
+        return cls(
+            gait=overrides.pop("gait", gait.GaitParams()),
+            arm=overrides.pop("arm", wholebody.ArmParams()),
+            step=overrides.pop("step", footstep.step_params(mass_kg=robot.MASS_KG, dtype=dtype)),
+            strategy=jnp.int32(footstep.strategy_from_name(strategy)),
+            **overrides,
+        )
+
+
+@struct.dataclass
+class ControllerState:
+    """Everything the controller carries from one tick to the next.
+
+    gait: gait.GaitState.  arm: wholebody.ArmState.
+    com_ref_m, com_ref_vel_mps: (2,) LIPM COM reference [m], [m/s].
+    com_offset_m: (2,) COM-compliance offset added to the reference [m].
+    ground_z_m: filtered height of the support surface [m].
+    nominal_landing_m: (3,) the nominal plan's ankle landing point of the current step [m].
+    nominal_duration_s: nominal swing duration of the current step [s].
+    """
+
+    gait: gait.GaitState
+    arm: wholebody.ArmState
+    com_ref_m: jnp.ndarray
+    com_ref_vel_mps: jnp.ndarray
+    com_offset_m: jnp.ndarray
+    ground_z_m: jnp.ndarray
+    nominal_landing_m: jnp.ndarray
+    nominal_duration_s: jnp.ndarray
+
+
+@struct.dataclass
+class Telemetry:
+    """Per-tick signals for plots and statistics (world frame).
+
+    com_m (3,), cp_m (2,), zmp_des_m (2,) projected Eq. 10 ZMP, zmp_raw_m (2,) before projection,
+    zmp_meas_m (2,), landing_m (3,) current swing target, time_to_land_s (), phase (),
+    stance_side (), steps_done (), cog_torque_nm (2,), case (), foot_force_n (2,).
+    """
+
+    com_m: jnp.ndarray
+    cp_m: jnp.ndarray
+    zmp_des_m: jnp.ndarray
+    zmp_raw_m: jnp.ndarray
+    zmp_meas_m: jnp.ndarray
+    landing_m: jnp.ndarray
+    time_to_land_s: jnp.ndarray
+    phase: jnp.ndarray
+    stance_side: jnp.ndarray
+    steps_done: jnp.ndarray
+    cog_torque_nm: jnp.ndarray
+    case: jnp.ndarray
+    foot_force_n: jnp.ndarray
+
+
+def sole_polygon(ankle_pos_m: jnp.ndarray, half_m=SAFE_SOLE_HALF_M) -> jnp.ndarray:
+    """(4, 2) CCW corners of a rectangle around the sole centre of a foot facing +x [m]."""
+    c = gait.sole_center(ankle_pos_m)
+    hx, hy = half_m
+    return c + jnp.asarray([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]], ankle_pos_m.dtype)
+
+
+def convex_hull(points_m: jnp.ndarray, n_max: int = SUPPORT_N_MAX) -> polygon.Polygon:
+    """Convex hull of K points (K, 2) as a padded CCW Polygon (gift wrapping, static bounds).
+
+    Used for the double-support polygon (hull of both soles). Collinear points are skipped.
+    K <= n_max is required (static).
+    """
+    k = points_m.shape[0]
+    if k > n_max:
+        raise ValueError(f"convex_hull: {k} points exceed n_max={n_max}")
+    start = jnp.argmin(points_m[:, 0] * 1e6 + points_m[:, 1])  # lowest x, then lowest y
+    diff = points_m[None, :, :] - points_m[:, None, :]  # diff[i, j] = p_j - p_i
+
+    def next_vertex(cur):
+        d = diff[cur]  # (K, 2): candidates j relative to cur
+        # cross[j, r] = (p_j - c) x (p_r - c); j is next if no r lies strictly right of c->j.
+        cross = d[:, None, 0] * d[None, :, 1] - d[:, None, 1] * d[None, :, 0]
+        dist2 = jnp.sum(d * d, axis=1)
+        # Among collinear candidates take the farthest.
+        beyond = (jnp.abs(cross) <= 1e-12) & (dist2[None, :] > dist2[:, None])
+        ok = jnp.all((cross >= -1e-12) & ~beyond, axis=1) & (dist2 > 1e-18)
+        return jnp.argmax(ok)
+
+    def body(i, carry):
+        verts, count, cur, done = carry
+        nxt = next_vertex(cur)
+        closes = nxt == start
+        verts = verts.at[i].set(jnp.where(done, verts[i - 1], points_m[cur]))
+        count = count + (~done).astype(jnp.int32)
+        return verts, count, nxt, done | closes
+
+    verts0 = jnp.zeros((n_max, 2), points_m.dtype)
+    verts, count, _, _ = jax.lax.fori_loop(0, n_max, body, (verts0, jnp.int32(0), start, jnp.array(False)))
+    return polygon.Polygon(vertices_m=verts, count=count)
+
+
+def support_polygon(g: gait.GaitState) -> polygon.Polygon:
+    """Support polygon for the ZMP projection: the stance safe sole in single support, the
+    hull of both safe soles otherwise."""
+    both = jnp.concatenate([sole_polygon(g.foot_pos_m[0]), sole_polygon(g.foot_pos_m[1])])
+    stance = sole_polygon(g.foot_pos_m[g.stance_side])
+    single = jnp.concatenate([stance, jnp.repeat(stance[-1:], SUPPORT_N_MAX - 4, axis=0)])
+    hull = convex_hull(both)
+    is_ss = g.phase == gait.PHASE_SINGLE
+    return polygon.Polygon(vertices_m=jnp.where(is_ss, single, hull.vertices_m),
+                           count=jnp.where(is_ss, jnp.int32(4), hull.count))
+
+
+def init_state(sensordata: jnp.ndarray, params: ControllerParams) -> ControllerState:
+    """Controller state for a robot standing on both feet, from its sensors."""
+    omega = lipm.omega(params.com_height_m)
+    e = est_mod.estimate(sensordata, omega)
+    dtype = e.com_m.dtype
+    g = gait.GaitState.standing(e.ankle_pos_m)
+    return ControllerState(
+        gait=g, arm=wholebody.ArmState.nominal(dtype), com_ref_m=e.com_m[:2],
+        com_ref_vel_mps=jnp.zeros(2, dtype), com_offset_m=jnp.zeros(2, dtype),
+        ground_z_m=jnp.min(e.ankle_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
+        nominal_landing_m=g.landing_m, nominal_duration_s=jnp.asarray(0.0, dtype),
+    )
+
+
+def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omega,
+            footholds: Footholds, params: ControllerParams):
+    """Footstep decision of Section V for the current tick (single support, before freezing).
+
+    Returns the gait state with the modified landing point and step time, the COG torque and
+    the Fig. 5 case (-1 when no decision was made this tick).
+    """
+    dtype = g.phase_time_s.dtype
+    ds = params.gait.double_support_s
+    elapsed = g.phase_time_s
+    remaining = g.phase_duration_s - elapsed
+    active = (g.phase == gait.PHASE_SINGLE) & (remaining > params.min_remaining_s)
+    stance = g.foot_pos_m[g.stance_side]
+    support = polygon.Polygon(
+        vertices_m=jnp.concatenate([sole_polygon(stance), jnp.repeat(sole_polygon(stance)[-1:], 4, axis=0)]),
+        count=jnp.int32(4))
+    s = footstep.StepState(
+        cp_m=e.cp_m, omega_per_s=jnp.asarray(omega, dtype), foot_pos_m=gait.sole_center(stance),
+        foot_yaw_rad=jnp.asarray(0.0, dtype),
+        nominal_landing_m=gait.sole_center(state.nominal_landing_m),
+        time_to_liftoff_s=jnp.maximum(state.nominal_duration_s - elapsed, 0.0) + ds,
+        t_min_s=jnp.maximum(params.min_step_time_s - elapsed, params.min_remaining_s + ds),
+        t_max_s=jnp.maximum(params.max_step_time_s - elapsed, params.min_remaining_s + ds),
+    )
+    d = footstep.decide_footstep(params.strategy, s, support, footholds.regions, params.step)
+    region = jnp.maximum(d.region, 0)
+    landing_z = jnp.where(d.region >= 0, footholds.top_z_m[region], state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M)
+    landing = jnp.concatenate([d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
+                               (landing_z + robot.ANKLE_HEIGHT_M)[None]])
+    new_duration = elapsed + d.time_to_liftoff_s - ds
+    g = g.replace(landing_m=jnp.where(active, landing, g.landing_m),
+                  phase_duration_s=jnp.where(active, new_duration, g.phase_duration_s))
+    torque = jnp.where(active, d.cog_torque_nm, 0.0)
+    return g, torque, jnp.where(active, d.case, -1)
+
+
+def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
+         footholds: Footholds, params: ControllerParams, dt_s: float = robot.TIMESTEP_S):
+    """One control tick.
+
+    Args:
+      state: ControllerState from the previous tick (or init_state).
+      sensordata: (robot.NSENSORDATA,) the simulator's sensor vector.
+      command: what to walk (gait.Command).
+      footholds: steppable regions and their heights.
+      params: ControllerParams.
+      dt_s: control period = simulation step [s] (static).
+    Returns:
+      (ctrl (robot.NU,) joint targets [rad], next ControllerState, Telemetry).
+    """
+    omega = lipm.omega(params.com_height_m)
+    e = est_mod.estimate(sensordata, omega)
+    dtype = e.com_m.dtype
+
+    # Gait phase; on a new lift-off remember the nominal step.
+    g = gait.advance(state.gait, command, params.gait, dt_s)
+    lifted = (g.phase == gait.PHASE_SINGLE) & (state.gait.phase != gait.PHASE_SINGLE)
+    nominal_landing = jnp.where(lifted, g.landing_m, state.nominal_landing_m)
+    nominal_duration = jnp.where(lifted, g.phase_duration_s, state.nominal_duration_s)
+    state = state.replace(nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration)
+
+    # Footstep decision (Sec. V), every tick of single support.
+    g, cog_torque, case = _decide(state, g, e, omega, footholds, params)
+
+    # ZMP of Eq. 10 from the measured CP, projected onto the support polygon (Sec. III-B).
+    pat = gait.zmp_pattern(g, command, params.gait)
+    zmp_raw = zmp.analytic_zmp(e.cp_m, pat.zmp_cur_m, pat.zmp_next_m, pat.landing_m,
+                               pat.time_to_land_s,
+                               jnp.maximum(pat.time_to_liftoff_s, params.min_horizon_s), omega)
+    zmp_des = polygon.project(support_polygon(g), zmp_raw).point_m
+
+    # COM reference: its acceleration is the LIPM's (Eq. 1) evaluated at the measured COM under
+    # the desired ZMP, so that the real robot, tracking the reference, realizes that ZMP; the
+    # reference is pulled towards the measured state so that it adopts disturbances.
+    acc = omega**2 * (e.com_m[:2] - zmp_des)
+    com_ref_vel = state.com_ref_vel_mps + dt_s * (
+        acc + params.sync_vel_per_s * (e.com_vel_mps[:2] - state.com_ref_vel_mps))
+    com_ref = state.com_ref_m + dt_s * (com_ref_vel + params.sync_pos_per_s * (e.com_m[:2] - state.com_ref_m))
+    # COM compliance: integrate the ZMP tracking error into a COM offset.
+    offset = state.com_offset_m + dt_s * (
+        params.zmp_feedback_gain_per_s * (e.zmp_m - zmp_des)
+        - params.zmp_feedback_leak_per_s * state.com_offset_m)
+    offset = jnp.clip(offset, -params.zmp_feedback_limit_m, params.zmp_feedback_limit_m)
+    com_cmd = com_ref + offset
+
+    # Swing foot towards the (possibly modified) landing point and time.
+    g = gait.swing_update(g, params.gait, dt_s)
+
+    # Support height followed by the pelvis.
+    support_z = g.foot_pos_m[g.stance_side, 2] - robot.ANKLE_HEIGHT_M
+    support_z = jnp.where(g.phase == gait.PHASE_STAND, jnp.min(g.foot_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
+                          support_z)
+    ground_z = state.ground_z_m + (dt_s / (params.ground_filter_s + dt_s)) * (support_z - state.ground_z_m)
+
+    # Whole body: pelvis placed so that the COM goes to com_cmd, legs by IK, torso upright.
+    com_to_pelvis = e.pelvis_pos_m[:2] - e.com_m[:2]
+    pelvis = jnp.concatenate([com_cmd + com_to_pelvis, (ground_z + params.pelvis_height_m)[None]])
+    eye = jnp.eye(3, dtype=dtype)
+    legs = [wholebody.leg_ik(pelvis, eye, g.foot_pos_m[s], eye, s) for s in range(2)]
+    arm = wholebody.arm_step(state.arm, cog_torque, params.arm, dt_s)
+
+    ctrl = jnp.zeros(robot.NU, dtype)
+    ctrl = ctrl.at[robot.LEG_ACT_ID[0]].set(legs[0]).at[robot.LEG_ACT_ID[1]].set(legs[1])
+    ctrl = ctrl.at[robot.ARM_ACT_ID].set(arm.q_rad)
+    lo, hi = jnp.asarray(robot.ACT_CTRL_RANGE[:, 0], dtype), jnp.asarray(robot.ACT_CTRL_RANGE[:, 1], dtype)
+    ctrl = jnp.clip(ctrl, lo, hi)
+
+    new_state = state.replace(gait=g, arm=arm, com_ref_m=com_ref, com_ref_vel_mps=com_ref_vel,
+                              com_offset_m=offset, ground_z_m=ground_z)
+    telemetry = Telemetry(
+        com_m=e.com_m, cp_m=e.cp_m, zmp_des_m=zmp_des, zmp_raw_m=zmp_raw, zmp_meas_m=e.zmp_m,
+        landing_m=g.landing_m, time_to_land_s=jnp.where(g.phase == gait.PHASE_SINGLE,
+                                                        g.phase_duration_s - g.phase_time_s, 0.0),
+        phase=g.phase, stance_side=g.stance_side, steps_done=g.steps_done, cog_torque_nm=cog_torque,
+        case=case, foot_force_n=e.foot_force_n,
+    )
+    return ctrl, new_state, telemetry
