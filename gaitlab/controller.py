@@ -179,9 +179,12 @@ def convex_hull(points_m: jnp.ndarray, n_max: int = SUPPORT_N_MAX) -> polygon.Po
         # cross[j, r] = (p_j - c) x (p_r - c); j is next if no r lies strictly right of c->j.
         cross = d[:, None, 0] * d[None, :, 1] - d[:, None, 1] * d[None, :, 0]
         dist2 = jnp.sum(d * d, axis=1)
+        # Collinear within a relative tolerance on sin(angle): rounding (and FMA under jit)
+        # makes exactly collinear cross products slightly negative.
+        tol = 1e-5 * jnp.sqrt(dist2[:, None] * dist2[None, :])
         # Among collinear candidates take the farthest.
-        beyond = (jnp.abs(cross) <= 1e-12) & (dist2[None, :] > dist2[:, None])
-        ok = jnp.all((cross >= -1e-12) & ~beyond, axis=1) & (dist2 > 1e-18)
+        beyond = (jnp.abs(cross) <= tol) & (dist2[None, :] > dist2[:, None])
+        ok = jnp.all((cross >= -tol) & ~beyond, axis=1) & (dist2 > 1e-12)
         return jnp.argmax(ok)
 
     def body(i, carry):

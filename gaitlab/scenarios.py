@@ -1,0 +1,138 @@
+"""Named single-robot scenarios: scene, command, duration, initial perturbation, outcome.
+
+Scenarios of issue 4 on a flat floor: `stand` (10 s), `step-in-place` (30 s), `walk-flat`
+(20 steps of 0.15 m, a closing step, then standing). Each seed perturbs the initial COM velocity
+and the joint angles a little (see `initial_state`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+
+from gaitlab import controller, gait, robot, wholebody
+
+# Outcome codes, latched per rollout.
+OUTCOME_SUCCESS = 0
+OUTCOME_FELL = 1  # pelvis below FALL_PELVIS_HEIGHT_M or tilted beyond FALL_TILT_RAD
+OUTCOME_NAN = 2  # non-finite simulator state
+OUTCOME_INCOMPLETE = 3  # upright at the end but the commanded steps were not all taken
+OUTCOME_NAMES = {OUTCOME_SUCCESS: "success", OUTCOME_FELL: "fell", OUTCOME_NAN: "nan",
+                 OUTCOME_INCOMPLETE: "incomplete"}
+FALL_PELVIS_HEIGHT_M = 0.6
+FALL_TILT_RAD = 0.5
+
+# Initial perturbation, uniform per seed.
+PERTURB_COM_VEL_MPS = 0.05  # root linear velocity, x and y
+PERTURB_JOINT_RAD = 0.01  # each joint angle
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """name, duration_s, command (gait.Command fields) and a one-line description."""
+
+    name: str
+    duration_s: float
+    mode: int
+    step_length_m: float
+    num_steps: int
+    description: str
+
+    def command(self, dtype=jnp.float32) -> gait.Command:
+        return gait.Command.make(self.mode, self.step_length_m, self.num_steps, dtype=dtype)
+
+
+_WALK_STEPS = 20
+SCENARIOS = {
+    s.name: s for s in [
+        Scenario("stand", 10.0, gait.MODE_STAND, 0.0, 0, "stand still for 10 s"),
+        Scenario("step-in-place", 30.0, gait.MODE_STEP, 0.0, 1_000_000, "step in place for 30 s"),
+        Scenario("walk-flat", 0.5 + 0.7 * (_WALK_STEPS + 1) + 3.0, gait.MODE_STEP, 0.15, _WALK_STEPS + 1,
+                 "20 steps of 0.15 m, a closing step, then stand"),
+    ]
+}
+
+
+def get(name: str) -> Scenario:
+    """Scenario by name; ValueError listing the valid names otherwise."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"scenario: unknown {name!r}; expected one of {', '.join(SCENARIOS)}") from None
+
+
+def flat_model() -> mujoco.MjModel:
+    """The humanoid on an infinite floor plane (contype 0, conaffinity 1, friction 1)."""
+    spec = mujoco.MjSpec.from_file(str(robot.MJCF_PATH))
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
+                            contype=robot.GROUND_CONTYPE, conaffinity=robot.GROUND_CONAFFINITY,
+                            material="grid")
+    return spec.compile()
+
+
+def nominal_qpos() -> np.ndarray:
+    """(NQ,) standing posture: pelvis at its nominal height, feet flat, ankles 0.18 m apart."""
+    qpos = np.zeros(robot.NQ)
+    pelvis = np.array([0.0, 0.0, robot.NOMINAL_PELVIS_HEIGHT_M])
+    qpos[0:3] = pelvis
+    qpos[3] = 1.0
+    eye = np.eye(3)
+    for s in range(2):
+        ankle = np.array([0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M, robot.ANKLE_HEIGHT_M])
+        q = wholebody.leg_ik(jnp.asarray(pelvis), jnp.asarray(eye), jnp.asarray(ankle), jnp.asarray(eye), s)
+        qpos[robot.LEG_QPOS_ADR[s]] = np.asarray(q)
+    arm_adr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID]
+    qpos[arm_adr] = robot.NOMINAL_ARM_Q
+    return qpos
+
+
+def initial_state(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """(qpos, qvel) of the nominal posture with a small random perturbation for a seed.
+
+    Seed 0 is unperturbed; other seeds draw the root's horizontal velocity uniformly within
+    +-PERTURB_COM_VEL_MPS and each actuated joint within +-PERTURB_JOINT_RAD.
+    """
+    qpos, qvel = nominal_qpos(), np.zeros(robot.NV)
+    if seed:
+        rng = np.random.default_rng(seed)
+        qvel[0:2] = rng.uniform(-PERTURB_COM_VEL_MPS, PERTURB_COM_VEL_MPS, 2)
+        qpos[robot.ACT_QPOS_ADR] += rng.uniform(-PERTURB_JOINT_RAD, PERTURB_JOINT_RAD, robot.NU)
+    return qpos, qvel
+
+
+def settle_height(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
+    """qpos shifted vertically so the lowest sole-contact sphere just touches z = 0."""
+    d = mujoco.MjData(model)
+    d.qpos[:] = qpos
+    mujoco.mj_kinematics(model, d)
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for side in robot.SOLE_CONTACT_GEOMS for n in side]
+    lowest = min(d.geom_xpos[i][2] - robot.SOLE_CONTACT_RADIUS_M for i in ids)
+    out = qpos.copy()
+    out[2] -= lowest
+    return out
+
+
+def outcome_now(qpos, pelvis_up_z, finite, xp=jnp):
+    """Outcome code of the current state (before latching): NaN, fell, or success so far.
+
+    Args: qpos (NQ,); pelvis_up_z: z component of the pelvis z axis (cos of its tilt);
+    finite: whether the whole state is finite.
+    """
+    fell = (qpos[2] < FALL_PELVIS_HEIGHT_M) | (pelvis_up_z < np.cos(FALL_TILT_RAD))
+    return xp.where(xp.logical_not(finite), OUTCOME_NAN, xp.where(fell, OUTCOME_FELL, OUTCOME_SUCCESS))
+
+
+def final_outcome(latched: int, steps_done: int, scenario: Scenario) -> int:
+    """Success only if upright throughout and, for a finite walk, every step was taken."""
+    if latched != OUTCOME_SUCCESS:
+        return latched
+    if scenario.mode == gait.MODE_STEP and scenario.num_steps < 1000 and steps_done < scenario.num_steps:
+        return OUTCOME_INCOMPLETE
+    return OUTCOME_SUCCESS
+
+
+def default_params(strategy: str = "full") -> controller.ControllerParams:
+    return controller.ControllerParams.make(strategy)
