@@ -56,6 +56,15 @@ def cmd_decide(args):
     print(decisions.format_table(rows, scenario))
 
 
+# --------------------------------------------------------------------------- terrain
+
+
+def cmd_terrain(args):
+    from gaitlab import terrain_plot
+
+    terrain_plot.run(args)
+
+
 # --------------------------------------------------------------------------- bench
 
 
@@ -102,6 +111,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of none,position,position+region,"
                         "position+time,full (default: all)")
     p.set_defaults(func=cmd_decide)
+
+    p = sub.add_parser(
+        "terrain", help="draw a layout with its footholds, regions and reachable rectangle",
+        description="Draw a stepping-stone layout: footholds, shrunk steppable regions, their "
+                    "convex pieces and the reachable rectangle of the support foot (Fig. 4, 9b).")
+    p.add_argument("spec_or_name", metavar="SPEC-OR-NAME",
+                   help="a layout kind (ditch, path, field, merged) or a TOML file with a "
+                        "[terrain] table")
+    p.add_argument("--out", type=pathlib.Path, required=True, help="output image, e.g. terrain.png")
+    p.add_argument("--seed", type=int, default=0, help="layout seed (random fields)")
+    p.add_argument("--gap-width-m", type=float, default=None, help="override the gap width [m]")
+    p.add_argument("--support", type=float, nargs=3, metavar=("X_M", "Y_M", "YAW_RAD"),
+                   default=(0.0, -0.09, 0.0),
+                   help="support foot pose (default: the right foot at the start)")
+    p.add_argument("--swing", choices=("left", "right"), default="left", help="swing foot")
+    p.set_defaults(func=cmd_terrain)
 
     p = sub.add_parser("bench", help="benchmarks that print a table and write JSON",
                        description="math: batched step modification, B robots x M regions x "

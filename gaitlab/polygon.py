@@ -61,6 +61,7 @@ class Projection:
 
 
 # ----------------------------------------------------------------------------- host side
+# Host constructors return NumPy arrays (cheap to build by the thousand); JAX converts them.
 
 
 def from_points(points, n_max: int, dtype=np.float32) -> Polygon:
@@ -93,7 +94,7 @@ def from_points(points, n_max: int, dtype=np.float32) -> Polygon:
     verts = np.empty((n_max, 2), dtype=dtype)
     verts[: len(hull)] = hull
     verts[len(hull):] = hull[-1]
-    return Polygon(vertices_m=jnp.asarray(verts), count=jnp.asarray(len(hull), dtype=jnp.int32))
+    return Polygon(vertices_m=verts, count=np.asarray(len(hull), dtype=np.int32))
 
 
 def rectangle(x_min_m, x_max_m, y_min_m, y_max_m, n_max: int = 4, dtype=np.float32) -> Polygon:
@@ -108,7 +109,7 @@ def rectangle(x_min_m, x_max_m, y_min_m, y_max_m, n_max: int = 4, dtype=np.float
 
 def empty(n_max: int, dtype=np.float32) -> Polygon:
     """An unused polygon slot (count 0)."""
-    return Polygon(vertices_m=jnp.zeros((n_max, 2), dtype), count=jnp.asarray(0, jnp.int32))
+    return Polygon(vertices_m=np.zeros((n_max, 2), dtype), count=np.asarray(0, np.int32))
 
 
 def stack(polygons, m_max: int, n_max: int | None = None, dtype=np.float32) -> Polygon:
@@ -127,7 +128,7 @@ def stack(polygons, m_max: int, n_max: int | None = None, dtype=np.float32) -> P
         verts[i, :c] = v
         verts[i, c:] = v[-1] if c else 0.0
         counts[i] = c
-    return Polygon(vertices_m=jnp.asarray(verts), count=jnp.asarray(counts))
+    return Polygon(vertices_m=verts, count=counts)
 
 
 def _convex_hull(pts: np.ndarray) -> np.ndarray:
@@ -183,12 +184,18 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
+def _as_jax(poly: Polygon) -> Polygon:
+    """The polygon with JAX arrays (host constructors give NumPy ones)."""
+    return Polygon(vertices_m=jnp.asarray(poly.vertices_m), count=jnp.asarray(poly.count))
+
+
 def _safe_count(poly: Polygon):
     return jnp.maximum(poly.count, 1)
 
 
 def vertex(poly: Polygon, i):
     """Vertex i modulo count (signed int32 modulo, so i = -1 is the last vertex)."""
+    poly = _as_jax(poly)
     return poly.vertices_m[jnp.mod(i, _safe_count(poly))]
 
 
@@ -198,6 +205,7 @@ def _valid_rows(poly: Polygon):
 
 def area(poly: Polygon):
     """Signed area [m^2] by the shoelace formula; positive for a CCW polygon, 0 when empty."""
+    poly = _as_jax(poly)
     idx = jnp.arange(poly.n_max)
     v = poly.vertices_m
     nxt = v[jnp.mod(idx + 1, _safe_count(poly))]
@@ -207,6 +215,7 @@ def area(poly: Polygon):
 
 def validity(poly: Polygon):
     """Status code: POLY_OK, POLY_TOO_FEW_VERTICES, POLY_NON_FINITE or POLY_ZERO_AREA."""
+    poly = _as_jax(poly)
     finite = jnp.all(jnp.where(_valid_rows(poly)[:, None], jnp.isfinite(poly.vertices_m), True))
     clean = Polygon(jnp.where(jnp.isfinite(poly.vertices_m), poly.vertices_m, 0.0), poly.count)
     code = jnp.where(area(clean) > AREA_EPS_M2, POLY_OK, POLY_ZERO_AREA)
@@ -216,6 +225,7 @@ def validity(poly: Polygon):
 
 def interior_point(poly: Polygon):
     """Mean of the valid vertices: strictly inside a valid convex polygon (p_c of Fig. 2)."""
+    poly = _as_jax(poly)
     w = _valid_rows(poly)[:, None]
     return jnp.sum(jnp.where(w, poly.vertices_m, 0.0), axis=0) / _safe_count(poly)
 
@@ -226,6 +236,7 @@ def edge_line(poly: Polygon, i):
     The implicit form stays well-conditioned for vertical edges, unlike y = a x + b (Eq. 20).
     A zero-length edge gives n = 0, c = 0.
     """
+    poly = _as_jax(poly)
     a, b = vertex(poly, i), vertex(poly, i + 1)
     e = b - a
     length = jnp.sqrt(jnp.sum(e * e))
@@ -240,6 +251,7 @@ def wedge_edge(poly: Polygon, p):
     O(log N_MAX): the rays p_c -> v_k are sorted by angle around the interior point p_c, so
     the wedge is found with ceil(log2 N_MAX) + 1 comparisons (Preparata-Shamos).
     """
+    poly = _as_jax(poly)
     pc = interior_point(poly)
     r0 = vertex(poly, 0) - pc
     q = p - pc
@@ -266,6 +278,7 @@ def wedge_edge(poly: Polygon, p):
 
 def contains(poly: Polygon, p):
     """p in the closed polygon (Eq. 18), by the O(log n) wedge search of Fig. 2. False if invalid."""
+    poly = _as_jax(poly)
     i = wedge_edge(poly, p)
     a, b = vertex(poly, i), vertex(poly, i + 1)
     return (_cross(b - a, p - a) >= 0.0) & (validity(poly) == POLY_OK)
@@ -287,6 +300,7 @@ def project(poly: Polygon, p) -> Projection:
     d points to (d < 0: towards v_R, d > 1: towards v_L) until d falls in [0, 1] or turns, which
     ends on the nearest edge or vertex. The walk is bounded by the vertex count.
     """
+    poly = _as_jax(poly)
     valid = validity(poly) == POLY_OK
     start = wedge_edge(poly, p)
     a, b = vertex(poly, start), vertex(poly, start + 1)
@@ -382,6 +396,7 @@ def intersect(a: Polygon, b: Polygon) -> Polygon:
     Clips a by each edge line of b. An empty, degenerate or zero-area result has count 0;
     so does the intersection with an invalid polygon.
     """
+    a, b = _as_jax(a), _as_jax(b)
     capacity = a.n_max + b.n_max
     verts = jnp.concatenate([a.vertices_m, jnp.broadcast_to(a.vertices_m[-1:], (b.n_max, 2))])
     verts = jnp.where((jnp.arange(capacity) < a.count)[:, None], verts, vertex(a, -1))
@@ -405,6 +420,7 @@ def shrink(poly: Polygon, margin_m) -> Polygon:
     The result is the intersection of the inward-shifted edge half-planes; it has count 0 when
     the margin exceeds the polygon's inradius. Same N_MAX as the input.
     """
+    poly = _as_jax(poly)
     count = jnp.where(validity(poly) == POLY_OK, poly.count, 0)
 
     def body(j, vc):
@@ -420,6 +436,7 @@ def shrink(poly: Polygon, margin_m) -> Polygon:
 
 def transform(poly: Polygon, rotation, translation_m) -> Polygon:
     """Rigid transform x -> R x + t of the vertices (R (2, 2), t (2,)); keeps CCW order."""
+    poly = _as_jax(poly)
     verts = poly.vertices_m @ rotation.T
     verts = verts + jnp.broadcast_to(translation_m, verts.shape)
     return Polygon(vertices_m=verts, count=poly.count)

@@ -104,22 +104,6 @@ def render(layout: terrain.Layout, out: Path, *, title: str, **kw) -> None:
     plt.close(fig)
 
 
-def add_subparser(subparsers) -> None:
-    """Register `gaitlab terrain SPEC-OR-NAME --out FILE.png` on a CLI's subparsers."""
-    p = subparsers.add_parser("terrain", help="draw a layout's steppable regions (Figs. 4, 9b)")
-    p.add_argument("spec_or_name", metavar="SPEC-OR-NAME",
-                   help=f"a layout kind {sorted(terrain.GENERATORS)} or a TOML file with a "
-                        "[terrain] table")
-    p.add_argument("--out", type=Path, required=True, help="output image, e.g. terrain.png")
-    p.add_argument("--seed", type=int, default=0, help="layout seed (random fields)")
-    p.add_argument("--gap-width-m", type=float, default=None, help="override the gap width")
-    p.add_argument("--support", type=float, nargs=3, metavar=("X_M", "Y_M", "YAW_RAD"),
-                   default=(0.0, -NOMINAL_FOOT_SPACING_M / 2, 0.0),
-                   help="support foot pose (default: the right foot at the start)")
-    p.add_argument("--swing", choices=("left", "right"), default="left")
-    p.set_defaults(handler=run)
-
-
 def run(args: argparse.Namespace) -> None:
     layout = load_layout(args.spec_or_name, seed=args.seed, gap_width_m=args.gap_width_m)
     x, y, yaw = args.support
@@ -127,14 +111,3 @@ def run(args: argparse.Namespace) -> None:
     render(layout, args.out, title=title, support_xy_m=(x, y), support_yaw_rad=yaw,
            swing_is_left=args.swing == "left")
     print(f"wrote {args.out}")
-
-
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="gaitlab")
-    add_subparser(parser.add_subparsers(required=True))
-    args = parser.parse_args(argv)
-    args.handler(args)
-
-
-if __name__ == "__main__":
-    main()

@@ -350,7 +350,7 @@ def test_bad_inputs_give_status_codes_and_finite_outputs():
                regs, params())
     assert int(d.status) & F.STATUS_BAD_SUPPORT and finite(d)
     # A degenerate region among good ones is skipped.
-    mixed = P.Polygon(regs.vertices_m.at[0].set(0.0), regs.count)
+    mixed = P.Polygon(jnp.asarray(regs.vertices_m).at[0].set(0.0), regs.count)
     d = run(F.Strategy.FULL, PUSHED["cp"], PUSHED["nominal"], mixed)
     assert int(d.region) == 1 and finite(d)
     # CP exactly on an edge and on a vertex of the region; omega at its limits.

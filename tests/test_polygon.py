@@ -80,11 +80,12 @@ def test_wedge_search_matches_brute_force(points, q):
 @given(cloud_st, cloud_st)
 def test_intersection_area_matches_shapely(a_points, b_points):
     a, b = convex(a_points), convex(b_points)
-    ref = shp(a).intersection(shp(b)).area
+    ref_shape = shp(a).intersection(shp(b))
     out = intersect(a, b)
     assert out.n_max == 2 * N_MAX
     got = float(area(out))
-    assert got == pytest.approx(ref, abs=1e-9)
+    # Vertices closer than MERGE_EPS_M are merged: slivers thinner than that may vanish.
+    assert got == pytest.approx(ref_shape.area, abs=1e-9 + ref_shape.length * P.MERGE_EPS_M)
     if int(out.count) > 0:
         assert P.validity(out) == P.POLY_OK
         verts = np.asarray(out.vertices_m)[: int(out.count)]
@@ -136,7 +137,7 @@ def test_padding_never_changes_a_result():
     small = P.from_points(pts, 5, np.float64)
     big = P.from_points(pts, 12, np.float64)
     garbage = P.Polygon(
-        vertices_m=big.vertices_m.at[5:].set(jnp.array([[50.0, -70.0]])), count=big.count)
+        vertices_m=jnp.asarray(big.vertices_m).at[5:].set(jnp.array([[50.0, -70.0]])), count=big.count)
     other = P.rectangle(-0.5, 0.6, 0.2, 2.0, 4, np.float64)
     for q in [(0.5, 0.5), (2.0, 0.4), (-1.0, -1.0), (0.2, 1.1), (5.0, 5.0)]:
         q = jnp.asarray(q)

@@ -2,17 +2,17 @@
 
 import pytest
 
-from gaitlab import terrain_plot
+from gaitlab import cli, terrain_plot
 
 
 def test_figure_from_a_name_and_from_a_toml_spec(tmp_path):
     out = tmp_path / "merged.png"
-    terrain_plot.main(["terrain", "merged", "--out", str(out)])
+    cli.main(["terrain", "merged", "--out", str(out)])
     assert out.stat().st_size > 10_000
     spec = tmp_path / "spec.toml"
     spec.write_text('[terrain]\nkind = "field"\ngap_width_m = 0.1\nn_rows = 2\n')
     out2 = tmp_path / "field.png"
-    terrain_plot.main(["terrain", str(spec), "--out", str(out2), "--seed", "3",
+    cli.main(["terrain", str(spec), "--out", str(out2), "--seed", "3",
                        "--swing", "right", "--support", "0", "0.1", "0"])
     assert out2.stat().st_size > 10_000
 
