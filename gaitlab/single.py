@@ -117,7 +117,7 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, command
     return out
 
 
-def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "c", record_every: int = 5,
+def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx", record_every: int = 5,
                  log=print) -> list[dict]:
     """Run a named scenario for seeds 0..seeds-1; print and return each seed's result dict."""
     sc = scenarios.get(name)
