@@ -83,6 +83,22 @@ def cmd_bench(args):
         print(f"wrote {out}")
 
 
+# --------------------------------------------------------------------------- run
+
+
+def cmd_run(args):
+    from gaitlab import footstep, scenarios, single
+
+    scenarios.get(args.scenario)
+    footstep.strategy_from_name(args.strategy)
+    if args.seeds < 1:
+        raise ValueError(f"seeds: must be >= 1, got {args.seeds}")
+    results = single.run_scenario(args.scenario, args.seeds, strategy=args.strategy, sim=args.sim)
+    if args.plot:
+        single.plot_result(results[0], str(args.plot), title=f"{args.scenario}, seed 0, {args.strategy}")
+        print(f"plot: {args.plot}")
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -127,6 +143,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="support foot pose (default: the right foot at the start)")
     p.add_argument("--swing", choices=("left", "right"), default="left", help="swing foot")
     p.set_defaults(func=cmd_terrain)
+
+    p = sub.add_parser("run", help="run a single-robot scenario for N seeds on the CPU",
+                       description="Run a named scenario (stand, step-in-place, walk-flat) with the "
+                                   "capture-point walking controller; print each seed's outcome "
+                                   "and 'outcomes: success k/N'.")
+    p.add_argument("scenario", help="stand, step-in-place or walk-flat")
+    p.add_argument("--strategy", default="full",
+                   help="footstep strategy: none, position, position+region, position+time, full")
+    p.add_argument("--seeds", type=int, default=1, help="number of seeds, 0..N-1 (1)")
+    p.add_argument("--sim", choices=("mjx", "c"), default="mjx",
+                   help="simulator: mjx (seeds batched with vmap) or MuJoCo C (default mjx)")
+    p.add_argument("--plot", type=pathlib.Path, default=None, help="time-series figure of seed 0")
+    p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("bench", help="benchmarks that print a table and write JSON",
                        description="math: batched step modification, B robots x M regions x "

@@ -13,15 +13,14 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 
-from gaitlab import controller, gait, robot, wholebody
+from gaitlab import controller, gait, outcomes, robot, wholebody
 
-# Outcome codes, latched per rollout.
-OUTCOME_SUCCESS = 0
-OUTCOME_FELL = 1  # pelvis below FALL_PELVIS_HEIGHT_M or tilted beyond FALL_TILT_RAD
-OUTCOME_NAN = 2  # non-finite simulator state
-OUTCOME_INCOMPLETE = 3  # upright at the end but the commanded steps were not all taken
-OUTCOME_NAMES = {OUTCOME_SUCCESS: "success", OUTCOME_FELL: "fell", OUTCOME_NAN: "nan",
-                 OUTCOME_INCOMPLETE: "incomplete"}
+# Outcome codes: the shared table of gaitlab.outcomes, plus one scenario-level code.
+OUTCOME_SUCCESS = outcomes.SUCCESS
+OUTCOME_FELL = outcomes.TIPPED  # pelvis below FALL_PELVIS_HEIGHT_M or tilted beyond FALL_TILT_RAD
+OUTCOME_NAN = outcomes.NAN  # non-finite simulator state
+OUTCOME_INCOMPLETE = 5  # upright at the end, but a finite walk did not take all its steps
+OUTCOME_NAMES = {**outcomes.NAMES, OUTCOME_INCOMPLETE: "incomplete"}
 FALL_PELVIS_HEIGHT_M = 0.6
 FALL_TILT_RAD = 0.5
 
