@@ -1,0 +1,295 @@
+"""Sweep specs: a TOML file validated into an immutable, resolved `SweepSpec`.
+
+A spec names the scenario, the simulator backend, the stepping-stone layout family, the grid axes,
+the strategies and the run's size:
+
+    scenario = "ditch-push"          # a name for titles and the default results folder
+    sim = "lipm"                     # a backend of gaitlab.backend.BACKENDS
+    strategies = ["none", "full"]    # names of gaitlab.footstep.STRATEGY_NAMES
+    replicates = 16                  # rollouts per cell (the seed makes them differ)
+    episode_s = 4.0
+    seed = 0                         # optional, 0
+    batch_size = 256                 # optional, 256; rollouts per backend call
+
+    [terrain]                        # gaitlab.terrain.from_config, without gap_width_m
+    kind = "ditch"
+
+    [axes]                           # each a list of numbers, strictly increasing,
+    push_force_n = [0, 200, 400]     # or a table {start, stop, num} (inclusive linspace)
+    gap_width_m = {start = 0.1, stop = 0.5, num = 5}
+    push_direction_deg = [0]         # 0 = forward (+x), 90 = to the left (+y)
+    push_onset_s = [1.0]             # from the start of the episode
+    push_duration_s = [0.1]
+
+Every problem raises ValueError naming the field by its dotted path and what is allowed. The
+resolved spec (axes expanded, defaults filled in) is written back with `to_toml`; loading that
+text gives the same spec.
+"""
+
+from collections.abc import Mapping
+import dataclasses
+import json
+import math
+import pathlib
+import re
+import tomllib
+from typing import Any
+
+import numpy as np
+
+from gaitlab import backend, footstep, terrain
+
+AXES = ("push_force_n", "gap_width_m", "push_direction_deg", "push_onset_s", "push_duration_s")
+TOP_LEVEL = ("scenario", "sim", "strategies", "replicates", "episode_s", "seed", "batch_size",
+             "terrain", "axes")
+DEFAULTS = {"seed": 0, "batch_size": 256}
+MAX_ROLLOUTS = 2**31 - 1       # rollout ids fit int32 on the device
+MAX_SEED = 2**32 - 1           # jax.random.PRNGKey takes a uint32 seed
+VALIDATION_POOL = 256          # stone slots used to check that the [terrain] table builds
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
+_AXIS_RULES = {                # (lowest allowed value, whether it is allowed itself)
+    "push_force_n": (0.0, True),
+    "gap_width_m": (0.0, True),
+    "push_direction_deg": (-180.0, False),
+    "push_onset_s": (0.0, True),
+    "push_duration_s": (0.0, False),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep spec; hashable, so backends may cache per spec.
+
+    terrain: (key, value) pairs of the [terrain] table (lists as tuples); `terrain_config`
+    gives them as the dict that `terrain.from_config` takes. Axis values are floats in the
+    units of their names; push_direction_deg in (-180, 180].
+    """
+
+    scenario: str
+    sim: str
+    strategies: tuple[str, ...]
+    replicates: int
+    episode_s: float
+    seed: int
+    batch_size: int
+    terrain: tuple[tuple[str, Any], ...]
+    push_force_n: tuple[float, ...]
+    gap_width_m: tuple[float, ...]
+    push_direction_deg: tuple[float, ...]
+    push_onset_s: tuple[float, ...]
+    push_duration_s: tuple[float, ...]
+
+    @property
+    def terrain_config(self) -> dict:
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in self.terrain}
+
+    @property
+    def axes(self) -> dict[str, tuple[float, ...]]:
+        return {name: getattr(self, name) for name in AXES}
+
+    @property
+    def n_rollouts(self) -> int:
+        return math.prod(len(v) for v in self.axes.values()) * len(self.strategies) * self.replicates
+
+    def layout(self, gap_width_m: float, *, k_stones: int, seed: int | None = None):
+        """The nominal layout of this spec's terrain at one gap width (seed defaults to the spec's)."""
+        return terrain.from_config({**self.terrain_config, "gap_width_m": float(gap_width_m)},
+                                   k_stones=k_stones, seed=self.seed if seed is None else seed)
+
+    def with_batch_size(self, batch_size: int) -> "SweepSpec":
+        """The same spec with another batch size (validated)."""
+        return from_dict({**self.to_dict(), "batch_size": batch_size})
+
+    def to_dict(self) -> dict:
+        """The spec as a TOML-shaped dict: top-level fields, [terrain] and [axes] tables."""
+        top = {name: getattr(self, name) for name in TOP_LEVEL[:-2]}
+        top["strategies"] = list(self.strategies)
+        return {**top, "terrain": self.terrain_config,
+                "axes": {name: list(v) for name, v in self.axes.items()}}
+
+
+def load(path: str | pathlib.Path, *, batch_size: int | None = None) -> SweepSpec:
+    """Read and validate a spec file; batch_size overrides the file's. Errors name the file."""
+    path = pathlib.Path(path)
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+        if batch_size is not None:
+            data["batch_size"] = batch_size
+        return from_dict(data)
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such spec file") from None
+    except ValueError as e:  # tomllib.TOMLDecodeError is a ValueError
+        raise ValueError(f"{path}: {e}") from None
+
+
+def from_dict(data: Mapping) -> SweepSpec:
+    """Validate a TOML-shaped dict (as `tomllib` returns it) into a resolved SweepSpec."""
+    _check_keys("spec", data, TOP_LEVEL, required=set(TOP_LEVEL) - set(DEFAULTS))
+    data = {**DEFAULTS, **data}
+    scenario = _name("scenario", data["scenario"])
+    sim = _choice("sim", data["sim"], backend.BACKENDS)
+    strategies = _strategies(data["strategies"])
+    replicates = _integer("replicates", data["replicates"], low=1)
+    episode_s = _number("episode_s", data["episode_s"])
+    if not episode_s > 0:
+        raise ValueError(f"episode_s: must be > 0, got {episode_s}")
+    seed = _integer("seed", data["seed"], low=0, high=MAX_SEED)
+    batch_size = _integer("batch_size", data["batch_size"], low=1)
+    axes = _axes(data["axes"], episode_s)
+    spec = SweepSpec(scenario=scenario, sim=sim, strategies=strategies, replicates=replicates,
+                     episode_s=episode_s, seed=seed, batch_size=batch_size,
+                     terrain=_terrain(data["terrain"]), **axes)
+    if spec.n_rollouts > MAX_ROLLOUTS:
+        raise ValueError(f"axes: the grid has {spec.n_rollouts} rollouts; at most {MAX_ROLLOUTS}")
+    _check_layouts(spec)
+    return spec
+
+
+def to_toml(spec: SweepSpec) -> str:
+    """TOML text of the resolved spec; `from_dict(tomllib.loads(text))` gives it back."""
+    data = spec.to_dict()
+    lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for table in ("terrain", "axes"):
+        lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in data[table].items()]
+    return "\n".join(lines) + "\n"
+
+
+def differences(a: SweepSpec, b: SweepSpec, *, ignore=("batch_size",)) -> list[str]:
+    """Dotted paths of the fields in which two specs differ (ignoring execution-only fields)."""
+    da, db = a.to_dict(), b.to_dict()
+    out = []
+    for key in TOP_LEVEL:
+        if key in ignore:
+            continue
+        if isinstance(da[key], dict):
+            out += [f"{key}.{k}" for k in sorted(set(da[key]) | set(db[key]))
+                    if da[key].get(k) != db[key].get(k)]
+        elif da[key] != db[key]:
+            out.append(key)
+    return out
+
+
+# --------------------------------------------------------------------------- field checks
+
+
+def _type_name(value) -> str:
+    return type(value).__name__
+
+
+def _check_keys(path, table, allowed, *, required=()):
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{path}: expected a table, got {table!r} ({_type_name(table)})")
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        prefix = "" if path == "spec" else f"{path}."
+        raise ValueError(f"{prefix}{unknown[0]}: unknown field; allowed: {', '.join(allowed)}")
+    missing = [k for k in allowed if k in required and k not in table]
+    if missing:
+        prefix = "" if path == "spec" else f"{path}."
+        raise ValueError(f"{prefix}{missing[0]}: missing; required: {', '.join(sorted(required))}")
+
+
+def _number(path, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{path}: expected a number, got {value!r} ({_type_name(value)})")
+    if not math.isfinite(value):
+        raise ValueError(f"{path}: must be finite, got {value}")
+    return float(value)
+
+
+def _integer(path, value, *, low, high=None) -> int:
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise ValueError(f"{path}: expected an integer, got {value!r} ({_type_name(value)})")
+    if value < low or (high is not None and value > high):
+        bounds = f">= {low}" if high is None else f"in [{low}, {high}]"
+        raise ValueError(f"{path}: must be an integer {bounds}, got {value}")
+    return value
+
+
+def _name(path, value) -> str:
+    if not isinstance(value, str) or not _NAME.fullmatch(value):
+        raise ValueError(f"{path}: expected a name of letters, digits and _.+- (starting with a "
+                         f"letter or digit), got {value!r}")
+    return value
+
+
+def _choice(path, value, allowed) -> str:
+    if value not in allowed:
+        raise ValueError(f"{path}: unknown {value!r}; allowed: {', '.join(allowed)}")
+    return value
+
+
+def _strategies(value) -> tuple[str, ...]:
+    if not isinstance(value, list) or not value:
+        raise ValueError(f"strategies: expected a non-empty list of names from "
+                         f"{', '.join(footstep.STRATEGY_NAMES)}, got {value!r}")
+    for i, name in enumerate(value):
+        _choice(f"strategies[{i}]", name, footstep.STRATEGY_NAMES)
+    if len(set(value)) != len(value):
+        raise ValueError(f"strategies: each name at most once, got {value}")
+    return tuple(value)
+
+
+def _axis_values(path, value) -> tuple[float, ...]:
+    if isinstance(value, Mapping):
+        _check_keys(path, value, ("start", "stop", "num"), required={"start", "stop", "num"})
+        start, stop = _number(f"{path}.start", value["start"]), _number(f"{path}.stop", value["stop"])
+        num = _integer(f"{path}.num", value["num"], low=1)
+        # Rounded to 12 significant digits so that 0.1 + 2 * 0.05 reads 0.2 in every table.
+        values = [float(f"{v:.12g}") for v in np.linspace(start, stop, num)]
+    elif isinstance(value, list) and value:
+        values = [_number(f"{path}[{i}]", v) for i, v in enumerate(value)]
+    else:
+        raise ValueError(f"{path}: expected a non-empty list of numbers or a table "
+                         f"{{start, stop, num}}, got {value!r}")
+    if any(b <= a for a, b in zip(values, values[1:])):
+        raise ValueError(f"{path}: values must be strictly increasing, got {values}")
+    low, inclusive = _AXIS_RULES[path.split(".")[-1]]
+    if values[0] < low or (values[0] == low and not inclusive):
+        relation = ">=" if inclusive else ">"
+        raise ValueError(f"{path}: every value must be {relation} {low}, got {values[0]}")
+    return tuple(values)
+
+
+def _axes(value, episode_s) -> dict[str, tuple[float, ...]]:
+    _check_keys("axes", value, AXES, required=set(AXES))
+    axes = {name: _axis_values(f"axes.{name}", value[name]) for name in AXES}
+    if axes["push_direction_deg"][-1] > 180.0:
+        raise ValueError(f"axes.push_direction_deg: every value must be in (-180, 180], got "
+                         f"{axes['push_direction_deg'][-1]}")
+    push_end_s = axes["push_onset_s"][-1] + axes["push_duration_s"][-1]
+    if push_end_s > episode_s:
+        raise ValueError(f"axes.push_onset_s: the latest push ends at {push_end_s} s, after the "
+                         f"episode (episode_s = {episode_s}); pushes must end within it")
+    return axes
+
+
+def _terrain(value) -> tuple[tuple[str, Any], ...]:
+    if not isinstance(value, Mapping):
+        raise ValueError(f"terrain: expected a table, got {value!r} ({_type_name(value)})")
+    for reserved, owner in (("gap_width_m", "axes.gap_width_m"), ("seed", "the spec's seed")):
+        if reserved in value:
+            raise ValueError(f"terrain.{reserved}: set by {owner}, not in [terrain]")
+    return tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in value.items())
+
+
+def _check_layouts(spec: SweepSpec) -> None:
+    """Every gap width of the grid must give a valid layout of the [terrain] table."""
+    for gap in spec.gap_width_m:
+        try:
+            spec.layout(gap, k_stones=VALIDATION_POOL)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"terrain.{e} (at gap_width_m = {gap})") from None
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        return repr(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"no TOML form for {value!r} ({_type_name(value)})")

@@ -1,0 +1,185 @@
+"""Running a sweep: the grid in batches through a backend, resumable, into a results folder.
+
+    manifest = sweep.run(spec, "results/ditch")
+
+Each batch is spec.batch_size rollouts of consecutive ids (the last one padded), run by the
+backend of spec.sim (gaitlab.backend) and written at once as a chunk file; a sweep killed and
+started again with the same folder runs only the chunks that are missing. When every rollout is
+in, the chunks are joined into rollouts.csv and grid.csv and the manifest is written.
+"""
+
+import dataclasses
+import datetime
+import importlib.metadata
+import pathlib
+import platform
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+from tqdm import tqdm
+
+from gaitlab import backend, footstep, grid, outcomes, run_folder, sharding, stats
+from gaitlab.spec import AXES, SweepSpec
+
+PACKAGES = ("gaitlab", "jax", "jaxlib", "numpy", "mujoco", "mujoco-mjx", "brax", "flax",
+            "matplotlib", "tqdm")
+ROLLOUT_COLUMNS = ("rollout_id", "strategy", "strategy_code") + AXES + (
+    "replicate", "outcome", "outcome_code", "success", "failure_time_s")
+GRID_KEYS = ("strategy",) + AXES
+
+
+@dataclasses.dataclass
+class Timing:
+    """Wall time of each backend call of this session and the rollouts and env steps in it."""
+
+    call_s: list = dataclasses.field(default_factory=list)
+    rollouts: list = dataclasses.field(default_factory=list)
+    env_steps: list = dataclasses.field(default_factory=list)
+
+    def summary(self) -> dict:
+        """compile_s: first call minus the mean later call (needs two calls); rates over the
+        calls after the first when there are several, else over the one call."""
+        if not self.call_s:
+            return {"calls": 0}
+        steady = slice(1, None) if len(self.call_s) > 1 else slice(None)
+        run_s = sum(self.call_s[steady])
+        out = {"calls": len(self.call_s), "first_call_s": self.call_s[0],
+               "compile_s": (max(0.0, self.call_s[0] - float(np.mean(self.call_s[1:])))
+                             if len(self.call_s) > 1 else None),
+               "run_s": sum(self.call_s), "rates_exclude_first_call": len(self.call_s) > 1,
+               "rollouts_per_s": sum(self.rollouts[steady]) / run_s}
+        if self.env_steps and all(s is not None for s in self.env_steps):
+            out["env_steps_per_s"] = sum(self.env_steps[steady]) / run_s
+        return out
+
+
+def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
+    """Run (or finish) the sweep of spec into out_dir; returns the manifest it writes.
+
+    Raises ValueError when the batch size does not split over the local devices, when out_dir
+    holds another spec, or when the backend breaks its interface.
+    """
+    started = _now()
+    sharding.check_batch_size(spec.batch_size)
+    module = backend.load(spec.sim)
+    run_dir = run_folder.prepare(out_dir, spec)
+    finished = run_folder.finished_ranges(run_dir)
+    todo = run_folder.missing_ranges(spec.n_rollouts, finished, spec.batch_size)
+    n_before = spec.n_rollouts - sum(stop - start for start, stop in todo)
+    timing = Timing()
+    with tqdm(total=spec.n_rollouts, initial=n_before, unit="rollout", disable=not progress,
+              desc=spec.scenario, dynamic_ncols=True) as bar:
+        for start, stop in todo:
+            _run_chunk(spec, module, run_dir, start, stop, timing)
+            bar.update(stop - start)
+            if len(timing.call_s) == 1:
+                bar.set_postfix(first_call=f"{timing.call_s[0]:.1f}s")
+    rollouts = rollouts_table(spec, run_folder.read_chunks(run_dir, spec.n_rollouts))
+    run_folder.write_csv(run_dir / run_folder.ROLLOUTS_FILE, rollouts)
+    run_folder.write_csv(run_dir / run_folder.GRID_FILE, grid_table(rollouts))
+    manifest = _manifest(spec, module, started, timing, n_before)
+    run_folder.write_json(run_dir / run_folder.MANIFEST_FILE, manifest)
+    return manifest
+
+
+def _run_chunk(spec, module, run_dir, start, stop, timing: Timing) -> None:
+    cells = grid.pad(grid.cells(spec, np.arange(start, stop)), spec.batch_size)
+    tic = time.perf_counter()
+    results = backend.check_results(spec.sim, module.run_batch(spec, cells), cells["valid"])
+    timing.call_s.append(time.perf_counter() - tic)
+    n = stop - start
+    timing.rollouts.append(n)
+    timing.env_steps.append(int(results["env_steps"][:n].sum()) if "env_steps" in results else None)
+    run_folder.write_chunk(run_dir, start, stop,
+                           {"rollout_id": cells["rollout_id"][:n],
+                            **{name: values[:n] for name, values in results.items()}})
+
+
+def rollouts_table(spec: SweepSpec, results: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """One row per rollout: its cell, strategy and outcome names, success, then the statistics."""
+    cells = grid.cells(spec, results["rollout_id"])
+    strategy_name = {int(footstep.STRATEGY_NAMES[s]): s for s in spec.strategies}
+    code = results["outcome"].astype(np.int32)
+    table = {
+        "rollout_id": cells["rollout_id"],
+        "strategy": np.array([strategy_name[c] for c in cells["strategy"]]),
+        "strategy_code": cells["strategy"],
+        **{name: cells[name] for name in AXES},
+        "replicate": cells["replicate"],
+        "outcome": np.array([outcomes.NAMES[c] for c in code]),
+        "outcome_code": code,
+        "success": code == outcomes.SUCCESS,
+        "failure_time_s": results["failure_time_s"],
+    }
+    table.update({name: v for name, v in results.items() if name not in table and name != "outcome"})
+    return table
+
+
+def stat_columns(rollouts: dict[str, np.ndarray]) -> list[str]:
+    """The columns of a rollouts table after the fixed ones: failure time and statistics."""
+    return ["failure_time_s"] + [name for name in rollouts if name not in ROLLOUT_COLUMNS]
+
+
+def grid_table(rollouts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """rollouts aggregated per strategy and cell of the axes (see gaitlab.stats.aggregate)."""
+    return stats.aggregate(rollouts, GRID_KEYS, stat_columns(rollouts))
+
+
+# --------------------------------------------------------------------------- manifest
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _git() -> dict:
+    here = pathlib.Path(__file__).resolve().parent
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(here), *args], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+
+    try:
+        return {"commit": git("rev-parse", "HEAD"),
+                "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+
+
+def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
+    info = module.compile_info(spec) if callable(getattr(module, "compile_info", None)) else None
+    return {
+        "scenario": spec.scenario,
+        "sim": spec.sim,
+        "backend": {"module": module.__name__, "info": info},
+        "rollouts_total": spec.n_rollouts,
+        "rollouts_this_session": spec.n_rollouts - n_before,
+        "rollouts_resumed": n_before,
+        "batch_size": spec.batch_size,
+        "started_at": started,
+        "finished_at": _now(),
+        "timing": timing.summary(),
+        "devices": [{"id": d.id, "platform": d.platform, "kind": d.device_kind}
+                    for d in jax.local_devices()],
+        "packages": _versions(),
+        "command": sys.argv,
+        "git": _git(),
+        "grid_order": list(grid.ORDER),
+        "outcome_codes": {str(c): n for c, n in outcomes.NAMES.items()},
+        "strategy_codes": {s: int(footstep.STRATEGY_NAMES[s]) for s in spec.strategies},
+        "files": {"spec": run_folder.SPEC_FILE, "rollouts": run_folder.ROLLOUTS_FILE,
+                  "grid": run_folder.GRID_FILE, "chunks": run_folder.CHUNKS_DIR},
+    }

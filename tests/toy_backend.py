@@ -1,0 +1,54 @@
+"""A tiny deterministic JAX backend for the sweep engine's tests (no physics).
+
+A rollout succeeds iff its push impulse plus seeded noise stays below a capacity that grows with
+the strategy code and shrinks with the gap width; failures are FELL_INTO_GAP for wide gaps, TIPPED
+otherwise. Noise comes from grid.rollout_key only, so results depend on the rollout alone.
+Registered in tests as sim = "toy" (monkeypatched into gaitlab.backend.BACKENDS).
+"""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+
+from gaitlab import grid, outcomes, sharding
+
+STEPS_PER_ROLLOUT = 100
+
+
+@functools.partial(jax.jit, static_argnames="seed")
+def _rollouts(cells, seed):
+    keys = jax.vmap(grid.rollout_key, in_axes=(None, 0))(seed, cells["rollout_id"])
+    noise = jax.vmap(lambda k: jax.random.normal(k, (2,)))(keys)
+    impulse_ns = cells["push_force_n"] * cells["push_duration_s"]
+    capacity_ns = 20.0 * (1.0 + cells["strategy"]) / (1.0 + 4.0 * cells["gap_width_m"])
+    success = impulse_ns + 5.0 * noise[:, 0] < capacity_ns
+    failed = jnp.where(cells["gap_width_m"] > 0.3, outcomes.FELL_INTO_GAP, outcomes.TIPPED)
+    return {
+        "outcome": jnp.where(success, outcomes.SUCCESS, failed).astype(jnp.int32),
+        "failure_time_s": jnp.where(success, jnp.nan,
+                                    cells["push_onset_s"] + 0.5 + 0.1 * jnp.abs(noise[:, 1])),
+        "steps_to_recover": jnp.where(success, 1 + (impulse_ns > 10.0), 0).astype(jnp.int32),
+        "max_cog_torque_nm": jnp.abs(noise[:, 1]) * 100.0 * (cells["strategy"] == 4),
+        "first_landing_x_m": 0.25 + 0.01 * impulse_ns,
+        "first_landing_y_m": 0.09 + 0.02 * noise[:, 1],
+        "impulse_ns": impulse_ns,
+        "case_counts_a": jnp.ones_like(cells["strategy"]),
+        "case_counts_f": (cells["strategy"] == 4).astype(jnp.int32),
+        "env_steps": jnp.full_like(cells["strategy"], STEPS_PER_ROLLOUT),
+    }
+
+
+devices_used = set()   # devices holding the outcomes of the last batch
+
+
+def run_batch(spec, cells):
+    results = _rollouts(sharding.shard_rows({k: v for k, v in cells.items() if k != "valid"}),
+                        spec.seed)
+    devices_used.clear()
+    devices_used.update(results["outcome"].sharding.device_set)
+    return results
+
+
+def compile_info(spec):
+    return {"steps_per_rollout": STEPS_PER_ROLLOUT}
