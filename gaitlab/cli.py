@@ -99,6 +99,34 @@ def cmd_run(args):
         print(f"plot: {args.plot}")
 
 
+# --------------------------------------------------------------------------- sweep, plot
+
+
+DEFAULT_SWEEP_SPEC = pathlib.Path(__file__).resolve().parents[1] / "sweeps" / "default.toml"
+
+
+def cmd_sweep(args):
+    from gaitlab import plots, spec, sweep
+
+    path = args.spec or DEFAULT_SWEEP_SPEC
+    resolved = spec.load(path, batch_size=args.batch_size)
+    out = args.out or pathlib.Path("results") / pathlib.Path(path).stem
+    manifest = sweep.run(resolved, out, progress=not args.quiet)
+    print(sweep.describe(manifest, out))
+    if not args.no_plots:
+        for figure in plots.plot_run(out):
+            print(f"wrote {figure}")
+
+
+def cmd_plot(args):
+    from gaitlab import plots
+
+    figures = (plots.plot_compare(args.run, args.compare) if args.compare
+               else plots.plot_run(args.run))
+    for figure in figures:
+        print(f"wrote {figure}")
+
+
 # --------------------------------------------------------------------------- parser
 
 
@@ -170,6 +198,37 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=pathlib.Path, default=None,
                    help="JSON output (default: results/bench/math-<backend>.json)")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser(
+        "sweep", help="success rates over push force x gap width, strategy by strategy",
+        description="Run every rollout of a sweep spec (a grid of push force, gap width, push "
+                    "direction, onset and duration, per strategy and replicate) in batches on all "
+                    "local devices, and write the results folder: the resolved spec, one row per "
+                    "rollout (rollouts.csv), success rates with Wilson 95%% intervals per cell "
+                    "(grid.csv), a manifest and figures. A sweep that was stopped carries on "
+                    "where it stopped when started again with the same --out.")
+    p.add_argument("spec", nargs="?", type=pathlib.Path, metavar="SPEC.toml",
+                   help="sweep spec (default: sweeps/default.toml, a few CPU minutes)")
+    p.add_argument("--out", type=pathlib.Path, default=None,
+                   help="results folder (default: results/<spec name without .toml>)")
+    p.add_argument("--batch-size", type=int, default=None, metavar="B",
+                   help="rollouts per backend call, overriding the spec's; a multiple of the "
+                        "number of devices")
+    p.add_argument("--no-plots", action="store_true", help="write the tables only, no figures")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser(
+        "plot", help="rebuild a sweep's figures, or compare two sweeps cell by cell",
+        description="Draw the figures of a results folder into RUN/figures: success-rate maps per "
+                    "strategy with k/n and Wilson 95%% intervals, differences against 'full', "
+                    "capture statistics and landing positions. With --compare OTHER, draw "
+                    "instead the cell-by-cell difference of RUN minus OTHER (same grid, e.g. the "
+                    "lipm and mjx backends).")
+    p.add_argument("run", type=pathlib.Path, metavar="RUN", help="results folder of a sweep")
+    p.add_argument("--compare", type=pathlib.Path, default=None, metavar="OTHER",
+                   help="results folder of a sweep over the same grid")
+    p.set_defaults(func=cmd_plot)
     return parser
 
 

@@ -183,3 +183,20 @@ def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
         "files": {"spec": run_folder.SPEC_FILE, "rollouts": run_folder.ROLLOUTS_FILE,
                   "grid": run_folder.GRID_FILE, "chunks": run_folder.CHUNKS_DIR},
     }
+
+
+def describe(manifest: dict, run_dir) -> str:
+    """A few lines for the terminal: what ran, how long compiling and running took, how fast."""
+    t = manifest["timing"]
+    lines = [f"{run_dir}: {manifest['rollouts_total']} rollouts of {manifest['scenario']} "
+             f"({manifest['sim']}), {manifest['rollouts_this_session']} run now, "
+             f"{manifest['rollouts_resumed']} from earlier"]
+    if t["calls"]:
+        compile_s = "n/a (one call)" if t["compile_s"] is None else f"{t['compile_s']:.1f} s"
+        rate = f"{t['rollouts_per_s']:.0f} rollouts/s"
+        if "env_steps_per_s" in t:
+            rate += f", {t['env_steps_per_s']:.3g} env-steps/s"
+        devices = manifest["devices"]
+        lines.append(f"compile ~{compile_s}, run {t['run_s']:.1f} s in {t['calls']} calls of "
+                     f"{manifest['batch_size']}; {rate} on {len(devices)} x {devices[0]['kind']}")
+    return "\n".join(lines)
