@@ -260,7 +260,7 @@ def _axes(value, episode_s) -> dict[str, tuple[float, ...]]:
                          f"{axes['push_direction_deg'][-1]}")
     push_end_s = axes["push_onset_s"][-1] + axes["push_duration_s"][-1]
     if push_end_s > episode_s:
-        raise ValueError(f"axes.push_onset_s: the latest push ends at {push_end_s} s, after the "
+        raise ValueError(f"axes.push_onset_s: the latest push ends at {push_end_s:g} s, after the "
                          f"episode (episode_s = {episode_s}); pushes must end within it")
     return axes
 

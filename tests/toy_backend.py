@@ -3,17 +3,23 @@
 A rollout succeeds iff its push impulse plus seeded noise stays below a capacity that grows with
 the strategy code and shrinks with the gap width; failures are FELL_INTO_GAP for wide gaps, TIPPED
 otherwise. Noise comes from grid.rollout_key only, so results depend on the rollout alone.
-Registered in tests as sim = "toy" (monkeypatched into gaitlab.backend.BACKENDS).
+Tests register it as sim = "toy" with the `toy_registered` fixture. With the environment variable
+TOY_KILL_AFTER_CALLS=k set, the process kills itself (SIGKILL) when called for the (k+1)-th batch.
 """
 
 import functools
+import os
+import signal
 
 import jax
 import jax.numpy as jnp
+import pytest
 
-from gaitlab import grid, outcomes, sharding
+from gaitlab import backend, grid, outcomes, sharding
 
 STEPS_PER_ROLLOUT = 100
+devices_used = set()   # devices holding the outcomes of the last batch
+calls = []             # rollout ids of each batch run in this process (valid rows only)
 
 
 @functools.partial(jax.jit, static_argnames="seed")
@@ -39,10 +45,10 @@ def _rollouts(cells, seed):
     }
 
 
-devices_used = set()   # devices holding the outcomes of the last batch
-
-
 def run_batch(spec, cells):
+    if len(calls) >= int(os.environ.get("TOY_KILL_AFTER_CALLS", "1000000000")):
+        os.kill(os.getpid(), signal.SIGKILL)
+    calls.append(cells["rollout_id"][cells["valid"]])
     results = _rollouts(sharding.shard_rows({k: v for k, v in cells.items() if k != "valid"}),
                         spec.seed)
     devices_used.clear()
@@ -52,3 +58,21 @@ def run_batch(spec, cells):
 
 def compile_info(spec):
     return {"steps_per_rollout": STEPS_PER_ROLLOUT}
+
+
+def tiny_spec(**overrides) -> dict:
+    """A TOML-shaped spec for the toy backend: 3 forces x 3 gaps x 2 strategies x 4 replicates."""
+    data = dict(scenario="tiny", sim="toy", strategies=["none", "full"], replicates=4,
+                episode_s=3.0, seed=0, batch_size=16, terrain={"kind": "ditch"},
+                axes=dict(push_force_n=[0.0, 100.0, 200.0], gap_width_m=[0.1, 0.3, 0.5],
+                          push_direction_deg=[0.0], push_onset_s=[1.0], push_duration_s=[0.1]))
+    data.update(overrides)
+    return data
+
+
+@pytest.fixture
+def toy_registered(monkeypatch):
+    """The toy backend registered as sim = "toy" for one test."""
+    monkeypatch.setitem(backend.BACKENDS, "toy", "toy_backend")
+    calls.clear()
+

@@ -1,0 +1,141 @@
+"""Sweep specs: the shipped files, the resolved form and its round trip, validation messages."""
+
+import copy
+import pathlib
+import re
+import tomllib
+
+import pytest
+
+from gaitlab import spec
+
+SWEEPS = pathlib.Path(__file__).resolve().parents[1] / "sweeps"
+
+
+def base() -> dict:
+    return dict(scenario="ditch", sim="lipm", strategies=["none", "full"], replicates=2,
+                episode_s=3.0, terrain={"kind": "ditch"},
+                axes=dict(push_force_n=[0, 100], gap_width_m=[0.2, 0.4], push_direction_deg=[0],
+                          push_onset_s=[1.0], push_duration_s=[0.1]))
+
+
+def test_shipped_specs_load_and_force_gap_is_gpu_sized():
+    default = spec.load(SWEEPS / "default.toml")
+    assert default.sim == "lipm" and default.n_rollouts <= 3000   # a few CPU minutes
+    big = spec.load(SWEEPS / "force-gap.toml")
+    assert len(big.push_force_n) >= 20 and len(big.gap_width_m) >= 15
+    assert len(big.strategies) == 5 and big.replicates >= 64
+    assert big.batch_size % 8 == 0                                # 1, 2, 4 or 8 GPUs
+
+
+def test_resolved_spec_round_trips_through_toml():
+    data = base()
+    data["terrain"] = {"kind": "field", "n_rows": 3, "length_range_m": [0.25, 0.35]}
+    data["axes"]["gap_width_m"] = {"start": 0.05, "stop": 0.75, "num": 15}
+    resolved = spec.from_dict(data)
+    again = spec.from_dict(tomllib.loads(spec.to_toml(resolved)))
+    assert again == resolved and hash(again) == hash(resolved)
+    assert resolved.seed == 0 and resolved.batch_size == 256           # defaults filled in
+    assert resolved.terrain_config == data["terrain"]
+
+
+def test_linspace_axis_is_inclusive_and_reads_cleanly():
+    data = base()
+    data["axes"]["gap_width_m"] = {"start": 0.05, "stop": 0.75, "num": 15}
+    gaps = spec.from_dict(data).gap_width_m
+    assert gaps[0] == 0.05 and gaps[2] == 0.15 and gaps[-1] == 0.75 and len(gaps) == 15
+
+
+def test_grid_size_counts_every_axis():
+    data = base()
+    data["axes"]["push_onset_s"] = [0.5, 1.0, 1.5]
+    assert spec.from_dict(data).n_rollouts == 2 * 2 * 1 * 3 * 1 * 2 * 2
+
+
+def _with(path: str, value):
+    """base() with the field at a dotted path set to value (or removed when value is ...)."""
+    data = copy.deepcopy(base())
+    *tables, key = path.split(".")
+    target = data
+    for table in tables:
+        target = target[table]
+    if value is ...:
+        del target[key]
+    else:
+        target[key] = value
+    return data
+
+
+@pytest.mark.parametrize("path, value, message", [
+    ("colour", "red", "colour: unknown field; allowed: scenario, sim, strategies"),
+    ("sim", ..., "sim: missing; required: axes, episode_s, replicates, scenario, sim"),
+    ("sim", "bullet", "sim: unknown 'bullet'; allowed: lipm"),
+    ("scenario", "a b", "scenario: expected a name of letters, digits"),
+    ("strategies", ["full", "fast"], "strategies[1]: unknown 'fast'; allowed: none, position, "
+                                     "position+region, position+time, full"),
+    ("strategies", ["full", "full"], "strategies: each name at most once"),
+    ("strategies", [], "strategies: expected a non-empty list"),
+    ("replicates", 0, "replicates: must be an integer >= 1, got 0"),
+    ("replicates", 2.5, "replicates: expected an integer, got 2.5 (float)"),
+    ("episode_s", "long", "episode_s: expected a number, got 'long' (str)"),
+    ("episode_s", True, "episode_s: expected a number, got True (bool)"),
+    ("episode_s", 0.0, "episode_s: must be > 0"),
+    ("seed", -1, "seed: must be an integer in [0, 4294967295], got -1"),
+    ("batch_size", 0, "batch_size: must be an integer >= 1"),
+    ("terrain", "ditch", "terrain: expected a table"),
+    ("terrain.kind", "lava", "terrain.kind: must be one of ['ditch', 'field', 'merged', 'path']"),
+    ("terrain.gap_width_m", 0.3, "terrain.gap_width_m: set by axes.gap_width_m, not in [terrain]"),
+    ("terrain.seed", 3, "terrain.seed: set by the spec's seed"),
+    ("terrain.depth_m", 1.0, "terrain.ditch: unknown keys ['depth_m']"),
+    ("terrain.width_m", -1.0, "terrain.width_m: must be a finite number > 0"),
+    ("axes.push_speed", [1.0], "axes.push_speed: unknown field; allowed: push_force_n, "
+                               "gap_width_m, push_direction_deg, push_onset_s, push_duration_s"),
+    ("axes.push_onset_s", ..., "axes.push_onset_s: missing"),
+    ("axes.push_force_n", [], "axes.push_force_n: expected a non-empty list of numbers or a table"),
+    ("axes.push_force_n", [0, "x"], "axes.push_force_n[1]: expected a number, got 'x' (str)"),
+    ("axes.push_force_n", [-10, 0], "axes.push_force_n: every value must be >= 0.0, got -10.0"),
+    ("axes.push_force_n", {"start": 0, "stop": 9}, "axes.push_force_n.num: missing"),
+    ("axes.push_force_n", {"start": 0, "stop": 9, "num": 0}, "axes.push_force_n.num: must be an "
+                                                            "integer >= 1"),
+    ("axes.gap_width_m", [0.4, 0.2], "axes.gap_width_m: values must be strictly increasing"),
+    ("axes.gap_width_m", [0.2, 0.2], "axes.gap_width_m: values must be strictly increasing"),
+    ("axes.push_duration_s", [0.0], "axes.push_duration_s: every value must be > 0.0"),
+    ("axes.push_direction_deg", [-180], "axes.push_direction_deg: every value must be > -180.0"),
+    ("axes.push_direction_deg", [0, 270], "axes.push_direction_deg: every value must be in "
+                                          "(-180, 180]"),
+    ("axes.push_onset_s", [2.95], "axes.push_onset_s: the latest push ends at 3.05 s, after the "
+                                  "episode (episode_s = 3.0)"),
+])
+def test_validation_names_the_field_and_what_is_allowed(path, value, message):
+    with pytest.raises(ValueError, match=re.escape(message)):
+        spec.from_dict(_with(path, value))
+
+
+def test_terrain_parameters_are_checked_at_every_gap_width():
+    data = _with("terrain", {"kind": "path", "n_stones": 0})
+    with pytest.raises(ValueError, match=re.escape("terrain.n_stones: must be an integer >= 1")):
+        spec.from_dict(data)
+
+
+def test_load_names_the_file_and_applies_the_batch_size_override(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(spec.to_toml(spec.from_dict(base())))
+    assert spec.load(path, batch_size=64).batch_size == 64
+    with pytest.raises(ValueError, match=re.escape(f"{path}: batch_size: must be an integer >= 1")):
+        spec.load(path, batch_size=0)
+    path.write_text("scenario = [")
+    with pytest.raises(ValueError, match=re.escape(f"{path}: ")):
+        spec.load(path)
+    with pytest.raises(ValueError, match="no such spec file"):
+        spec.load(tmp_path / "missing.toml")
+
+
+def test_differences_name_dotted_fields_and_ignore_the_batch_size():
+    a = spec.from_dict(base())
+    changed = base()
+    changed["seed"] = 7
+    changed["axes"]["gap_width_m"] = [0.2, 0.5]
+    b = spec.from_dict(changed)
+    assert spec.differences(a, b) == ["seed", "axes.gap_width_m"]
+    assert spec.differences(a, a.with_batch_size(8)) == []
+    assert a.with_batch_size(8).batch_size == 8
