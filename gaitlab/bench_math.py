@@ -72,9 +72,10 @@ def device_name() -> str:
         f"cpu ({platform.processor() or platform.machine()}, {jax.local_device_count()} device)")
 
 
-def write(rows, out: pathlib.Path):
+def write(rows, out: pathlib.Path, benchmark: str = "math"):
+    """Write {benchmark, device, jax, rows} as JSON; returns the document."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    doc = dict(benchmark="math", device=device_name(), jax=jax.__version__, rows=rows)
+    doc = dict(benchmark=benchmark, device=device_name(), jax=jax.__version__, rows=rows)
     out.write_text(json.dumps(doc, indent=2))
     return doc
 

@@ -69,18 +69,26 @@ def cmd_terrain(args):
 
 
 def cmd_bench(args):
-    if args.what == "math":
-        from gaitlab import bench_math
+    import jax
 
-        import jax
-        batches = args.batch or ([256, 1024, 4096] if jax.default_backend() == "cpu"
-                                 else [1024, 4096, 16384, 65536])
+    from gaitlab import bench_math
+
+    cpu = jax.default_backend() == "cpu"
+    if args.what == "math":
+        batches = args.batch or ([256, 1024, 4096] if cpu else [1024, 4096, 16384, 65536])
         rows = bench_math.run(batches, args.regions, args.vertices, args.repeats, args.strategy)
-        print(f"device: {bench_math.device_name()}")
-        print(bench_math.format_rows(rows))
-        out = args.out or pathlib.Path("results/bench") / f"math-{jax.default_backend()}.json"
-        bench_math.write(rows, out)
-        print(f"wrote {out}")
+        table = bench_math.format_rows(rows)
+    else:
+        from gaitlab import bench_lipm
+
+        batches = args.batch or ([64, 256] if cpu else [1024, 4096, 16384])
+        rows = bench_lipm.run(batches, repeats=min(args.repeats, 3))
+        table = bench_lipm.format_rows(rows)
+    print(f"device: {bench_math.device_name()}")
+    print(table)
+    out = args.out or pathlib.Path("results/bench") / f"{args.what}-{jax.default_backend()}.json"
+    bench_math.write(rows, out, args.what)
+    print(f"wrote {out}")
 
 
 # --------------------------------------------------------------------------- run
@@ -187,8 +195,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("bench", help="benchmarks that print a table and write JSON",
                        description="math: batched step modification, B robots x M regions x "
-                                   "N vertices on the default JAX device.")
-    p.add_argument("what", choices=["math"], help="what to benchmark")
+                                   "N vertices; lipm: pendulum-backend rollouts per second. "
+                                   "Both on the default JAX device.")
+    p.add_argument("what", choices=["math", "lipm"], help="what to benchmark")
     p.add_argument("--batch", type=_ints, default=None,
                    help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
     p.add_argument("--regions", type=int, default=16, help="regions per robot, M (16)")
@@ -196,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=20, help="timed calls per batch size (20)")
     p.add_argument("--strategy", default="full", help="strategy to time (full)")
     p.add_argument("--out", type=pathlib.Path, default=None,
-                   help="JSON output (default: results/bench/math-<backend>.json)")
+                   help="JSON output (default: results/bench/WHAT-<backend>.json)")
     p.set_defaults(func=cmd_bench)
 
     p = sub.add_parser(
