@@ -213,12 +213,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Run every rollout of a sweep spec (a grid of push force, gap width, push "
                     "direction, onset and duration, per strategy and replicate) in batches on all "
                     "local devices, and write the results folder: the resolved spec, one row per "
-                    "rollout (rollouts.csv), success rates with Wilson 95%% intervals per cell "
+                    "rollout (rollouts.csv), success rates with Wilson 95% intervals per cell "
                     "(grid.csv), a manifest and figures. A sweep that was stopped carries on "
                     "where it stopped when started again with the same --out.")
     p.add_argument("spec", nargs="?", type=pathlib.Path, metavar="SPEC.toml",
                    help="sweep spec (default: sweeps/default.toml, a few CPU minutes)")
-    p.add_argument("--out", type=pathlib.Path, default=None,
+    p.add_argument("--out", type=pathlib.Path, default=None, metavar="DIR",
                    help="results folder (default: results/<spec name without .toml>)")
     p.add_argument("--batch-size", type=int, default=None, metavar="B",
                    help="rollouts per backend call, overriding the spec's; a multiple of the "
@@ -230,7 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "plot", help="rebuild a sweep's figures, or compare two sweeps cell by cell",
         description="Draw the figures of a results folder into RUN/figures: success-rate maps per "
-                    "strategy with k/n and Wilson 95%% intervals, differences against 'full', "
+                    "strategy with k/n and Wilson 95% intervals, differences against 'full', "
                     "capture statistics and landing positions. With --compare OTHER, draw "
                     "instead the cell-by-cell difference of RUN minus OTHER (same grid, e.g. the "
                     "lipm and mjx backends).")
