@@ -131,9 +131,12 @@ def _heatmap(ax, spec: SweepSpec, cells, mine, values, text, *, cmap, limits):
     image_values[fi, gi] = values
     image = ax.imshow(image_values, origin="lower", aspect="auto", cmap=cmap, vmin=limits[0],
                       vmax=limits[1], interpolation="nearest")
-    size = float(np.clip(70.0 / max(len(gaps), len(forces)), 3.5, 8.0))
-    for x, y, label in zip(gi, fi, text):
-        ax.text(x, y, label, ha="center", va="center", fontsize=size)
+    size = float(np.clip(70.0 / max(len(gaps), len(forces)), 4.5, 8.0))
+    rgb = image.cmap(image.norm(values))[:, :3]
+    dark = rgb @ np.array([0.299, 0.587, 0.114]) < 0.45
+    for x, y, label, on_dark in zip(gi, fi, text, dark):
+        ax.text(x, y, label, ha="center", va="center", fontsize=size,
+                color="white" if on_dark else "black")
     ax.set_xticks(range(len(gaps)), [f"{g:g}" for g in gaps], rotation=90)
     ax.set_yticks(range(len(forces)), [f"{f:g}" for f in forces])
     ax.set_xlabel("gap width [m]")
@@ -250,8 +253,8 @@ def _panels(spec: SweepSpec, n: int):
     """A figure with n heatmap panels sized for the grid; returns (figure, list of axes)."""
     ncols = min(n, 3)
     nrows = math.ceil(n / ncols)
-    width = max(3.5, 0.45 * len(spec.gap_width_m) + 1.2)
-    height = max(3.0, 0.32 * len(spec.push_force_n) + 1.2)
+    width = max(3.5, 0.55 * len(spec.gap_width_m) + 1.2)
+    height = max(3.0, 0.4 * len(spec.push_force_n) + 1.2)
     fig = Figure(figsize=(width * ncols + 1.0, height * nrows + 0.6), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     for ax in axes[n:]:

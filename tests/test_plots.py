@@ -1,0 +1,75 @@
+"""Figures rebuilt from a results folder, and the cell-by-cell comparison of two runs."""
+
+import re
+
+import numpy as np
+import pytest
+from toy_backend import tiny_spec, toy_registered  # noqa: F401 (a fixture)
+
+from gaitlab import backend, cli, plots, run_folder, spec, sweep
+
+pytestmark = pytest.mark.usefixtures("toy_registered")
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Two toy runs of the same grid with two push onsets (seeds 0 and 1), and one other grid."""
+    axes = {**tiny_spec()["axes"], "push_onset_s": [0.5, 1.0]}
+    out = {}
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(backend.BACKENDS, "toy", "toy_backend")
+        for name, overrides in (("a", {}), ("b", {"seed": 1}),
+                                ("other", {"strategies": ["none", "position"]})):
+            out[name] = tmp_path_factory.mktemp(name)
+            sweep.run(spec.from_dict(tiny_spec(axes=axes, batch_size=48, **overrides)),
+                      out[name], progress=False)
+    return out
+
+
+def test_plot_run_writes_every_figure(runs):
+    written = plots.plot_run(runs["a"])
+    names = sorted(p.name for p in written)
+    assert names == sorted(["success-dir0-at0.5s-for0.1s.png", "success-dir0-at1s-for0.1s.png",
+                            "vs-full-dir0-at0.5s-for0.1s.png", "vs-full-dir0-at1s-for0.1s.png",
+                            "capture.png", "landings.png"])
+    for path in written:
+        assert path.parent == runs["a"] / run_folder.FIGURES_DIR
+        assert path.read_bytes().startswith(PNG) and path.stat().st_size > 10_000
+
+
+def test_without_full_there_is_no_difference_map(runs):
+    names = {p.name for p in plots.plot_run(runs["other"])}
+    assert not any(name.startswith("vs-full") for name in names)
+    assert "success-dir0-at1s-for0.1s.png" in names
+
+
+def test_compare_two_runs_cell_by_cell(runs, capsys):
+    cli.main(["plot", str(runs["a"]), "--compare", str(runs["b"])])
+    printed = capsys.readouterr().out
+    csv_path = runs["a"] / run_folder.FIGURES_DIR / f"compare-{runs['b'].name}.csv"
+    assert f"wrote {csv_path}" in printed
+    table = run_folder.read_csv(csv_path)
+    a = run_folder.read_csv(runs["a"] / run_folder.GRID_FILE)
+    b = run_folder.read_csv(runs["b"] / run_folder.GRID_FILE)
+    assert len(table["difference"]) == len(a["n"]) == 36
+    np.testing.assert_allclose(table["difference"], a["success_rate"] - b["success_rate"])
+    assert table["difference"].any()              # another seed: other noise, other outcomes
+    same = (table["success_ci_high_a"] >= table["success_ci_low_b"]) & (
+        table["success_ci_high_b"] >= table["success_ci_low_a"])
+    assert np.array_equal(table["intervals_disjoint"], ~same)
+    pngs = sorted(runs["a"].glob(f"figures/compare-{runs['b'].name}-*.png"))
+    assert len(pngs) == 2 and all(p.read_bytes().startswith(PNG) for p in pngs)
+
+
+def test_compare_of_a_run_with_itself_is_zero(runs):
+    plots.plot_compare(runs["b"], runs["b"])
+    table = run_folder.read_csv(runs["b"] / run_folder.FIGURES_DIR / f"compare-{runs['b'].name}.csv")
+    assert np.all(table["difference"] == 0.0) and not table["intervals_disjoint"].any()
+
+
+def test_compare_needs_the_same_grid(runs):
+    with pytest.raises(ValueError, match=re.escape(f"compare: {runs['a']} and {runs['other']} are "
+                                                   "not over the same grid (18 cells only in the "
+                                                   "first, 18 only in the second")):
+        plots.plot_compare(runs["a"], runs["other"])
