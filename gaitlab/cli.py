@@ -114,7 +114,7 @@ DEFAULT_SWEEP_SPEC = pathlib.Path(__file__).resolve().parents[1] / "sweeps" / "d
 
 
 def cmd_sweep(args):
-    from gaitlab import plots, spec, sweep
+    from gaitlab import spec, sweep
 
     path = args.spec or DEFAULT_SWEEP_SPEC
     resolved = spec.load(path, batch_size=args.batch_size)
@@ -122,6 +122,8 @@ def cmd_sweep(args):
     manifest = sweep.run(resolved, out, progress=not args.quiet)
     print(sweep.describe(manifest, out))
     if not args.no_plots:
+        from gaitlab import plots
+
         for figure in plots.plot_run(out):
             print(f"wrote {figure}")
 
