@@ -131,8 +131,9 @@ class _State:
     failure_time_s: jax.Array
     # statistics
     landings: jax.Array         # () int32
+    landings_before_push: jax.Array
     landings_in_region: jax.Array
-    landing_xy_m: jax.Array     # (MAX_LANDINGS, 2)
+    landing_xy_m: jax.Array     # (MAX_LANDINGS, 2) landings after the push onset
     landing_time_s: jax.Array   # (MAX_LANDINGS,)
     modified_steps: jax.Array   # landings after the push away from the nominal point
     max_step_time_change_s: jax.Array
@@ -171,7 +172,8 @@ def _initial_state(cfg: LipmConfig, key, dtype):
         phase_s=jnp.asarray(0.0, dtype), nominal_m=nominal, landing_m=nominal,
         liftoff_s=jnp.asarray(cfg.step_time_s, dtype), cog_torque_nm=z2, flywheel_rad=z2,
         flywheel_momentum=z2, outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
-        failure_time_s=jnp.asarray(jnp.nan, dtype), landings=zi, landings_in_region=zi,
+        failure_time_s=jnp.asarray(jnp.nan, dtype), landings=zi, landings_before_push=zi,
+        landings_in_region=zi,
         landing_xy_m=jnp.full((MAX_LANDINGS, 2), jnp.nan, dtype),
         landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype), modified_steps=zi,
         max_step_time_change_s=jnp.asarray(0.0, dtype), max_torque_nm=jnp.asarray(0.0, dtype),
@@ -247,8 +249,9 @@ def _tick(cfg: LipmConfig, env: EnvInputs, params: footstep.StepParams, s: _Stat
     on_region = jnp.any(jax.vmap(polygon.contains, in_axes=(0, None))(env.regions, landing))
     after_push = t >= env.push_onset_s
     new_cp = lipm.capture_point(com, vel, w)
-    k = jnp.minimum(s.landings, MAX_LANDINGS - 1)
-    record = exchange & (s.landings < MAX_LANDINGS)
+    n_after = s.landings - s.landings_before_push
+    k = jnp.minimum(n_after, MAX_LANDINGS - 1)
+    record = exchange & after_push & (n_after < MAX_LANDINGS)
     modified = jnp.sqrt(jnp.sum((landing - s.nominal_m) ** 2)) > 0.02
     step_time_change = jnp.abs(s.phase_s + dt - cfg.step_time_s)
     new_support = jnp.where(exchange, landing, s.support_m)
@@ -273,6 +276,7 @@ def _tick(cfg: LipmConfig, env: EnvInputs, params: footstep.StepParams, s: _Stat
         liftoff_s=jnp.where(exchange, cfg.step_time_s, liftoff), cog_torque_nm=cog_torque,
         flywheel_rad=angle, flywheel_momentum=momentum, outcome=out, failure_time_s=fail_t,
         landings=s.landings + (exchange & alive),
+        landings_before_push=s.landings_before_push + (exchange & alive & ~after_push),
         landings_in_region=s.landings_in_region + (exchange & alive & on_region),
         landing_xy_m=s.landing_xy_m.at[k].set(jnp.where(record & alive, landing,
                                                         s.landing_xy_m[k])),
@@ -318,7 +322,7 @@ def rollout(cfg: LipmConfig, env: EnvInputs, dtype=jnp.float32):
         max_cog_torque_nm=s.max_torque_nm, cog_torque_integral_nms=s.torque_integral_nms,
         max_landing_cp_error_m=s.max_landing_cp_error_m,
         first_landing_x_m=first[0], first_landing_y_m=first[1],
-        first_step_time_s=s.landing_time_s[0],
+        first_landing_time_s=s.landing_time_s[0],
         impulse_ns=env.push_force_n * env.push_duration_s,
         env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
     for i, label in enumerate(footstep.CASE_LABELS):

@@ -1,0 +1,351 @@
+"""The `mjx` simulation backend: the humanoid on a stepping-stone pool in MJX, pushed.
+
+One rollout = the controller of `gaitlab.controller` (one tick per 2 ms MJX step) on a scene of
+the robot, a pit floor and K box stones (`gaitlab.stones`) whose poses are set per env through
+batched model fields, with a push (a force pulse on the torso through `xfrc_applied`). Outcomes
+are latched inside jit (gaitlab.outcomes): NaN state, a foot in a gap (below the lowest stone
+top by GAP_DEPTH_M), a body other than a foot touching a stone (its origin within
+NON_FOOT_MARGIN_M of a stone box), tipped (pelvis too low above the stones or too tilted).
+A failed rollout is frozen where it failed. Capture statistics are accumulated per landing.
+"""
+
+import dataclasses
+import functools
+
+import flax.struct
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from gaitlab import (controller, footstep, gait, outcomes, polygon, regions, robot, scenarios,
+                     stones, terrain)
+from gaitlab.terrain import Layout
+
+GAP_DEPTH_M = 0.10          # a sole sphere this far below the lowest stone top is in a gap
+NON_FOOT_MARGIN_M = 0.05    # a non-foot body origin this close to a stone box touches it
+TIP_PELVIS_HEIGHT_M = 0.6   # pelvis above the highest stone top; below it the robot tipped
+TIP_TILT_RAD = 0.5          # pelvis tilt beyond which the robot tipped
+MAX_LANDINGS = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class MjxConfig:
+    """Static parameters of the MJX rollouts (host side).
+
+    k_stones: stone pool size (one compiled model per K). m_max, n_max: region set size.
+    episode_s: rollout length. step_length_m, num_steps: the walking command (0 m: in place).
+    stand: stand still instead of stepping (the robot steps only when the method says so).
+    """
+
+    k_stones: int = 16
+    m_max: int = 8
+    n_max: int = 8
+    episode_s: float = 4.0
+    stand: bool = False
+    step_length_m: float = 0.0
+    num_steps: int = 1_000_000
+
+    def __post_init__(self):
+        if self.k_stones < 1 or self.m_max < 1 or self.n_max < 3:
+            raise ValueError(f"k_stones, m_max, n_max: need >= 1, >= 1, >= 3; got "
+                             f"{self.k_stones}, {self.m_max}, {self.n_max}")
+        if not self.episode_s > 0:
+            raise ValueError(f"episode_s: must be > 0, got {self.episode_s}")
+
+    @property
+    def n_ticks(self) -> int:
+        return int(round(self.episode_s / robot.TIMESTEP_S))
+
+    def command(self) -> gait.Command:
+        if self.stand:
+            return gait.Command.make(gait.MODE_STAND)
+        return gait.Command.make(gait.MODE_STEP, self.step_length_m, self.num_steps)
+
+
+@functools.lru_cache(maxsize=4)
+def scene_model(k_stones: int) -> mujoco.MjModel:
+    """The humanoid with a pit floor and a parked pool of k_stones stones (MuJoCo C model)."""
+    feet = [g for side in robot.SOLE_CONTACT_GEOMS for g in side]
+    return stones.scene_spec(robot.MJCF_PATH, k_stones=k_stones, foot_geoms=feet).compile()
+
+
+@dataclasses.dataclass(frozen=True)
+class _Ids:
+    torso: int
+    feet: tuple
+    non_foot_bodies: tuple
+    ankle_sites: tuple
+    sole_geoms: tuple
+
+
+@functools.lru_cache(maxsize=4)
+def _ids(k_stones: int) -> _Ids:
+    m = scene_model(k_stones)
+    body = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
+    feet = tuple(body(n) for n in robot.FOOT_BODIES)
+    non_foot = tuple(i for i in range(1, m.nbody) if i not in feet)
+    return _Ids(
+        torso=body(robot.TORSO_BODY), feet=feet, non_foot_bodies=non_foot,
+        ankle_sites=tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
+                          for n in robot.ANKLE_SITES),
+        sole_geoms=tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+                         for side in robot.SOLE_CONTACT_GEOMS for g in side))
+
+
+@flax.struct.dataclass
+class EnvInputs:
+    """Per-rollout inputs (world frame).
+
+    footholds: controller.Footholds (regions (M, N, 2) and their heights (M,)).
+    stone_center_m (K, 3), stone_rot (K, 3, 3), stone_half_m (K, 3), stone_active (K,): the
+      stone boxes, for the non-foot contact test. top_min_z_m, top_max_z_m: extreme stone tops.
+    strategy: () int32. push_force_n, push_duration_s, push_direction_rad (0 = +x), push_onset_s.
+    qpos0 (NQ,), qvel0 (NV,): initial state.
+    """
+
+    footholds: controller.Footholds
+    stone_center_m: jax.Array
+    stone_rot: jax.Array
+    stone_half_m: jax.Array
+    stone_active: jax.Array
+    top_min_z_m: jax.Array
+    top_max_z_m: jax.Array
+    strategy: jax.Array
+    push_force_n: jax.Array
+    push_duration_s: jax.Array
+    push_direction_rad: jax.Array
+    push_onset_s: jax.Array
+    qpos0: jax.Array
+    qvel0: jax.Array
+
+
+def footholds_for(layout: Layout, cfg: MjxConfig) -> controller.Footholds:
+    """Region set of a layout and each region's height (the top under its centroid), host side."""
+    rs = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max)
+    tops = np.zeros(cfg.m_max, np.float32)
+    rot = terrain.rotation_matrix(np.asarray(layout.rpy_rad))
+    for i in range(cfg.m_max):
+        c = int(rs.count[i])
+        if c == 0:
+            continue
+        centroid = np.asarray(rs.vertices_m[i, :c]).mean(axis=0)
+        best = -np.inf
+        for k in np.nonzero(np.asarray(layout.active))[0]:
+            n = rot[k][:, 2]
+            d = centroid - layout.top_center_m[k][:2]
+            z = layout.top_center_m[k][2] - (n[0] * d[0] + n[1] * d[1]) / n[2]
+            inside = np.all(np.abs((rot[k].T @ (np.r_[centroid, z] - layout.top_center_m[k]))[:2])
+                            <= layout.half_size_m[k][:2] + 1e-9)
+            best = max(best, z) if inside else best
+        tops[i] = best if np.isfinite(best) else 0.0
+    return controller.Footholds(regions=rs, top_z_m=tops)
+
+
+def env_inputs(layout: Layout, cfg: MjxConfig, strategy: int, push_force_n: float,
+               push_duration_s: float, push_direction_rad: float, push_onset_s: float,
+               seed: int) -> EnvInputs:
+    """Inputs of one rollout (host side): regions, stone boxes, push, perturbed initial state."""
+    terrain.validate(layout)
+    if layout.k_stones != cfg.k_stones:
+        raise ValueError(f"layout: has {layout.k_stones} stone slots, cfg.k_stones={cfg.k_stones}")
+    active = np.asarray(layout.active, bool)
+    rot = terrain.rotation_matrix(np.asarray(layout.rpy_rad))
+    half = np.asarray(layout.half_size_m)
+    center = np.asarray(layout.top_center_m) - rot[..., :, 2] * half[..., 2:3]
+    tops = np.asarray(layout.top_center_m)[active, 2]
+    qpos, qvel = scenarios.initial_state(seed)
+    qpos = scenarios.settle_height(scene_model(cfg.k_stones), qpos)
+    start_top = _under_origin(layout)
+    if start_top is None:
+        raise ValueError("layout: no stone under the robot's start at the origin")
+    qpos[2] += start_top
+    f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
+    return EnvInputs(
+        footholds=footholds_for(layout, cfg), stone_center_m=f32(center), stone_rot=f32(rot),
+        stone_half_m=f32(half), stone_active=active, top_min_z_m=f32(tops.min()),
+        top_max_z_m=f32(tops.max()), strategy=np.int32(strategy),
+        push_force_n=f32(push_force_n), push_duration_s=f32(push_duration_s),
+        push_direction_rad=f32(push_direction_rad), push_onset_s=f32(push_onset_s),
+        qpos0=f32(qpos), qvel0=f32(qvel))
+
+
+def _under_origin(layout: Layout):
+    """Top height of the stone under the world origin (the robot's start), or None."""
+    for k in np.nonzero(np.asarray(layout.active))[0]:
+        poly = terrain.footholds_m(layout)[k]
+        x, y = poly[:, 0], poly[:, 1]
+        if x.min() <= 0.0 <= x.max() and y.min() <= 0.0 <= y.max():
+            return float(layout.top_center_m[k][2])
+    return None
+
+
+def stack_inputs(items) -> EnvInputs:
+    """Stack EnvInputs of several rollouts along a new leading axis (host side)."""
+    return jax.tree_util.tree_map(lambda *x: np.stack(x), *items)
+
+
+@flax.struct.dataclass
+class _Stats:
+    """Per-rollout capture statistics; landing_* hold the landings after the push onset."""
+
+    landings: jax.Array
+    landings_before_push: jax.Array
+    landings_in_region: jax.Array
+    landing_xy_m: jax.Array
+    landing_time_s: jax.Array
+    modified_steps: jax.Array
+    max_step_time_change_s: jax.Array
+    max_torque_nm: jax.Array
+    torque_integral_nms: jax.Array
+    max_landing_cp_error_m: jax.Array
+    case_counts: jax.Array
+
+    @classmethod
+    def zeros(cls, dtype):
+        zi, zf = jnp.asarray(0, jnp.int32), jnp.asarray(0.0, dtype)
+        return cls(landings=zi, landings_before_push=zi, landings_in_region=zi,
+                   landing_xy_m=jnp.full((MAX_LANDINGS, 2), jnp.nan, dtype),
+                   landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype), modified_steps=zi,
+                   max_step_time_change_s=zf, max_torque_nm=zf, torque_integral_nms=zf,
+                   max_landing_cp_error_m=zf, case_counts=jnp.zeros(6, jnp.int32))
+
+
+def _inside_box(points, center, rot, half, margin):
+    """(P, K) bool: point p within `margin` of box k (center (K,3), rot (K,3,3), half (K,3))."""
+    local = jnp.einsum("kji,pkj->pki", rot, points[:, None, :] - center[None])
+    return jnp.all(jnp.abs(local) <= half[None] + margin, axis=-1)
+
+
+def _failure(env: EnvInputs, d: mjx.Data, ids: _Ids):
+    """(code, event) for this step's failure events, in latching priority order."""
+    finite = jnp.all(jnp.isfinite(d.qpos)) & jnp.all(jnp.isfinite(d.qvel))
+    sole_z = d.geom_xpos[jnp.asarray(ids.sole_geoms), 2]
+    in_gap = jnp.min(sole_z) < env.top_min_z_m - GAP_DEPTH_M
+    bodies = d.xpos[jnp.asarray(ids.non_foot_bodies)]
+    touch = _inside_box(bodies, env.stone_center_m, env.stone_rot, env.stone_half_m,
+                        NON_FOOT_MARGIN_M) & env.stone_active[None]
+    up_z = 1.0 - 2.0 * (d.qpos[4] ** 2 + d.qpos[5] ** 2)
+    tipped = (d.qpos[2] < env.top_max_z_m + TIP_PELVIS_HEIGHT_M) | (up_z < jnp.cos(TIP_TILT_RAD))
+    return [(outcomes.NAN, ~finite), (outcomes.FELL_INTO_GAP, in_gap),
+            (outcomes.NON_FOOT_CONTACT, jnp.any(touch)), (outcomes.TIPPED, tipped)]
+
+
+def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
+            params: controller.ControllerParams, record_every: int = 0):
+    """One episode on MJX. Returns (results dict of scalars, trace or None).
+
+    With record_every > 0 the trace holds the controller telemetry and qpos every
+    `record_every` ticks (for figures and videos).
+    """
+    ids = _ids(cfg.k_stones)
+    dtype = d_template.qpos.dtype
+    params = params.replace(strategy=env.strategy)
+    command = cfg.command()
+    d0 = mjx.forward(m, d_template.replace(qpos=env.qpos0, qvel=env.qvel0,
+                                           ctrl=env.qpos0[jnp.asarray(robot.ACT_QPOS_ADR)]))
+    st0 = controller.init_state(d0.sensordata, params)
+    dt = robot.TIMESTEP_S
+    direction = jnp.stack([jnp.cos(env.push_direction_rad), jnp.sin(env.push_direction_rad),
+                           jnp.zeros((), dtype)])
+    sole_offset = jnp.asarray(robot.SOLE_CENTER_M, dtype)
+
+    def tick(carry, _):
+        d, st, out, fail_t, stats = carry
+        t = d.time
+        ctrl, st_new, tel = controller.tick(st, d.sensordata, command, env.footholds, params, dt)
+        pushing = (t >= env.push_onset_s) & (t < env.push_onset_s + env.push_duration_s)
+        force = jnp.where(pushing, env.push_force_n, 0.0) * direction
+        xfrc = jnp.zeros_like(d.xfrc_applied).at[ids.torso, :3].set(force)
+        d_new = mjx.step(m, d.replace(ctrl=ctrl, xfrc_applied=xfrc))
+
+        alive = out == outcomes.RUNNING
+        new_out, new_fail = out, fail_t
+        for code, event in _failure(env, d_new, ids):
+            new_out, new_fail = outcomes.latch(new_out, new_fail, code, event, d_new.time)
+
+        # Capture statistics at each landing (steps_done goes up).
+        landed = tel.steps_done > st.gait.steps_done
+        side = 1 - st.gait.stance_side                       # the foot that was swinging
+        ankle = d_new.site_xpos[jnp.asarray(ids.ankle_sites)][side]
+        sole = ankle[:2] + sole_offset
+        in_region = jnp.any(jax.vmap(polygon.contains, in_axes=(0, None))(
+            env.footholds.regions, sole))
+        after = t >= env.push_onset_s
+        count = alive & after
+        n_after = stats.landings - stats.landings_before_push
+        k = jnp.minimum(n_after, MAX_LANDINGS - 1)
+        record = landed & count & (n_after < MAX_LANDINGS)
+        moved = jnp.sqrt(jnp.sum((ankle[:2] - st.nominal_landing_m[:2]) ** 2)) > 0.02
+        time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
+        torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
+        stats = _Stats(
+            landings=stats.landings + (landed & alive),
+            landings_before_push=stats.landings_before_push + (landed & alive & ~after),
+            landings_in_region=stats.landings_in_region + (landed & alive & in_region),
+            landing_xy_m=stats.landing_xy_m.at[k].set(
+                jnp.where(record, sole, stats.landing_xy_m[k])),
+            landing_time_s=stats.landing_time_s.at[k].set(
+                jnp.where(record, d_new.time, stats.landing_time_s[k])),
+            modified_steps=stats.modified_steps + (landed & count & moved),
+            max_step_time_change_s=jnp.where(landed & count, jnp.maximum(
+                stats.max_step_time_change_s, time_change), stats.max_step_time_change_s),
+            max_torque_nm=jnp.where(count, jnp.maximum(stats.max_torque_nm, torque),
+                                    stats.max_torque_nm),
+            torque_integral_nms=stats.torque_integral_nms + jnp.where(count, dt * torque, 0.0),
+            max_landing_cp_error_m=jnp.where(landed & count, jnp.maximum(
+                stats.max_landing_cp_error_m, jnp.sqrt(jnp.sum((tel.cp_m - sole) ** 2))),
+                stats.max_landing_cp_error_m),
+            case_counts=stats.case_counts + jnp.where(
+                count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0))
+
+        keep = new_out == outcomes.RUNNING
+        freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
+            lambda x, y: jnp.where(keep, x, y), a, b)
+        carry = (freeze(d_new, d), freeze(st_new, st), new_out, new_fail, stats)
+        return carry, (tel, d_new.qpos)
+
+    carry0 = (d0, st0, jnp.asarray(outcomes.RUNNING, jnp.int32),
+              jnp.asarray(jnp.nan, dtype), _Stats.zeros(dtype))
+    if record_every > 0:
+        def outer(carry, _):
+            carry, (tels, qs) = jax.lax.scan(tick, carry, None, length=record_every)
+            return carry, jax.tree_util.tree_map(lambda x: x[-1], (tels, qs))
+        carry, trace = jax.lax.scan(outer, carry0, None, length=cfg.n_ticks // record_every)
+    else:
+        carry, _ = jax.lax.scan(lambda c, x: (tick(c, x)[0], None), carry0, None,
+                                length=cfg.n_ticks)
+        trace = None
+    _, st, out, fail_t, s = carry
+    first = s.landing_xy_m[0]
+    result = dict(
+        outcome=outcomes.finish(out), failure_time_s=fail_t, steps_done=st.gait.steps_done,
+        landings_total=s.landings, landings_in_region=s.landings_in_region,
+        steps_to_recover=s.modified_steps, max_step_time_change_s=s.max_step_time_change_s,
+        max_cog_torque_nm=s.max_torque_nm, cog_torque_integral_nms=s.torque_integral_nms,
+        max_landing_cp_error_m=s.max_landing_cp_error_m, first_landing_x_m=first[0],
+        first_landing_y_m=first[1], first_landing_time_s=s.landing_time_s[0],
+        impulse_ns=env.push_force_n * env.push_duration_s,
+        env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
+    for i, label in enumerate(footstep.CASE_LABELS):
+        result[f"case_counts_{label}"] = s.case_counts[i]
+    return result, trace
+
+
+def batched_rollout(cfg: MjxConfig, layouts: Layout, params: controller.ControllerParams,
+                    record_every: int = 0):
+    """jit(vmap(rollout)) over envs with per-env stones: returns f(env_inputs) -> results.
+
+    layouts: one Layout per env (leading axis B), used to batch the model's stone fields.
+    """
+    mc = scene_model(cfg.k_stones)
+    m = mjx.put_model(mc)
+    batched_m, in_axes = stones.randomize(m, layouts)
+    d_template = mjx.put_data(mc, mujoco.MjData(mc))
+
+    def one(m_env, env):
+        return rollout(cfg, m_env, d_template, env, params, record_every)
+
+    fn = jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))
+    return functools.partial(fn, batched_m)
