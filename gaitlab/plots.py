@@ -203,6 +203,7 @@ def _landings(spec: SweepSpec, rollouts, path) -> pathlib.Path:
     fig = Figure(figsize=(3.6 * ncols, 2.6 * nrows), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False)
     x, y = rollouts["first_landing_x_m"], rollouts["first_landing_y_m"]
+    landed = np.isfinite(x) & np.isfinite(y)     # NaN: the rollout never landed a step
     for col, gap in enumerate(shown):
         layout = spec.layout(gap, k_stones=VALIDATION_POOL)
         corners = terrain.footholds_m(layout)[np.asarray(layout.active)]
@@ -210,17 +211,17 @@ def _landings(spec: SweepSpec, rollouts, path) -> pathlib.Path:
             ax = axes[row, col]
             for stone in corners:
                 ax.add_patch(PolygonPatch(stone, facecolor="0.85", edgecolor="0.5"))
-            mine = ((rollouts["strategy"] == strategy) & (rollouts["gap_width_m"] == gap)
-                    & np.isfinite(x) & np.isfinite(y))
+            mine = (rollouts["strategy"] == strategy) & (rollouts["gap_width_m"] == gap) & landed
             for code, color in OUTCOME_COLORS.items():
                 pick = mine & (rollouts["outcome_code"] == code)
                 if pick.any():
                     ax.scatter(x[pick], y[pick], s=4, color=color, alpha=0.6,
                                label=outcomes.NAMES[code])
-            near = mine if mine.any() else np.ones_like(mine)
-            ax.set_xlim(min(-0.3, x[near].min() - 0.1),
-                        max(terrain.EDGE_X_M + gap + 0.3, x[near].max() + 0.1))
-            ax.set_ylim(min(-0.4, y[near].min() - 0.1), max(0.4, y[near].max() + 0.1))
+            near = mine if mine.any() else landed
+            x_near, y_near = (x[near], y[near]) if near.any() else (np.zeros(1), np.zeros(1))
+            ax.set_xlim(min(-0.3, x_near.min() - 0.1),
+                        max(terrain.EDGE_X_M + gap + 0.3, x_near.max() + 0.1))
+            ax.set_ylim(min(-0.4, y_near.min() - 0.1), max(0.4, y_near.max() + 0.1))
             ax.set_aspect("equal")
             ax.set_title(f"{strategy}, gap {gap:g} m", fontsize=8)
             if mine.any():

@@ -2,7 +2,7 @@
 
 A rollout succeeds iff its push impulse plus seeded noise stays below a capacity that grows with
 the strategy code and shrinks with the gap width; failures are FELL_INTO_GAP for wide gaps, TIPPED
-otherwise. Noise comes from grid.rollout_key only, so results depend on the rollout alone.
+otherwise. Without a push there is no landing (NaN landing point). Noise comes from grid.rollout_key only, so results depend on the rollout alone.
 Tests register it as sim = "toy" with the `toy_registered` fixture. With the environment variable
 TOY_KILL_AFTER_CALLS=k set, the process kills itself (SIGKILL) when called for the (k+1)-th batch.
 """
@@ -36,7 +36,7 @@ def _rollouts(cells, seed):
                                     cells["push_onset_s"] + 0.5 + 0.1 * jnp.abs(noise[:, 1])),
         "steps_to_recover": jnp.where(success, 1 + (impulse_ns > 10.0), 0).astype(jnp.int32),
         "max_cog_torque_nm": jnp.abs(noise[:, 1]) * 100.0 * (cells["strategy"] == 4),
-        "first_landing_x_m": 0.25 + 0.01 * impulse_ns,
+        "first_landing_x_m": jnp.where(impulse_ns > 0, 0.25 + 0.01 * impulse_ns, jnp.nan),
         "first_landing_y_m": 0.09 + 0.02 * noise[:, 1],
         "impulse_ns": impulse_ns,
         "case_counts_a": jnp.ones_like(cells["strategy"]),
