@@ -92,8 +92,11 @@ def write_chunk(run_dir, start: int, stop: int, columns: dict[str, np.ndarray]) 
         raise ValueError(f"chunk: rollout_id must be {start}..{stop - 1} in order")
     buffer = io.BytesIO()
     np.savez(buffer, **columns)
-    write_bytes(pathlib.Path(run_dir) / CHUNKS_DIR / f"rollouts-{start:09d}-{stop:09d}.npz",
-                buffer.getvalue())
+    write_bytes(_chunk_path(run_dir, start, stop), buffer.getvalue())
+
+
+def _chunk_path(run_dir, start: int, stop: int) -> pathlib.Path:
+    return pathlib.Path(run_dir) / CHUNKS_DIR / f"rollouts-{start:09d}-{stop:09d}.npz"
 
 
 def finished_ranges(run_dir) -> list[tuple[int, int]]:
@@ -124,7 +127,7 @@ def read_chunks(run_dir, n_rollouts: int) -> dict[str, np.ndarray]:
                          "again with the same --out to finish it")
     parts = []
     for start, stop in ranges:
-        with np.load(pathlib.Path(run_dir) / CHUNKS_DIR / f"rollouts-{start:09d}-{stop:09d}.npz") as f:
+        with np.load(_chunk_path(run_dir, start, stop)) as f:
             parts.append({name: f[name] for name in f.files})
     names = list(parts[0])
     for (start, stop), part in zip(ranges, parts):

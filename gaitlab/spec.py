@@ -102,9 +102,9 @@ class SweepSpec:
 
     def to_dict(self) -> dict:
         """The spec as a TOML-shaped dict: top-level fields, [terrain] and [axes] tables."""
-        top = {name: getattr(self, name) for name in TOP_LEVEL[:-2]}
-        top["strategies"] = list(self.strategies)
-        return {**top, "terrain": self.terrain_config,
+        return {"scenario": self.scenario, "sim": self.sim, "strategies": list(self.strategies),
+                "replicates": self.replicates, "episode_s": self.episode_s, "seed": self.seed,
+                "batch_size": self.batch_size, "terrain": self.terrain_config,
                 "axes": {name: list(v) for name, v in self.axes.items()}}
 
 

@@ -5,12 +5,14 @@
 Each batch is spec.batch_size rollouts of consecutive ids (the last one padded), run by the
 backend of spec.sim (gaitlab.backend) and written at once as a chunk file; a sweep killed and
 started again with the same folder runs only the chunks that are missing. When every rollout is
-in, the chunks are joined into rollouts.csv and grid.csv and the manifest is written.
+in, the chunks are joined into rollouts.csv and grid.csv and the manifest is written; the
+manifest describes the session that ran the last rollouts (a finished folder is left as it is).
 """
 
 import dataclasses
 import datetime
 import importlib.metadata
+import json
 import pathlib
 import platform
 import subprocess
@@ -69,6 +71,9 @@ def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
     finished = run_folder.finished_ranges(run_dir)
     todo = run_folder.missing_ranges(spec.n_rollouts, finished, spec.batch_size)
     n_before = spec.n_rollouts - sum(stop - start for start, stop in todo)
+    manifest_path = run_dir / run_folder.MANIFEST_FILE
+    if not todo and manifest_path.exists():       # finished earlier: nothing to run or rewrite
+        return json.loads(manifest_path.read_text())
     timing = Timing()
     with tqdm(total=spec.n_rollouts, initial=n_before, unit="rollout", disable=not progress,
               desc=spec.scenario, dynamic_ncols=True) as bar:
@@ -81,7 +86,7 @@ def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
     run_folder.write_csv(run_dir / run_folder.ROLLOUTS_FILE, rollouts)
     run_folder.write_csv(run_dir / run_folder.GRID_FILE, grid_table(rollouts))
     manifest = _manifest(spec, module, started, timing, n_before)
-    run_folder.write_json(run_dir / run_folder.MANIFEST_FILE, manifest)
+    run_folder.write_json(manifest_path, manifest)
     return manifest
 
 
@@ -189,8 +194,8 @@ def describe(manifest: dict, run_dir) -> str:
     """A few lines for the terminal: what ran, how long compiling and running took, how fast."""
     t = manifest["timing"]
     lines = [f"{run_dir}: {manifest['rollouts_total']} rollouts of {manifest['scenario']} "
-             f"({manifest['sim']}), {manifest['rollouts_this_session']} run now, "
-             f"{manifest['rollouts_resumed']} from earlier"]
+             f"({manifest['sim']}), {manifest['rollouts_this_session']} in the last session, "
+             f"{manifest['rollouts_resumed']} before it"]
     if t["calls"]:
         compile_s = "n/a (one call)" if t["compile_s"] is None else f"{t['compile_s']:.1f} s"
         rate = f"{t['rollouts_per_s']:.0f} rollouts/s"

@@ -89,8 +89,11 @@ def test_missing_ranges_cover_the_rest_once(n, batch_size, pattern):
 
 def test_same_spec_twice_gives_the_same_table(reference, tmp_path):
     out, _ = reference
-    sweep.run(tiny(), tmp_path / "again", progress=False)
+    first = sweep.run(tiny(), tmp_path / "again", progress=False)
     assert rollouts_csv(tmp_path / "again") == rollouts_csv(out)
+    toy_backend.calls.clear()
+    assert sweep.run(tiny(), tmp_path / "again", progress=False) == first   # finished: kept
+    assert not toy_backend.calls
 
 
 def test_results_do_not_depend_on_batch_size(reference, tmp_path):
@@ -246,7 +249,7 @@ def test_cli_sweep_default_out_and_errors(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     cli.main(["sweep", str(spec_path), "--batch-size", "24", "--quiet", "--no-plots"])
     printed = capsys.readouterr().out
-    assert "results/tiny: 72 rollouts of tiny (toy), 72 run now, 0 from earlier" in printed
+    assert "results/tiny: 72 rollouts of tiny (toy), 72 in the last session, 0 before it" in printed
     assert "in 3 calls of 24" in printed and "env-steps/s" in printed
     assert (tmp_path / "results" / "tiny" / run_folder.GRID_FILE).exists()
     with pytest.raises(SystemExit) as exit_info:
