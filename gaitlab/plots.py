@@ -294,7 +294,8 @@ def _aligned(a, b, run_a, run_b):
 
 def _disjoint(a, b) -> np.ndarray:
     """Whether the Wilson intervals of two aligned grid tables do not overlap, per cell."""
-    return (a["success_ci_high"] < b["success_ci_low"]) | (b["success_ci_high"] < a["success_ci_low"])
+    return ((a["success_ci_high"] < b["success_ci_low"])
+            | (b["success_ci_high"] < a["success_ci_low"]))
 
 
 def _save(fig: Figure, path: pathlib.Path) -> pathlib.Path:

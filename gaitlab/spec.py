@@ -89,10 +89,11 @@ class SweepSpec:
 
     @property
     def n_rollouts(self) -> int:
-        return math.prod(len(v) for v in self.axes.values()) * len(self.strategies) * self.replicates
+        cells = math.prod(len(v) for v in self.axes.values())
+        return cells * len(self.strategies) * self.replicates
 
     def layout(self, gap_width_m: float, *, k_stones: int, seed: int | None = None):
-        """The nominal layout of this spec's terrain at one gap width (seed defaults to the spec's)."""
+        """The nominal layout of the terrain at one gap width (seed: the spec's by default)."""
         return terrain.from_config({**self.terrain_config, "gap_width_m": float(gap_width_m)},
                                    k_stones=k_stones, seed=self.seed if seed is None else seed)
 
@@ -234,7 +235,8 @@ def _strategies(value) -> tuple[str, ...]:
 def _axis_values(path, value) -> tuple[float, ...]:
     if isinstance(value, Mapping):
         _check_keys(path, value, ("start", "stop", "num"), required={"start", "stop", "num"})
-        start, stop = _number(f"{path}.start", value["start"]), _number(f"{path}.stop", value["stop"])
+        start = _number(f"{path}.start", value["start"])
+        stop = _number(f"{path}.stop", value["stop"])
         num = _integer(f"{path}.num", value["num"], low=1)
         # Rounded to 12 significant digits so that 0.1 + 2 * 0.05 reads 0.2 in every table.
         values = [float(f"{v:.12g}") for v in np.linspace(start, stop, num)]

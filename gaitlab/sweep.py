@@ -59,7 +59,7 @@ class Timing:
 
 
 def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
-    """Run (or finish) the sweep of spec into out_dir; returns the manifest it writes.
+    """Run (or finish) the sweep of spec into out_dir; returns its manifest.
 
     Raises ValueError when the batch size does not split over the local devices, when out_dir
     holds another spec, or when the backend breaks its interface.
@@ -119,7 +119,8 @@ def rollouts_table(spec: SweepSpec, results: dict[str, np.ndarray]) -> dict[str,
         "success": code == outcomes.SUCCESS,
         "failure_time_s": results["failure_time_s"],
     }
-    table.update({name: v for name, v in results.items() if name not in table and name != "outcome"})
+    table.update({name: values for name, values in results.items()
+                  if name not in table and name != "outcome"})
     return table
 
 

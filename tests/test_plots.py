@@ -64,7 +64,8 @@ def test_compare_two_runs_cell_by_cell(runs, capsys):
 
 def test_compare_of_a_run_with_itself_is_zero(runs):
     plots.plot_compare(runs["b"], runs["b"])
-    table = run_folder.read_csv(runs["b"] / run_folder.FIGURES_DIR / f"compare-{runs['b'].name}.csv")
+    csv_path = runs["b"] / run_folder.FIGURES_DIR / f"compare-{runs['b'].name}.csv"
+    table = run_folder.read_csv(csv_path)
     assert np.all(table["difference"] == 0.0) and not table["intervals_disjoint"].any()
 
 

@@ -1,4 +1,4 @@
-"""Batch sharding: on 4 fake CPU devices the sweep splits every batch and gives the 1-device table."""
+"""Batch sharding: on 4 fake CPU devices a sweep splits each batch and gives the 1-device table."""
 
 import os
 import pathlib

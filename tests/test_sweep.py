@@ -77,7 +77,8 @@ def test_rollout_key_is_fold_in_of_the_seed():
 @given(st.integers(1, 60), st.integers(1, 9), st.lists(st.booleans(), min_size=1, max_size=12))
 def test_missing_ranges_cover_the_rest_once(n, batch_size, pattern):
     # finished ranges: a pattern of done/not-done blocks of 5 ids
-    finished = [(a, min(a + 5, n)) for i, a in enumerate(range(0, n, 5)) if pattern[i % len(pattern)]]
+    finished = [(a, min(a + 5, n)) for i, a in enumerate(range(0, n, 5))
+                if pattern[i % len(pattern)]]
     todo = run_folder.missing_ranges(n, finished, batch_size)
     ids = sorted(i for a, b in finished + todo for i in range(a, b))
     assert ids == list(range(n))
@@ -201,7 +202,8 @@ def test_backend_registry_errors(monkeypatch):
     with pytest.raises(ValueError, match="sim: unknown 'bullet'; allowed: lipm"):
         backend.load("bullet")
     monkeypatch.setitem(backend.BACKENDS, "gone", "gaitlab.no_such_backend")
-    with pytest.raises(ValueError, match=r"sim: backend 'gone' \(gaitlab.no_such_backend\) cannot "):
+    with pytest.raises(ValueError, match=re.escape("sim: backend 'gone' (gaitlab.no_such_backend) "
+                                                   "cannot be imported")):
         backend.load("gone")
     monkeypatch.setitem(backend.BACKENDS, "nobatch", "json")
     with pytest.raises(ValueError, match="has no run_batch function"):
@@ -209,7 +211,8 @@ def test_backend_registry_errors(monkeypatch):
 
 
 def _good_results(n=4):
-    return {"outcome": np.array([0, 1, 2, 0]), "failure_time_s": np.array([np.nan, 1.0, 2.0, np.nan]),
+    return {"outcome": np.array([0, 1, 2, 0]),
+            "failure_time_s": np.array([np.nan, 1.0, 2.0, np.nan]),
             "steps_to_recover": np.arange(n)}
 
 
@@ -263,4 +266,5 @@ def test_cli_sweep_help_reads_well(capsys):
     with pytest.raises(SystemExit):
         cli.main(["sweep", "--help"])
     text = capsys.readouterr().out
-    assert "Wilson 95% intervals" in text and "sweeps/default.toml" in text and "--batch-size B" in text
+    for phrase in ("Wilson 95% intervals", "sweeps/default.toml", "--batch-size B", "--out DIR"):
+        assert phrase in text

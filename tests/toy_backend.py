@@ -2,7 +2,8 @@
 
 A rollout succeeds iff its push impulse plus seeded noise stays below a capacity that grows with
 the strategy code and shrinks with the gap width; failures are FELL_INTO_GAP for wide gaps, TIPPED
-otherwise. Without a push there is no landing (NaN landing point). Noise comes from grid.rollout_key only, so results depend on the rollout alone.
+otherwise. Without a push there is no landing (NaN landing point). Noise comes from
+grid.rollout_key only, so results depend on the rollout alone.
 Tests register it as sim = "toy" with the `toy_registered` fixture. With the environment variable
 TOY_KILL_AFTER_CALLS=k set, the process kills itself (SIGKILL) when called for the (k+1)-th batch.
 """
