@@ -1,5 +1,5 @@
 # Two commands do all the set-up on a fresh machine:
-#   make run    create .venv (Python 3.12), install gaitlab, run the main job on CPU
+#   make run    create .venv (Python 3.12), install gaitlab, run the default sweep on CPU
 #   make test   same set-up, then run the whole test suite
 PYENV_ROOT ?= $(shell pyenv root 2>/dev/null || echo $(HOME)/.pyenv)
 PY312 := $(firstword $(wildcard $(PYENV_ROOT)/versions/3.12.*/bin/python3.12) $(shell command -v python3.12 2>/dev/null))
@@ -20,7 +20,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 run: $(STAMP)
-	$(VENV)/bin/gaitlab decide
+	$(VENV)/bin/gaitlab sweep
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest

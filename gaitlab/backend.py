@@ -39,7 +39,7 @@ import numpy as np
 
 from gaitlab import outcomes
 
-BACKENDS = {"lipm": "gaitlab.lipm_sim"}   # `sim` name -> module; "mjx" joins with the humanoid
+BACKENDS = {"lipm": "gaitlab.lipm_sim", "mjx": "gaitlab.mjx_sweep"}   # `sim` name -> module
 
 CELL_COLUMNS = {
     "rollout_id": np.int64,

@@ -78,12 +78,18 @@ def cmd_bench(args):
         batches = args.batch or ([256, 1024, 4096] if cpu else [1024, 4096, 16384, 65536])
         rows = bench_math.run(batches, args.regions, args.vertices, args.repeats, args.strategy)
         table = bench_math.format_rows(rows)
-    else:
+    elif args.what == "lipm":
         from gaitlab import bench_lipm
 
         batches = args.batch or ([64, 256] if cpu else [1024, 4096, 16384])
         rows = bench_lipm.run(batches, repeats=min(args.repeats, 3))
         table = bench_lipm.format_rows(rows)
+    else:
+        from gaitlab import bench_step
+
+        batches = args.batch or ([4] if cpu else [1024, 4096, 16384, 32768])
+        rows = bench_step.run(batches, args.stones, args.steps, repeats=min(args.repeats, 3))
+        table = bench_step.format_rows(rows)
     print(f"device: {bench_math.device_name()}")
     print(table)
     out = args.out or pathlib.Path("results/bench") / f"{args.what}-{jax.default_backend()}.json"
@@ -95,16 +101,36 @@ def cmd_bench(args):
 
 
 def cmd_run(args):
-    from gaitlab import footstep, scenarios, single
+    from gaitlab import footstep, push, scenarios
 
-    scenarios.get(args.scenario)
     footstep.strategy_from_name(args.strategy)
     if args.seeds < 1:
         raise ValueError(f"seeds: must be >= 1, got {args.seeds}")
+    if args.video and args.video.suffix.lower() != ".mp4":
+        raise ValueError(f"video: expected a .mp4 file name, got {str(args.video)!r}")
+    if args.scenario in push.SCENARIOS:
+        push.main_run(args)
+        return
+    scenarios.get(args.scenario)
+    given = [f"--{n.replace('_', '-')}" for n in PUSH_OPTIONS if getattr(args, n) is not None]
+    if given or args.out:
+        raise ValueError(f"{', '.join(given + (['--out'] if args.out else []))}: only for the "
+                         f"push scenarios {', '.join(push.SCENARIOS)}")
+    from gaitlab import single
+
     results = single.run_scenario(args.scenario, args.seeds, strategy=args.strategy, sim=args.sim)
     if args.plot:
         single.plot_result(results[0], str(args.plot), title=f"{args.scenario}, seed 0, {args.strategy}")
         print(f"plot: {args.plot}")
+    if args.video:
+        from gaitlab import render
+
+        render.video(scenarios.flat_model(), results[0]["qpos"],
+                     1.0 / (results[0]["time_s"][1] - results[0]["time_s"][0]), args.video)
+        print(f"video: {args.video}")
+
+
+PUSH_OPTIONS = ("push_force", "push_duration", "push_direction", "push_onset", "gap_width")
 
 
 # --------------------------------------------------------------------------- sweep, plot
@@ -183,29 +209,51 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_terrain)
 
     p = sub.add_parser("run", help="run a single-robot scenario for N seeds on the CPU",
-                       description="Run a named scenario (stand, step-in-place, walk-flat) with the "
-                                   "capture-point walking controller; print each seed's outcome "
-                                   "and 'outcomes: success k/N'.")
-    p.add_argument("scenario", help="stand, step-in-place or walk-flat")
+                       description="Run a named scenario with the capture-point walking "
+                                   "controller; print each seed's outcome and 'outcomes: success "
+                                   "k/N'. Flat floor: stand, step-in-place, walk-flat. Stepping "
+                                   "stones and pushes (MJX, gaitlab.push): paper-ditch, "
+                                   "stones-push, stones-path.")
+    p.add_argument("scenario", help="stand, step-in-place, walk-flat, paper-ditch, stones-push "
+                                    "or stones-path")
     p.add_argument("--strategy", default="full",
                    help="footstep strategy: none, position, position+region, position+time, full")
     p.add_argument("--seeds", type=int, default=1, help="number of seeds, 0..N-1 (1)")
     p.add_argument("--sim", choices=("mjx", "c"), default="mjx",
-                   help="simulator: mjx (seeds batched with vmap) or MuJoCo C (default mjx)")
+                   help="simulator of the flat-floor scenarios: mjx (seeds batched with vmap) or "
+                        "MuJoCo C (default mjx); the push scenarios always run on MJX")
     p.add_argument("--plot", type=pathlib.Path, default=None, help="time-series figure of seed 0")
+    p.add_argument("--video", type=pathlib.Path, default=None, metavar="FILE.mp4",
+                   help="video of seed 0 (MuJoCo offscreen renderer; MUJOCO_GL=egl headless)")
+    p.add_argument("--push-force", type=float, default=None,
+                   help="push force [N] (paper: 400 N on 127 kg, scaled by mass: 377.95 N)")
+    p.add_argument("--push-duration", type=float, default=None, help="push duration [s] (0.1)")
+    p.add_argument("--push-direction", type=float, default=None,
+                   help="push direction [deg], 0 = forward (+x, from behind), 90 = to the left")
+    p.add_argument("--push-onset", type=float, default=None,
+                   help="push start [s] (paper-ditch 1.2, stones-push 0.5)")
+    p.add_argument("--gap-width", type=float, default=None,
+                   help="ditch or stone gap width [m] (paper-ditch 0.35, stones-* 0.25)")
+    p.add_argument("--out", type=pathlib.Path, default=None, metavar="DIR",
+                   help="push scenarios: write a results folder (cases.csv, traces.npz, a Fig. 8 "
+                        "figure, manifest.json)")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("bench", help="benchmarks that print a table and write JSON",
                        description="math: batched step modification, B robots x M regions x "
-                                   "N vertices; lipm: pendulum-backend rollouts per second. "
-                                   "Both on the default JAX device.")
-    p.add_argument("what", choices=["math", "lipm"], help="what to benchmark")
+                                   "N vertices; lipm: pendulum-backend rollouts per second; "
+                                   "step: raw mjx.step vs controller tick vs full MJX rollout "
+                                   "step. All on the default JAX device.")
+    p.add_argument("what", choices=["math", "lipm", "step"], help="what to benchmark")
     p.add_argument("--batch", type=_ints, default=None,
                    help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
     p.add_argument("--regions", type=int, default=16, help="regions per robot, M (16)")
     p.add_argument("--vertices", type=int, default=8, help="vertices per region, N (8)")
     p.add_argument("--repeats", type=int, default=20, help="timed calls per batch size (20)")
-    p.add_argument("--strategy", default="full", help="strategy to time (full)")
+    p.add_argument("--strategy", default="full", help="math: strategy to time (full)")
+    p.add_argument("--stones", type=_ints, default=[16],
+                   help="step: stone pool sizes, comma-separated (16)")
+    p.add_argument("--steps", type=int, default=200, help="step: steps per timed call (200)")
     p.add_argument("--out", type=pathlib.Path, default=None,
                    help="JSON output (default: results/bench/WHAT-<backend>.json)")
     p.set_defaults(func=cmd_bench)

@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitlab import footstep, lipm, outcomes, polygon, regions, robot, terrain, zmp
+from gaitlab import footstep, grid, lipm, outcomes, polygon, regions, robot, sharding, terrain, zmp
 
 SOLE_HALF_M = (0.5 * (robot.SOLE_X_M[1] - robot.SOLE_X_M[0]),
                0.5 * (robot.SOLE_Y_M[1] - robot.SOLE_Y_M[0]))
@@ -61,7 +61,7 @@ class LipmConfig:
     ccr_radius_m: float = 0.055
     tip_cp_distance_m: float = 1.0
     capture_cp_distance_m: float = 0.35
-    velocity_noise_mps: float = 0.0
+    velocity_noise_mps: float = 0.03
     max_steps: int = 0
     reach: regions.ReachableRect = regions.ReachableRect(x_max_m=0.7)
     m_max: int = 8
@@ -351,3 +351,37 @@ def region_sets(cfg: LipmConfig, layout_config: dict, gap_widths_m, seeds,
             cache[key] = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max)
         verts[i], counts[i] = cache[key].vertices_m, cache[key].count
     return polygon.Polygon(vertices_m=verts, count=counts)
+
+
+def layout_seeds(spec_seed: int, rollout_id) -> np.ndarray:
+    """Host integer seeds for per-rollout random layouts, from each rollout's key."""
+    keys = jax.vmap(grid.rollout_key, in_axes=(None, 0))(spec_seed, jnp.asarray(rollout_id))
+    return np.asarray(jax.vmap(lambda k: jax.random.randint(
+        jax.random.fold_in(k, 1), (), 0, 2**31 - 1))(keys))
+
+
+@functools.lru_cache(maxsize=8)
+def config_for(episode_s: float) -> LipmConfig:
+    """The backend's configuration for a sweep spec's episode length."""
+    return LipmConfig(episode_s=episode_s)
+
+
+def run_batch(spec, cells) -> dict:
+    """Sweep backend interface (gaitlab.backend): one batch of cells -> per-rollout results."""
+    cfg = config_for(spec.episode_s)
+    ids = cells["rollout_id"]
+    regs = region_sets(cfg, spec.terrain_config, cells["gap_width_m"],
+                       layout_seeds(spec.seed, ids))
+    f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
+    env = EnvInputs(
+        regions=regs, strategy=jnp.asarray(cells["strategy"], jnp.int32),
+        push_force_n=f32(cells["push_force_n"]), push_duration_s=f32(cells["push_duration_s"]),
+        push_direction_rad=f32(np.deg2rad(cells["push_direction_deg"])),
+        push_onset_s=f32(cells["push_onset_s"]),
+        key=jax.vmap(grid.rollout_key, in_axes=(None, 0))(spec.seed, jnp.asarray(ids)))
+    return batched_rollout(cfg)(sharding.shard_rows(env))
+
+
+def compile_info(spec) -> dict:
+    cfg = config_for(spec.episode_s)
+    return dict(dataclasses.asdict(cfg), n_ticks=cfg.n_ticks, model="LIPM with flywheel")

@@ -14,9 +14,9 @@ from gaitlab import capturability, footstep, lipm_sim, outcomes, regions, terrai
 BATCH = 48
 PUSH_S = 0.01   # short pushes: the impulse J is what matters (closed form)
 ONE_STEP = lipm_sim.LipmConfig(
-    episode_s=2.0, foot_spacing_m=0.0, max_steps=1,
+    episode_s=2.0, foot_spacing_m=0.0, max_steps=1, velocity_noise_mps=0.0,
     reach=regions.ReachableRect(x_min_m=-0.3, x_max_m=0.7, y_min_m=-0.1, y_max_m=0.1))
-STEPPING = lipm_sim.LipmConfig(episode_s=2.5)
+STEPPING = lipm_sim.LipmConfig(episode_s=2.5, velocity_noise_mps=0.0)
 
 
 def run(cfg, strategy, impulse_ns, gap_m, onset_s=0.0, duration_s=PUSH_S, direction_rad=0.0,

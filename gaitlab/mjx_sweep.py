@@ -1,0 +1,85 @@
+"""Sweep backend `mjx` (gaitlab.backend): batches of humanoid rollouts of `gaitlab.mjx_sim`.
+
+Per batch: one layout per row (the spec's terrain at the row's gap width; random fields seeded
+from the rollout's key), one batched `mjx.Model` whose stone fields differ per env
+(`stones.randomize`), and one jitted, vmapped rollout, compiled once per batch size and reused
+for every batch, layout and strategy (the strategy is a traced input).
+"""
+
+import dataclasses
+import functools
+
+import jax
+import mujoco
+import numpy as np
+from mujoco import mjx
+
+from gaitlab import controller, mjx_sim, sharding, stones, terrain
+from gaitlab.lipm_sim import layout_seeds
+
+
+@functools.lru_cache(maxsize=4)
+def config_for(episode_s: float) -> mjx_sim.MjxConfig:
+    """The backend's configuration for a sweep spec's episode length."""
+    return mjx_sim.MjxConfig(episode_s=episode_s)
+
+
+@functools.lru_cache(maxsize=4)
+def _compiled(cfg: mjx_sim.MjxConfig):
+    """(model, in_axes template, jitted f(batched_model, env) -> results) for one config."""
+    mc = mjx_sim.scene_model(cfg.k_stones)
+    m = mjx.put_model(mc)
+    d_template = mjx.put_data(mc, mujoco.MjData(mc))
+    params = controller.ControllerParams.make("full")
+    probe = terrain.stack_layouts([terrain.ditch(0.3, k_stones=cfg.k_stones)])
+    _, in_axes = stones.randomize(m, probe)
+
+    def one(m_env, env):
+        return mjx_sim.rollout(cfg, m_env, d_template, env, params)[0]
+
+    return m, in_axes, jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))
+
+
+def _layouts(spec, cfg, gaps, seeds):
+    cache, out = {}, []
+    seeded = spec.terrain_config.get("kind") == "field"
+    for gap, seed in zip(gaps, seeds):
+        key = (float(gap), int(seed) if seeded else 0)
+        if key not in cache:
+            cache[key] = spec.layout(key[0], k_stones=cfg.k_stones, seed=key[1])
+        out.append(cache[key])
+    return out
+
+
+def run_batch(spec, cells) -> dict:
+    """Sweep backend interface: one batch of cells -> per-rollout results (gaitlab.backend)."""
+    cfg = config_for(spec.episode_s)
+    m, in_axes, fn = _compiled(cfg)
+    ids = cells["rollout_id"]
+    seeds = layout_seeds(spec.seed, ids)
+    layouts = _layouts(spec, cfg, cells["gap_width_m"], seeds)
+    envs = []
+    cache = {}
+    for i, layout in enumerate(layouts):
+        # The initial perturbation's seed: 1 + the rollout's layout seed (0 is unperturbed).
+        row = (id(layout), int(cells["strategy"][i]), float(cells["push_force_n"][i]),
+               float(cells["push_duration_s"][i]), float(cells["push_direction_deg"][i]),
+               float(cells["push_onset_s"][i]), int(seeds[i]))
+        if row not in cache:
+            cache[row] = mjx_sim.env_inputs(layout, cfg, row[1], row[2], row[3],
+                                            np.deg2rad(row[4]), row[5], seed=1 + row[6])
+        envs.append(cache[row])
+    env = sharding.shard_rows(mjx_sim.stack_inputs(envs))
+    batched_m, _ = stones.randomize(m, terrain.stack_layouts(layouts))
+    batched_fields = {name: sharding.shard_rows(getattr(batched_m, name))
+                      for name in ("geom_pos", "geom_quat", "geom_size", "geom_rbound",
+                                   "geom_aabb")}
+    return fn(batched_m.tree_replace(batched_fields), env)
+
+
+def compile_info(spec) -> dict:
+    cfg = config_for(spec.episode_s)
+    mc = mjx_sim.scene_model(cfg.k_stones)
+    return dict(dataclasses.asdict(cfg), n_ticks=cfg.n_ticks, timestep_s=float(mc.opt.timestep),
+                solver_iterations=int(mc.opt.iterations), ls_iterations=int(mc.opt.ls_iterations),
+                nbody=int(mc.nbody), ngeom=int(mc.ngeom), nu=int(mc.nu))
