@@ -5,8 +5,17 @@ the robot, a pit floor and K box stones (`gaitlab.stones`) whose poses are set p
 batched model fields, with a push (a force pulse on the torso through `xfrc_applied`). Outcomes
 are latched inside jit (gaitlab.outcomes): NaN state, a foot in a gap (below the lowest stone
 top by GAP_DEPTH_M), a body other than a foot touching a stone (its origin within
-NON_FOOT_MARGIN_M of a stone box), tipped (pelvis too low above the stones or too tilted).
+NON_FOOT_MARGIN_M of a stone box), tipped (pelvis too low above the lowest sole or too tilted).
+The push is a force pulse on the torso; each step applies the force times the fraction of the
+step that lies inside [onset, onset + duration), so the delivered impulse is exactly
+force x duration whatever the alignment with the 2 ms steps.
 A failed rollout is frozen where it failed. Capture statistics are accumulated per landing.
+
+A standing robot (`MjxConfig.stand`) steps only when its balance asks for it, as in the paper's
+push recovery on stepping stones (Sec. VII-C): it starts stepping in place (the footstep
+decision of Sec. V moving each step) when the measured CP leaves the support polygon shrunk by
+TRIGGER_MARGIN_M, and takes a closing step once, in double support, the CP is back
+RECOVERED_MARGIN_M inside it and the COM is slower than RECOVERED_SPEED_MPS.
 """
 
 import dataclasses
@@ -19,15 +28,19 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from gaitlab import (controller, footstep, gait, outcomes, polygon, regions, robot, scenarios,
-                     stones, terrain)
+from gaitlab import (controller, estimate, footstep, gait, lipm, outcomes, polygon, regions,
+                     robot, scenarios, stones, terrain)
 from gaitlab.terrain import Layout
 
 GAP_DEPTH_M = 0.10          # a sole sphere this far below the lowest stone top is in a gap
 NON_FOOT_MARGIN_M = 0.05    # a non-foot body origin this close to a stone box touches it
-TIP_PELVIS_HEIGHT_M = 0.6   # pelvis above the highest stone top; below it the robot tipped
+TIP_PELVIS_HEIGHT_M = 0.6   # pelvis above the lowest sole contact; below it the robot tipped
 TIP_TILT_RAD = 0.5          # pelvis tilt beyond which the robot tipped
 MAX_LANDINGS = 8
+TRIGGER_MARGIN_M = 0.01     # a standing robot starts stepping when its CP is this near the edge
+RECOVERED_MARGIN_M = 0.03   # ... and stops when the CP is this deep inside the support polygon
+RECOVERED_SPEED_MPS = 0.15  # ... and the horizontal COM speed is below this
+_ENDLESS_STEPS = 1_000_000
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,7 +49,7 @@ class MjxConfig:
 
     k_stones: stone pool size (one compiled model per K). m_max, n_max: region set size.
     episode_s: rollout length. step_length_m, num_steps: the walking command (0 m: in place).
-    stand: stand still instead of stepping (the robot steps only when the method says so).
+    stand: stand still; the robot steps only while its CP asks for it (module docstring).
     """
 
     k_stones: int = 16
@@ -59,9 +72,25 @@ class MjxConfig:
         return int(round(self.episode_s / robot.TIMESTEP_S))
 
     def command(self) -> gait.Command:
+        """The walking command at the start (a standing robot: stepping, but no steps left)."""
         if self.stand:
-            return gait.Command.make(gait.MODE_STAND)
+            return gait.Command.make(gait.MODE_STEP, 0.0, 0)
         return gait.Command.make(gait.MODE_STEP, self.step_length_m, self.num_steps)
+
+
+def balance_command(command: gait.Command, st: controller.ControllerState, cp_m, com_vel_mps):
+    """A standing robot's command this tick: open-ended stepping in place once the CP nears the
+    support polygon's edge, a closing step once balance has returned (module docstring)."""
+    g = st.gait
+    support = controller.support_polygon(g)
+    idle = g.phase == gait.PHASE_STAND
+    start = idle & ~polygon.contains(polygon.shrink(support, TRIGGER_MARGIN_M), cp_m)
+    calm = (polygon.contains(polygon.shrink(support, RECOVERED_MARGIN_M), cp_m)
+            & (jnp.sum(com_vel_mps[:2] ** 2) < RECOVERED_SPEED_MPS ** 2))
+    stop = (g.phase == gait.PHASE_DOUBLE) & calm & (command.num_steps > g.steps_done + 1)
+    num = jnp.where(start, g.steps_done + _ENDLESS_STEPS,
+                    jnp.where(stop, g.steps_done + 1, command.num_steps))
+    return command.replace(num_steps=num.astype(jnp.int32))
 
 
 @functools.lru_cache(maxsize=4)
@@ -100,7 +129,7 @@ class EnvInputs:
 
     footholds: controller.Footholds (regions (M, N, 2) and their heights (M,)).
     stone_center_m (K, 3), stone_rot (K, 3, 3), stone_half_m (K, 3), stone_active (K,): the
-      stone boxes, for the non-foot contact test. top_min_z_m, top_max_z_m: extreme stone tops.
+      stone boxes, for the non-foot contact test. top_min_z_m: the lowest stone top.
     strategy: () int32. push_force_n, push_duration_s, push_direction_rad (0 = +x), push_onset_s.
     qpos0 (NQ,), qvel0 (NV,): initial state.
     """
@@ -111,7 +140,6 @@ class EnvInputs:
     stone_half_m: jax.Array
     stone_active: jax.Array
     top_min_z_m: jax.Array
-    top_max_z_m: jax.Array
     strategy: jax.Array
     push_force_n: jax.Array
     push_duration_s: jax.Array
@@ -165,7 +193,7 @@ def env_inputs(layout: Layout, cfg: MjxConfig, strategy: int, push_force_n: floa
     return EnvInputs(
         footholds=footholds_for(layout, cfg), stone_center_m=f32(center), stone_rot=f32(rot),
         stone_half_m=f32(half), stone_active=active, top_min_z_m=f32(tops.min()),
-        top_max_z_m=f32(tops.max()), strategy=np.int32(strategy),
+        strategy=np.int32(strategy),
         push_force_n=f32(push_force_n), push_duration_s=f32(push_duration_s),
         push_direction_rad=f32(push_direction_rad), push_onset_s=f32(push_onset_s),
         qpos0=f32(qpos), qvel0=f32(qvel))
@@ -227,9 +255,18 @@ def _failure(env: EnvInputs, d: mjx.Data, ids: _Ids):
     touch = _inside_box(bodies, env.stone_center_m, env.stone_rot, env.stone_half_m,
                         NON_FOOT_MARGIN_M) & env.stone_active[None]
     up_z = 1.0 - 2.0 * (d.qpos[4] ** 2 + d.qpos[5] ** 2)
-    tipped = (d.qpos[2] < env.top_max_z_m + TIP_PELVIS_HEIGHT_M) | (up_z < jnp.cos(TIP_TILT_RAD))
+    # Pelvis height above the lowest sole contact (not above the highest stone top, which a
+    # layout with a tall stone beside the path would make a failure at once).
+    low = d.qpos[2] - jnp.min(sole_z) < TIP_PELVIS_HEIGHT_M
+    tipped = low | (up_z < jnp.cos(TIP_TILT_RAD))
     return [(outcomes.NAN, ~finite), (outcomes.FELL_INTO_GAP, in_gap),
             (outcomes.NON_FOOT_CONTACT, jnp.any(touch)), (outcomes.TIPPED, tipped)]
+
+
+def push_fraction(t_s, dt_s, onset_s, duration_s):
+    """Fraction of the step [t_s, t_s + dt_s) inside the push [onset_s, onset_s + duration_s)."""
+    overlap = jnp.minimum(t_s + dt_s, onset_s + duration_s) - jnp.maximum(t_s, onset_s)
+    return jnp.clip(overlap / dt_s, 0.0, 1.0)
 
 
 def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
@@ -251,12 +288,17 @@ def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
                            jnp.zeros((), dtype)])
     sole_offset = jnp.asarray(robot.SOLE_CENTER_M, dtype)
 
+    omega = lipm.omega(params.com_height_m)
+
     def tick(carry, _):
-        d, st, out, fail_t, stats = carry
+        d, st, cmd, out, fail_t, stats = carry
         t = d.time
-        ctrl, st_new, tel = controller.tick(st, d.sensordata, command, env.footholds, params, dt)
-        pushing = (t >= env.push_onset_s) & (t < env.push_onset_s + env.push_duration_s)
-        force = jnp.where(pushing, env.push_force_n, 0.0) * direction
+        if cfg.stand:
+            e = estimate.estimate(d.sensordata, omega)
+            cmd = balance_command(cmd, st, e.cp_m, e.com_vel_mps)
+        ctrl, st_new, tel = controller.tick(st, d.sensordata, cmd, env.footholds, params, dt)
+        force = push_fraction(t, dt, env.push_onset_s, env.push_duration_s) * (
+            env.push_force_n * direction)
         xfrc = jnp.zeros_like(d.xfrc_applied).at[ids.torso, :3].set(force)
         d_new = mjx.step(m, d.replace(ctrl=ctrl, xfrc_applied=xfrc))
 
@@ -303,10 +345,10 @@ def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
         keep = new_out == outcomes.RUNNING
         freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
             lambda x, y: jnp.where(keep, x, y), a, b)
-        carry = (freeze(d_new, d), freeze(st_new, st), new_out, new_fail, stats)
+        carry = (freeze(d_new, d), freeze(st_new, st), cmd, new_out, new_fail, stats)
         return carry, (tel, d_new.qpos)
 
-    carry0 = (d0, st0, jnp.asarray(outcomes.RUNNING, jnp.int32),
+    carry0 = (d0, st0, command, jnp.asarray(outcomes.RUNNING, jnp.int32),
               jnp.asarray(jnp.nan, dtype), _Stats.zeros(dtype))
     if record_every > 0:
         def outer(carry, _):
@@ -317,7 +359,7 @@ def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
         carry, _ = jax.lax.scan(lambda c, x: (tick(c, x)[0], None), carry0, None,
                                 length=cfg.n_ticks)
         trace = None
-    _, st, out, fail_t, s = carry
+    _, st, _, out, fail_t, s = carry
     first = s.landing_xy_m[0]
     result = dict(
         outcome=outcomes.finish(out), failure_time_s=fail_t, steps_done=st.gait.steps_done,

@@ -1,0 +1,320 @@
+"""Push-recovery scenarios on sparse footholds, one robot or a small batch at a time (MJX).
+
+Scenarios (Kojio et al. Sec. V-C, VII-C; issue 4's stepping-stone walk):
+
+    paper-ditch   stepping in place (0.7 s cycle) in front of a 0.35 m ditch, pushed forward on
+                  the torso: the paper's 400 N for 0.1 s on JAXON (127 kg), scaled by mass to
+                  this robot (robot.MASS_KG), i.e. PAPER_PUSH_FORCE_N (Figs. 7, 8).
+    stones-push   standing still on the start stone of a stepping-stone path, pushed from
+                  behind; it steps only while its capture point asks for it (Figs. 14, 15).
+    stones-path   walking forward with 0.15 m nominal steps on a regular path of stones with
+                  0.25 m gaps, no push; the footstep decision moves every step onto a stone.
+
+Every run goes through `gaitlab.mjx_sim` (the sweeps' rollout): one compile per batch shape,
+cases (strategy, push, gap, seed) batched with vmap.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import pathlib
+import platform
+import subprocess
+import sys
+import time
+
+import jax
+import numpy as np
+
+from gaitlab import controller, footstep, gait, mjx_sim, outcomes, robot, terrain
+
+JAXON_MASS_KG = 127.0
+PAPER_PUSH_FORCE_N = 400.0 * robot.MASS_KG / JAXON_MASS_KG   # the paper's push, scaled by mass
+PAPER_PUSH_DURATION_S = 0.1
+
+# The stepping-stone path of stones-push and stones-path: stones as wide as the stance, long
+# enough for one 0.15 m step on each, so crossing a gap is one step of at least gap + 2 x 3 cm.
+PATH_STONE_LENGTH_M = 0.45
+PATH_STONE_WIDTH_M = 0.6
+PATH_STONES = 4
+
+
+@dataclasses.dataclass(frozen=True)
+class PushScenario:
+    """A named push scenario: terrain, walking command, episode and default push.
+
+    kind: terrain layout kind ("ditch" or "path"); gap_width_m its default gap.
+    cfg: mjx_sim.MjxConfig (pool size, episode, command).
+    push_*: defaults of the push (force [N], duration [s], direction [rad], 0 = +x = from behind,
+      onset [s]). initial_shift_s: the double support before the first lift-off [s].
+    """
+
+    name: str
+    description: str
+    kind: str
+    gap_width_m: float
+    cfg: mjx_sim.MjxConfig
+    push_force_n: float
+    push_duration_s: float
+    push_direction_rad: float
+    push_onset_s: float
+    initial_shift_s: float = gait.GaitParams().initial_shift_s
+
+    def layout(self, gap_width_m: float | None = None) -> terrain.Layout:
+        gap = self.gap_width_m if gap_width_m is None else gap_width_m
+        if self.kind == "ditch":
+            return terrain.ditch(gap, k_stones=self.cfg.k_stones)
+        return terrain.stone_path(gap, k_stones=self.cfg.k_stones, n_stones=PATH_STONES,
+                                  stone_length_m=PATH_STONE_LENGTH_M,
+                                  stone_width_m=PATH_STONE_WIDTH_M, lateral_stagger_m=0.0)
+
+    def params(self, strategy: str) -> controller.ControllerParams:
+        return controller.ControllerParams.make(
+            strategy, gait=gait.GaitParams(initial_shift_s=self.initial_shift_s))
+
+
+_PATH_WALK_STEPS = 12
+SCENARIOS = {s.name: s for s in [
+    PushScenario("paper-ditch", "step in place before a 0.35 m ditch, pushed forward (Sec. V-C)",
+                 "ditch", 0.35, mjx_sim.MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
+                 PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 1.2),
+    PushScenario("stones-push", "stand on stepping stones, pushed from behind (Sec. VII-C)",
+                 "path", 0.25,
+                 mjx_sim.MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,
+                                   episode_s=5.0, stand=True),
+                 PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 0.5, initial_shift_s=0.1),
+    PushScenario("stones-path", "walk forward on stones with 0.25 m gaps (issue 4)",
+                 "path", 0.25,
+                 mjx_sim.MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,
+                                   episode_s=0.5 + 0.7 * (_PATH_WALK_STEPS + 1) + 2.0,
+                                   step_length_m=0.15, num_steps=_PATH_WALK_STEPS + 1),
+                 0.0, PAPER_PUSH_DURATION_S, 0.0, 1.0),
+]}
+
+
+def get(name: str) -> PushScenario:
+    """Push scenario by name; ValueError listing the valid names otherwise."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"scenario: unknown {name!r}; expected one of "
+                         f"{', '.join(SCENARIOS)}") from None
+
+
+@dataclasses.dataclass(frozen=True)
+class Case:
+    """One rollout of a scenario: strategy name, push, gap width [m] and seed (0: unperturbed)."""
+
+    strategy: str = "full"
+    push_force_n: float | None = None
+    push_duration_s: float | None = None
+    push_direction_rad: float | None = None
+    push_onset_s: float | None = None
+    gap_width_m: float | None = None
+    seed: int = 0
+
+    def resolve(self, sc: PushScenario) -> "Case":
+        """This case with the scenario's defaults filled in; ValueError for bad values."""
+        footstep.strategy_from_name(self.strategy)
+        pick = lambda v, d: d if v is None else float(v)  # noqa: E731
+        c = Case(self.strategy, pick(self.push_force_n, sc.push_force_n),
+                 pick(self.push_duration_s, sc.push_duration_s),
+                 pick(self.push_direction_rad, sc.push_direction_rad),
+                 pick(self.push_onset_s, sc.push_onset_s), pick(self.gap_width_m, sc.gap_width_m),
+                 int(self.seed))
+        for name in ("push_force_n", "push_duration_s", "push_onset_s", "gap_width_m"):
+            v = getattr(c, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name}: must be a finite number >= 0, got {v}")
+        if not math.isfinite(c.push_direction_rad):
+            raise ValueError(f"push_direction_rad: must be finite, got {c.push_direction_rad}")
+        return c
+
+
+def run_cases(sc: PushScenario, cases, record_every: int = 5):
+    """Run cases of one scenario in one batch. Returns (cases resolved, results, traces).
+
+    results: dict of (B,) NumPy arrays (mjx_sim.rollout's columns). traces: one dict per case
+    with the Telemetry fields (T, ...), qpos (T, NQ) and time_s (T,) every record_every ticks
+    (None when record_every is 0). All cases share the strategy's compiled tick (it is traced).
+    """
+    cases = [c.resolve(sc) for c in cases]
+    layouts = [sc.layout(c.gap_width_m) for c in cases]
+    envs = [mjx_sim.env_inputs(lay, sc.cfg, int(footstep.strategy_from_name(c.strategy)),
+                               c.push_force_n, c.push_duration_s, c.push_direction_rad,
+                               c.push_onset_s, c.seed) for lay, c in zip(layouts, cases)]
+    fn = mjx_sim.batched_rollout(sc.cfg, terrain.stack_layouts(layouts),
+                                 sc.params(cases[0].strategy), record_every)
+    results, trace = jax.device_get(fn(mjx_sim.stack_inputs(envs)))
+    results = {k: np.asarray(v) for k, v in results.items()}
+    if trace is None:
+        return cases, results, None
+    tel, qpos = trace
+    times = record_every * robot.TIMESTEP_S * np.arange(1, qpos.shape[1] + 1)
+    traces = []
+    for i in range(len(cases)):
+        r = {f: np.asarray(getattr(tel, f)[i]) for f in controller.Telemetry.__dataclass_fields__}
+        r.update(qpos=np.asarray(qpos[i]), time_s=times)
+        traces.append(r)
+    return cases, results, traces
+
+
+def describe(case: Case, results: dict, i: int) -> str:
+    """One line for case i: outcome, failure time, first landing and capture statistics."""
+    out = outcomes.name(results["outcome"][i])
+    fail = results["failure_time_s"][i]
+    cases = "".join(f"{lab}{int(results[f'case_counts_{lab}'][i])} "
+                    for lab in footstep.CASE_LABELS)
+    return (f"{case.strategy:>15} F={case.push_force_n:6.1f} N x {case.push_duration_s:.2f} s "
+            f"at {case.push_onset_s:.2f} s, gap {case.gap_width_m:.2f} m, seed {case.seed}: "
+            f"{out}{'' if np.isnan(fail) else f' at {fail:.2f} s'}; first landing x "
+            f"{results['first_landing_x_m'][i]:+.3f} m at {results['first_landing_time_s'][i]:.2f} s,"
+            f" landings {int(results['landings_total'][i])} ({int(results['landings_in_region'][i])}"
+            f" in a region), step-time change {results['max_step_time_change_s'][i]:.2f} s, "
+            f"torque peak {results['max_cog_torque_nm'][i]:.0f} N m; Fig. 5 cases {cases.strip()}")
+
+
+def largest_survived(forces_n, success) -> float:
+    """Largest force below which every tested force succeeded (0 if the smallest failed)."""
+    best = 0.0
+    for f, ok in sorted(zip(forces_n, success)):
+        if not ok:
+            break
+        best = f
+    return best
+
+
+def manifest(command_line: list[str], extra: dict) -> dict:
+    """Versions, git commit, command line and device of a results folder."""
+    import importlib.metadata as md
+
+    def git(*args):
+        try:
+            return subprocess.run(["git", *args], capture_output=True, text=True,
+                                  cwd=pathlib.Path(__file__).parent, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return None
+
+    versions = {}
+    for name in ("gaitlab", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "matplotlib"):
+        try:
+            versions[name] = md.version(name)
+        except md.PackageNotFoundError:
+            versions[name] = None
+    dirty = git("status", "--porcelain", "--", "gaitlab", "envs")
+    return dict(command=" ".join(["gaitlab", *command_line]), git_commit=git("rev-parse", "HEAD"),
+                git_dirty=bool(dirty), versions=versions, python=platform.python_version(),
+                device=f"{jax.default_backend()}: {jax.devices()[0].device_kind}",
+                host=platform.processor() or platform.machine(), written=time.strftime(
+                    "%Y-%m-%dT%H:%M:%S%z"), timestep_s=robot.TIMESTEP_S,
+                robot_mass_kg=robot.MASS_KG, paper_mass_kg=JAXON_MASS_KG, **extra)
+
+
+def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, argv,
+                  wall_s: float) -> list[pathlib.Path]:
+    """A results folder: cases.csv (one row per case), traces.npz (landing target, step time,
+    torque, CP, COM over time), fig8.png, manifest.json. Returns the written paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    cols = [k for k in results if np.ndim(results[k]) == 1]
+    lines = [",".join(["strategy", "push_force_n", "push_duration_s", "push_direction_rad",
+                       "push_onset_s", "gap_width_m", "seed", "outcome_name", *cols])]
+    for i, c in enumerate(cases):
+        vals = [c.strategy, c.push_force_n, c.push_duration_s, c.push_direction_rad,
+                c.push_onset_s, c.gap_width_m, c.seed, outcomes.name(results["outcome"][i])]
+        vals += [f"{float(results[k][i]):.6g}" for k in cols]
+        lines.append(",".join(str(v) for v in vals))
+    paths = [out / "cases.csv", out / "traces.npz", out / "fig8.png", out / "manifest.json"]
+    paths[0].write_text("\n".join(lines) + "\n")
+    keep = ("landing_m", "time_to_land_s", "phase", "cog_torque_nm", "cp_m", "com_m", "steps_done")
+    np.savez_compressed(paths[1], time_s=traces[0]["time_s"],
+                        **{k: np.stack([t[k] for t in traces]).astype(np.float32) for k in keep})
+    plot_fig8(sc, cases, traces, paths[2])
+    extra = dict(scenario=sc.name, description=sc.description, cases=len(cases),
+                 batch=len(cases), episode_s=sc.cfg.episode_s, wall_s=round(wall_s, 1),
+                 outcome_codes=outcomes.NAMES, push_force_note=(
+                     f"paper: 400 N x 0.1 s on JAXON ({JAXON_MASS_KG:.0f} kg); scaled by mass "
+                     f"to {PAPER_PUSH_FORCE_N:.1f} N for this {robot.MASS_KG:.0f} kg robot"))
+    paths[3].write_text(json.dumps(manifest(argv, extra), indent=2) + "\n")
+    return paths
+
+
+def plot_fig8(sc: PushScenario, cases, traces, path) -> None:
+    """Fig. 8 of the paper for each case: landing target (sole centre, x and y), time to landing
+    and COG torque over time, with the push shaded and the gap's x range marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n = len(cases)
+    fig, ax = plt.subplots(3, n, figsize=(5.5 * n, 8), sharex=True, squeeze=False)
+    off = robot.SOLE_CENTER_M
+    for j, (c, r) in enumerate(zip(cases, traces)):
+        t = r["time_s"]
+        ss = r["phase"] == gait.PHASE_SINGLE
+        land = np.where(ss[:, None], r["landing_m"][:, :2] + off, np.nan)
+        a = ax[0, j]
+        a.plot(t, land[:, 0], label="landing x (sole centre)")
+        a.plot(t, land[:, 1], label="landing y")
+        a.plot(t, r["cp_m"][:, 0], lw=0.8, alpha=0.6, label="CP x")
+        if sc.kind == "ditch":
+            a.axhspan(terrain.EDGE_X_M, terrain.EDGE_X_M + c.gap_width_m, color="0.85",
+                      label="ditch (x)")
+        a.set_ylabel("[m]")
+        a.set_title(f"{c.strategy}, {c.push_force_n:.0f} N x {c.push_duration_s:.2f} s "
+                    f"at {c.push_onset_s:.2f} s", fontsize=9)
+        b = ax[1, j]
+        b.plot(t, np.where(ss, r["time_to_land_s"], np.nan), label="time to landing")
+        b.set_ylabel("[s]")
+        d = ax[2, j]
+        d.plot(t, r["cog_torque_nm"][:, 1], label="COG torque about y (dL/dt)")
+        d.plot(t, r["cog_torque_nm"][:, 0], label="COG torque about x")
+        d.set_ylabel("[N m]")
+        d.set_xlabel("time [s]")
+        for a_ in (a, b, d):
+            a_.axvspan(c.push_onset_s, c.push_onset_s + c.push_duration_s, color="tab:red",
+                       alpha=0.2)
+            a_.grid(True)
+            a_.legend(loc="upper left", fontsize=7)
+    fig.suptitle(f"{sc.name}: landing position, time and COG torque (cf. paper Fig. 8); "
+                 "red: push")
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+
+
+def main_run(args, argv=None, log=print) -> int:
+    """`gaitlab run` for a push scenario: args from cli (strategy, seeds, push, gap, plot,
+    video, out). Prints one line per seed and 'outcomes: success k/N'."""
+    sc = get(args.scenario)
+    deg = None if args.push_direction is None else math.radians(args.push_direction)
+    cases = [Case(args.strategy, args.push_force, args.push_duration, deg, args.push_onset,
+                  args.gap_width, seed) for seed in range(args.seeds)]
+    record = 5 if (args.plot or args.video or args.out) else 0
+    t0 = time.perf_counter()
+    cases, results, traces = run_cases(sc, cases, record_every=record)
+    wall = time.perf_counter() - t0
+    for i, c in enumerate(cases):
+        log(f"seed {c.seed:3d}: " + describe(c, results, i))
+    ok = int(np.sum(results["outcome"] == outcomes.SUCCESS))
+    log(f"scenario {sc.name}, strategy {args.strategy}, sim mjx: {sc.cfg.episode_s:.1f} s each, "
+        f"batch {len(cases)}, wall {wall:.1f} s (compile included)")
+    log(f"outcomes: success {ok}/{len(cases)}")
+    if args.plot:
+        from gaitlab import single
+
+        single.plot_result(traces[0], str(args.plot), title=f"{sc.name}, seed 0, {args.strategy}")
+        log(f"plot: {args.plot}")
+    if args.video:
+        from gaitlab import render
+
+        render.video(render.scene_model(sc.layout(cases[0].gap_width_m)), traces[0]["qpos"],
+                     1.0 / (record * robot.TIMESTEP_S), args.video)
+        log(f"video: {args.video}")
+    if args.out:
+        for p in write_results(args.out, sc, cases, results, traces,
+                               sys.argv[1:] if argv is None else argv, wall):
+            log(f"wrote {p}")
+    return ok
