@@ -125,6 +125,7 @@ class _State:
     landing_m: jax.Array        # (2,) decided landing point of the current step
     liftoff_s: jax.Array        # () decided phase time of the support exchange
     cog_torque_nm: jax.Array    # (2,) decided COG torque
+    responded: jax.Array        # () bool, this step was decided after the push onset
     flywheel_rad: jax.Array     # (2,) flywheel angles about x and y
     flywheel_momentum: jax.Array  # (2,) its angular momentum [kg m^2/s]
     outcome: jax.Array
@@ -133,7 +134,7 @@ class _State:
     landings: jax.Array         # () int32
     landings_before_push: jax.Array
     landings_in_region: jax.Array
-    landing_xy_m: jax.Array     # (MAX_LANDINGS, 2) landings after the push onset
+    landing_xy_m: jax.Array     # (MAX_LANDINGS, 2) landings of steps decided after the push
     landing_time_s: jax.Array   # (MAX_LANDINGS,)
     modified_steps: jax.Array   # landings after the push away from the nominal point
     max_step_time_change_s: jax.Array
@@ -170,7 +171,8 @@ def _initial_state(cfg: LipmConfig, key, dtype):
     return _State(
         com_m=com, vel_mps=vel, support_m=support, swing_left=jnp.asarray(True),
         phase_s=jnp.asarray(0.0, dtype), nominal_m=nominal, landing_m=nominal,
-        liftoff_s=jnp.asarray(cfg.step_time_s, dtype), cog_torque_nm=z2, flywheel_rad=z2,
+        liftoff_s=jnp.asarray(cfg.step_time_s, dtype), cog_torque_nm=z2,
+        responded=jnp.asarray(False), flywheel_rad=z2,
         flywheel_momentum=z2, outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
         failure_time_s=jnp.asarray(jnp.nan, dtype), landings=zi, landings_before_push=zi,
         landings_in_region=zi,
@@ -249,9 +251,11 @@ def _tick(cfg: LipmConfig, env: EnvInputs, params: footstep.StepParams, s: _Stat
     on_region = jnp.any(jax.vmap(polygon.contains, in_axes=(0, None))(env.regions, landing))
     after_push = t >= env.push_onset_s
     new_cp = lipm.capture_point(com, vel, w)
+    # Landings recorded: those of steps decided after the push onset (the answers to it).
+    responded = s.responded | (active & after_push)
     n_after = s.landings - s.landings_before_push
     k = jnp.minimum(n_after, MAX_LANDINGS - 1)
-    record = exchange & after_push & (n_after < MAX_LANDINGS)
+    record = exchange & responded & (n_after < MAX_LANDINGS)
     modified = jnp.sqrt(jnp.sum((landing - s.nominal_m) ** 2)) > 0.02
     step_time_change = jnp.abs(s.phase_s + dt - cfg.step_time_s)
     new_support = jnp.where(exchange, landing, s.support_m)
@@ -274,9 +278,10 @@ def _tick(cfg: LipmConfig, env: EnvInputs, params: footstep.StepParams, s: _Stat
         phase_s=jnp.where(exchange, 0.0, s.phase_s + dt), nominal_m=nominal,
         landing_m=jnp.where(exchange, nominal, landing),
         liftoff_s=jnp.where(exchange, cfg.step_time_s, liftoff), cog_torque_nm=cog_torque,
+        responded=responded & ~exchange,
         flywheel_rad=angle, flywheel_momentum=momentum, outcome=out, failure_time_s=fail_t,
         landings=s.landings + (exchange & alive),
-        landings_before_push=s.landings_before_push + (exchange & alive & ~after_push),
+        landings_before_push=s.landings_before_push + (exchange & alive & ~responded),
         landings_in_region=s.landings_in_region + (exchange & alive & on_region),
         landing_xy_m=s.landing_xy_m.at[k].set(jnp.where(record & alive, landing,
                                                         s.landing_xy_m[k])),
