@@ -225,13 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", type=pathlib.Path, default=None, help="time-series figure of seed 0")
     p.add_argument("--video", type=pathlib.Path, default=None, metavar="FILE.mp4",
                    help="video of seed 0 (MuJoCo offscreen renderer; MUJOCO_GL=egl headless)")
-    p.add_argument("--push-force", type=float, default=None,
-                   help="push force [N] (paper: 400 N on 127 kg, scaled by mass: 377.95 N)")
+    p.add_argument("--push-force", type=_floats, default=None,
+                   help="push force(s) [N], comma-separated: one case per force, onset and seed "
+                        "(paper: 400 N on 127 kg, scaled by mass: 377.95 N)")
     p.add_argument("--push-duration", type=float, default=None, help="push duration [s] (0.1)")
     p.add_argument("--push-direction", type=float, default=None,
                    help="push direction [deg], 0 = forward (+x, from behind), 90 = to the left")
-    p.add_argument("--push-onset", type=float, default=None,
-                   help="push start [s] (paper-ditch 1.2, stones-push 0.5)")
+    p.add_argument("--push-onset", type=_floats, default=None,
+                   help="push start(s) [s], comma-separated (paper-ditch 1.2, stones-push 0.5)")
     p.add_argument("--gap-width", type=float, default=None,
                    help="ditch or stone gap width [m] (paper-ditch 0.35, stones-* 0.25)")
     p.add_argument("--out", type=pathlib.Path, default=None, metavar="DIR",
