@@ -345,8 +345,9 @@ def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
         keep = new_out == outcomes.RUNNING
         freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
             lambda x, y: jnp.where(keep, x, y), a, b)
-        carry = (freeze(d_new, d), freeze(st_new, st), cmd, new_out, new_fail, stats)
-        return carry, (tel, d_new.qpos)
+        d_kept = freeze(d_new, d)
+        carry = (d_kept, freeze(st_new, st), cmd, new_out, new_fail, stats)
+        return carry, (tel, d_kept.qpos)
 
     carry0 = (d0, st0, command, jnp.asarray(outcomes.RUNNING, jnp.int32),
               jnp.asarray(jnp.nan, dtype), _Stats.zeros(dtype))

@@ -39,6 +39,7 @@ PAPER_PUSH_DURATION_S = 0.1
 PATH_STONE_LENGTH_M = 0.45
 PATH_STONE_WIDTH_M = 0.6
 PATH_STONES = 4
+STILL_AFTER_PUSH_S = 0.5   # the video's still frame, after the push onset
 
 
 @dataclasses.dataclass(frozen=True)
@@ -286,18 +287,21 @@ def plot_fig8(sc: PushScenario, cases, traces, path) -> None:
 
 
 def main_run(args, argv=None, log=print) -> int:
-    """`gaitlab run` for a push scenario: args from cli (strategy, seeds, push, gap, plot,
-    video, out). Prints one line per seed and 'outcomes: success k/N'."""
+    """`gaitlab run` for a push scenario: args from cli (strategy, seeds, push forces and onsets
+    (lists), duration, direction [deg], gap, plot, video, out). One case per force, onset and
+    seed, in one batch. Prints one line per case and 'outcomes: success k/N'; plot and video
+    show the first case."""
     sc = get(args.scenario)
     deg = None if args.push_direction is None else math.radians(args.push_direction)
-    cases = [Case(args.strategy, args.push_force, args.push_duration, deg, args.push_onset,
-                  args.gap_width, seed) for seed in range(args.seeds)]
+    cases = [Case(args.strategy, force, args.push_duration, deg, onset, args.gap_width, seed)
+             for force in (args.push_force or [None]) for onset in (args.push_onset or [None])
+             for seed in range(args.seeds)]
     record = 5 if (args.plot or args.video or args.out) else 0
     t0 = time.perf_counter()
     cases, results, traces = run_cases(sc, cases, record_every=record)
     wall = time.perf_counter() - t0
     for i, c in enumerate(cases):
-        log(f"seed {c.seed:3d}: " + describe(c, results, i))
+        log(describe(c, results, i))
     ok = int(np.sum(results["outcome"] == outcomes.SUCCESS))
     log(f"scenario {sc.name}, strategy {args.strategy}, sim mjx: {sc.cfg.episode_s:.1f} s each, "
         f"batch {len(cases)}, wall {wall:.1f} s (compile included)")
@@ -310,9 +314,11 @@ def main_run(args, argv=None, log=print) -> int:
     if args.video:
         from gaitlab import render
 
+        still = args.video.with_suffix(".png")
         render.video(render.scene_model(sc.layout(cases[0].gap_width_m)), traces[0]["qpos"],
-                     1.0 / (record * robot.TIMESTEP_S), args.video)
-        log(f"video: {args.video}")
+                     1.0 / (record * robot.TIMESTEP_S), args.video,
+                     still_s=cases[0].push_onset_s + STILL_AFTER_PUSH_S, still_path=still)
+        log(f"video: {args.video}, still: {still}")
     if args.out:
         for p in write_results(args.out, sc, cases, results, traces,
                                sys.argv[1:] if argv is None else argv, wall):

@@ -21,13 +21,16 @@ WIDTH, HEIGHT = 640, 480
 CAMERA_DISTANCE_M = 3.2
 CAMERA_AZIMUTH_DEG = 135.0
 CAMERA_ELEVATION_DEG = -15.0
+HEADLIGHT_AMBIENT = 0.35
 
 
 def scene_model(layout: Layout) -> mujoco.MjModel:
     """The humanoid on the layout's stones and the pit floor (MuJoCo C model)."""
     feet = [g for side in robot.SOLE_CONTACT_GEOMS for g in side]
-    return stones.scene_spec(robot.MJCF_PATH, k_stones=layout.k_stones, foot_geoms=feet,
-                             layout=layout).compile()
+    model = stones.scene_spec(robot.MJCF_PATH, k_stones=layout.k_stones, foot_geoms=feet,
+                              layout=layout).compile()
+    model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
+    return model
 
 
 def frames(model: mujoco.MjModel, qpos: np.ndarray, width: int = WIDTH,
