@@ -315,8 +315,10 @@ def main_run(args, argv=None, log=print) -> int:
         from gaitlab import render
 
         still = args.video.with_suffix(".png")
-        render.video(render.scene_model(sc.layout(cases[0].gap_width_m)), traces[0]["qpos"],
-                     1.0 / (record * robot.TIMESTEP_S), args.video,
+        stride = max(1, round(1.0 / (render.FPS * record * robot.TIMESTEP_S)))
+        render.video(render.scene_model(sc.layout(cases[0].gap_width_m)),
+                     traces[0]["qpos"][stride - 1::stride],
+                     1.0 / (stride * record * robot.TIMESTEP_S), args.video,
                      still_s=cases[0].push_onset_s + STILL_AFTER_PUSH_S, still_path=still)
         log(f"video: {args.video}, still: {still}")
     if args.out:

@@ -18,6 +18,7 @@ from gaitlab import robot, stones
 from gaitlab.terrain import Layout
 
 WIDTH, HEIGHT = 640, 480
+FPS = 25                      # frames per second of a video (recorded states are subsampled)
 CAMERA_DISTANCE_M = 3.2
 CAMERA_AZIMUTH_DEG = 135.0
 CAMERA_ELEVATION_DEG = -15.0
