@@ -1,0 +1,157 @@
+"""MJX push rollouts (gaitlab.mjx_sim): impulse, outcome codes, statistics, batch independence.
+
+One batch of 8 rollouts, each built for one check, and one of them again alone: two compiles
+(about 2 x 100 s on a 2-core CPU), shared by every test of this file.
+"""
+
+import math
+
+import jax
+import mujoco
+import numpy as np
+import pytest
+
+from gaitlab import controller, footstep, gait, mjx_sim, outcomes, robot, terrain
+
+CFG = mjx_sim.MjxConfig(k_stones=2, m_max=4, n_max=8, episode_s=2.0)
+RECORD = 5                       # ticks between trace samples (10 ms)
+DT = robot.TIMESTEP_S
+FULL = int(footstep.Strategy.FULL)
+FALL_HEIGHT_M = 3.0              # the impulse rollout starts this high: free fall for 0.78 s
+IMPULSE = dict(force_n=300.0, duration_s=0.1, direction_rad=math.radians(30.0), onset_s=0.1)
+STATS_PUSH = dict(force_n=250.0, onset_s=0.6)   # during the first swing (0.5-1.1 s)
+ALONE = 5                        # the rollout that is also run alone
+
+
+def _layout_pillar():
+    """A 2 cm pillar under the origin, between the feet: both feet stand over a gap."""
+    return terrain.make_layout([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]],
+                               [[0.01, 0.01, 0.2], [0.5, 0.5, 0.2]], k_stones=2)
+
+
+def _layout_wall():
+    """Start ground with a tall stone beside the robot, 3 cm from its outermost left body."""
+    m = mjx_sim.scene_model(2)
+    d = mujoco.MjData(m)
+    q, _ = mjx_sim.scenarios.initial_state(0)
+    d.qpos[:] = q
+    mujoco.mj_kinematics(m, d)
+    feet = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in robot.FOOT_BODIES}
+    y_max = max(d.xpos[i][1] for i in range(1, m.nbody) if i not in feet)
+    face = y_max + 0.03
+    return terrain.make_layout([[0.0, face - 0.36, 0.0], [0.0, face + 0.15, 1.4]],
+                               [[0.5, 0.35, 0.2], [0.3, 0.15, 0.8]], k_stones=2)
+
+
+def _envs():
+    ditch = terrain.ditch(0.35, k_stones=2)
+    env = lambda lay, strategy=FULL, f=0.0, dur=0.1, direction=0.0, onset=1.0: (  # noqa: E731
+        lay, mjx_sim.env_inputs(lay, CFG, strategy, f, dur, direction, onset, seed=0))
+    items = []
+    lay, e = env(ditch, f=IMPULSE["force_n"], dur=IMPULSE["duration_s"],
+                 direction=IMPULSE["direction_rad"], onset=IMPULSE["onset_s"])
+    q = np.array(e.qpos0)
+    q[2] += FALL_HEIGHT_M
+    items.append((lay, e.replace(qpos0=q)))                                          # 0 impulse
+    items.append(env(_layout_pillar()))                                              # 1 gap
+    items.append(env(ditch, int(footstep.Strategy.NONE), 2000.0, 0.1, math.pi, 0.2))  # 2 tipped
+    items.append(env(_layout_wall()))                                                # 3 non-foot
+    lay, e = env(ditch)
+    v = np.array(e.qvel0)
+    v[6] = np.nan
+    items.append((lay, e.replace(qvel0=v)))                                          # 4 NaN
+    items.append(env(ditch, FULL, STATS_PUSH["force_n"], 0.1, 0.0, STATS_PUSH["onset_s"]))  # 5
+    items.append(env(ditch, FULL, 378.0, 0.1, 0.0, 0.6))                             # 6
+    items.append(env(ditch, int(footstep.Strategy.POSITION), 378.0, 0.1, 0.0, 0.6))  # 7
+    return items
+
+
+def _run(items):
+    layouts = terrain.stack_layouts([lay for lay, _ in items])
+    fn = mjx_sim.batched_rollout(CFG, layouts, controller.ControllerParams.make("full"), RECORD)
+    res, (tel, qpos) = jax.device_get(fn(mjx_sim.stack_inputs([e for _, e in items])))
+    return {k: np.asarray(v) for k, v in res.items()}, tel, np.asarray(qpos)
+
+
+@pytest.fixture(scope="module")
+def batch():
+    items = _envs()
+    return items, _run(items), _run([items[ALONE]])
+
+
+def _times(qpos):
+    return RECORD * DT * np.arange(1, qpos.shape[-2] + 1)
+
+
+def test_push_delivers_its_impulse_to_the_falling_robot(batch):
+    _, (res, tel, qpos), _ = batch
+    com = np.asarray(tel.com_m[0])
+    t = _times(qpos)
+    end = IMPULSE["onset_s"] + IMPULSE["duration_s"]
+    assert res["outcome"][0] == outcomes.SUCCESS or res["failure_time_s"][0] > 0.6
+
+    def velocity(lo, hi):
+        k = (t >= lo) & (t <= hi)
+        return np.polyfit(t[k], com[k, :2], 1)[0]            # (2,) slope [m/s]
+
+    dv = velocity(end + 0.02, 0.45) - velocity(0.02, IMPULSE["onset_s"] - 0.01)
+    mass = float(np.sum(mjx_sim.scene_model(2).body_mass))
+    impulse = IMPULSE["force_n"] * IMPULSE["duration_s"]
+    expected = impulse / mass * np.array([math.cos(IMPULSE["direction_rad"]),
+                                          math.sin(IMPULSE["direction_rad"])])
+    np.testing.assert_allclose(mass * dv, mass * expected, atol=0.01 * impulse)
+    assert res["impulse_ns"][0] == pytest.approx(impulse, rel=1e-6)
+
+
+def test_each_outcome_code_comes_from_the_scenario_built_for_it(batch):
+    _, (res, _, qpos), _ = batch
+    expected = [outcomes.FELL_INTO_GAP, outcomes.TIPPED, outcomes.NON_FOOT_CONTACT, outcomes.NAN]
+    assert [outcomes.name(c) for c in res["outcome"][1:5]] == [outcomes.name(c)
+                                                                for c in expected]
+    fail = res["failure_time_s"]
+    assert fail[4] == pytest.approx(DT, rel=1e-3)              # NaN at the first step
+    assert fail[3] == pytest.approx(DT, rel=1e-3)              # the wall is there from the start
+    assert 0.05 < fail[1] < 0.5                                # free fall of 10 cm: ~0.14 s
+    assert 0.2 < fail[2] < CFG.episode_s
+    assert np.all(np.isfinite(qpos[4]))                        # frozen before the NaN
+
+
+def test_statistics_agree_with_the_recorded_trajectory(batch):
+    _, (res, tel, qpos), _ = batch
+    i = ALONE
+    assert res["outcome"][i] == outcomes.SUCCESS
+    t = _times(qpos)
+    steps = np.asarray(tel.steps_done[i])
+    onset = STATS_PUSH["onset_s"]
+    before = steps[np.searchsorted(t, onset) - 1]
+    assert res["landings_total"][i] == steps[-1]
+    assert res["landings_total"][i] - before >= 2
+    first = np.argmax((steps > before) & (t > onset))
+    assert t[first] - RECORD * DT <= res["first_landing_time_s"][i] <= t[first] + 1e-6
+    # The first landing's sole centre from the recorded qpos (the landed ankle, MuJoCo C FK).
+    m = mjx_sim.scene_model(2)
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos[i, first]
+    mujoco.mj_kinematics(m, d)
+    side = 1 - int(np.asarray(tel.stance_side[i])[first - 1])
+    ankle = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, robot.ANKLE_SITES[side])]
+    sole = ankle[:2] + robot.SOLE_CENTER_M
+    np.testing.assert_allclose([res["first_landing_x_m"][i], res["first_landing_y_m"][i]],
+                               sole, atol=0.01)
+    torque = np.linalg.norm(np.asarray(tel.cog_torque_nm[i]), axis=-1)[t > onset]
+    assert torque.max() <= res["max_cog_torque_nm"][i] + 1e-3
+    assert res["cog_torque_integral_nms"][i] == pytest.approx(
+        RECORD * DT * torque.sum(), rel=0.15, abs=1.0)
+    ss = np.asarray(tel.phase[i]) == gait.PHASE_SINGLE
+    cases = np.asarray(tel.case[i])[(t > onset) & ss]
+    total = sum(int(res[f"case_counts_{lab}"][i]) for lab in footstep.CASE_LABELS)
+    assert total == pytest.approx(RECORD * np.sum(cases >= 0), rel=0.05, abs=RECORD)
+
+
+def test_a_rollout_alone_equals_the_same_rollout_in_a_batch_of_8(batch):
+    _, (res, _, qpos), (res1, _, qpos1) = batch
+    assert res1["outcome"][0] == res["outcome"][ALONE]
+    for k in res:
+        np.testing.assert_allclose(res1[k][0], res[k][ALONE], rtol=1e-4, atol=1e-4,
+                                   err_msg=k, equal_nan=True)
+    np.testing.assert_allclose(qpos1[0], qpos[ALONE], atol=1e-4)
