@@ -297,6 +297,9 @@ def main_run(args, argv=None, log=print) -> int:
              for force in (args.push_force or [None]) for onset in (args.push_onset or [None])
              for seed in range(args.seeds)]
     record = 5 if (args.plot or args.video or args.out) else 0
+    for path in (args.plot, args.video):
+        if path:
+            path.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     cases, results, traces = run_cases(sc, cases, record_every=record)
     wall = time.perf_counter() - t0
