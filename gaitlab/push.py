@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import os
 import pathlib
 import platform
 import subprocess
@@ -208,9 +209,19 @@ def manifest(command_line: list[str], extra: dict) -> dict:
     return dict(command=" ".join(["gaitlab", *command_line]), git_commit=git("rev-parse", "HEAD"),
                 git_dirty=bool(dirty), versions=versions, python=platform.python_version(),
                 device=f"{jax.default_backend()}: {jax.devices()[0].device_kind}",
-                host=platform.processor() or platform.machine(), written=time.strftime(
+                host=f"{_cpu_name()}, {os.cpu_count()} cores", written=time.strftime(
                     "%Y-%m-%dT%H:%M:%S%z"), timestep_s=robot.TIMESTEP_S,
                 robot_mass_kg=robot.MASS_KG, paper_mass_kg=JAXON_MASS_KG, **extra)
+
+
+def _cpu_name() -> str:
+    try:
+        for line in pathlib.Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.machine()
 
 
 def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, argv,
