@@ -145,8 +145,9 @@ def cmd_sweep(args):
     from gaitlab import spec, sweep
 
     path = args.spec or DEFAULT_SWEEP_SPEC
-    resolved = spec.load(path, batch_size=args.batch_size)
-    out = args.out or pathlib.Path("results") / pathlib.Path(path).stem
+    resolved = spec.load(path, batch_size=args.batch_size, sim=args.sim)
+    stem = pathlib.Path(path).stem + (f"-{args.sim}" if args.sim else "")
+    out = args.out or pathlib.Path("results") / stem
     manifest = sweep.run(resolved, out, progress=not args.quiet)
     print(sweep.describe(manifest, out))
     if not args.no_plots:
@@ -272,10 +273,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("spec", nargs="?", type=pathlib.Path, metavar="SPEC.toml",
                    help="sweep spec (default: sweeps/default.toml, a few CPU minutes)")
     p.add_argument("--out", type=pathlib.Path, default=None, metavar="DIR",
-                   help="results folder (default: results/<spec name without .toml>)")
+                   help="results folder (default: results/<spec name without .toml>[-SIM])")
     p.add_argument("--batch-size", type=int, default=None, metavar="B",
                    help="rollouts per backend call, overriding the spec's; a multiple of the "
                         "number of devices")
+    p.add_argument("--sim", choices=["lipm", "mjx"], default=None,
+                   help="simulator backend, overriding the spec's: lipm (ideal pendulum with "
+                        "flywheel, fast) or mjx (the humanoid); the default folder gets -SIM")
     p.add_argument("--no-plots", action="store_true", help="write the tables only, no figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)

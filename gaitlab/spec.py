@@ -109,14 +109,18 @@ class SweepSpec:
                 "axes": {name: list(v) for name, v in self.axes.items()}}
 
 
-def load(path: str | pathlib.Path, *, batch_size: int | None = None) -> SweepSpec:
-    """Read and validate a spec file; batch_size overrides the file's. Errors name the file."""
+def load(path: str | pathlib.Path, *, batch_size: int | None = None,
+         sim: str | None = None) -> SweepSpec:
+    """Read and validate a spec file; batch_size and sim override the file's. Errors name the
+    file."""
     path = pathlib.Path(path)
     try:
         with open(path, "rb") as f:
             data = tomllib.load(f)
         if batch_size is not None:
             data["batch_size"] = batch_size
+        if sim is not None:
+            data["sim"] = sim
         return from_dict(data)
     except FileNotFoundError:
         raise ValueError(f"{path}: no such spec file") from None
