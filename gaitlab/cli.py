@@ -111,7 +111,9 @@ def cmd_run(args):
     if args.scenario in push.SCENARIOS:
         push.main_run(args)
         return
-    scenarios.get(args.scenario)
+    if args.scenario not in scenarios.SCENARIOS:
+        raise ValueError(f"scenario: unknown {args.scenario!r}; expected one of "
+                         f"{', '.join([*scenarios.SCENARIOS, *push.SCENARIOS])}")
     given = [f"--{n.replace('_', '-')}" for n in PUSH_OPTIONS if getattr(args, n) is not None]
     if given or args.out:
         raise ValueError(f"{', '.join(given + (['--out'] if args.out else []))}: only for the "
