@@ -4,13 +4,12 @@ Each rollout is the paper's ditch scenario (stepping in place, pushed 0.1 s) wit
 strategy, forces spread over 0-1200 N; one call runs cfg.n_ticks ticks of 500 Hz control.
 """
 
-import time
-
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from gaitlab import footstep, lipm_sim
+from gaitlab.bench_math import timed
 
 
 def run(batches, episode_s=3.0, repeats=3, gap_width_m=0.35):
@@ -27,18 +26,10 @@ def run(batches, episode_s=3.0, repeats=3, gap_width_m=0.35):
             push_direction_rad=jnp.zeros(batch, jnp.float32),
             push_onset_s=jnp.full(batch, 0.2, jnp.float32),
             key=jax.random.split(jax.random.PRNGKey(0), batch))
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(env))
-        compile_s = time.perf_counter() - t0
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            jax.block_until_ready(fn(env))
-            times.append(time.perf_counter() - t0)
-        med = float(np.median(times))
+        med, compile_s = timed(fn, env, repeats=repeats)
         rows.append(dict(batch=batch, episode_s=episode_s, ticks=cfg.n_ticks, run_s=med,
                          rollouts_per_s=batch / med, env_steps_per_s=batch * cfg.n_ticks / med,
-                         compile_s=compile_s - med))
+                         compile_s=compile_s))
     return rows
 
 

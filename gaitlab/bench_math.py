@@ -40,6 +40,20 @@ def _states(batch, rng):
         t_min_s=f32(np.full(batch, 0.2)), t_max_s=f32(np.full(batch, 2.0)))
 
 
+def timed(fn, *args, repeats=3):
+    """(median run time [s], compile time [s]) of fn(*args): first call minus the median."""
+    t0 = time.perf_counter()
+    jax.block_until_ready(fn(*args))
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(fn(*args))
+        times.append(time.perf_counter() - t0)
+    med = float(np.median(times))
+    return med, first - med
+
+
 def run(batches, m_regions=16, n_vertices=8, repeats=20, strategy="full", seed=0):
     """Time one call per batch size; returns a list of row dicts."""
     rng = np.random.default_rng(seed)
@@ -51,18 +65,9 @@ def run(batches, m_regions=16, n_vertices=8, repeats=20, strategy="full", seed=0
     rows = []
     for batch in batches:
         states = _states(batch, rng)
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(code, states, support, regions, params))
-        compile_s = time.perf_counter() - t0
-        times = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            jax.block_until_ready(fn(code, states, support, regions, params))
-            times.append(time.perf_counter() - t0)
-        med = float(np.median(times))
+        med, compile_s = timed(fn, code, states, support, regions, params, repeats=repeats)
         rows.append(dict(batch=batch, regions=m_regions, vertices=n_vertices, strategy=strategy,
-                         median_ms=1e3 * med, min_ms=1e3 * float(np.min(times)),
-                         robots_per_s=batch / med, compile_s=compile_s))
+                         median_ms=1e3 * med, robots_per_s=batch / med, compile_s=compile_s))
     return rows
 
 

@@ -6,8 +6,6 @@ alone on fixed sensor data; (c) the full rollout step of `mjx_sim` (controller, 
 outcome tracking, statistics). Throughput in env-steps/s, compile time, peak device memory.
 """
 
-import time
-
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -15,25 +13,13 @@ import numpy as np
 from mujoco import mjx
 
 from gaitlab import controller, footstep, mjx_sim, robot, stones, terrain
+from gaitlab.bench_math import timed
 
 
 def _layouts(k_stones: int, batch: int):
     n_stones = max(1, min(k_stones - 1, 6))
     lay = terrain.stone_path(0.2, k_stones=k_stones, n_stones=n_stones)
     return lay, terrain.stack_layouts([lay] * batch)
-
-
-def _timed(fn, *args, repeats=3):
-    t0 = time.perf_counter()
-    jax.block_until_ready(fn(*args))
-    first = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
-        times.append(time.perf_counter() - t0)
-    med = float(np.median(times))
-    return med, first - med
 
 
 def _peak_bytes():
@@ -64,7 +50,7 @@ def run(batches, stone_counts=(16,), n_steps=200, repeats=3):
                 return d.qpos
 
             raw = jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0)))
-            raw_s, raw_compile = _timed(raw, bm, jnp.asarray(env.qpos0), repeats=repeats)
+            raw_s, raw_compile = timed(raw, bm, jnp.asarray(env.qpos0), repeats=repeats)
 
             sens = jax.jit(jax.vmap(lambda m_env, q0: mjx.forward(m_env, d_template.replace(
                 qpos=q0)).sensordata, in_axes=(in_axes, 0)))(bm, jnp.asarray(env.qpos0))
@@ -80,10 +66,10 @@ def run(batches, stone_counts=(16,), n_steps=200, repeats=3):
                 return st.com_ref_m
 
             ticks = jax.jit(jax.vmap(tick_one))
-            tick_s, tick_compile = _timed(ticks, sens, env.footholds, repeats=repeats)
+            tick_s, tick_compile = timed(ticks, sens, env.footholds, repeats=repeats)
 
             pipe = mjx_sim.batched_rollout(cfg, layouts, params)
-            pipe_s, pipe_compile = _timed(lambda e: pipe(e)[0]["outcome"], env, repeats=repeats)
+            pipe_s, pipe_compile = timed(lambda e: pipe(e)[0]["outcome"], env, repeats=repeats)
             steps = batch * n_steps
             rows.append(dict(
                 batch=batch, stones=k, n_steps=n_steps,
