@@ -129,7 +129,7 @@ def cmd_run(args):
 
         period_s = results[0]["time_s"][1] - results[0]["time_s"][0]
         stride = max(1, round(1.0 / (render.FPS * period_s)))
-        render.video(scenarios.flat_model(), results[0]["qpos"][stride - 1::stride],
+        render.video(single.flat_model(), results[0]["qpos"][stride - 1::stride],
                      1.0 / (stride * period_s), args.video)
         print(f"video: {args.video}")
 

@@ -1,10 +1,11 @@
-"""Single-robot rollouts on the CPU: MJX (lax.scan, vmappable) and MuJoCo C, same controller.
+"""Single-robot scenarios on the CPU: MJX through the sweeps' rollout, or MuJoCo C.
 
-`rollout_mjx` is one pure function of (model, initial data, controller state) -> result; vmap
-it over seeds at the edge. `rollout_c` steps MuJoCo C from Python and calls the same jitted
+The MJX path is `gaitlab.mjx_sim.rollout`, the same jitted rollout as the sweeps and the push
+scenarios: a flat-floor scenario runs on one level stone (FLAT_HALF_M) above the pit floor,
+seeds batched with vmap. `rollout_c` steps MuJoCo C from Python and calls the same jitted
 controller tick; it is the fast path for long single runs on a CPU.
-Outcomes are latched with `where`; once a rollout fails its simulator state is frozen, so a NaN
-never spreads into later ticks or statistics.
+Outcomes are latched; once a rollout fails its simulator state is frozen, so a NaN never spreads
+into later ticks or statistics.
 """
 
 from __future__ import annotations
@@ -16,67 +17,27 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
-from flax import struct
-from mujoco import mjx
 
-from gaitlab import controller, estimate, gait, robot, scenarios
+from gaitlab import controller, footstep, gait, mjx_sim, render, robot, scenarios, terrain
+
+FLAT_HALF_M = 20.0   # half size of the level stone a flat-floor scenario runs on in MJX [m]
 
 
-@struct.dataclass
-class RolloutResult:
-    """outcome (), fail_time_s () (inf if none), steps_done (), telemetry (Telemetry with a
-    leading time axis, every `record_every` ticks), qpos (T, NQ) at the same ticks."""
+def flat_layout() -> terrain.Layout:
+    """The flat floor as one level stone around the origin (top at z = 0)."""
+    return terrain.make_layout([[0.0, 0.0, 0.0]], [[FLAT_HALF_M, FLAT_HALF_M, 0.2]], k_stones=1)
 
-    outcome: jnp.ndarray
-    fail_time_s: jnp.ndarray
-    steps_done: jnp.ndarray
-    telemetry: controller.Telemetry
-    qpos: jnp.ndarray
+
+def flat_config(sc: scenarios.Scenario) -> mjx_sim.MjxConfig:
+    """MJX configuration of a flat-floor scenario (standing: a walk of no steps)."""
+    steps = sc.num_steps if sc.mode == gait.MODE_STEP else 0
+    return mjx_sim.MjxConfig(k_stones=1, m_max=1, n_max=8, episode_s=sc.duration_s,
+                             step_length_m=sc.step_length_m, num_steps=steps)
 
 
 def _pelvis_up_z(quat):
     # z component of the pelvis z axis in the world: 1 - 2 (x^2 + y^2).
     return 1.0 - 2.0 * (quat[1] ** 2 + quat[2] ** 2)
-
-
-def rollout_mjx(m: mjx.Model, d0: mjx.Data, command: gait.Command, footholds: controller.Footholds,
-                params: controller.ControllerParams, n_ticks: int, record_every: int = 5) -> RolloutResult:
-    """Run the controller on MJX for n_ticks (static) control ticks of one simulator step each."""
-    dt = float(m.opt.timestep)
-    state0 = controller.init_state(d0.sensordata, params)
-    n_outer = n_ticks // record_every
-
-    def one_tick(carry, _):
-        d, st, outcome, fail_t = carry
-        ctrl, st_new, tel = controller.tick(st, d.sensordata, command, footholds, params, dt)
-        d_new = mjx.step(m, d.replace(ctrl=ctrl))
-        finite = jnp.all(jnp.isfinite(d_new.qpos)) & jnp.all(jnp.isfinite(d_new.qvel))
-        now = scenarios.outcome_now(d_new.qpos, _pelvis_up_z(d_new.qpos[3:7]), finite)
-        alive = outcome == scenarios.OUTCOME_SUCCESS
-        outcome = jnp.where(alive, now, outcome)
-        fail_t = jnp.where(alive & (now != scenarios.OUTCOME_SUCCESS), d_new.time, fail_t)
-        keep = outcome == scenarios.OUTCOME_SUCCESS
-        d = jax.tree_util.tree_map(lambda a, b: jnp.where(keep, a, b), d_new, d)
-        st = jax.tree_util.tree_map(lambda a, b: jnp.where(keep, a, b), st_new, st)
-        return (d, st, outcome, fail_t), tel
-
-    def outer(carry, _):
-        carry, tels = jax.lax.scan(one_tick, carry, None, length=record_every)
-        return carry, (jax.tree_util.tree_map(lambda x: x[-1], tels), carry[0].qpos)
-
-    carry0 = (d0, state0, jnp.int32(scenarios.OUTCOME_SUCCESS), jnp.asarray(jnp.inf, d0.qpos.dtype))
-    (d, st, outcome, fail_t), (tel, qpos) = jax.lax.scan(outer, carry0, None, length=n_outer)
-    return RolloutResult(outcome=outcome, fail_time_s=fail_t, steps_done=st.gait.steps_done,
-                         telemetry=tel, qpos=qpos)
-
-
-def mjx_initial_data(m_c: mujoco.MjModel, m: mjx.Model, qpos: np.ndarray, qvel: np.ndarray) -> mjx.Data:
-    """MJX data at (qpos, qvel) with sensors evaluated (mj_forward in MuJoCo C, then put)."""
-    d = mujoco.MjData(m_c)
-    d.qpos[:], d.qvel[:] = qpos, qvel
-    d.ctrl[:] = qpos[robot.ACT_QPOS_ADR]
-    mujoco.mj_forward(m_c, d)
-    return mjx.put_data(m_c, d)
 
 
 @functools.lru_cache(maxsize=None)
@@ -117,37 +78,44 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, command
     return out
 
 
+def flat_model() -> mujoco.MjModel:
+    """MuJoCo C model of the flat-floor scenarios: the MJX scene with its stone in place."""
+    return render.scene_model(flat_layout())
+
+
 def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx", record_every: int = 5,
                  log=print) -> list[dict]:
-    """Run a named scenario for seeds 0..seeds-1; print and return each seed's result dict."""
+    """Run a named flat-floor scenario for seeds 0..seeds-1; print and return each seed's result
+    dict (Telemetry fields, time_s, qpos every record_every ticks; outcome, fail_time_s,
+    steps_done)."""
     sc = scenarios.get(name)
-    model = scenarios.flat_model()
-    params = scenarios.default_params(strategy)
-    footholds = controller.Footholds.flat()
-    command = sc.command()
-    n_ticks = int(round(sc.duration_s / model.opt.timestep))
-    inits = [scenarios.initial_state(s) for s in range(seeds)]
-    inits = [(scenarios.settle_height(model, q), v) for q, v in inits]
-    results = []
+    cfg = flat_config(sc)
+    layout = flat_layout()
     t0 = time.perf_counter()
+    results = []
     if sim == "c":
-        for s, (q, v) in enumerate(inits):
-            r = rollout_c(model, q, v, command, footholds, params, n_ticks, record_every)
+        model = flat_model()
+        params = scenarios.default_params(strategy)
+        footholds = mjx_sim.footholds_for(layout, cfg)
+        for s in range(seeds):
+            q, v = scenarios.initial_state(s)
+            r = rollout_c(model, scenarios.settle_height(model, q), v, sc.command(), footholds,
+                          params, cfg.n_ticks, record_every)
             r["outcome"] = scenarios.final_outcome(r["outcome"], r["steps_done"], sc)
             results.append(r)
             _log_seed(log, s, r)
     elif sim == "mjx":
-        m = mjx.put_model(model)
-        d0 = [mjx_initial_data(model, m, q, v) for q, v in inits]
-        batch = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *d0)
-        fn = jax.jit(jax.vmap(lambda d: rollout_mjx(m, d, command, footholds, params, n_ticks, record_every)))
-        res = jax.device_get(fn(batch))
-        dt_rec = record_every * float(model.opt.timestep)
+        code = int(footstep.strategy_from_name(strategy))
+        envs = [mjx_sim.env_inputs(layout, cfg, code, 0.0, 0.0, 0.0, 0.0, s) for s in range(seeds)]
+        fn = mjx_sim.batched_rollout(cfg, terrain.stack_layouts([layout] * seeds),
+                                     scenarios.default_params(strategy), record_every)
+        res, (tel, qpos) = jax.device_get(fn(mjx_sim.stack_inputs(envs)))
+        times = record_every * robot.TIMESTEP_S * np.arange(1, qpos.shape[1] + 1)
         for s in range(seeds):
-            r = {f: getattr(res.telemetry, f)[s] for f in controller.Telemetry.__dataclass_fields__}
-            r.update(outcome=scenarios.final_outcome(int(res.outcome[s]), int(res.steps_done[s]), sc),
-                     fail_time_s=float(res.fail_time_s[s]), steps_done=int(res.steps_done[s]),
-                     time_s=dt_rec * np.arange(1, res.qpos.shape[1] + 1), qpos=res.qpos[s])
+            r = {f: np.asarray(getattr(tel, f)[s]) for f in controller.Telemetry.__dataclass_fields__}
+            r.update(outcome=scenarios.final_outcome(int(res["outcome"][s]), int(res["steps_done"][s]), sc),
+                     fail_time_s=float(res["failure_time_s"][s]), steps_done=int(res["steps_done"][s]),
+                     time_s=times, qpos=np.asarray(qpos[s]))
             results.append(r)
             _log_seed(log, s, r)
     else:

@@ -1,61 +1,66 @@
 """Closed-loop runs: MJX vs MuJoCo C agreement, NaN latching, short stepping in MuJoCo C.
 
-One MJX compile (1 s rollout) is shared by the tests of this file.
+One MJX compile (a batch of two 1 s rollouts of gaitlab.mjx_sim) is shared by the tests of
+this file; MuJoCo C runs the same scene (the flat floor as one stone).
 """
 
+import dataclasses
+
 import jax
-import jax.numpy as jnp
 import numpy as np
 import pytest
-from mujoco import mjx
 
-from gaitlab import controller, scenarios, single
+from gaitlab import controller, footstep, mjx_sim, robot, scenarios, single, terrain
 
 N_TICKS = 500  # 1 s
-# Tolerances of the MJX vs MuJoCo C comparison over 1 s of step-in-place (same model, same
-# float32 controller; MJX float32 physics vs C float64). Measured: COM 0.26 mm, qpos 1.6e-3.
+# Tolerances of the MJX vs MuJoCo C comparison over 1 s of step-in-place (same scene, same
+# float32 controller; MJX float32 physics vs C float64). Measured on the plane floor: COM 0.26 mm,
+# qpos 1.6e-3.
 COM_TOL_M = 2e-3
 QPOS_TOL = 2e-2
 
 
 @pytest.fixture(scope="module")
 def setup():
+    """Step-in-place for 1 s on MJX (the sweeps' rollout, flat stone): seed 3, and seed 3 with a
+    NaN velocity, in one batch."""
     sc = scenarios.get("step-in-place")
-    m = scenarios.flat_model()
-    q, v = scenarios.initial_state(3)
-    q = scenarios.settle_height(m, q)
+    cfg = dataclasses.replace(single.flat_config(sc), episode_s=N_TICKS * robot.TIMESTEP_S)
+    layout = single.flat_layout()
+    env = mjx_sim.env_inputs(layout, cfg, int(footstep.Strategy.FULL), 0.0, 0.0, 0.0, 0.0, 3)
+    v = np.array(env.qvel0)
+    v[6] = np.nan
+    bad = env.replace(qvel0=v)
     params = scenarios.default_params("full")
-    fh = controller.Footholds.flat()
-    mm = mjx.put_model(m)
-    run = jax.jit(lambda d: single.rollout_mjx(mm, d, sc.command(), fh, params, N_TICKS, record_every=1))
-    return sc, m, mm, q, v, params, fh, run
+    fn = mjx_sim.batched_rollout(cfg, terrain.stack_layouts([layout] * 2), params, 1)
+    res, (tel, qpos) = jax.device_get(fn(mjx_sim.stack_inputs([env, bad])))
+    return sc, cfg, env, params, res, tel, np.asarray(qpos)
 
 
 def test_mjx_and_c_agree_over_one_second(setup):
-    sc, m, mm, q, v, params, fh, run = setup
-    rj = jax.device_get(run(single.mjx_initial_data(m, mm, q, v)))
-    rc = single.rollout_c(m, q, v, sc.command(), fh, params, N_TICKS, record_every=1)
-    assert int(rj.outcome) == rc["outcome"] == scenarios.OUTCOME_SUCCESS
-    assert np.max(np.abs(rj.telemetry.com_m - rc["com_m"])) < COM_TOL_M
-    assert np.max(np.abs(rj.qpos - rc["qpos"])) < QPOS_TOL
+    sc, cfg, env, params, res, tel, qpos = setup
+    m = single.flat_model()
+    rc = single.rollout_c(m, np.asarray(env.qpos0, np.float64), np.asarray(env.qvel0, np.float64),
+                          sc.command(), mjx_sim.footholds_for(single.flat_layout(), cfg), params,
+                          N_TICKS, record_every=1)
+    assert int(res["outcome"][0]) == rc["outcome"] == scenarios.OUTCOME_SUCCESS
+    assert np.max(np.abs(np.asarray(tel.com_m[0]) - rc["com_m"])) < COM_TOL_M
+    assert np.max(np.abs(qpos[0] - rc["qpos"])) < QPOS_TOL
     # Both have lifted a foot by 1 s (initial shift 0.5 s + double support), i.e. really stepped.
-    assert np.any(rc["phase"] == 2) and np.any(np.asarray(rj.telemetry.phase) == 2)
+    assert np.any(rc["phase"] == 2) and np.any(np.asarray(tel.phase[0]) == 2)
 
 
 def test_nan_state_becomes_an_outcome_code_and_does_not_spread(setup):
-    sc, m, mm, q, v, params, fh, run = setup
-    d0 = single.mjx_initial_data(m, mm, q, v)
-    d0 = d0.replace(qvel=d0.qvel.at[6].set(jnp.nan))
-    r = jax.device_get(run(d0))
-    assert int(r.outcome) == scenarios.OUTCOME_NAN
-    assert r.fail_time_s == pytest.approx(float(m.opt.timestep))
+    *_, res, tel, qpos = setup
+    assert int(res["outcome"][1]) == scenarios.OUTCOME_NAN
+    assert res["failure_time_s"][1] == pytest.approx(robot.TIMESTEP_S, rel=1e-3)
     # The simulator state is frozen at the last state before the failure: no NaN in qpos.
-    assert np.all(np.isfinite(r.qpos))
+    assert np.all(np.isfinite(qpos[1]))
 
 
 def test_step_in_place_three_seconds_in_c():
     sc = scenarios.get("step-in-place")
-    m = scenarios.flat_model()
+    m = single.flat_model()
     q, v = scenarios.initial_state(7)
     r = single.rollout_c(m, scenarios.settle_height(m, q), v, sc.command(), controller.Footholds.flat(),
                          scenarios.default_params("full"), 1500)
