@@ -48,7 +48,7 @@ def decision_table(forces_n, scenario: DitchScenario = DitchScenario(), strategi
         raise ValueError(f"forces_n: need non-negative finite forces, got {forces_n}")
 
     layout = terrain.ditch(scenario.gap_width_m, k_stones=2)
-    region_set = regions.region_set(layout, m_max=4, n_max=8)
+    region_set = regions.region_set(layout, m_max=4, n_max=8, sole_half_m=robot.SOLE_HALF_M)
     half = scenario.foot_spacing_m / 2
     support_xy = jnp.asarray([0.0, -half], jnp.float32)          # right foot supports
     reach = regions.ReachableRect(x_max_m=scenario.reach_x_max_m)

@@ -23,8 +23,7 @@ import numpy as np
 
 from gaitlab import footstep, grid, lipm, outcomes, polygon, regions, robot, sharding, terrain, zmp
 
-SOLE_HALF_M = (0.5 * (robot.SOLE_X_M[1] - robot.SOLE_X_M[0]),
-               0.5 * (robot.SOLE_Y_M[1] - robot.SOLE_Y_M[0]))
+SOLE_HALF_M = robot.SOLE_HALF_M
 MAX_LANDINGS = 8  # landings recorded per rollout (positions); counts cover all of them
 
 
@@ -343,7 +342,11 @@ def batched_rollout(cfg: LipmConfig):
 
 def region_sets(cfg: LipmConfig, layout_config: dict, gap_widths_m, seeds,
                 k_stones: int = 16) -> polygon.Polygon:
-    """Padded region sets (B, M, N, 2) for each rollout's layout (host side, cached per layout)."""
+    """Padded region sets (B, M, N, 2) for each rollout's layout (host side, cached per layout).
+
+    The regions are those of the humanoid (`regions.region_set` eroded by the sole), so the two
+    backends decide on the same regions.
+    """
     cache = {}
     verts = np.zeros((len(gap_widths_m), cfg.m_max, cfg.n_max, 2), np.float32)
     counts = np.zeros((len(gap_widths_m), cfg.m_max), np.int32)
@@ -353,7 +356,8 @@ def region_sets(cfg: LipmConfig, layout_config: dict, gap_widths_m, seeds,
         if key not in cache:
             layout = terrain.from_config({**layout_config, "gap_width_m": float(gap)},
                                          k_stones=k_stones, seed=key[1])
-            cache[key] = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max)
+            cache[key] = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max,
+                                            sole_half_m=SOLE_HALF_M)
         verts[i], counts[i] = cache[key].vertices_m, cache[key].count
     return polygon.Polygon(vertices_m=verts, count=counts)
 

@@ -151,7 +151,8 @@ class EnvInputs:
 
 def footholds_for(layout: Layout, cfg: MjxConfig) -> controller.Footholds:
     """Region set of a layout and each region's height (the top under its centroid), host side."""
-    rs = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max)
+    rs = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max,
+                            sole_half_m=robot.SOLE_HALF_M)
     tops = np.zeros(cfg.m_max, np.float32)
     rot = terrain.rotation_matrix(np.asarray(layout.rpy_rad))
     for i in range(cfg.m_max):

@@ -37,9 +37,14 @@ SLIVER_WIDTH_M = 0.01    # a convex piece narrower than this (minimum width) is 
 MIN_AREA_M2 = 1e-6       # polygons (and holes) of the shrunk foothold smaller than this vanish
 
 
-def steppable_area(layout: Layout, *, margin_m=SHRINK_MARGIN_M,
-                   closing_m=CLOSING_M) -> shapely.MultiPolygon:
-    """Union of the footholds, closed by closing_m and shrunk by margin_m [m] (Figs. 3, 12)."""
+def steppable_area(layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSING_M,
+                   sole_half_m=None) -> shapely.MultiPolygon:
+    """Union of the footholds, closed by closing_m and shrunk by margin_m [m] (Figs. 3, 12).
+
+    With sole_half_m = (hx, hy) the area is also eroded by the sole rectangle (feet facing +x),
+    so that a landing point inside it keeps the whole sole on the footholds (Section IV-A: "not
+    only the point but also the whole sole are inside the region").
+    """
     if not (np.isfinite(margin_m) and margin_m >= 0):
         raise ValueError(f"margin_m: must be a finite number >= 0, got {margin_m}")
     if not (np.isfinite(closing_m) and closing_m >= 0):
@@ -51,7 +56,40 @@ def steppable_area(layout: Layout, *, margin_m=SHRINK_MARGIN_M,
         area = area.buffer(closing_m, **opts).buffer(-closing_m, **opts)
     if margin_m > 0:
         area = area.buffer(-margin_m, **opts)
+    if sole_half_m is not None:
+        area = erode_by_rectangle(area, *sole_half_m)
     return _clean(area)
+
+
+def dilate_by_rectangle(area, half_x_m: float, half_y_m: float):
+    """Minkowski sum of a polygonal area with the rectangle [-hx, hx] x [-hy, hy] (exact).
+
+    The sum of a polygon and a convex set is the polygon united with the sweep of the set along
+    each boundary edge, and each sweep is the convex hull of the set at the edge's two ends.
+    """
+    corners = np.array([[-half_x_m, -half_y_m], [half_x_m, -half_y_m], [half_x_m, half_y_m],
+                        [-half_x_m, half_y_m]])
+    pieces = [area]
+    for poly in getattr(area, "geoms", [area]):
+        for ring in [poly.exterior, *poly.interiors]:
+            xy = np.asarray(ring.coords)
+            for a, b in zip(xy[:-1], xy[1:]):
+                pieces.append(shapely.MultiPoint(np.concatenate([a + corners, b + corners]))
+                              .convex_hull)
+    return shapely.union_all(pieces)
+
+
+def erode_by_rectangle(area, half_x_m: float, half_y_m: float):
+    """Points whose rectangle [-hx, hx] x [-hy, hy] around them lies in the area (exact)."""
+    if not (np.isfinite(half_x_m) and np.isfinite(half_y_m) and half_x_m >= 0 and half_y_m >= 0):
+        raise ValueError(f"sole_half_m: need two finite numbers >= 0, got "
+                         f"({half_x_m}, {half_y_m})")
+    if area.is_empty or (half_x_m == 0 and half_y_m == 0):
+        return area
+    pad = 2.0 * max(half_x_m, half_y_m) + 1.0
+    x0, y0, x1, y1 = area.bounds
+    outside = shapely.box(x0 - pad, y0 - pad, x1 + pad, y1 + pad).difference(area)
+    return area.difference(dilate_by_rectangle(outside, half_x_m, half_y_m))
 
 
 def _clean(area) -> shapely.MultiPolygon:
@@ -215,8 +253,8 @@ def min_width_m(vertices) -> float:
     return float(min(widths))
 
 
-def convex_pieces(layout: Layout, *, margin_m=SHRINK_MARGIN_M,
-                  closing_m=CLOSING_M) -> list[np.ndarray]:
+def convex_pieces(layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSING_M,
+                  sole_half_m=None) -> list[np.ndarray]:
     """Convex pieces of a layout's shrunk steppable area, each (n, 2) CCW [m], ordered by
     centroid x then y (the order in which footstep.py tries them, Section V-B).
 
@@ -224,20 +262,22 @@ def convex_pieces(layout: Layout, *, margin_m=SHRINK_MARGIN_M,
     millimetres deep where footholds almost line up, and no landing point stays inside one.
     Leaving them out only removes steppable area, never adds any.
     """
-    area = steppable_area(layout, margin_m=margin_m, closing_m=closing_m)
+    area = steppable_area(layout, margin_m=margin_m, closing_m=closing_m,
+                          sole_half_m=sole_half_m)
     pieces = [p for part in area.geoms for p in convex_partition(part)
               if min_width_m(p) >= SLIVER_WIDTH_M]
     return sorted(pieces, key=lambda p: tuple(np.round(p.mean(axis=0), 9)))
 
 
 def region_set(layout: Layout, *, m_max: int, n_max: int, margin_m=SHRINK_MARGIN_M,
-               closing_m=CLOSING_M) -> polygon.Polygon:
+               closing_m=CLOSING_M, sole_half_m=None) -> polygon.Polygon:
     """Padded region set of one layout: vertices (m_max, n_max, 2) [m], counts (m_max,).
 
     Raises ValueError if the layout needs more than m_max pieces or a piece has more than
     n_max vertices.
     """
-    pieces = convex_pieces(layout, margin_m=margin_m, closing_m=closing_m)
+    pieces = convex_pieces(layout, margin_m=margin_m, closing_m=closing_m,
+                           sole_half_m=sole_half_m)
     if len(pieces) > m_max:
         raise ValueError(f"m_max: the layout's steppable area has {len(pieces)} convex pieces, "
                          f"more than m_max={m_max}")

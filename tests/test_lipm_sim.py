@@ -60,7 +60,8 @@ def boundaries():
 
 def analytic(step_time_s):
     w = float(np.sqrt(9.80665 / ONE_STEP.com_height_m))
-    reach = capturability.farthest_landing_m(GAPS, terrain.EDGE_X_M, regions.SHRINK_MARGIN_M,
+    shrink = regions.SHRINK_MARGIN_M + lipm_sim.SOLE_HALF_M[0]    # the regions hold the sole
+    reach = capturability.farthest_landing_m(GAPS, terrain.EDGE_X_M, shrink,
                                              ONE_STEP.reach.x_max_m)
     return capturability.max_impulse_ns(ONE_STEP.mass_kg, w, lipm_sim.SOLE_HALF_M[0], reach,
                                         step_time_s)
@@ -95,10 +96,17 @@ def test_each_failure_code_is_produced_by_its_scenario():
     assert pos["outcome"][0] == outcomes.FELL_INTO_GAP
     none = run(STEPPING, "none", impulses[1:2], 0.35, onset_s=0.2, duration_s=0.1)
     assert none["outcome"][0] == outcomes.TIPPED and np.isfinite(none["failure_time_s"][0])
-    full = run(STEPPING, "full", impulses[2:], 0.35, onset_s=0.2, duration_s=0.1)
-    assert full["outcome"][0] == outcomes.SUCCESS and np.isnan(full["failure_time_s"][0])
-    assert full["first_landing_x_m"][0] > terrain.EDGE_X_M + 0.35   # across the ditch
-    assert full["landings_in_region"][0] == full["landings_total"][0]
+    # full: the far side of a 0.35 m ditch is beyond reach (it starts a half sole and the
+    # shrink past the edge), so it answers with a short step and COG torque, as the paper's
+    # first push; across a 0.2 m ditch it takes the long step, as the second push.
+    short = run(STEPPING, "full", impulses[2:], 0.35, onset_s=0.2, duration_s=0.1)
+    assert short["outcome"][0] == outcomes.SUCCESS and np.isnan(short["failure_time_s"][0])
+    assert short["first_landing_x_m"][0] < terrain.EDGE_X_M and short["max_cog_torque_nm"][0] > 0
+    long = run(STEPPING, "full", impulses[2:], 0.2, onset_s=0.2, duration_s=0.1)
+    assert long["outcome"][0] == outcomes.SUCCESS
+    assert long["first_landing_x_m"][0] > terrain.EDGE_X_M + 0.2
+    for full in (short, long):
+        assert full["landings_in_region"][0] == full["landings_total"][0]
     nan = run(STEPPING, "full", np.array([np.nan]), 0.35, onset_s=0.2, duration_s=0.1)
     assert nan["outcome"][0] == outcomes.NAN
     # NaN stops at the outcome code: every statistic stays finite (first_* are NaN only

@@ -163,3 +163,30 @@ def test_padding_does_not_change_the_reachable_regions():
     np.testing.assert_allclose(b[:M_MAX], a, atol=1e-7)
     np.testing.assert_array_equal(b[M_MAX:], 0.0)
     assert float(jnp.sum(a)) > 0.01
+
+
+def test_sole_erosion_keeps_the_whole_sole_on_the_footholds():
+    """erode_by_rectangle: a point is in the eroded area iff its sole rectangle is in the area."""
+    import shapely as shp
+    rng = np.random.default_rng(7)
+    area = shp.union_all([shp.box(0, 0, 1.0, 0.4), shp.box(0.6, 0.0, 0.9, 1.2),
+                          shp.Polygon([(1.2, 0), (1.8, 0.2), (1.5, 0.9)])])
+    hx, hy = 0.105, 0.065
+    eroded = regions.erode_by_rectangle(area, hx, hy)
+    for x, y in rng.uniform([-0.1, -0.1], [1.9, 1.3], (400, 2)):
+        sole = shp.box(x - hx, y - hy, x + hx, y + hy)
+        margin = min(area.boundary.distance(shp.Point(x, y)), 1.0)
+        if abs(eroded.boundary.distance(shp.Point(x, y))) < 1e-9 or margin < 1e-9:
+            continue
+        assert eroded.contains(shp.Point(x, y)) == area.buffer(1e-12).contains(sole)
+    with pytest.raises(ValueError, match="sole_half_m"):
+        regions.erode_by_rectangle(area, -0.1, 0.0)
+
+
+def test_ditch_regions_with_the_sole_end_a_half_sole_before_the_edge():
+    layout = terrain.ditch(0.35, k_stones=4)
+    pieces = regions.convex_pieces(layout, sole_half_m=(0.105, 0.065))
+    xs = sorted((p[:, 0].min(), p[:, 0].max()) for p in pieces)
+    assert xs[0][1] == pytest.approx(terrain.EDGE_X_M - regions.SHRINK_MARGIN_M - 0.105, abs=1e-6)
+    assert xs[1][0] == pytest.approx(terrain.EDGE_X_M + 0.35 + regions.SHRINK_MARGIN_M + 0.105,
+                                     abs=1e-6)
