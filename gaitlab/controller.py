@@ -29,7 +29,7 @@ import numpy as np
 from flax import struct
 
 from gaitlab import estimate as est_mod
-from gaitlab import footstep, gait, lipm, polygon, robot, wholebody, zmp
+from gaitlab import footstep, gait, lipm, polygon, regions, robot, wholebody, zmp
 
 SUPPORT_N_MAX = 8  # vertices of the support polygon (hull of two rectangles)
 # JAXON's safe sole (Sec. "Numbers"): +-0.075 x +-0.055 m around the sole centre. The desired
@@ -63,6 +63,7 @@ class ControllerParams:
 
     gait, arm: see gait.GaitParams, wholebody.ArmParams.
     step: footstep.StepParams of the step modification.
+    reach: regions.ReachableRect, where the swing foot can land relative to the support foot.
     strategy: footstep.Strategy as int32 (traced, so one compiled tick serves all strategies).
     com_height_m: COM height above the sole plane used in Eq. 2 [m].
     pelvis_height_m: pelvis origin above the support sole plane [m].
@@ -84,6 +85,7 @@ class ControllerParams:
     arm: wholebody.ArmParams
     step: footstep.StepParams
     strategy: jnp.ndarray
+    reach: regions.ReachableRect = regions.ReachableRect()
     com_height_m: float = 0.98
     pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M
     zmp_feedback_gain_per_s: float = 15.0
@@ -250,7 +252,10 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
         t_min_s=jnp.maximum(params.min_step_time_s - elapsed, params.min_remaining_s + ds),
         t_max_s=jnp.maximum(params.max_step_time_s - elapsed, params.min_remaining_s + ds),
     )
-    d = footstep.decide_footstep(params.strategy, s, support, footholds.regions, params.step)
+    # Steppable regions = regions within the reachable rectangle of the support foot (Fig. 4).
+    reachable = regions.reachable_regions(footholds.regions, gait.sole_center(stance), 0.0,
+                                          gait.swing_side(g) == 0, params.reach)
+    d = footstep.decide_footstep(params.strategy, s, support, reachable, params.step)
     region = jnp.maximum(d.region, 0)
     landing_z = jnp.where(d.region >= 0, footholds.top_z_m[region], state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M)
     landing = jnp.concatenate([d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
