@@ -1,8 +1,13 @@
 """The `gaitlab` command. Each subcommand imports its module lazily, so `--help` is fast."""
 
 import argparse
+import os
 import pathlib
 import sys
+
+# Offscreen rendering on headless machines: MuJoCo picks its OpenGL backend when it is first
+# imported, so this must be set before any subcommand imports it.
+os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def _floats(text):
@@ -159,6 +164,14 @@ def cmd_sweep(args):
             print(f"wrote {figure}")
 
 
+def cmd_render(args):
+    from gaitlab import replay
+
+    summary = replay.replay(args.run, args.rollout, args.out)
+    print(f"rollout {args.rollout}: recorded {summary['recorded']}, replayed "
+          f"{summary['replayed']}; wrote {summary['video']}")
+
+
 def cmd_plot(args):
     from gaitlab import plots
 
@@ -196,6 +209,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help="comma-separated subset of none,position,position+region,"
                         "position+time,full (default: all)")
     p.set_defaults(func=cmd_decide)
+
+    p = sub.add_parser(
+        "render", help="re-simulate one rollout of an mjx sweep alone and write a video",
+        description="Rebuild one rollout of a results folder (its cell, key, layout and initial "
+                    "state) from the folder's spec, simulate it alone, check that its outcome "
+                    "equals the recorded one, and write an mp4 with a still at the push.")
+    p.add_argument("run", type=pathlib.Path, help="results folder of an mjx sweep")
+    p.add_argument("--rollout", type=int, required=True, metavar="ID", help="rollout_id")
+    p.add_argument("--out", type=pathlib.Path, default=None,
+                   help="video file (default: RUN/rollout-ID.mp4)")
+    p.set_defaults(func=cmd_render)
 
     p = sub.add_parser(
         "terrain", help="draw a layout with its footholds, regions and reachable rectangle",

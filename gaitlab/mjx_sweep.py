@@ -24,9 +24,9 @@ def config_for(episode_s: float) -> mjx_sim.MjxConfig:
     return mjx_sim.MjxConfig(episode_s=episode_s)
 
 
-@functools.lru_cache(maxsize=4)
-def _compiled(cfg: mjx_sim.MjxConfig):
-    """(model, in_axes template, jitted f(batched_model, env) -> results) for one config."""
+@functools.lru_cache(maxsize=8)
+def _compiled(cfg: mjx_sim.MjxConfig, record_every: int = 0):
+    """(model, jitted f(batched_model, env) -> (results, trace)) for one config."""
     mc = mjx_sim.scene_model(cfg.k_stones)
     m = mjx.put_model(mc)
     d_template = mjx.put_data(mc, mujoco.MjData(mc))
@@ -35,9 +35,9 @@ def _compiled(cfg: mjx_sim.MjxConfig):
     _, in_axes = stones.randomize(m, probe)
 
     def one(m_env, env):
-        return mjx_sim.rollout(cfg, m_env, d_template, env, params)[0]
+        return mjx_sim.rollout(cfg, m_env, d_template, env, params, record_every)
 
-    return m, in_axes, jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))
+    return m, jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))
 
 
 def _layouts(spec, cfg, gaps, seeds):
@@ -51,15 +51,12 @@ def _layouts(spec, cfg, gaps, seeds):
     return out
 
 
-def run_batch(spec, cells) -> dict:
-    """Sweep backend interface: one batch of cells -> per-rollout results (gaitlab.backend)."""
+def row_inputs(spec, cells):
+    """Per-row layouts and stacked EnvInputs of a batch of cells (host side)."""
     cfg = config_for(spec.episode_s)
-    m, in_axes, fn = _compiled(cfg)
-    ids = cells["rollout_id"]
-    seeds = layout_seeds(spec.seed, ids)
+    seeds = layout_seeds(spec.seed, cells["rollout_id"])
     layouts = _layouts(spec, cfg, cells["gap_width_m"], seeds)
-    envs = []
-    cache = {}
+    envs, cache = [], {}
     for i, layout in enumerate(layouts):
         # The initial perturbation's seed: 1 + the rollout's layout seed (0 is unperturbed).
         row = (id(layout), int(cells["strategy"][i]), float(cells["push_force_n"][i]),
@@ -69,12 +66,24 @@ def run_batch(spec, cells) -> dict:
             cache[row] = mjx_sim.env_inputs(layout, cfg, row[1], row[2], row[3],
                                             np.deg2rad(row[4]), row[5], seed=1 + row[6])
         envs.append(cache[row])
-    env = sharding.shard_rows(mjx_sim.stack_inputs(envs))
+    return layouts, mjx_sim.stack_inputs(envs)
+
+
+def simulate(spec, cells, record_every: int = 0):
+    """(results, trace) of a batch of cells; the trace is None unless record_every > 0."""
+    cfg = config_for(spec.episode_s)
+    m, fn = _compiled(cfg, record_every)
+    layouts, env = row_inputs(spec, cells)
     batched_m, _ = stones.randomize(m, terrain.stack_layouts(layouts))
     batched_fields = {name: sharding.shard_rows(getattr(batched_m, name))
                       for name in ("geom_pos", "geom_quat", "geom_size", "geom_rbound",
                                    "geom_aabb")}
-    return fn(batched_m.tree_replace(batched_fields), env)
+    return fn(batched_m.tree_replace(batched_fields), sharding.shard_rows(env))
+
+
+def run_batch(spec, cells) -> dict:
+    """Sweep backend interface: one batch of cells -> per-rollout results (gaitlab.backend)."""
+    return simulate(spec, cells)[0]
 
 
 def compile_info(spec) -> dict:

@@ -2,13 +2,13 @@
 
 The scene is the rollout's own: the humanoid with the pit floor and its layout's stones
 compiled in place (gaitlab.stones.scene_spec). Frames replay recorded qpos (forward kinematics
-only). Offscreen rendering needs an OpenGL context: MUJOCO_GL=egl works on headless machines.
+only). Offscreen rendering needs an OpenGL context: MUJOCO_GL=egl (set by gaitlab.cli before
+MuJoCo is imported) works on headless machines.
 The mp4 writer is imageio's ffmpeg plugin (imageio-ffmpeg ships its own ffmpeg binary).
 """
 
 from __future__ import annotations
 
-import os
 import pathlib
 
 import mujoco
@@ -37,7 +37,6 @@ def scene_model(layout: Layout) -> mujoco.MjModel:
 def frames(model: mujoco.MjModel, qpos: np.ndarray, width: int = WIDTH,
            height: int = HEIGHT):
     """Yield (height, width, 3) uint8 images of qpos (T, NQ), a camera following the pelvis."""
-    os.environ.setdefault("MUJOCO_GL", "egl")
     data = mujoco.MjData(model)
     cam = mujoco.MjvCamera()
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
