@@ -10,6 +10,9 @@ The push is a force pulse on the torso; each step applies the force times the fr
 step that lies inside [onset, onset + duration), so the delivered impulse is exactly
 force x duration whatever the alignment with the 2 ms steps.
 A failed rollout is frozen where it failed. Capture statistics are accumulated per landing.
+One control tick is the pure `step` (on a `Carry` from `init`, with a residual action on
+the joint targets); `rollout` scans it with zero actions, `gaitlab.brax_env` wraps it as a
+brax env.
 
 A standing robot (`MjxConfig.stand`) steps only when its balance asks for it, as in the paper's
 push recovery on stepping stones (Sec. VII-C): it starts stepping in place (the footstep
@@ -270,101 +273,112 @@ def push_fraction(t_s, dt_s, onset_s, duration_s):
     return jnp.clip(overlap / dt_s, 0.0, 1.0)
 
 
-def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
-            params: controller.ControllerParams, record_every: int = 0):
-    """One episode on MJX. Returns (results dict of scalars, trace or None).
+@flax.struct.dataclass
+class Carry:
+    """State of one rollout between control ticks: MJX data, controller state, command, the
+    latched outcome and its time, and the capture statistics."""
 
-    With record_every > 0 the trace holds the controller telemetry and qpos every
-    `record_every` ticks (for figures and videos).
-    """
-    ids = _ids(cfg.k_stones)
+    d: mjx.Data
+    st: controller.ControllerState
+    cmd: gait.Command
+    outcome: jax.Array
+    failure_time_s: jax.Array
+    stats: _Stats
+
+
+def init(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
+         params: controller.ControllerParams) -> Carry:
+    """The rollout's state before its first tick (env's initial state, forward kinematics)."""
     dtype = d_template.qpos.dtype
     params = params.replace(strategy=env.strategy)
-    command = cfg.command()
     d0 = mjx.forward(m, d_template.replace(qpos=env.qpos0, qvel=env.qvel0,
                                            ctrl=env.qpos0[jnp.asarray(robot.ACT_QPOS_ADR)]))
-    st0 = controller.init_state(d0.sensordata, params)
+    return Carry(d=d0, st=controller.init_state(d0.sensordata, params), cmd=cfg.command(),
+                 outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
+                 failure_time_s=jnp.asarray(jnp.nan, dtype), stats=_Stats.zeros(dtype))
+
+
+def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.ControllerParams,
+         carry: Carry, action: jax.Array):
+    """One control tick and MJX step: returns (carry, controller telemetry, qpos).
+
+    action (robot.NU,): a residual added to the controller's joint targets [rad] (zeros: the
+    controller alone). After a failure the carry stays frozen where it failed.
+    """
+    ids = _ids(cfg.k_stones)
+    d, st, cmd, stats = carry.d, carry.st, carry.cmd, carry.stats
+    out, fail_t = carry.outcome, carry.failure_time_s
+    dtype = d.qpos.dtype
+    params = params.replace(strategy=env.strategy)
     dt = robot.TIMESTEP_S
+    t = d.time
+    if cfg.stand:
+        e = estimate.estimate(d.sensordata, lipm.omega(params.com_height_m))
+        cmd = balance_command(cmd, st, e.cp_m, e.com_vel_mps)
+    ctrl, st_new, tel = controller.tick(st, d.sensordata, cmd, env.footholds, params, dt)
     direction = jnp.stack([jnp.cos(env.push_direction_rad), jnp.sin(env.push_direction_rad),
                            jnp.zeros((), dtype)])
-    sole_offset = jnp.asarray(robot.SOLE_CENTER_M, dtype)
+    force = push_fraction(t, dt, env.push_onset_s, env.push_duration_s) * (
+        env.push_force_n * direction)
+    xfrc = jnp.zeros_like(d.xfrc_applied).at[ids.torso, :3].set(force)
+    d_new = mjx.step(m, d.replace(ctrl=ctrl + action, xfrc_applied=xfrc))
 
-    omega = lipm.omega(params.com_height_m)
+    alive = out == outcomes.RUNNING
+    new_out, new_fail = out, fail_t
+    for code, event in _failure(env, d_new, ids):
+        new_out, new_fail = outcomes.latch(new_out, new_fail, code, event, d_new.time)
 
-    def tick(carry, _):
-        d, st, cmd, out, fail_t, stats = carry
-        t = d.time
-        if cfg.stand:
-            e = estimate.estimate(d.sensordata, omega)
-            cmd = balance_command(cmd, st, e.cp_m, e.com_vel_mps)
-        ctrl, st_new, tel = controller.tick(st, d.sensordata, cmd, env.footholds, params, dt)
-        force = push_fraction(t, dt, env.push_onset_s, env.push_duration_s) * (
-            env.push_force_n * direction)
-        xfrc = jnp.zeros_like(d.xfrc_applied).at[ids.torso, :3].set(force)
-        d_new = mjx.step(m, d.replace(ctrl=ctrl, xfrc_applied=xfrc))
+    # Capture statistics at each landing (steps_done goes up).
+    landed = tel.steps_done > st.gait.steps_done
+    side = 1 - st.gait.stance_side                       # the foot that was swinging
+    ankle = d_new.site_xpos[jnp.asarray(ids.ankle_sites)][side]
+    sole = ankle[:2] + jnp.asarray(robot.SOLE_CENTER_M, dtype)
+    in_region = jnp.any(jax.vmap(polygon.contains, in_axes=(0, None))(
+        env.footholds.regions, sole))
+    after = t >= env.push_onset_s
+    count = alive & after
+    n_after = stats.landings - stats.landings_before_push
+    k = jnp.minimum(n_after, MAX_LANDINGS - 1)
+    record = landed & count & (n_after < MAX_LANDINGS)
+    moved = jnp.sqrt(jnp.sum((ankle[:2] - st.nominal_landing_m[:2]) ** 2)) > 0.02
+    time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
+    torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
+    stats = _Stats(
+        landings=stats.landings + (landed & alive),
+        landings_before_push=stats.landings_before_push + (landed & alive & ~after),
+        landings_in_region=stats.landings_in_region + (landed & alive & in_region),
+        landing_xy_m=stats.landing_xy_m.at[k].set(
+            jnp.where(record, sole, stats.landing_xy_m[k])),
+        landing_time_s=stats.landing_time_s.at[k].set(
+            jnp.where(record, d_new.time, stats.landing_time_s[k])),
+        modified_steps=stats.modified_steps + (landed & count & moved),
+        max_step_time_change_s=jnp.where(landed & count, jnp.maximum(
+            stats.max_step_time_change_s, time_change), stats.max_step_time_change_s),
+        max_torque_nm=jnp.where(count, jnp.maximum(stats.max_torque_nm, torque),
+                                stats.max_torque_nm),
+        torque_integral_nms=stats.torque_integral_nms + jnp.where(count, dt * torque, 0.0),
+        max_landing_cp_error_m=jnp.where(landed & count, jnp.maximum(
+            stats.max_landing_cp_error_m, jnp.sqrt(jnp.sum((tel.cp_m - sole) ** 2))),
+            stats.max_landing_cp_error_m),
+        case_counts=stats.case_counts + jnp.where(
+            count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0))
 
-        alive = out == outcomes.RUNNING
-        new_out, new_fail = out, fail_t
-        for code, event in _failure(env, d_new, ids):
-            new_out, new_fail = outcomes.latch(new_out, new_fail, code, event, d_new.time)
+    keep = new_out == outcomes.RUNNING
+    freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
+        lambda x, y: jnp.where(keep, x, y), a, b)
+    d_kept = freeze(d_new, d)
+    carry = Carry(d=d_kept, st=freeze(st_new, st), cmd=cmd, outcome=new_out,
+                  failure_time_s=new_fail, stats=stats)
+    return carry, tel, d_kept.qpos
 
-        # Capture statistics at each landing (steps_done goes up).
-        landed = tel.steps_done > st.gait.steps_done
-        side = 1 - st.gait.stance_side                       # the foot that was swinging
-        ankle = d_new.site_xpos[jnp.asarray(ids.ankle_sites)][side]
-        sole = ankle[:2] + sole_offset
-        in_region = jnp.any(jax.vmap(polygon.contains, in_axes=(0, None))(
-            env.footholds.regions, sole))
-        after = t >= env.push_onset_s
-        count = alive & after
-        n_after = stats.landings - stats.landings_before_push
-        k = jnp.minimum(n_after, MAX_LANDINGS - 1)
-        record = landed & count & (n_after < MAX_LANDINGS)
-        moved = jnp.sqrt(jnp.sum((ankle[:2] - st.nominal_landing_m[:2]) ** 2)) > 0.02
-        time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
-        torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
-        stats = _Stats(
-            landings=stats.landings + (landed & alive),
-            landings_before_push=stats.landings_before_push + (landed & alive & ~after),
-            landings_in_region=stats.landings_in_region + (landed & alive & in_region),
-            landing_xy_m=stats.landing_xy_m.at[k].set(
-                jnp.where(record, sole, stats.landing_xy_m[k])),
-            landing_time_s=stats.landing_time_s.at[k].set(
-                jnp.where(record, d_new.time, stats.landing_time_s[k])),
-            modified_steps=stats.modified_steps + (landed & count & moved),
-            max_step_time_change_s=jnp.where(landed & count, jnp.maximum(
-                stats.max_step_time_change_s, time_change), stats.max_step_time_change_s),
-            max_torque_nm=jnp.where(count, jnp.maximum(stats.max_torque_nm, torque),
-                                    stats.max_torque_nm),
-            torque_integral_nms=stats.torque_integral_nms + jnp.where(count, dt * torque, 0.0),
-            max_landing_cp_error_m=jnp.where(landed & count, jnp.maximum(
-                stats.max_landing_cp_error_m, jnp.sqrt(jnp.sum((tel.cp_m - sole) ** 2))),
-                stats.max_landing_cp_error_m),
-            case_counts=stats.case_counts + jnp.where(
-                count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0))
 
-        keep = new_out == outcomes.RUNNING
-        freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
-            lambda x, y: jnp.where(keep, x, y), a, b)
-        d_kept = freeze(d_new, d)
-        carry = (d_kept, freeze(st_new, st), cmd, new_out, new_fail, stats)
-        return carry, (tel, d_kept.qpos)
-
-    carry0 = (d0, st0, command, jnp.asarray(outcomes.RUNNING, jnp.int32),
-              jnp.asarray(jnp.nan, dtype), _Stats.zeros(dtype))
-    if record_every > 0:
-        def outer(carry, _):
-            carry, (tels, qs) = jax.lax.scan(tick, carry, None, length=record_every)
-            return carry, jax.tree_util.tree_map(lambda x: x[-1], (tels, qs))
-        carry, trace = jax.lax.scan(outer, carry0, None, length=cfg.n_ticks // record_every)
-    else:
-        carry, _ = jax.lax.scan(lambda c, x: (tick(c, x)[0], None), carry0, None,
-                                length=cfg.n_ticks)
-        trace = None
-    _, st, _, out, fail_t, s = carry
+def results(cfg: MjxConfig, env: EnvInputs, carry: Carry) -> dict:
+    """The result columns (dict of scalars) of a rollout that ended in `carry`."""
+    s = carry.stats
     first = s.landing_xy_m[0]
     result = dict(
-        outcome=outcomes.finish(out), failure_time_s=fail_t, steps_done=st.gait.steps_done,
+        outcome=outcomes.finish(carry.outcome), failure_time_s=carry.failure_time_s,
+        steps_done=carry.st.gait.steps_done,
         landings_total=s.landings, landings_in_region=s.landings_in_region,
         steps_to_recover=s.modified_steps, max_step_time_change_s=s.max_step_time_change_s,
         max_cog_torque_nm=s.max_torque_nm, cog_torque_integral_nms=s.torque_integral_nms,
@@ -374,7 +388,33 @@ def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
         env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
     for i, label in enumerate(footstep.CASE_LABELS):
         result[f"case_counts_{label}"] = s.case_counts[i]
-    return result, trace
+    return result
+
+
+def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
+            params: controller.ControllerParams, record_every: int = 0):
+    """One episode on MJX (a scan of `step` with zero actions from `init`).
+
+    Returns (results dict of scalars, trace or None). With record_every > 0 the trace holds
+    the controller telemetry and qpos every `record_every` ticks (for figures and videos).
+    """
+    zero = jnp.zeros(robot.NU, d_template.ctrl.dtype)
+
+    def tick(carry, _):
+        carry, tel, qpos = step(cfg, m, env, params, carry, zero)
+        return carry, (tel, qpos)
+
+    carry0 = init(cfg, m, d_template, env, params)
+    if record_every > 0:
+        def outer(carry, _):
+            carry, (tels, qs) = jax.lax.scan(tick, carry, None, length=record_every)
+            return carry, jax.tree_util.tree_map(lambda x: x[-1], (tels, qs))
+        carry, trace = jax.lax.scan(outer, carry0, None, length=cfg.n_ticks // record_every)
+    else:
+        carry, _ = jax.lax.scan(lambda c, x: (tick(c, x)[0], None), carry0, None,
+                                length=cfg.n_ticks)
+        trace = None
+    return results(cfg, env, carry), trace
 
 
 def batched_rollout(cfg: MjxConfig, layouts: Layout, params: controller.ControllerParams,
