@@ -10,9 +10,10 @@ batch size, chunking or device count; so does each rollout's key.
 """
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 
-from gaitlab import footstep
+from gaitlab import footstep, terrain
 from gaitlab.backend import CELL_COLUMNS
 from gaitlab.spec import AXES, SweepSpec
 
@@ -56,3 +57,26 @@ def rollout_key(seed, rollout_id) -> jax.Array:
     For a batch: jax.vmap(rollout_key, in_axes=(None, 0))(seed, rollout_ids).
     """
     return jax.random.fold_in(jax.random.PRNGKey(seed), rollout_id)
+
+
+def layout_seeds(seed: int, rollout_id) -> np.ndarray:
+    """Host integer seeds for per-rollout random layouts and initial states, from each key."""
+    keys = jax.vmap(rollout_key, in_axes=(None, 0))(seed, jnp.asarray(rollout_id))
+    return np.asarray(jax.vmap(lambda k: jax.random.randint(
+        jax.random.fold_in(k, 1), (), 0, 2**31 - 1))(keys))
+
+
+def row_layouts(terrain_config: dict, gap_widths_m, seeds, *, k_stones: int) -> list:
+    """One layout per row; rows with the same layout share one object (host side).
+
+    Only the random "field" kind depends on the row's seed; the others on the gap width alone.
+    """
+    cache, out = {}, []
+    seeded = terrain_config.get("kind") == "field"
+    for gap, seed in zip(gap_widths_m, seeds):
+        key = (float(gap), int(seed) if seeded else 0)
+        if key not in cache:
+            cache[key] = terrain.from_config({**terrain_config, "gap_width_m": key[0]},
+                                             k_stones=k_stones, seed=key[1])
+        out.append(cache[key])
+    return out

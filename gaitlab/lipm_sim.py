@@ -350,23 +350,13 @@ def region_sets(cfg: LipmConfig, layout_config: dict, gap_widths_m, seeds,
     cache = {}
     verts = np.zeros((len(gap_widths_m), cfg.m_max, cfg.n_max, 2), np.float32)
     counts = np.zeros((len(gap_widths_m), cfg.m_max), np.int32)
-    seeded = layout_config.get("kind") == "field"
-    for i, (gap, seed) in enumerate(zip(gap_widths_m, seeds)):
-        key = (float(gap), int(seed) if seeded else 0)
-        if key not in cache:
-            layout = terrain.from_config({**layout_config, "gap_width_m": float(gap)},
-                                         k_stones=k_stones, seed=key[1])
-            cache[key] = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max,
-                                            sole_half_m=SOLE_HALF_M)
-        verts[i], counts[i] = cache[key].vertices_m, cache[key].count
+    for i, layout in enumerate(grid.row_layouts(layout_config, gap_widths_m, seeds,
+                                                k_stones=k_stones)):
+        if id(layout) not in cache:
+            cache[id(layout)] = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max,
+                                                   sole_half_m=SOLE_HALF_M)
+        verts[i], counts[i] = cache[id(layout)].vertices_m, cache[id(layout)].count
     return polygon.Polygon(vertices_m=verts, count=counts)
-
-
-def layout_seeds(spec_seed: int, rollout_id) -> np.ndarray:
-    """Host integer seeds for per-rollout random layouts, from each rollout's key."""
-    keys = jax.vmap(grid.rollout_key, in_axes=(None, 0))(spec_seed, jnp.asarray(rollout_id))
-    return np.asarray(jax.vmap(lambda k: jax.random.randint(
-        jax.random.fold_in(k, 1), (), 0, 2**31 - 1))(keys))
 
 
 @functools.lru_cache(maxsize=8)
@@ -380,7 +370,7 @@ def run_batch(spec, cells) -> dict:
     cfg = config_for(spec.episode_s)
     ids = cells["rollout_id"]
     regs = region_sets(cfg, spec.terrain_config, cells["gap_width_m"],
-                       layout_seeds(spec.seed, ids))
+                       grid.layout_seeds(spec.seed, ids))
     f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
     env = EnvInputs(
         regions=regs, strategy=jnp.asarray(cells["strategy"], jnp.int32),

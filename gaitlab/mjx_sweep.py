@@ -14,8 +14,7 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from gaitlab import controller, mjx_sim, sharding, stones, terrain
-from gaitlab.lipm_sim import layout_seeds
+from gaitlab import controller, grid, mjx_sim, sharding, stones, terrain
 
 
 @functools.lru_cache(maxsize=4)
@@ -40,22 +39,12 @@ def _compiled(cfg: mjx_sim.MjxConfig, record_every: int = 0):
     return m, jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))
 
 
-def _layouts(spec, cfg, gaps, seeds):
-    cache, out = {}, []
-    seeded = spec.terrain_config.get("kind") == "field"
-    for gap, seed in zip(gaps, seeds):
-        key = (float(gap), int(seed) if seeded else 0)
-        if key not in cache:
-            cache[key] = spec.layout(key[0], k_stones=cfg.k_stones, seed=key[1])
-        out.append(cache[key])
-    return out
-
-
 def row_inputs(spec, cells):
     """Per-row layouts and stacked EnvInputs of a batch of cells (host side)."""
     cfg = config_for(spec.episode_s)
-    seeds = layout_seeds(spec.seed, cells["rollout_id"])
-    layouts = _layouts(spec, cfg, cells["gap_width_m"], seeds)
+    seeds = grid.layout_seeds(spec.seed, cells["rollout_id"])
+    layouts = grid.row_layouts(spec.terrain_config, cells["gap_width_m"], seeds,
+                               k_stones=cfg.k_stones)
     envs, cache = [], {}
     for i, layout in enumerate(layouts):
         # The initial perturbation's seed: 1 + the rollout's layout seed (0 is unperturbed).
