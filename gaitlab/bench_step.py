@@ -1,10 +1,20 @@
 """Benchmark of the MJX pipeline against raw MJX on the same device (issue: performance).
 
-For each batch size and stone count, in one process: (a) raw `mjx.step` of the same scene
-(robot, pit floor, K stones per env, same solver) with fixed controls; (b) the controller tick
-alone on fixed sensor data; (c) the full rollout step of `mjx_sim` (controller, physics, push,
-outcome tracking, statistics). Throughput in env-steps/s, compile time, peak device memory.
+For each configuration (batch size, stone count K, Newton iterations, contact cap), in one
+process: (a) raw `mjx.step` of the same scene (robot, pit floor, K stones per env, same contact
+caps and solver) with fixed controls; (b) the controller tick alone on fixed sensor data; (c)
+the full rollout step of `mjx_sim` (controller, physics, push, outcome tracking, statistics).
+Throughput in env-steps/s, compile time, device memory of each compiled function.
+
+The configurations: every batch size at the base (K, iterations, cap), then each other K,
+iteration count and cap at the base batch. The base configuration compiles alone, so its
+compile times are clean; the others compile concurrently in threads (XLA releases the GIL),
+which saves device time but inflates their compile times (`compile_concurrent` in the row).
 """
+
+from concurrent.futures import ThreadPoolExecutor
+import dataclasses
+import time
 
 import jax
 import jax.numpy as jnp
@@ -13,7 +23,26 @@ import numpy as np
 from mujoco import mjx
 
 from gaitlab import controller, footstep, mjx_sim, robot, stones, terrain
-from gaitlab.bench_math import timed
+
+BASE_BATCH, BASE_STONES = 16384, 16
+
+
+@dataclasses.dataclass(frozen=True)
+class Config:
+    batch: int
+    stones: int = BASE_STONES
+    solver_iterations: int = mjx_sim.SOLVER_ITERATIONS
+    contact_cap: int = mjx_sim.CONTACT_CAP     # max_contact_points = max_geom_pairs; -1: none
+
+
+def configs(batches, stone_counts=(), iterations=(), caps=(), base_batch=BASE_BATCH):
+    """The benchmark's configurations: the batch sweep at the base, then one axis at a time."""
+    base = Config(base_batch)
+    out = [dataclasses.replace(base, batch=b) for b in batches]
+    out += [dataclasses.replace(base, stones=k) for k in stone_counts]
+    out += [dataclasses.replace(base, solver_iterations=i) for i in iterations]
+    out += [dataclasses.replace(base, contact_cap=c) for c in caps]
+    return list(dict.fromkeys(out))       # unique, in order
 
 
 def _layouts(k_stones: int, batch: int):
@@ -22,72 +51,110 @@ def _layouts(k_stones: int, batch: int):
     return lay, terrain.stack_layouts([lay] * batch)
 
 
-def _peak_bytes():
-    stats = jax.devices()[0].memory_stats() or {}
-    return int(stats.get("peak_bytes_in_use", 0))
-
-
-def run(batches, stone_counts=(16,), n_steps=200, repeats=3):
-    """One row per (batch, stones); throughputs in env-steps/s."""
-    rows = []
+def _functions(c: Config, n_steps: int):
+    """{name: (jitted fn, args)} of (a) raw, (b) tick and (c) pipeline for one configuration."""
+    cfg = mjx_sim.MjxConfig(k_stones=c.stones, episode_s=n_steps * robot.TIMESTEP_S,
+                            max_contact_points=c.contact_cap, max_geom_pairs=c.contact_cap,
+                            solver_iterations=c.solver_iterations)
     params = controller.ControllerParams.make("full")
-    for k in stone_counts:
-        mc = mjx_sim.scene_model(k)
-        m = mjx.put_model(mc)
-        for batch in batches:
-            lay, layouts = _layouts(k, batch)
-            bm, in_axes = stones.randomize(m, layouts)
-            cfg = mjx_sim.MjxConfig(k_stones=k, episode_s=n_steps * robot.TIMESTEP_S)
-            env = mjx_sim.stack_inputs([mjx_sim.env_inputs(
-                lay, cfg, int(footstep.Strategy.FULL), 300.0, 0.1, 0.0, 0.1, seed=0)] * batch)
-            d_template = mjx.put_data(mc, mujoco.MjData(mc))
+    mc = cfg.model()
+    m = mjx.put_model(mc)
+    lay, layouts = _layouts(c.stones, c.batch)
+    bm, in_axes = stones.randomize(m, layouts)
+    env = mjx_sim.stack_inputs([mjx_sim.env_inputs(
+        lay, cfg, int(footstep.Strategy.FULL), 300.0, 0.1, 0.0, 0.1, seed=0)] * c.batch)
+    d_template = mjx.put_data(mc, mujoco.MjData(mc))
+    q0 = jnp.asarray(env.qpos0)
 
-            def raw_one(m_env, q0):
-                d = mjx.forward(m_env, d_template.replace(
-                    qpos=q0, ctrl=q0[jnp.asarray(robot.ACT_QPOS_ADR)]))
-                d, _ = jax.lax.scan(lambda d, _: (mjx.step(m_env, d), None), d, None,
-                                    length=n_steps)
-                return d.qpos
+    def raw_one(m_env, q0):
+        d = mjx.forward(m_env, d_template.replace(
+            qpos=q0, ctrl=q0[jnp.asarray(robot.ACT_QPOS_ADR)]))
+        d, _ = jax.lax.scan(lambda d, _: (mjx.step(m_env, d), None), d, None, length=n_steps)
+        return d.qpos
 
-            raw = jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0)))
-            raw_s, raw_compile = timed(raw, bm, jnp.asarray(env.qpos0), repeats=repeats)
+    sens = jax.jit(jax.vmap(lambda m_env, q: mjx.forward(m_env, d_template.replace(
+        qpos=q)).sensordata, in_axes=(in_axes, 0)))(bm, q0)
+    command = cfg.command()
 
-            sens = jax.jit(jax.vmap(lambda m_env, q0: mjx.forward(m_env, d_template.replace(
-                qpos=q0)).sensordata, in_axes=(in_axes, 0)))(bm, jnp.asarray(env.qpos0))
-            command = cfg.command()
+    def tick_one(s, foot):
+        st = controller.init_state(s, params)
 
-            def tick_one(s, foot):
-                st = controller.init_state(s, params)
+        def body(st, _):
+            _, st, _ = controller.tick(st, s, command, foot, params)
+            return st, None
+        st, _ = jax.lax.scan(body, st, None, length=n_steps)
+        return st.com_ref_m
 
-                def body(st, _):
-                    _, st, _ = controller.tick(st, s, command, foot, params)
-                    return st, None
-                st, _ = jax.lax.scan(body, st, None, length=n_steps)
-                return st.com_ref_m
+    def pipe_one(m_env, e):
+        return mjx_sim.rollout(cfg, m_env, d_template, e, params)[0]["outcome"]
 
-            ticks = jax.jit(jax.vmap(tick_one))
-            tick_s, tick_compile = timed(ticks, sens, env.footholds, repeats=repeats)
+    return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0))), (bm, q0)),
+            "tick": (jax.jit(jax.vmap(tick_one)), (sens, env.footholds)),
+            "pipe": (jax.jit(jax.vmap(pipe_one, in_axes=(in_axes, 0))), (bm, env))}
 
-            pipe = mjx_sim.batched_rollout(cfg, layouts, params)
-            pipe_s, pipe_compile = timed(lambda e: pipe(e)[0]["outcome"], env, repeats=repeats)
-            steps = batch * n_steps
-            rows.append(dict(
-                batch=batch, stones=k, n_steps=n_steps,
-                raw_steps_per_s=steps / raw_s, controller_steps_per_s=steps / tick_s,
-                pipeline_steps_per_s=steps / pipe_s, pipeline_over_raw=raw_s / pipe_s,
-                controller_share=tick_s / pipe_s, compile_s=pipe_compile,
-                raw_compile_s=raw_compile, controller_compile_s=tick_compile,
-                peak_bytes=_peak_bytes(),
-                solver_iterations=int(mc.opt.iterations), ls_iterations=int(mc.opt.ls_iterations)))
+
+def _compile(fns):
+    """{name: (compiled, args, compile_s, device bytes)} of _functions' output."""
+    out = {}
+    for name, (fn, args) in fns.items():
+        t0 = time.perf_counter()
+        compiled = fn.lower(*args).compile()
+        seconds = time.perf_counter() - t0
+        mem = compiled.memory_analysis()
+        size = 0 if mem is None else int(mem.temp_size_in_bytes + mem.argument_size_in_bytes
+                                         + mem.output_size_in_bytes)
+        out[name] = (compiled, args, seconds, size)
+    return out
+
+
+def _time(compiled, args, repeats):
+    jax.block_until_ready(compiled(*args))
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        jax.block_until_ready(compiled(*args))
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def run(cfgs, n_steps=100, repeats=3, workers=8, log=print):
+    """One row per configuration; throughputs in env-steps/s. The first compiles alone."""
+    built = [_compile(_functions(cfgs[0], n_steps))] if cfgs else []
+    if len(cfgs) > 1:
+        log(f"compiling {len(cfgs) - 1} more configurations in {workers} threads")
+        with ThreadPoolExecutor(workers) as pool:
+            built += list(pool.map(lambda c: _compile(_functions(c, n_steps)), cfgs[1:]))
+    rows = []
+    for i, (c, fns) in enumerate(zip(cfgs, built)):
+        seconds = {name: _time(compiled, args, repeats)
+                   for name, (compiled, args, _, _) in fns.items()}
+        steps = c.batch * n_steps
+        row = dict(
+            batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
+            ls_iterations=mjx_sim.LS_ITERATIONS, contact_cap=c.contact_cap, n_steps=n_steps,
+            raw_steps_per_s=steps / seconds["raw"],
+            controller_steps_per_s=steps / seconds["tick"],
+            pipeline_steps_per_s=steps / seconds["pipe"],
+            pipeline_over_raw=seconds["raw"] / seconds["pipe"],
+            controller_share=seconds["tick"] / seconds["pipe"],
+            compile_s=fns["pipe"][2], raw_compile_s=fns["raw"][2],
+            controller_compile_s=fns["tick"][2], compile_concurrent=i > 0,
+            peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3])
+        rows.append(row)
+        log(format_rows([row], header=i == 0))
+        del fns
     return rows
 
 
-def format_rows(rows) -> str:
-    lines = [f"{'batch':>6} {'K':>3} {'raw st/s':>10} {'ctrl st/s':>10} {'pipe st/s':>10} "
-             f"{'(c)/(a)':>7} {'(b)/(c)':>7} {'compile s':>9} {'peak GB':>7}"]
+def format_rows(rows, header=True) -> str:
+    lines = [f"{'batch':>6} {'K':>3} {'it':>3} {'cap':>4} {'raw st/s':>10} {'ctrl st/s':>10} "
+             f"{'pipe st/s':>10} {'(c)/(a)':>7} {'(b)/(c)':>7} {'compile s':>9} "
+             f"{'pipe GB':>7}"] if header else []
     for r in rows:
-        lines.append(f"{r['batch']:>6} {r['stones']:>3} {r['raw_steps_per_s']:>10.3e} "
+        lines.append(f"{r['batch']:>6} {r['stones']:>3} {r['solver_iterations']:>3} "
+                     f"{r['contact_cap']:>4} {r['raw_steps_per_s']:>10.3e} "
                      f"{r['controller_steps_per_s']:>10.3e} {r['pipeline_steps_per_s']:>10.3e} "
                      f"{r['pipeline_over_raw']:>7.2f} {r['controller_share']:>7.2f} "
-                     f"{r['compile_s']:>9.1f} {r['peak_bytes'] / 1e9:>7.2f}")
+                     f"{r['compile_s']:>8.1f}{'*' if r['compile_concurrent'] else ' '} "
+                     f"{r['peak_bytes'] / 1e9:>7.2f}")
     return "\n".join(lines)

@@ -36,7 +36,7 @@ class Scene:
 
 def scene_for(cfg: mjx_sim.MjxConfig, layout: Layout, inputs: mjx_sim.EnvInputs) -> Scene:
     """The Scene of one layout and its EnvInputs (host side)."""
-    m = mjx.put_model(mjx_sim.scene_model(cfg.k_stones))
+    m = mjx.put_model(cfg.model())
     batched, in_axes = stones.randomize(m, terrain.stack_layouts([layout]))
     model = jax.tree_util.tree_map(lambda x, axis: x if axis is None else x[0], batched, in_axes,
                                    is_leaf=lambda x: x is None)
@@ -48,7 +48,7 @@ class PushRecoveryEnv(brax.envs.base.Env):
 
     def __init__(self, cfg: mjx_sim.MjxConfig, params: controller.ControllerParams,
                  scene: Scene):
-        mc = mjx_sim.scene_model(cfg.k_stones)
+        mc = cfg.model()
         self.cfg, self.params, self.sys = cfg, params, scene
         self.d_template = mjx.put_data(mc, mujoco.MjData(mc))
         self._obs_size = int(mc.nsensordata)

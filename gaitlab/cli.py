@@ -93,7 +93,9 @@ def cmd_bench(args):
         from gaitlab import bench_step
 
         batches = args.batch or ([4] if cpu else [1024, 4096, 16384, 32768])
-        rows = bench_step.run(batches, args.stones, args.steps, repeats=min(args.repeats, 3))
+        base = args.base_batch or (batches[-1] if cpu else bench_step.BASE_BATCH)
+        cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base)
+        rows = bench_step.run(cfgs, args.steps, repeats=min(args.repeats, 3))
         table = bench_step.format_rows(rows)
     print(f"device: {bench_math.device_name()}")
     print(table)
@@ -281,9 +283,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vertices", type=int, default=8, help="vertices per region, N (8)")
     p.add_argument("--repeats", type=int, default=20, help="timed calls per batch size (20)")
     p.add_argument("--strategy", default="full", help="math: strategy to time (full)")
-    p.add_argument("--stones", type=_ints, default=[16],
-                   help="step: stone pool sizes, comma-separated (16)")
-    p.add_argument("--steps", type=int, default=200, help="step: steps per timed call (200)")
+    p.add_argument("--stones", type=_ints, default=[],
+                   help="step: other stone pool sizes at the base batch, e.g. 8,32 (base: 16)")
+    p.add_argument("--iterations", type=_ints, default=[],
+                   help="step: other Newton iteration counts at the base batch, e.g. 1,2,8 "
+                        "(base: 4)")
+    p.add_argument("--caps", type=_ints, default=[],
+                   help="step: other MJX contact caps at the base batch, -1 for none (base: 16)")
+    p.add_argument("--base-batch", type=int, default=None,
+                   help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "
+                        "last --batch)")
+    p.add_argument("--steps", type=int, default=100, help="step: steps per timed call (100)")
     p.add_argument("--out", type=pathlib.Path, default=None,
                    help="JSON output (default: results/bench/WHAT-<backend>.json)")
     p.set_defaults(func=cmd_bench)

@@ -44,6 +44,9 @@ TRIGGER_MARGIN_M = 0.01     # a standing robot starts stepping when its CP is th
 RECOVERED_MARGIN_M = 0.03   # ... and stops when the CP is this deep inside the support polygon
 RECOVERED_SPEED_MPS = 0.15  # ... and the horizontal COM speed is below this
 _ENDLESS_STEPS = 1_000_000
+# MJX contact caps (stones.scene_spec): 8 sole spheres, each touching at most two geoms.
+CONTACT_CAP = 16
+SOLVER_ITERATIONS, LS_ITERATIONS = 4, 8   # envs/humanoid.xml's Newton settings
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,6 +56,8 @@ class MjxConfig:
     k_stones: stone pool size (one compiled model per K). m_max, n_max: region set size.
     episode_s: rollout length. step_length_m, num_steps: the walking command (0 m: in place).
     stand: stand still; the robot steps only while its CP asks for it (module docstring).
+    max_contact_points, max_geom_pairs: MJX's contact caps (-1: none; stones.scene_spec).
+    solver_iterations, ls_iterations: the Newton solver's caps (MuJoCo's defaults: 100, 50).
     """
 
     k_stones: int = 16
@@ -62,6 +67,10 @@ class MjxConfig:
     stand: bool = False
     step_length_m: float = 0.0
     num_steps: int = 1_000_000
+    max_contact_points: int = CONTACT_CAP
+    max_geom_pairs: int = CONTACT_CAP
+    solver_iterations: int = SOLVER_ITERATIONS
+    ls_iterations: int = LS_ITERATIONS
 
     def __post_init__(self):
         if self.k_stones < 1 or self.m_max < 1 or self.n_max < 3:
@@ -69,6 +78,14 @@ class MjxConfig:
                              f"{self.k_stones}, {self.m_max}, {self.n_max}")
         if not self.episode_s > 0:
             raise ValueError(f"episode_s: must be > 0, got {self.episode_s}")
+        if self.solver_iterations < 1 or self.ls_iterations < 1:
+            raise ValueError(f"solver_iterations, ls_iterations: need >= 1; got "
+                             f"{self.solver_iterations}, {self.ls_iterations}")
+
+    def model(self) -> mujoco.MjModel:
+        """The scene of this configuration (stone pool, contact caps, solver), MuJoCo C."""
+        return scene_model(self.k_stones, self.max_contact_points, self.max_geom_pairs,
+                           self.solver_iterations, self.ls_iterations)
 
     @property
     def n_ticks(self) -> int:
@@ -97,10 +114,16 @@ def balance_command(command: gait.Command, st: controller.ControllerState, cp_m,
 
 
 @functools.lru_cache(maxsize=4)
-def scene_model(k_stones: int) -> mujoco.MjModel:
-    """The humanoid with a pit floor and a parked pool of k_stones stones (MuJoCo C model)."""
+def scene_model(k_stones: int, max_contact_points: int = CONTACT_CAP,
+                max_geom_pairs: int = CONTACT_CAP, solver_iterations: int = SOLVER_ITERATIONS,
+                ls_iterations: int = LS_ITERATIONS) -> mujoco.MjModel:
+    """The humanoid with a pit floor and a parked pool of k_stones stones (MuJoCo C model),
+    with MJX's contact caps and the Newton solver's iteration caps."""
     feet = [g for side in robot.SOLE_CONTACT_GEOMS for g in side]
-    return stones.scene_spec(robot.MJCF_PATH, k_stones=k_stones, foot_geoms=feet).compile()
+    spec = stones.scene_spec(robot.MJCF_PATH, k_stones=k_stones, foot_geoms=feet,
+                             max_contact_points=max_contact_points, max_geom_pairs=max_geom_pairs)
+    spec.option.iterations, spec.option.ls_iterations = solver_iterations, ls_iterations
+    return spec.compile()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -220,7 +243,9 @@ def stack_inputs(items) -> EnvInputs:
 
 @flax.struct.dataclass
 class _Stats:
-    """Per-rollout capture statistics; landing_* hold the landings after the push onset."""
+    """Per-rollout capture statistics; landing_* hold the landings after the push onset.
+    contact_ticks / contacts_dropped: penetrating contacts and those the default caps would
+    drop (`contacts_dropped`), summed over the ticks while running."""
 
     landings: jax.Array
     landings_before_push: jax.Array
@@ -233,6 +258,8 @@ class _Stats:
     torque_integral_nms: jax.Array
     max_landing_cp_error_m: jax.Array
     case_counts: jax.Array
+    contact_ticks: jax.Array
+    contacts_dropped: jax.Array
 
     @classmethod
     def zeros(cls, dtype):
@@ -241,7 +268,8 @@ class _Stats:
                    landing_xy_m=jnp.full((MAX_LANDINGS, 2), jnp.nan, dtype),
                    landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype), modified_steps=zi,
                    max_step_time_change_s=zf, max_torque_nm=zf, torque_integral_nms=zf,
-                   max_landing_cp_error_m=zf, case_counts=jnp.zeros(6, jnp.int32))
+                   max_landing_cp_error_m=zf, case_counts=jnp.zeros(6, jnp.int32),
+                   contact_ticks=zi, contacts_dropped=zi)
 
 
 def _inside_box(points, center, rot, half, margin):
@@ -265,6 +293,32 @@ def _failure(env: EnvInputs, d: mjx.Data, ids: _Ids):
     tipped = low | (up_z < jnp.cos(TIP_TILT_RAD))
     return [(outcomes.NAN, ~finite), (outcomes.FELL_INTO_GAP, in_gap),
             (outcomes.NON_FOOT_CONTACT, jnp.any(touch)), (outcomes.TIPPED, tipped)]
+
+
+def contacts_dropped(m: mjx.Model, d: mjx.Data, max_contact_points: int = CONTACT_CAP,
+                     max_geom_pairs: int = CONTACT_CAP):
+    """(penetrating, dropped): () int32 counts of d's penetrating contacts (dist < 0) and of
+    those that MJX's caps (stones.scene_spec) would drop, applied to d's contacts as MJX does:
+    the sphere-box pairs nearest by bounding sphere, then the deepest contacts overall. In an
+    uncapped run this measures what the caps lose; in a capped run it is 0 by construction.
+    """
+    c = d._impl.contact
+    n = c.dist.shape[0]
+    if n == 0:
+        return jnp.zeros((), jnp.int32), jnp.zeros((), jnp.int32)
+    penetrating = c.dist < 0.0
+    box = jnp.asarray(m.geom_type)[c.geom[:, 1]] == int(mujoco.mjtGeom.mjGEOM_BOX)
+    bound = (jnp.linalg.norm(d.geom_xpos[c.geom[:, 0]] - d.geom_xpos[c.geom[:, 1]], axis=-1)
+             - m.geom_rbound[c.geom[:, 0]] - m.geom_rbound[c.geom[:, 1]])
+    kept = jnp.ones(n, bool)
+    if 0 < max_geom_pairs < n:
+        _, idx = jax.lax.top_k(-jnp.where(box, bound, jnp.inf), max_geom_pairs)
+        kept = ~box | jnp.zeros(n, bool).at[idx].set(True)
+    if 0 < max_contact_points < n:
+        _, idx = jax.lax.top_k(-jnp.where(kept, c.dist, jnp.inf), max_contact_points)
+        kept = jnp.zeros(n, bool).at[idx].set(True)
+    return (jnp.sum(penetrating).astype(jnp.int32),
+            jnp.sum(penetrating & ~kept).astype(jnp.int32))
 
 
 def push_fraction(t_s, dt_s, onset_s, duration_s):
@@ -343,6 +397,7 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
     moved = jnp.sqrt(jnp.sum((ankle[:2] - st.nominal_landing_m[:2]) ** 2)) > 0.02
     time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
     torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
+    touching, dropped = contacts_dropped(m, d_new)
     stats = _Stats(
         landings=stats.landings + (landed & alive),
         landings_before_push=stats.landings_before_push + (landed & alive & ~after),
@@ -361,7 +416,9 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
             stats.max_landing_cp_error_m, jnp.sqrt(jnp.sum((tel.cp_m - sole) ** 2))),
             stats.max_landing_cp_error_m),
         case_counts=stats.case_counts + jnp.where(
-            count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0))
+            count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0),
+        contact_ticks=stats.contact_ticks + jnp.where(alive, touching, 0),
+        contacts_dropped=stats.contacts_dropped + jnp.where(alive, dropped, 0))
 
     keep = new_out == outcomes.RUNNING
     freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
@@ -385,6 +442,7 @@ def results(cfg: MjxConfig, env: EnvInputs, carry: Carry) -> dict:
         max_landing_cp_error_m=s.max_landing_cp_error_m, first_landing_x_m=first[0],
         first_landing_y_m=first[1], first_landing_time_s=s.landing_time_s[0],
         impulse_ns=env.push_force_n * env.push_duration_s,
+        contact_ticks=s.contact_ticks, contacts_dropped_at_cap=s.contacts_dropped,
         env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
     for i, label in enumerate(footstep.CASE_LABELS):
         result[f"case_counts_{label}"] = s.case_counts[i]
@@ -423,7 +481,7 @@ def batched_rollout(cfg: MjxConfig, layouts: Layout, params: controller.Controll
 
     layouts: one Layout per env (leading axis B), used to batch the model's stone fields.
     """
-    mc = scene_model(cfg.k_stones)
+    mc = cfg.model()
     m = mjx.put_model(mc)
     batched_m, in_axes = stones.randomize(m, layouts)
     d_template = mjx.put_data(mc, mujoco.MjData(mc))

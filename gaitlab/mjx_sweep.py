@@ -17,16 +17,19 @@ from mujoco import mjx
 from gaitlab import controller, grid, mjx_sim, sharding, stones, terrain
 
 
-@functools.lru_cache(maxsize=4)
-def config_for(episode_s: float) -> mjx_sim.MjxConfig:
-    """The backend's configuration for a sweep spec's episode length."""
-    return mjx_sim.MjxConfig(episode_s=episode_s)
+_CONFIG_FIELDS = {"stones": "k_stones"}   # [mjx] names that differ from MjxConfig's
+
+
+def config_for(spec) -> mjx_sim.MjxConfig:
+    """The backend's configuration for a sweep spec: its episode length and [mjx] table."""
+    given = {_CONFIG_FIELDS.get(k, k): v for k, v in spec.mjx}
+    return mjx_sim.MjxConfig(episode_s=spec.episode_s, **given)
 
 
 @functools.lru_cache(maxsize=8)
 def _compiled(cfg: mjx_sim.MjxConfig, record_every: int = 0):
     """(model, jitted f(batched_model, env) -> (results, trace)) for one config."""
-    mc = mjx_sim.scene_model(cfg.k_stones)
+    mc = cfg.model()
     m = mjx.put_model(mc)
     d_template = mjx.put_data(mc, mujoco.MjData(mc))
     params = controller.ControllerParams.make("full")
@@ -41,7 +44,7 @@ def _compiled(cfg: mjx_sim.MjxConfig, record_every: int = 0):
 
 def row_inputs(spec, cells):
     """Per-row layouts and stacked EnvInputs of a batch of cells (host side)."""
-    cfg = config_for(spec.episode_s)
+    cfg = config_for(spec)
     seeds = grid.layout_seeds(spec.seed, cells["rollout_id"])
     layouts = grid.row_layouts(spec.terrain_config, cells["gap_width_m"], seeds,
                                k_stones=cfg.k_stones)
@@ -60,7 +63,7 @@ def row_inputs(spec, cells):
 
 def simulate(spec, cells, record_every: int = 0):
     """(results, trace) of a batch of cells; the trace is None unless record_every > 0."""
-    cfg = config_for(spec.episode_s)
+    cfg = config_for(spec)
     m, fn = _compiled(cfg, record_every)
     layouts, env = row_inputs(spec, cells)
     batched_m, _ = stones.randomize(m, terrain.stack_layouts(layouts))
@@ -76,8 +79,8 @@ def run_batch(spec, cells) -> dict:
 
 
 def compile_info(spec) -> dict:
-    cfg = config_for(spec.episode_s)
-    mc = mjx_sim.scene_model(cfg.k_stones)
+    cfg = config_for(spec)
+    mc = cfg.model()
     return dict(dataclasses.asdict(cfg), n_ticks=cfg.n_ticks, timestep_s=float(mc.opt.timestep),
                 solver_iterations=int(mc.opt.iterations), ls_iterations=int(mc.opt.ls_iterations),
                 nbody=int(mc.nbody), ngeom=int(mc.ngeom), nu=int(mc.nu))

@@ -21,7 +21,15 @@ the strategies and the run's size:
     push_onset_s = [1.0]             # from the start of the episode
     push_duration_s = [0.1]
 
-Every problem raises ValueError naming the field by its dotted path and what is allowed. The
+    [mjx]                            # optional: the mjx backend's scene and solver
+    stones = 16                      # stone pool size K (one compiled model per K)
+    max_contact_points = 16          # MJX contact caps, -1 for none (gaitlab.stones)
+    max_geom_pairs = 16
+    solver_iterations = 4            # Newton iterations and line-search iterations
+    ls_iterations = 8
+
+Fields left out of [mjx] take the backend's defaults (gaitlab.mjx_sim.MjxConfig); the
+manifest records the values used. Every problem raises ValueError naming the field by its dotted path and what is allowed. The
 resolved spec (axes expanded, defaults filled in) is written back with `to_toml`; loading that
 text gives the same spec.
 """
@@ -41,7 +49,14 @@ from gaitlab import backend, footstep, terrain
 
 AXES = ("push_force_n", "gap_width_m", "push_direction_deg", "push_onset_s", "push_duration_s")
 TOP_LEVEL = ("scenario", "sim", "strategies", "replicates", "episode_s", "seed", "batch_size",
-             "terrain", "axes")
+             "terrain", "axes", "mjx")
+MJX_FIELDS = {                 # [mjx] field -> (lowest allowed value, whether -1 means "none")
+    "stones": (1, False),
+    "max_contact_points": (1, True),
+    "max_geom_pairs": (1, True),
+    "solver_iterations": (1, False),
+    "ls_iterations": (1, False),
+}
 DEFAULTS = {"seed": 0, "batch_size": 256}
 MAX_ROLLOUTS = 2**31 - 1       # rollout ids fit int32 on the device
 MAX_SEED = 2**32 - 1           # jax.random.PRNGKey takes a uint32 seed
@@ -62,7 +77,8 @@ class SweepSpec:
 
     terrain: (key, value) pairs of the [terrain] table (lists as tuples); `terrain_config`
     gives them as the dict that `terrain.from_config` takes. Axis values are floats in the
-    units of their names; push_direction_deg in (-180, 180].
+    units of their names; push_direction_deg in (-180, 180]. mjx: the (field, value) pairs
+    given in the [mjx] table, in MJX_FIELDS order (empty: all backend defaults).
     """
 
     scenario: str
@@ -78,6 +94,7 @@ class SweepSpec:
     push_direction_deg: tuple[float, ...]
     push_onset_s: tuple[float, ...]
     push_duration_s: tuple[float, ...]
+    mjx: tuple[tuple[str, int], ...] = ()
 
     @property
     def terrain_config(self) -> dict:
@@ -102,11 +119,15 @@ class SweepSpec:
         return from_dict({**self.to_dict(), "batch_size": batch_size})
 
     def to_dict(self) -> dict:
-        """The spec as a TOML-shaped dict: top-level fields, [terrain] and [axes] tables."""
-        return {"scenario": self.scenario, "sim": self.sim, "strategies": list(self.strategies),
+        """The spec as a TOML-shaped dict: top-level fields, [terrain], [axes] and (when given)
+        [mjx] tables."""
+        data = {"scenario": self.scenario, "sim": self.sim, "strategies": list(self.strategies),
                 "replicates": self.replicates, "episode_s": self.episode_s, "seed": self.seed,
                 "batch_size": self.batch_size, "terrain": self.terrain_config,
                 "axes": {name: list(v) for name, v in self.axes.items()}}
+        if self.mjx:
+            data["mjx"] = dict(self.mjx)
+        return data
 
 
 def load(path: str | pathlib.Path, *, batch_size: int | None = None,
@@ -130,7 +151,7 @@ def load(path: str | pathlib.Path, *, batch_size: int | None = None,
 
 def from_dict(data: Mapping) -> SweepSpec:
     """Validate a TOML-shaped dict (as `tomllib` returns it) into a resolved SweepSpec."""
-    _check_keys("spec", data, TOP_LEVEL, required=set(TOP_LEVEL) - set(DEFAULTS))
+    _check_keys("spec", data, TOP_LEVEL, required=set(TOP_LEVEL) - set(DEFAULTS) - {"mjx"})
     data = {**DEFAULTS, **data}
     scenario = _name("scenario", data["scenario"])
     sim = _choice("sim", data["sim"], backend.BACKENDS)
@@ -144,7 +165,7 @@ def from_dict(data: Mapping) -> SweepSpec:
     axes = _axes(data["axes"], episode_s)
     spec = SweepSpec(scenario=scenario, sim=sim, strategies=strategies, replicates=replicates,
                      episode_s=episode_s, seed=seed, batch_size=batch_size,
-                     terrain=_terrain(data["terrain"]), **axes)
+                     terrain=_terrain(data["terrain"]), mjx=_mjx(data.get("mjx", {})), **axes)
     if spec.n_rollouts > MAX_ROLLOUTS:
         raise ValueError(f"axes: the grid has {spec.n_rollouts} rollouts; at most {MAX_ROLLOUTS}")
     _check_layouts(spec)
@@ -155,7 +176,9 @@ def to_toml(spec: SweepSpec) -> str:
     """TOML text of the resolved spec; `from_dict(tomllib.loads(text))` gives it back."""
     data = spec.to_dict()
     lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for table in ("terrain", "axes"):
+    for table in ("terrain", "axes", "mjx"):
+        if table not in data:
+            continue
         lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in data[table].items()]
     return "\n".join(lines) + "\n"
 
@@ -167,10 +190,10 @@ def differences(a: SweepSpec, b: SweepSpec, *, ignore=("batch_size",)) -> list[s
     for key in TOP_LEVEL:
         if key in ignore:
             continue
-        if isinstance(da[key], dict):
-            out += [f"{key}.{k}" for k in sorted(set(da[key]) | set(db[key]))
-                    if da[key].get(k) != db[key].get(k)]
-        elif da[key] != db[key]:
+        va, vb = da.get(key, {}), db.get(key, {})   # only [mjx] may be absent
+        if isinstance(va, dict):
+            out += [f"{key}.{k}" for k in sorted(set(va) | set(vb)) if va.get(k) != vb.get(k)]
+        elif va != vb:
             out.append(key)
     return out
 
@@ -278,6 +301,23 @@ def _terrain(value) -> tuple[tuple[str, Any], ...]:
         if reserved in value:
             raise ValueError(f"terrain.{reserved}: set by {owner}, not in [terrain]")
     return tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in value.items())
+
+
+def _mjx(value) -> tuple[tuple[str, int], ...]:
+    _check_keys("mjx", value, tuple(MJX_FIELDS))
+    out = []
+    for name, (low, none_allowed) in MJX_FIELDS.items():
+        if name not in value:
+            continue
+        v = value[name]
+        if none_allowed and v == -1 and not isinstance(v, bool):
+            out.append((name, -1))
+            continue
+        try:
+            out.append((name, _integer(f"mjx.{name}", v, low=low)))
+        except ValueError as e:
+            raise ValueError(f"{e}{' (or -1 for no cap)' if none_allowed else ''}") from None
+    return tuple(out)
 
 
 def _check_layouts(spec: SweepSpec) -> None:

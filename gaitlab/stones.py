@@ -75,12 +75,17 @@ def _set_bits(geom, contype, conaffinity):
 
 def scene_spec(robot: str | os.PathLike | mujoco.MjSpec, *, k_stones: int,
                foot_geoms: Sequence[str], layout: Layout | None = None,
-               friction=STONE_FRICTION) -> mujoco.MjSpec:
+               friction=STONE_FRICTION, max_contact_points: int = -1,
+               max_geom_pairs: int = -1) -> mujoco.MjSpec:
     """The robot (an MJCF path or an MjSpec, which is copied) with the pit floor and K stones.
 
     foot_geoms get contype FOOT_CONTYPE / conaffinity FOOT_CONAFFINITY; every other robot
     geom gets 0 / 0 and collides with nothing. With a layout (K stones) the stones are
-    compiled in place; without one they are parked, ready for `randomize`. Raises ValueError
+    compiled in place; without one they are parked, ready for `randomize`.
+    max_contact_points, max_geom_pairs (-1: no cap): MJX's contact caps (custom numerics of
+    the same names): per condim group, MJX keeps the max_contact_points deepest contacts and
+    runs each collision function on the max_geom_pairs pairs nearest by bounding sphere, so
+    the constraint solver sees max_contact_points contacts instead of one per pair. Raises ValueError
     for an unknown foot geom, a layout of another K, or a robot that already has stone names.
     """
     spec = robot.copy() if isinstance(robot, mujoco.MjSpec) else mujoco.MjSpec.from_file(
@@ -96,6 +101,12 @@ def scene_spec(robot: str | os.PathLike | mujoco.MjSpec, *, k_stones: int,
     clash = sorted(n for n in names if n == FLOOR_NAME or n.startswith(STONE_PREFIX))
     if clash:
         raise ValueError(f"robot: geom names {clash} clash with the stone pool's names")
+    for name, cap in (("max_contact_points", max_contact_points),
+                      ("max_geom_pairs", max_geom_pairs)):
+        if not (isinstance(cap, int) and (cap == -1 or cap >= 1)):
+            raise ValueError(f"{name}: must be -1 (no cap) or an integer >= 1, got {cap!r}")
+        if cap > 0:
+            spec.add_numeric(name=name, data=[float(cap)])
     for geom in spec.geoms:
         if geom.name in foot_geoms:
             _set_bits(geom, FOOT_CONTYPE, FOOT_CONAFFINITY)

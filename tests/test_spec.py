@@ -105,6 +105,12 @@ def _with(path: str, value):
                                           "(-180, 180]"),
     ("axes.push_onset_s", [2.95], "axes.push_onset_s: the latest push ends at 3.05 s, after the "
                                   "episode (episode_s = 3.0)"),
+    ("mjx", [], "mjx: expected a table"),
+    ("mjx", {"stone": 8}, "mjx.stone: unknown field; allowed: stones, max_contact_points"),
+    ("mjx", {"stones": 0}, "mjx.stones: must be an integer >= 1, got 0"),
+    ("mjx", {"max_geom_pairs": 0}, "mjx.max_geom_pairs: must be an integer >= 1, got 0 (or -1"),
+    ("mjx", {"solver_iterations": -1}, "mjx.solver_iterations: must be an integer >= 1"),
+    ("mjx", {"ls_iterations": 2.0}, "mjx.ls_iterations: expected an integer, got 2.0 (float)"),
 ])
 def test_validation_names_the_field_and_what_is_allowed(path, value, message):
     with pytest.raises(ValueError, match=re.escape(message)):
@@ -139,3 +145,12 @@ def test_differences_name_dotted_fields_and_ignore_the_batch_size():
     assert spec.differences(a, b) == ["seed", "axes.gap_width_m"]
     assert spec.differences(a, a.with_batch_size(8)) == []
     assert a.with_batch_size(8).batch_size == 8
+
+
+def test_mjx_table_is_optional_round_trips_and_counts_as_a_difference():
+    plain = spec.from_dict(base())
+    assert plain.mjx == () and "mjx" not in spec.to_toml(plain)
+    tuned = spec.from_dict({**base(), "mjx": {"max_contact_points": -1, "stones": 8}})
+    assert tuned.mjx == (("stones", 8), ("max_contact_points", -1))    # MJX_FIELDS order
+    assert spec.from_dict(tomllib.loads(spec.to_toml(tuned))) == tuned
+    assert spec.differences(plain, tuned) == ["mjx.max_contact_points", "mjx.stones"]
