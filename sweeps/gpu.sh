@@ -1,19 +1,34 @@
 #!/usr/bin/env bash
-# Runs on the GPU machine (see README, Performance): benchmarks and the GPU-sized maps, in order
-# of priority within one call. Usage: bash sweeps/gpu.sh OUT_DIR [MAP_SECONDS]
-# The map resumes where it stopped when called again on the same (warm) machine.
+# Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S]
+#   maps   the force-gap map (at most S seconds, default 400; resumes where it stopped when
+#          called again on the same warm machine), then the fidelity pair and its comparison
+#   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
+# Results go to OUT_DIR as tarballs (results folders) and JSON (benchmarks).
 set -u
-out=$1; map_s=${2:-330}
-g() { python3 -m gaitlab.cli "$@" 2>&1 | grep -v "import warp\|import mujoco_warp"; }
+out=$1; part=$2; map_s=${3:-400}
+export JAX_COMPILATION_CACHE_DIR=/tmp/jax-cache JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=1
+g() { python3 -m gaitlab.cli "$@" 2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" \
+      | tail -n 12; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
-g info
-[ -f "$out/math-gpu.json" ] || g bench math --repeats 20 --out "$out/math-gpu.json"
-[ -f "$out/lipm-gpu.json" ] || g bench lipm --batch 4096,16384 --out "$out/lipm-gpu.json"
-[ -f "$out/step-gpu.json" ] || timeout 200 python3 -m gaitlab.cli bench step --batch 4096,16384 \
-  --out "$out/step-gpu.json" 2>&1 | grep -v "import warp\|import mujoco_warp"
-[ "$map_s" -gt 0 ] || exit 0
-timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap 2>&1 \
-  | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 8
-tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
-ls results/force-gap/chunks | wc -l
+if [ "$part" = maps ]; then
+  timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap \
+    2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
+  tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
+  ls results/force-gap/chunks | wc -l
+  g sweep sweeps/fidelity.toml --out results/fidelity
+  g sweep sweeps/fidelity-reference.toml --out results/fidelity-reference
+  g plot results/fidelity --compare results/fidelity-reference
+  python3 - <<'EOF' | tee results/fidelity/contacts.txt
+from gaitlab import run_folder
+r = run_folder.read_csv("results/fidelity-reference/rollouts.csv")
+t, d = r["contact_ticks"].sum(), r["contacts_dropped_at_cap"].sum()
+print(f"reference run: {t} penetrating contact-ticks, {d} of them dropped by the caps "
+      f"(fraction {d / max(t, 1):.2e})")
+EOF
+  tar czf "$out/fidelity.tgz" --exclude=chunks results/fidelity results/fidelity-reference
+elif [ "$part" = bench ]; then
+  g info
+  timeout 540 python3 -m gaitlab.cli bench step --stones 8,32 --iterations 1,2,8 --caps -1 \
+    --out "$out/step-gpu.json" 2>&1 | grep -v "import warp\|import mujoco_warp"
+fi
 ls -la "$out"
