@@ -2,14 +2,16 @@
 
 One env step is one control tick of `gaitlab.mjx_sim.step` (2 ms): the paper's controller plus
 a residual `action` (robot.NU,) on its joint targets [rad], the push, one MJX step and the
-latched outcome. pipeline_state is the mjx.Data, obs its sensordata, reward 1 while the
+latched outcome. pipeline_state is the whole `mjx_sim.Carry` (the mjx.Data in `.d`, the
+controller state, the latched outcome and the statistics), so brax's AutoResetWrapper, which
+resets pipeline_state and obs, resets all of it; obs is the sensordata, reward 1 while the
 rollout is RUNNING (an alive bonus) and 0 after, done 1 once an outcome is latched; the
-failed state stays frozen and there is no auto-reset (brax's AutoResetWrapper adds one).
-info["carry"] holds the rest of the rollout's `mjx_sim.Carry` (its `d` is pipeline_state).
+failed state stays frozen and there is no auto-reset of its own.
 
 What differs per env is `env.sys`, a `Scene` (the mjx.Model with the stones of a layout, and
-the rollout's EnvInputs), so brax's `VmapWrapper` (one scene for all envs) and
-`DomainRandomizationVmapWrapper` with `randomize` (one drawn layout per env) run it unchanged.
+the rollout's EnvInputs), so brax's `VmapWrapper` (one scene for all envs),
+`DomainRandomizationVmapWrapper` with `randomize` (one drawn layout per env) and the trainers'
+`brax.envs.wrappers.training.wrap` run it unchanged.
 """
 
 from collections.abc import Mapping
@@ -59,17 +61,15 @@ class PushRecoveryEnv(brax.envs.base.Env):
         carry = mjx_sim.init(self.cfg, self.sys.model, self.d_template, self.sys.inputs,
                              self.params)
         zero = jnp.zeros((), carry.d.qpos.dtype)
-        return brax.envs.base.State(pipeline_state=carry.d, obs=carry.d.sensordata,
-                                    reward=zero, done=zero, info={"carry": carry.replace(d=None)})
+        return brax.envs.base.State(pipeline_state=carry, obs=carry.d.sensordata,
+                                    reward=zero, done=zero)
 
     def step(self, state: brax.envs.base.State, action: jax.Array) -> brax.envs.base.State:
-        carry = state.info["carry"].replace(d=state.pipeline_state)
         carry, _, _ = mjx_sim.step(self.cfg, self.sys.model, self.sys.inputs, self.params,
-                                   carry, action)
+                                   state.pipeline_state, action)
         running = (carry.outcome == outcomes.RUNNING).astype(state.reward.dtype)
-        return state.replace(pipeline_state=carry.d, obs=carry.d.sensordata, reward=running,
-                             done=1.0 - running,
-                             info={**state.info, "carry": carry.replace(d=None)})
+        return state.replace(pipeline_state=carry, obs=carry.d.sensordata, reward=running,
+                             done=1.0 - running)
 
     @property
     def observation_size(self) -> int:

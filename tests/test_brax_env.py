@@ -9,8 +9,10 @@ the same inputs.
 import functools
 
 import jax
+import jax.numpy as jnp
 import numpy as np
 import pytest
+from brax.envs.wrappers import training
 from brax.envs.wrappers.training import DomainRandomizationVmapWrapper
 
 from gaitlab import brax_env, controller, mjx_sim, outcomes, robot, stones, terrain
@@ -53,19 +55,19 @@ def setup():
 def test_env_steps_equal_the_rollout_and_done_latches(setup):
     env, pair, run = setup
     state, (done, reward, obs), (res, (_, qpos)) = jax.device_get(run(pair))
-    carry = state.info["carry"]
+    carry = state.pipeline_state
     # (a) The env's zero-action steps are mjx_sim.rollout: same outcome, statistics and state.
     np.testing.assert_array_equal(outcomes.finish(carry.outcome), res["outcome"])
     np.testing.assert_array_equal(carry.failure_time_s, res["failure_time_s"])
     np.testing.assert_array_equal(carry.stats.landings, res["landings_total"])
     # The same float32 ops, fused differently by XLA in the two scans: rounding-level drift.
-    np.testing.assert_allclose(state.pipeline_state.qpos, qpos[:, -1], rtol=0, atol=QPOS_TOL)
+    np.testing.assert_allclose(carry.d.qpos, qpos[:, -1], rtol=0, atol=QPOS_TOL)
     assert int(res["outcome"][0]) == outcomes.finish(outcomes.RUNNING)
     # (c) No auto-reset: the NaN env is done from its first step on and stays frozen there.
     assert np.all(done[:, 0] == 0) and np.all(reward[:, 0] == 1)
     assert np.all(done[:, 1] == 1) and np.all(reward[:, 1] == 0)
     np.testing.assert_array_equal(obs[:, 1], np.broadcast_to(obs[0, 1], obs[:, 1].shape))
-    assert np.all(np.isfinite(state.pipeline_state.qpos[1]))
+    assert np.all(np.isfinite(carry.d.qpos[1]))
     assert obs.shape[-1] == env.observation_size and env.action_size == robot.NU
     assert env.backend == "mjx"
 
@@ -84,3 +86,30 @@ def test_randomized_batch_runs_under_brax_wrapper(setup):
     assert np.all(np.isfinite(obs)) and obs.shape == (N_TICKS, 2, env.observation_size)
     success = outcomes.finish(outcomes.RUNNING)
     np.testing.assert_array_equal(state.done == 1, res["outcome"] != success)
+
+
+def test_brax_training_wrappers_reset_the_whole_rollout(setup):
+    """brax's training.wrap (episodes, auto-reset, per-env scenes) around the env: after an
+    episode ends, the whole carry (state, time, latched outcome) starts again."""
+    env, pair, _ = setup
+    _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2),
+                                 **RANDOMIZE)
+    episode, ticks = 60, 80
+    wrapped = training.wrap(env, episode_length=episode, randomization_fn=lambda _: (pair, axes))
+
+    @jax.jit
+    def run(keys):
+        state = wrapped.reset(keys)
+        zero = jnp.zeros((2, env.action_size), state.obs.dtype)
+        def tick(s, _):
+            s = wrapped.step(s, zero)
+            return s, s.done
+        return jax.lax.scan(tick, state, None, length=ticks)
+
+    state, done = jax.device_get(run(jax.random.split(jax.random.PRNGKey(1), 2)))
+    carry = state.pipeline_state
+    np.testing.assert_allclose(carry.d.time[0], (ticks - episode) * robot.TIMESTEP_S, atol=1e-6)
+    assert int(carry.outcome[0]) == outcomes.RUNNING and int(state.info["steps"][0]) == 20
+    # The NaN env fails on every step and is reset each time: back to its first state.
+    assert np.all(done[1:, 1] == 1) and float(carry.d.time[1]) == 0.0
+    assert int(carry.outcome[1]) == outcomes.RUNNING
