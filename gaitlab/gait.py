@@ -37,6 +37,9 @@ class Command:
 
     mode: MODE_STAND or MODE_STEP (int32).
     step_length_m: forward distance between consecutive footholds [m]; 0 steps in place.
+      Either a scalar (every step), or a (P,) nominal footstep plan: step k (0-based, from the
+      first lift-off) is step_length_m[min(k, P - 1)] long, e.g. long steps across the gaps of
+      a stepping-stone path and short ones on the stones (push.path_step_plan).
     num_steps: number of steps including the final one that brings the feet together (int32).
     first_swing_side: 0 left, 1 right (int32).
     """
@@ -146,11 +149,14 @@ def is_last_step(state: GaitState, command: Command) -> jnp.ndarray:
 def nominal_landing(state: GaitState, command: Command, params: GaitParams) -> jnp.ndarray:
     """(3,) nominal ankle landing position of the swing foot, relative to the stance foot.
 
-    Each step lands step_length_m ahead of the stance foot, the last one beside it.
+    Each step lands step_length_m ahead of the stance foot (step k: entry min(k, P - 1) of a
+    (P,) plan), the last one beside it.
     """
     stance = state.foot_pos_m[state.stance_side]
     sign = jnp.where(state.stance_side == 0, -1.0, 1.0)  # the swing foot is on the other side
-    dx = jnp.where(is_last_step(state, command), 0.0, command.step_length_m)
+    lengths = jnp.atleast_1d(command.step_length_m)
+    length = lengths[jnp.minimum(state.steps_done, lengths.shape[0] - 1)]
+    dx = jnp.where(is_last_step(state, command), 0.0, length)
     return stance + jnp.stack([dx, sign * params.foot_spacing_m, jnp.zeros_like(dx)])
 
 

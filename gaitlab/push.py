@@ -7,8 +7,9 @@ Scenarios (Kojio et al. Sec. V-C, VII-C; issue 4's stepping-stone walk):
                   this robot (robot.MASS_KG), i.e. PAPER_PUSH_FORCE_N (Figs. 7, 8).
     stones-push   standing still on the start stone of a stepping-stone path, pushed from
                   behind; it steps only while its capture point asks for it (Figs. 14, 15).
-    stones-path   walking forward with 0.15 m nominal steps on a regular path of stones with
-                  0.25 m gaps, no push; the footstep decision moves every step onto a stone.
+    stones-path   walking forward on a regular path of stones with 0.25 m gaps, no push, with
+                  a nominal footstep plan on the stones (path_step_plan): both feet on each
+                  stone, a long step across each gap, a short one on the stone.
 
 Every run goes through `gaitlab.mjx_sim` (the sweeps' rollout): one compile per batch shape,
 cases (strategy, push, gap, seed) batched with vmap.
@@ -29,7 +30,8 @@ import time
 import jax
 import numpy as np
 
-from gaitlab import controller, footstep, gait, mjx_sim, outcomes, robot, terrain
+from gaitlab import (controller, footstep, gait, mjx_sim, outcomes, regions, robot, scenarios,
+                     terrain)
 
 JAXON_MASS_KG = 127.0
 PAPER_PUSH_FORCE_N = 400.0 * robot.MASS_KG / JAXON_MASS_KG   # the paper's push, scaled by mass
@@ -40,7 +42,52 @@ PAPER_PUSH_DURATION_S = 0.1
 PATH_STONE_LENGTH_M = 0.45
 PATH_STONE_WIDTH_M = 0.6
 PATH_STONES = 4
+PATH_GAP_M = 0.25
+# The plan's landing points lie this far inside a region's back and front edges along x. The
+# swing foot touches down 2-3 cm short of its reference after the 0.7 m swing of this path
+# (measured on 8 seeds), so the plan keeps more room behind a landing than in front.
+PATH_BACK_MARGIN_M = 0.045
+PATH_FRONT_MARGIN_M = 0.015
 STILL_AFTER_PUSH_S = 0.5   # the video's still frame, after the push onset
+
+
+def path_layout(gap_width_m: float = PATH_GAP_M, k_stones: int = PATH_STONES + 1):
+    """The stepping-stone path of stones-push and stones-path: start platform, PATH_STONES
+    level stones PATH_STONE_LENGTH_M x PATH_STONE_WIDTH_M, gaps gap_width_m, in a straight line."""
+    return terrain.stone_path(gap_width_m, k_stones=k_stones, n_stones=PATH_STONES,
+                              stone_length_m=PATH_STONE_LENGTH_M,
+                              stone_width_m=PATH_STONE_WIDTH_M, lateral_stagger_m=0.0)
+
+
+def path_step_plan(layout: terrain.Layout, back_margin_m: float = PATH_BACK_MARGIN_M,
+                   front_margin_m: float = PATH_FRONT_MARGIN_M,
+                   start_sole_x_m: float = float(robot.SOLE_CENTER_M[0])) -> tuple:
+    """Nominal step lengths [m] (gait.Command.step_length_m) that put every nominal footstep
+    on a stone of a straight path, both feet on each stone, and a closing step on the last.
+
+    The steppable regions (Sec. IV-A: footholds shrunk by the authors' 0.03 m and eroded by the
+    sole rectangle, so a sole centre inside keeps the whole sole on the stone) are ordered
+    along x. The first (right) step goes front_margin_m inside the front edge of the start
+    platform's region; then on each stone the left foot lands back_margin_m inside the
+    region's back edge and the right foot front_margin_m inside its front edge. A gap of
+    width g is thus crossed by a step of g + sole length + 2 x shrink + both margins (0.58 m
+    for g = 0.25 m and the defaults), the step on a stone is the region's length less both
+    margins. The footstep decision (Sec. V) still modifies every step from the measured CP.
+    start_sole_x_m: sole centre x of both feet at the start (ankles at x = 0).
+    """
+    rs = regions.region_set(layout, m_max=layout.k_stones, n_max=8,
+                            sole_half_m=robot.SOLE_HALF_M)
+    spans = sorted((float(v[:c, 0].min()), float(v[:c, 0].max()))
+                   for v, c in zip(np.asarray(rs.vertices_m), np.asarray(rs.count)) if c > 0)
+    targets = [spans[0][1] - front_margin_m]
+    for lo, hi in spans[1:]:
+        if hi - lo < back_margin_m + front_margin_m:
+            raise ValueError(f"back_margin_m, front_margin_m: a region {hi - lo:.3f} m long "
+                             f"leaves no room for two footsteps {back_margin_m} m and "
+                             f"{front_margin_m} m inside its edges")
+        targets += [lo + back_margin_m, hi - front_margin_m]
+    xs = [start_sole_x_m, *targets]
+    return tuple(round(b - a, 6) for a, b in zip(xs[:-1], xs[1:]))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +98,9 @@ class PushScenario:
     cfg: mjx_sim.MjxConfig (pool size, episode, command).
     push_*: defaults of the push (force [N], duration [s], direction [rad], 0 = +x = from behind,
       onset [s]). initial_shift_s: the double support before the first lift-off [s].
+    single_support_s, double_support_s: the nominal swing and double support [s]
+      (gait.GaitParams).
+    crouch_m: pelvis and COM lowered by this from the controller's defaults [m] (longer reach).
     """
 
     name: str
@@ -63,36 +113,53 @@ class PushScenario:
     push_direction_rad: float
     push_onset_s: float
     initial_shift_s: float = gait.GaitParams().initial_shift_s
+    single_support_s: float = gait.GaitParams().single_support_s
+    double_support_s: float = gait.GaitParams().double_support_s
+    crouch_m: float = 0.0
 
     def layout(self, gap_width_m: float | None = None) -> terrain.Layout:
         gap = self.gap_width_m if gap_width_m is None else gap_width_m
         if self.kind == "ditch":
             return terrain.ditch(gap, k_stones=self.cfg.k_stones)
-        return terrain.stone_path(gap, k_stones=self.cfg.k_stones, n_stones=PATH_STONES,
-                                  stone_length_m=PATH_STONE_LENGTH_M,
-                                  stone_width_m=PATH_STONE_WIDTH_M, lateral_stagger_m=0.0)
+        return path_layout(gap, self.cfg.k_stones)
 
     def params(self, strategy: str) -> controller.ControllerParams:
-        return controller.ControllerParams.make(
-            strategy, gait=gait.GaitParams(initial_shift_s=self.initial_shift_s))
+        d = controller.ControllerParams
+        return d.make(strategy, gait=gait.GaitParams(initial_shift_s=self.initial_shift_s,
+                                                     single_support_s=self.single_support_s,
+                                                     double_support_s=self.double_support_s),
+                      pelvis_height_m=d.pelvis_height_m - self.crouch_m,
+                      com_height_m=d.com_height_m - self.crouch_m)
 
 
-_PATH_WALK_STEPS = 12
+# stones-path: the plan's steps (one onto the platform front, two per stone), then a closing
+# step beside the last one, 2 s of standing after. A 0.58 m crossing started from rest (the
+# CP on the stance sole centre) needs, by Eq. 14 at T_d = single + double support, a ZMP
+# 0.58 / (e^{w T_d} - 1) behind the CP: 7.1 cm at the paper's 0.7 s cycle (the safe sole
+# reaches 7.5 cm), 2.6 cm with a 0.9 s swing, which leaves the ZMP tracking a margin.
+_PATH_PLAN = path_step_plan(path_layout())
+_PATH_WALK_STEPS = len(_PATH_PLAN) + 1
+_PATH_SINGLE_SUPPORT_S = 0.8
+_PATH_CROUCH_M = 0.05
+_PATH_DOUBLE_SUPPORT_S = 0.3
+_PATH_CYCLE_S = _PATH_SINGLE_SUPPORT_S + _PATH_DOUBLE_SUPPORT_S
 SCENARIOS = {s.name: s for s in [
     PushScenario("paper-ditch", "step in place before a 0.35 m ditch, pushed forward (Sec. V-C)",
                  "ditch", 0.35, mjx_sim.MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
                  PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 1.2),
     PushScenario("stones-push", "stand on stepping stones, pushed from behind (Sec. VII-C)",
-                 "path", 0.25,
+                 "path", PATH_GAP_M,
                  mjx_sim.MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,
                                    episode_s=5.0, stand=True),
                  PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 0.5, initial_shift_s=0.1),
     PushScenario("stones-path", "walk forward on stones with 0.25 m gaps (issue 4)",
-                 "path", 0.25,
+                 "path", PATH_GAP_M,
                  mjx_sim.MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,
-                                   episode_s=0.5 + 0.7 * (_PATH_WALK_STEPS + 1) + 2.0,
-                                   step_length_m=0.15, num_steps=_PATH_WALK_STEPS + 1),
-                 0.0, PAPER_PUSH_DURATION_S, 0.0, 1.0),
+                                   episode_s=0.5 + _PATH_CYCLE_S * _PATH_WALK_STEPS + 2.0,
+                                   step_length_m=_PATH_PLAN, num_steps=_PATH_WALK_STEPS),
+                 0.0, PAPER_PUSH_DURATION_S, 0.0, 1.0,
+                 single_support_s=_PATH_SINGLE_SUPPORT_S,
+                 double_support_s=_PATH_DOUBLE_SUPPORT_S, crouch_m=_PATH_CROUCH_M),
 ]}
 
 
@@ -135,6 +202,19 @@ class Case:
         return c
 
 
+def _crouched_start(sc: PushScenario, env: mjx_sim.EnvInputs, seed: int) -> mjx_sim.EnvInputs:
+    """env starting in the crouched posture its controller holds (pelvis sc.crouch_m lower,
+    same seed perturbation, soles on the start stone), so the first ticks do not drop it."""
+    model = mjx_sim.scene_model(sc.cfg.k_stones)
+    nominal, _ = scenarios.initial_state(seed)
+    crouched, _ = scenarios.initial_state(
+        seed, pelvis_height_m=robot.NOMINAL_PELVIS_HEIGHT_M - sc.crouch_m)
+    top = float(env.qpos0[2]) - scenarios.settle_height(model, nominal)[2]
+    qpos = scenarios.settle_height(model, crouched)
+    qpos[2] += top
+    return env.replace(qpos0=np.asarray(qpos, np.float32))
+
+
 def run_cases(sc: PushScenario, cases, record_every: int = 5):
     """Run cases of one scenario in one batch. Returns (cases resolved, results, traces).
 
@@ -147,6 +227,8 @@ def run_cases(sc: PushScenario, cases, record_every: int = 5):
     envs = [mjx_sim.env_inputs(lay, sc.cfg, int(footstep.strategy_from_name(c.strategy)),
                                c.push_force_n, c.push_duration_s, c.push_direction_rad,
                                c.push_onset_s, c.seed) for lay, c in zip(layouts, cases)]
+    if sc.crouch_m:
+        envs = [_crouched_start(sc, env, c.seed) for env, c in zip(envs, cases)]
     fn = mjx_sim.batched_rollout(sc.cfg, terrain.stack_layouts(layouts),
                                  sc.params(cases[0].strategy), record_every)
     results, trace = jax.device_get(fn(mjx_sim.stack_inputs(envs)))
@@ -340,3 +422,79 @@ def main_run(args, argv=None, log=print) -> int:
                                sys.argv[1:] if argv is None else argv, wall):
             log(f"wrote {p}")
     return ok
+
+
+def compare_strategies(sc: PushScenario, forces_n, seed: int = 0, log=print):
+    """The strategy comparison of issue 5: every strategy at every force (other push fields at
+    the scenario's defaults), one batch. Returns (cases, results, rows) with one row per
+    strategy: largest force survived below the first failure [N] and that failure."""
+    cases = [Case(s, f, seed=seed) for s in footstep.STRATEGY_NAMES for f in forces_n]
+    cases, results, _ = run_cases(sc, cases, record_every=0)
+    rows = []
+    for s in footstep.STRATEGY_NAMES:
+        idx = sorted((c.push_force_n, i) for i, c in enumerate(cases) if c.strategy == s)
+        ok = [results["outcome"][i] == outcomes.SUCCESS for _, i in idx]
+        first = next(((f, outcomes.name(results["outcome"][i])) for (f, i), k in zip(idx, ok)
+                      if not k), None)
+        rows.append(dict(strategy=s, largest_survived_n=largest_survived(
+            [f for f, _ in idx], ok), first_failure_n=None if first is None else first[0],
+            first_failure=None if first is None else first[1]))
+    for i, c in enumerate(cases):
+        log(describe(c, results, i))
+    return cases, results, rows
+
+
+def write_comparison(path: pathlib.Path, sc: PushScenario, cases, results, rows, argv,
+                     wall_s: float) -> list[pathlib.Path]:
+    """strategies.csv (one row per case, as cases.csv) and strategies.json (the table, with
+    the manifest fields) in path's folder. Returns the written paths."""
+    path.mkdir(parents=True, exist_ok=True)
+    cols = [k for k in results if np.ndim(results[k]) == 1]
+    lines = [",".join(["strategy", "push_force_n", "push_duration_s", "push_onset_s", "seed",
+                       "outcome_name", *cols])]
+    for i, c in enumerate(cases):
+        lines.append(",".join(str(v) for v in [
+            c.strategy, c.push_force_n, c.push_duration_s, c.push_onset_s, c.seed,
+            outcomes.name(results["outcome"][i]), *(f"{float(results[k][i]):.6g}" for k in cols)]))
+    out = [path / "strategies.csv", path / "strategies.json"]
+    out[0].write_text("\n".join(lines) + "\n")
+    extra = dict(scenario=sc.name, cases=len(cases), episode_s=sc.cfg.episode_s,
+                 wall_s=round(wall_s, 1), table=rows, outcome_codes=outcomes.NAMES)
+    m = manifest([], extra)
+    m["command"] = " ".join(["python -m gaitlab.push", *argv])
+    out[1].write_text(json.dumps(m, indent=2) + "\n")
+    return out
+
+
+def main(argv=None) -> int:
+    """`python -m gaitlab.push SCENARIO FORCES [--seed S] [--out DIR]`: the strategy
+    comparison (compare_strategies), printed as a Markdown table; --out writes
+    DIR/strategies.csv and DIR/strategies.json."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m gaitlab.push", description=main.__doc__)
+    p.add_argument("scenario", help=", ".join(SCENARIOS))
+    p.add_argument("forces", help="push forces [N], comma-separated")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=pathlib.Path, default=None)
+    argv = sys.argv[1:] if argv is None else argv
+    a = p.parse_args(argv)
+    sc = get(a.scenario)
+    forces = [float(f) for f in a.forces.split(",")]
+    t0 = time.perf_counter()
+    cases, results, rows = compare_strategies(sc, forces, a.seed)
+    wall = time.perf_counter() - t0
+    print("| strategy | largest push survived | first failure |\n|---|---|---|")
+    for r in rows:
+        fail = "none up to the largest" if r["first_failure_n"] is None else (
+            f"{r['first_failure_n']:.0f} N {r['first_failure'].replace('_', ' ')}")
+        print(f"| {r['strategy']} | {r['largest_survived_n']:.0f} N | {fail} |")
+    print(f"wall {wall:.1f} s (compile included), batch {len(cases)}")
+    if a.out:
+        for path in write_comparison(a.out, sc, cases, results, rows, argv, wall):
+            print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

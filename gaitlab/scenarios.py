@@ -72,10 +72,11 @@ def flat_model() -> mujoco.MjModel:
     return spec.compile()
 
 
-def nominal_qpos() -> np.ndarray:
-    """(NQ,) standing posture: pelvis at its nominal height, feet flat, ankles 0.18 m apart."""
+def nominal_qpos(pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M) -> np.ndarray:
+    """(NQ,) standing posture: pelvis pelvis_height_m [m] above the soles (default: nominal),
+    feet flat, ankles 0.18 m apart."""
     qpos = np.zeros(robot.NQ)
-    pelvis = np.array([0.0, 0.0, robot.NOMINAL_PELVIS_HEIGHT_M])
+    pelvis = np.array([0.0, 0.0, pelvis_height_m])
     qpos[0:3] = pelvis
     qpos[3] = 1.0
     eye = np.eye(3)
@@ -88,13 +89,15 @@ def nominal_qpos() -> np.ndarray:
     return qpos
 
 
-def initial_state(seed: int) -> tuple[np.ndarray, np.ndarray]:
-    """(qpos, qvel) of the nominal posture with a small random perturbation for a seed.
+def initial_state(seed: int, pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """(qpos, qvel) of the nominal posture (nominal_qpos(pelvis_height_m)) with a small random
+    perturbation for a seed.
 
     Seed 0 is unperturbed; other seeds draw the root's horizontal velocity uniformly within
     +-PERTURB_COM_VEL_MPS and each actuated joint within +-PERTURB_JOINT_RAD.
     """
-    qpos, qvel = nominal_qpos(), np.zeros(robot.NV)
+    qpos, qvel = nominal_qpos(pelvis_height_m), np.zeros(robot.NV)
     if seed:
         rng = np.random.default_rng(seed)
         qvel[0:2] = rng.uniform(-PERTURB_COM_VEL_MPS, PERTURB_COM_VEL_MPS, 2)
