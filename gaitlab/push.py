@@ -101,6 +101,7 @@ class PushScenario:
     single_support_s, double_support_s: the nominal swing and double support [s]
       (gait.GaitParams).
     crouch_m: pelvis and COM lowered by this from the controller's defaults [m] (longer reach).
+    still_s: time of the video's still [s] (None: STILL_AFTER_PUSH_S after the push onset).
     """
 
     name: str
@@ -116,6 +117,7 @@ class PushScenario:
     single_support_s: float = gait.GaitParams().single_support_s
     double_support_s: float = gait.GaitParams().double_support_s
     crouch_m: float = 0.0
+    still_s: float | None = None
 
     def layout(self, gap_width_m: float | None = None) -> terrain.Layout:
         gap = self.gap_width_m if gap_width_m is None else gap_width_m
@@ -143,6 +145,8 @@ _PATH_SINGLE_SUPPORT_S = 0.8
 _PATH_CROUCH_M = 0.05
 _PATH_DOUBLE_SUPPORT_S = 0.3
 _PATH_CYCLE_S = _PATH_SINGLE_SUPPORT_S + _PATH_DOUBLE_SUPPORT_S
+# The still: halfway through the swing across the second gap (the initial shift of 0.5 s,
+# three steps with their double supports, half a swing).
 SCENARIOS = {s.name: s for s in [
     PushScenario("paper-ditch", "step in place before a 0.35 m ditch, pushed forward (Sec. V-C)",
                  "ditch", 0.35, mjx_sim.MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
@@ -159,7 +163,8 @@ SCENARIOS = {s.name: s for s in [
                                    step_length_m=_PATH_PLAN, num_steps=_PATH_WALK_STEPS),
                  0.0, PAPER_PUSH_DURATION_S, 0.0, 1.0,
                  single_support_s=_PATH_SINGLE_SUPPORT_S,
-                 double_support_s=_PATH_DOUBLE_SUPPORT_S, crouch_m=_PATH_CROUCH_M),
+                 double_support_s=_PATH_DOUBLE_SUPPORT_S, crouch_m=_PATH_CROUCH_M,
+                 still_s=0.5 + 3 * _PATH_CYCLE_S + 0.5 * _PATH_SINGLE_SUPPORT_S),
 ]}
 
 
@@ -306,10 +311,14 @@ def _cpu_name() -> str:
     return platform.machine()
 
 
+FIGURE_CASES = 4   # fig8.png and traces.npz hold the first this many cases
+
+
 def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, argv,
                   wall_s: float) -> list[pathlib.Path]:
     """A results folder: cases.csv (one row per case), traces.npz (landing target, step time,
-    torque, CP, COM over time), fig8.png, manifest.json. Returns the written paths."""
+    torque, CP, COM over time) and fig8.png of the first FIGURE_CASES cases, manifest.json.
+    Returns the written paths."""
     out.mkdir(parents=True, exist_ok=True)
     cols = [k for k in results if np.ndim(results[k]) == 1]
     lines = [",".join(["strategy", "push_force_n", "push_duration_s", "push_direction_rad",
@@ -322,11 +331,13 @@ def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, a
     paths = [out / "cases.csv", out / "traces.npz", out / "fig8.png", out / "manifest.json"]
     paths[0].write_text("\n".join(lines) + "\n")
     keep = ("landing_m", "time_to_land_s", "phase", "cog_torque_nm", "cp_m", "com_m", "steps_done")
+    shown = traces[:FIGURE_CASES]
     np.savez_compressed(paths[1], time_s=traces[0]["time_s"],
-                        **{k: np.stack([t[k] for t in traces]).astype(np.float32) for k in keep})
-    plot_fig8(sc, cases, traces, paths[2])
+                        **{k: np.stack([t[k] for t in shown]).astype(np.float32) for k in keep})
+    plot_fig8(sc, cases[:FIGURE_CASES], shown, paths[2])
     extra = dict(scenario=sc.name, description=sc.description, cases=len(cases),
-                 batch=len(cases), episode_s=sc.cfg.episode_s, wall_s=round(wall_s, 1),
+                 batch=len(cases), figure_cases=len(shown), episode_s=sc.cfg.episode_s,
+                 wall_s=round(wall_s, 1),
                  outcome_codes=outcomes.NAMES, push_force_note=(
                      f"paper: 400 N x 0.1 s on JAXON ({JAXON_MASS_KG:.0f} kg); scaled by mass "
                      f"to {PAPER_PUSH_FORCE_N:.1f} N for this {robot.MASS_KG:.0f} kg robot"))
@@ -415,7 +426,8 @@ def main_run(args, argv=None, log=print) -> int:
         render.video(render.scene_model(sc.layout(cases[0].gap_width_m)),
                      traces[0]["qpos"][stride - 1::stride],
                      1.0 / (stride * record * robot.TIMESTEP_S), args.video,
-                     still_s=cases[0].push_onset_s + STILL_AFTER_PUSH_S, still_path=still)
+                     still_s=(cases[0].push_onset_s + STILL_AFTER_PUSH_S if sc.still_s is None
+                              else sc.still_s), still_path=still)
         log(f"video: {args.video}, still: {still}")
     if args.out:
         for p in write_results(args.out, sc, cases, results, traces,
