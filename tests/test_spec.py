@@ -26,6 +26,10 @@ def test_shipped_specs_load_and_force_gap_is_gpu_sized():
     assert len(big.push_force_n) >= 20 and len(big.gap_width_m) >= 15
     assert len(big.strategies) == 5 and big.replicates >= 64
     assert big.batch_size % 8 == 0                                # 1, 2, 4 or 8 GPUs
+    for name in ("fidelity", "fidelity-cpu"):                     # same cells, other physics
+        fast, ref = spec.load(SWEEPS / f"{name}.toml"), spec.load(SWEEPS / f"{name}-reference.toml")
+        assert fast.mjx == () and dict(ref.mjx)["max_contact_points"] == -1
+        assert {d.split(".")[0] for d in spec.differences(fast, ref)} == {"scenario", "mjx"}
 
 
 def test_resolved_spec_round_trips_through_toml():
