@@ -102,6 +102,8 @@ class PushScenario:
       (gait.GaitParams).
     crouch_m: pelvis and COM lowered by this from the controller's defaults [m] (longer reach).
     still_s: time of the video's still [s] (None: STILL_AFTER_PUSH_S after the push onset).
+    zmp_feedback_gain_per_s: the COM-compliance gain (controller.ControllerParams; None: its
+      default).
     """
 
     name: str
@@ -118,6 +120,7 @@ class PushScenario:
     double_support_s: float = gait.GaitParams().double_support_s
     crouch_m: float = 0.0
     still_s: float | None = None
+    zmp_feedback_gain_per_s: float | None = None
 
     def layout(self, gap_width_m: float | None = None) -> terrain.Layout:
         gap = self.gap_width_m if gap_width_m is None else gap_width_m
@@ -127,11 +130,14 @@ class PushScenario:
 
     def params(self, strategy: str) -> controller.ControllerParams:
         d = controller.ControllerParams
+        gain = (d.zmp_feedback_gain_per_s if self.zmp_feedback_gain_per_s is None
+                else self.zmp_feedback_gain_per_s)
         return d.make(strategy, gait=gait.GaitParams(initial_shift_s=self.initial_shift_s,
                                                      single_support_s=self.single_support_s,
                                                      double_support_s=self.double_support_s),
                       pelvis_height_m=d.pelvis_height_m - self.crouch_m,
-                      com_height_m=d.com_height_m - self.crouch_m)
+                      com_height_m=d.com_height_m - self.crouch_m,
+                      zmp_feedback_gain_per_s=gain)
 
 
 # stones-path: the plan's steps (one onto the platform front, two per stone), then a closing
@@ -143,6 +149,11 @@ _PATH_PLAN = path_step_plan(path_layout())
 _PATH_WALK_STEPS = len(_PATH_PLAN) + 1
 _PATH_SINGLE_SUPPORT_S = 0.8
 _PATH_CROUCH_M = 0.05
+# In the double support after a crossing the feet are 0.58 m apart, and a small shift of load
+# between them moves the measured ZMP far: at the default COM-compliance gain (15/s) that loop
+# rocks the robot between the feet (loads alternating 0-1700 N for about 0.2 s); 5/s cuts the
+# mean load change per 10 ms in double support from about 230 N to 60 N (4 seeds).
+_PATH_ZMP_GAIN_PER_S = 5.0
 _PATH_DOUBLE_SUPPORT_S = 0.3
 _PATH_CYCLE_S = _PATH_SINGLE_SUPPORT_S + _PATH_DOUBLE_SUPPORT_S
 # The still: halfway through the swing across the second gap (the initial shift of 0.5 s,
@@ -164,7 +175,8 @@ SCENARIOS = {s.name: s for s in [
                  0.0, PAPER_PUSH_DURATION_S, 0.0, 1.0,
                  single_support_s=_PATH_SINGLE_SUPPORT_S,
                  double_support_s=_PATH_DOUBLE_SUPPORT_S, crouch_m=_PATH_CROUCH_M,
-                 still_s=0.5 + 3 * _PATH_CYCLE_S + 0.5 * _PATH_SINGLE_SUPPORT_S),
+                 still_s=0.5 + 3 * _PATH_CYCLE_S + 0.5 * _PATH_SINGLE_SUPPORT_S,
+                 zmp_feedback_gain_per_s=_PATH_ZMP_GAIN_PER_S),
 ]}
 
 
