@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S]
+#   all    when device time is short: the map (S s), a shorter bench, the fidelity pair
 #   maps   the force-gap map (at most S seconds, default 400; resumes where it stopped when
 #          called again on the same warm machine), then the fidelity pair and its comparison
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
@@ -10,7 +11,23 @@ export JAX_COMPILATION_CACHE_DIR=/tmp/jax-cache JAX_PERSISTENT_CACHE_MIN_COMPILE
 g() { python3 -m gaitlab.cli "$@" 2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" \
       | tail -n 12; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
-if [ "$part" = maps ]; then
+if [ "$part" = all ]; then     # one call: the map (S s), a short bench, the fidelity pair if time is left
+  timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap \
+    2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
+  tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
+  ls results/force-gap/chunks | wc -l
+  timeout 230 python3 -m gaitlab.cli bench step --batch 4096,16384,32768 --stones 32 \
+    --iterations 1 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
+    | grep -v "import warp\|import mujoco_warp"
+  left=$((570 - SECONDS))
+  if [ "$left" -gt 60 ]; then
+    timeout "$left" bash -c 'python3 -m gaitlab.cli sweep sweeps/fidelity.toml --out results/fidelity \
+      && python3 -m gaitlab.cli sweep sweeps/fidelity-reference.toml --out results/fidelity-reference \
+      && python3 -m gaitlab.cli plot results/fidelity --compare results/fidelity-reference' 2>&1 \
+      | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 12
+    tar czf "$out/fidelity.tgz" --exclude=chunks results/fidelity*
+  fi
+elif [ "$part" = maps ]; then
   timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap \
     2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
   tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
