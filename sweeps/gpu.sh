@@ -16,8 +16,8 @@ if [ "$part" = all ]; then     # one call: the map (S s), a short bench, the fid
     2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
   tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
   ls results/force-gap/chunks | wc -l
-  timeout 230 python3 -m gaitlab.cli bench step --batch 4096,16384,32768 --stones 32 \
-    --iterations 1 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
+  timeout $((560 - SECONDS)) python3 -m gaitlab.cli bench step --batch 1024,4096,16384,32768 \
+    --stones 8,32 --iterations 1,2 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
     | grep -v "import warp\|import mujoco_warp"
   left=$((570 - SECONDS))
   if [ "$left" -gt 60 ]; then
