@@ -117,32 +117,43 @@ def _time(compiled, args, repeats):
     return float(np.median(times))
 
 
-def run(cfgs, n_steps=100, repeats=3, workers=8, log=print):
-    """One row per configuration; throughputs in env-steps/s. The first compiles alone."""
-    built = [_compile(_functions(cfgs[0], n_steps))] if cfgs else []
+def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
+    seconds = {name: _time(compiled, args, repeats)
+               for name, (compiled, args, _, _) in fns.items()}
+    steps = c.batch * n_steps
+    return dict(
+        batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
+        ls_iterations=mjx_sim.LS_ITERATIONS, contact_cap=c.contact_cap, n_steps=n_steps,
+        raw_steps_per_s=steps / seconds["raw"], controller_steps_per_s=steps / seconds["tick"],
+        pipeline_steps_per_s=steps / seconds["pipe"],
+        pipeline_over_raw=seconds["raw"] / seconds["pipe"],
+        controller_share=seconds["tick"] / seconds["pipe"],
+        compile_s=fns["pipe"][2], raw_compile_s=fns["raw"][2],
+        controller_compile_s=fns["tick"][2], compile_concurrent=concurrent,
+        peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3])
+
+
+def run(cfgs, n_steps=100, repeats=3, workers=8, log=print, on_rows=None):
+    """One row per configuration; throughputs in env-steps/s. The first compiles and runs
+    alone, then the others compile concurrently and run one by one. on_rows(rows so far) is
+    called after each row (e.g. to save them before a time limit)."""
+    rows = []
+
+    def add(row):
+        rows.append(row)
+        log(format_rows([row], header=len(rows) == 1))
+        if on_rows is not None:
+            on_rows(rows)
+
+    if not cfgs:
+        return rows
+    add(_row(cfgs[0], _compile(_functions(cfgs[0], n_steps)), n_steps, repeats, False))
     if len(cfgs) > 1:
         log(f"compiling {len(cfgs) - 1} more configurations in {workers} threads")
         with ThreadPoolExecutor(workers) as pool:
-            built += list(pool.map(lambda c: _compile(_functions(c, n_steps)), cfgs[1:]))
-    rows = []
-    for i, (c, fns) in enumerate(zip(cfgs, built)):
-        seconds = {name: _time(compiled, args, repeats)
-                   for name, (compiled, args, _, _) in fns.items()}
-        steps = c.batch * n_steps
-        row = dict(
-            batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
-            ls_iterations=mjx_sim.LS_ITERATIONS, contact_cap=c.contact_cap, n_steps=n_steps,
-            raw_steps_per_s=steps / seconds["raw"],
-            controller_steps_per_s=steps / seconds["tick"],
-            pipeline_steps_per_s=steps / seconds["pipe"],
-            pipeline_over_raw=seconds["raw"] / seconds["pipe"],
-            controller_share=seconds["tick"] / seconds["pipe"],
-            compile_s=fns["pipe"][2], raw_compile_s=fns["raw"][2],
-            controller_compile_s=fns["tick"][2], compile_concurrent=i > 0,
-            peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3])
-        rows.append(row)
-        log(format_rows([row], header=i == 0))
-        del fns
+            built = list(pool.map(lambda c: _compile(_functions(c, n_steps)), cfgs[1:]))
+        for c, fns in zip(cfgs[1:], built):
+            add(_row(c, fns, n_steps, repeats, True))
     return rows
 
 

@@ -95,7 +95,9 @@ def cmd_bench(args):
         batches = args.batch or ([4] if cpu else [1024, 4096, 16384, 32768])
         base = args.base_batch or (batches[-1] if cpu else bench_step.BASE_BATCH)
         cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base)
-        rows = bench_step.run(cfgs, args.steps, repeats=min(args.repeats, 3))
+        out = args.out or pathlib.Path("results/bench") / f"step-{jax.default_backend()}.json"
+        rows = bench_step.run(cfgs, args.steps, repeats=min(args.repeats, 3),
+                              on_rows=lambda rows: bench_math.write(rows, out, "step"))
         table = bench_step.format_rows(rows)
     print(f"device: {bench_math.device_name()}")
     print(table)
