@@ -9,7 +9,8 @@ Scenarios (Kojio et al. Sec. V-C, VII-C; issue 4's stepping-stone walk):
                   behind; it steps only while its capture point asks for it (Figs. 14, 15).
     stones-path   walking forward on a regular path of stones with 0.25 m gaps, no push, with
                   a nominal footstep plan on the stones (path_step_plan): both feet on each
-                  stone, a long step across each gap, a short one on the stone.
+                  stone, a long step across each gap, a short one on the stone; a slower step
+                  cycle, a 5 cm lower pelvis and a softer COM compliance (see SCENARIOS).
 
 Every run goes through `gaitlab.mjx_sim` (the sweeps' rollout): one compile per batch shape,
 cases (strategy, push, gap, seed) batched with vmap.
@@ -37,15 +38,18 @@ JAXON_MASS_KG = 127.0
 PAPER_PUSH_FORCE_N = 400.0 * robot.MASS_KG / JAXON_MASS_KG   # the paper's push, scaled by mass
 PAPER_PUSH_DURATION_S = 0.1
 
-# The stepping-stone path of stones-push and stones-path: stones as wide as the stance, long
-# enough for one 0.15 m step on each, so crossing a gap is one step of at least gap + 2 x 3 cm.
+# The stepping-stone path of stones-push and stones-path: stones wide enough for both feet side
+# by side and long enough for both feet one behind the other (their regions, eroded by the sole
+# and shrunk by 3 cm, are 0.18 m long). Any step across a gap is at least gap + sole length +
+# 2 x 3 cm (0.52 m for 0.25 m gaps) from sole centre to sole centre.
 PATH_STONE_LENGTH_M = 0.45
 PATH_STONE_WIDTH_M = 0.6
 PATH_STONES = 4
 PATH_GAP_M = 0.25
-# The plan's landing points lie this far inside a region's back and front edges along x. The
-# swing foot touches down 2-3 cm short of its reference after the 0.7 m swing of this path
-# (measured on 8 seeds), so the plan keeps more room behind a landing than in front.
+# The plan's landing points lie this far inside a region's back and front edges along x. At the
+# landing tick (where mjx_sim counts landings in a region) the foot was 2-3 cm short of its
+# reference after the 0.7 m swing of this path (two seeds), so the plan keeps more room behind
+# a landing than in front.
 PATH_BACK_MARGIN_M = 0.045
 PATH_FRONT_MARGIN_M = 0.015
 STILL_AFTER_PUSH_S = 0.5   # the video's still frame, after the push onset
