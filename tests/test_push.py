@@ -152,6 +152,9 @@ def test_a_rollout_alone_equals_the_same_rollout_in_a_batch_of_8(batch):
     _, (res, _, qpos), (res1, _, qpos1) = batch
     assert res1["outcome"][0] == res["outcome"][ALONE]
     for k in res:
-        np.testing.assert_allclose(res1[k][0], res[k][ALONE], rtol=1e-4, atol=1e-4,
+        # Contact-ticks count contacts at the penetration threshold, where float rounding
+        # that differs with the batch flips one tick in thousands.
+        rtol = 1e-3 if k == "contact_ticks" else 1e-4
+        np.testing.assert_allclose(res1[k][0], res[k][ALONE], rtol=rtol, atol=1e-4,
                                    err_msg=k, equal_nan=True)
     np.testing.assert_allclose(qpos1[0], qpos[ALONE], atol=1e-4)
