@@ -106,6 +106,15 @@ def cmd_bench(args):
     print(f"wrote {out}")
 
 
+# --------------------------------------------------------------------------- strategies
+
+
+def cmd_strategies(args):
+    from gaitlab import push
+
+    push.main_strategies(args)
+
+
 # --------------------------------------------------------------------------- run
 
 
@@ -272,6 +281,18 @@ def build_parser() -> argparse.ArgumentParser:
                    help="push scenarios: write a results folder (cases.csv, traces.npz, a Fig. 8 "
                         "figure, manifest.json)")
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser(
+        "strategies", help="the largest push each strategy survives on a push scenario",
+        description="Every strategy (none, position, position+region, position+time, full) at "
+                    "every force, one batch on MJX (CPU); prints the largest push survived "
+                    "below the first failure as a Markdown table.")
+    p.add_argument("scenario", help="paper-ditch, stones-push or stones-path")
+    p.add_argument("forces", type=_floats, help="push forces [N], comma-separated")
+    p.add_argument("--seed", type=int, default=0, help="initial perturbation seed (0: none)")
+    p.add_argument("--out", type=pathlib.Path, default=None,
+                   help="write DIR/strategies.csv (one row per case) and DIR/strategies.json")
+    p.set_defaults(func=cmd_strategies)
 
     p = sub.add_parser("bench", help="benchmarks that print a table and write JSON",
                        description="math: batched step modification, B robots x M regions x "

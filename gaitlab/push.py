@@ -489,40 +489,29 @@ def write_comparison(path: pathlib.Path, sc: PushScenario, cases, results, rows,
     extra = dict(scenario=sc.name, cases=len(cases), episode_s=sc.cfg.episode_s,
                  wall_s=round(wall_s, 1), table=rows, outcome_codes=outcomes.NAMES)
     m = manifest([], extra)
-    m["command"] = " ".join(["python -m gaitlab.push", *argv])
+    m["command"] = " ".join(["gaitlab", *argv])
     out[1].write_text(json.dumps(m, indent=2) + "\n")
     return out
 
 
-def main(argv=None) -> int:
-    """`python -m gaitlab.push SCENARIO FORCES [--seed S] [--out DIR]`: the strategy
-    comparison (compare_strategies), printed as a Markdown table; --out writes
-    DIR/strategies.csv and DIR/strategies.json."""
-    import argparse
-
-    p = argparse.ArgumentParser(prog="python -m gaitlab.push", description=main.__doc__)
-    p.add_argument("scenario", help=", ".join(SCENARIOS))
-    p.add_argument("forces", help="push forces [N], comma-separated")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", type=pathlib.Path, default=None)
-    argv = sys.argv[1:] if argv is None else argv
-    a = p.parse_args(argv)
-    sc = get(a.scenario)
-    forces = [float(f) for f in a.forces.split(",")]
+def main_strategies(args, argv=None, log=print) -> int:
+    """`gaitlab strategies SCENARIO FORCES [--seed S] [--out DIR]`: the strategy comparison
+    (compare_strategies), printed as a Markdown table; --out writes DIR/strategies.csv and
+    DIR/strategies.json."""
+    sc = get(args.scenario)
+    if not args.forces or min(args.forces) < 0:
+        raise ValueError(f"forces: expected comma-separated forces >= 0 N, got {args.forces}")
     t0 = time.perf_counter()
-    cases, results, rows = compare_strategies(sc, forces, a.seed)
+    cases, results, rows = compare_strategies(sc, args.forces, args.seed, log=log)
     wall = time.perf_counter() - t0
-    print("| strategy | largest push survived | first failure |\n|---|---|---|")
+    log("| strategy | largest push survived | first failure |\n|---|---|---|")
     for r in rows:
         fail = "none up to the largest" if r["first_failure_n"] is None else (
             f"{r['first_failure_n']:.0f} N {r['first_failure'].replace('_', ' ')}")
-        print(f"| {r['strategy']} | {r['largest_survived_n']:.0f} N | {fail} |")
-    print(f"wall {wall:.1f} s (compile included), batch {len(cases)}")
-    if a.out:
-        for path in write_comparison(a.out, sc, cases, results, rows, argv, wall):
-            print(f"wrote {path}")
+        log(f"| {r['strategy']} | {r['largest_survived_n']:.0f} N | {fail} |")
+    log(f"wall {wall:.1f} s (compile included), batch {len(cases)}")
+    if args.out:
+        argv = sys.argv[1:] if argv is None else argv
+        for path in write_comparison(args.out, sc, cases, results, rows, argv, wall):
+            log(f"wrote {path}")
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

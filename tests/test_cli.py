@@ -11,8 +11,16 @@ from gaitlab import cli, decisions
 def test_help_lists_the_subcommands():
     out = subprocess.run([sys.executable, "-m", "gaitlab.cli", "--help"], capture_output=True,
                          text=True, check=True).stdout
-    for name in ("info", "decide", "bench"):
+    for name in ("info", "decide", "run", "strategies", "sweep", "plot", "render", "bench"):
         assert name in out
+
+
+def test_strategies_rejects_an_unknown_scenario_and_negative_forces(capsys):
+    for argv, message in ((["strategies", "moon", "100"], "scenario: unknown 'moon'"),
+                          (["strategies", "paper-ditch", "100,-5"], "forces: expected")):
+        with pytest.raises(SystemExit):
+            cli.main(argv)
+        assert message in capsys.readouterr().err
 
 
 def test_bad_strategy_is_a_clear_error(capsys):
