@@ -7,6 +7,8 @@
 # Results go to OUT_DIR as tarballs (results folders) and JSON (benchmarks).
 set -u
 out=$1; part=$2; map_s=${3:-400}
+# No rendering here, and the GPU image has no EGL: gaitlab.cli would otherwise set MUJOCO_GL=egl.
+export MUJOCO_GL=disable
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax-cache JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=1
 g() { python3 -m gaitlab.cli "$@" 2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" \
       | tail -n 12; }
