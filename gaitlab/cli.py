@@ -1,13 +1,16 @@
 """The `gaitlab` command. Each subcommand imports its module lazily, so `--help` is fast."""
 
 import argparse
+import ctypes.util
 import os
 import pathlib
 import sys
 
-# Offscreen rendering on headless machines: MuJoCo picks its OpenGL backend when it is first
-# imported, so this must be set before any subcommand imports it.
-os.environ.setdefault("MUJOCO_GL", "egl")
+# Offscreen rendering on headless Linux: MuJoCo picks its OpenGL backend when it is first
+# imported, so this must be set before any subcommand imports it. Only where libEGL exists:
+# elsewhere (macOS, a machine without EGL) `import mujoco` would fail with MUJOCO_GL=egl.
+if sys.platform.startswith("linux") and ctypes.util.find_library("EGL"):
+    os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def _floats(text):
