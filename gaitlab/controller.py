@@ -42,11 +42,14 @@ class Footholds:
     """Where the robot may step (world frame).
 
     regions: Polygon set, vertices (M, N, 2) [m], count (M,) (0 = unused slot).
-    top_z_m: (M,) height of each region's surface [m]; the landing height of a step into it.
+    top_z_m: (M,) height of each region's surface under its centroid [m].
+    normal: (M, 3) upward unit normal of each region's surface; with top_z_m it gives the
+      plane a step into the region lands on (height and tilt, Sec. VI).
     """
 
     regions: polygon.Polygon
     top_z_m: jnp.ndarray
+    normal: jnp.ndarray
 
     @classmethod
     def flat(cls, half_extent_m: float = 50.0, n_max: int = 8, dtype=np.float32) -> "Footholds":
@@ -54,7 +57,8 @@ class Footholds:
         sq = polygon.rectangle(-half_extent_m, half_extent_m, -half_extent_m, half_extent_m,
                                n_max=n_max, dtype=dtype)
         regions = polygon.stack([sq], m_max=1, n_max=n_max, dtype=dtype)
-        return cls(regions=regions, top_z_m=jnp.zeros((1,), dtype))
+        return cls(regions=regions, top_z_m=jnp.zeros((1,), dtype),
+                   normal=jnp.asarray([[0.0, 0.0, 1.0]], dtype))
 
 
 @struct.dataclass
@@ -228,12 +232,34 @@ def init_state(sensordata: jnp.ndarray, params: ControllerParams) -> ControllerS
     )
 
 
+def landing_pose(footholds: Footholds, region, sole_xy_m: jnp.ndarray):
+    """Ankle landing point (3,) [m] and foot tilt (2,) [rad] of a sole centred above sole_xy_m
+    (2,) [m] on a region's plane (Sec. VI): the sole centre on the plane, the sole normal along
+    the plane's, zero yaw, the ankle robot.ANKLE_HEIGHT_M along that normal above the sole.
+
+    Level regions (normal (0, 0, 1)) give exactly the ankle above the point at top_z_m + height.
+    """
+    dtype = sole_xy_m.dtype
+    n = footholds.normal[region]
+    vertices = footholds.regions.vertices_m[region]
+    count = footholds.regions.count[region]
+    valid = (jnp.arange(vertices.shape[0]) < count)[:, None]
+    centroid = jnp.sum(jnp.where(valid, vertices, 0.0), axis=0) / jnp.maximum(count, 1)
+    d = sole_xy_m - centroid
+    sole_z = footholds.top_z_m[region] - (n[0] * d[0] + n[1] * d[1]) / n[2]
+    tilt = gait.tilt_from_normal(n)
+    sole_in_foot = jnp.asarray([robot.SOLE_CENTER_M[0], robot.SOLE_CENTER_M[1], -robot.ANKLE_HEIGHT_M], dtype)
+    ankle = jnp.concatenate([sole_xy_m, sole_z[None]]) - gait.foot_rotation(tilt) @ sole_in_foot
+    return ankle, tilt
+
+
 def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omega,
             footholds: Footholds, params: ControllerParams):
     """Footstep decision of Section V for the current tick (single support, before freezing).
 
-    Returns the gait state with the modified landing point and step time, the COG torque and
-    the Fig. 5 case (-1 when no decision was made this tick).
+    Returns the gait state with the modified landing point, tilt and step time, the COG torque
+    and the Fig. 5 case (-1 when no decision was made this tick). A step into a region lands on
+    its plane (landing_pose); one outside every region keeps the nominal height, flat.
     """
     dtype = g.phase_time_s.dtype
     ds = params.gait.double_support_s
@@ -256,12 +282,16 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
     reachable = regions.reachable_regions(footholds.regions, gait.sole_center(stance), 0.0,
                                           gait.swing_side(g) == 0, params.reach)
     d = footstep.decide_footstep(params.strategy, s, support, reachable, params.step)
-    region = jnp.maximum(d.region, 0)
-    landing_z = jnp.where(d.region >= 0, footholds.top_z_m[region], state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M)
-    landing = jnp.concatenate([d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
-                               (landing_z + robot.ANKLE_HEIGHT_M)[None]])
+    on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)
+    nominal_z = state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M
+    off_region = jnp.concatenate([d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
+                                  (nominal_z + robot.ANKLE_HEIGHT_M)[None]])
+    in_region = d.region >= 0
+    landing = jnp.where(in_region, on_plane, off_region)
+    tilt = jnp.where(in_region, tilt, 0.0)
     new_duration = elapsed + d.time_to_liftoff_s - ds
     g = g.replace(landing_m=jnp.where(active, landing, g.landing_m),
+                  landing_tilt_rad=jnp.where(active, tilt, g.landing_tilt_rad),
                   phase_duration_s=jnp.where(active, new_duration, g.phase_duration_s))
     torque = jnp.where(active, d.cog_torque_nm, 0.0)
     return g, torque, jnp.where(active, d.case, -1)
@@ -325,11 +355,14 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
                           support_z)
     ground_z = state.ground_z_m + (dt_s / (params.ground_filter_s + dt_s)) * (support_z - state.ground_z_m)
 
-    # Whole body: pelvis placed so that the COM goes to com_cmd, legs by IK, torso upright.
+    # Whole body: pelvis placed so that the COM goes to com_cmd, legs by IK (feet at their
+    # tilts: the swing foot's towards the landing surface's, the stance foot's as it landed),
+    # torso upright.
     com_to_pelvis = e.pelvis_pos_m[:2] - e.com_m[:2]
     pelvis = jnp.concatenate([com_cmd + com_to_pelvis, (ground_z + params.pelvis_height_m)[None]])
     eye = jnp.eye(3, dtype=dtype)
-    legs = [wholebody.leg_ik(pelvis, eye, g.foot_pos_m[s], eye, s) for s in range(2)]
+    legs = [wholebody.leg_ik(pelvis, eye, g.foot_pos_m[s], gait.foot_rotation(g.foot_tilt_rad[s]), s)
+            for s in range(2)]
     arm = wholebody.arm_step(state.arm, cog_torque, params.arm, dt_s)
 
     ctrl = jnp.zeros(robot.NU, dtype)

@@ -12,7 +12,9 @@ current and next steps (Eq. 4), the landing point x_f and the times T_s (landing
 The swing foot is re-planned every tick as a quintic from its current reference position,
 velocity and acceleration to the landing point with zero velocity and acceleration at the
 remaining time, so the landing point and time may move every tick and the foot still lands at
-rest. Its height goes to an apex first and then to the landing height the same way.
+rest. Its height goes to an apex first and then to the landing height the same way, and its
+tilt (roll, pitch; zero yaw, R = Ry(pitch) Rx(roll)) goes from the lift-off tilt to the landing
+surface's the same way as the horizontal position (Sec. VI: the landing foot's inclination).
 """
 
 from __future__ import annotations
@@ -95,6 +97,9 @@ class GaitState:
     foot_pos_m: (2, 3) ankle references of both feet [m]; the swing foot's entry moves.
     swing_vel_mps, swing_acc_mps2: (3,) swing-foot reference velocity and acceleration.
     landing_m: (3,) ankle landing target of the swing foot [m].
+    foot_tilt_rad: (2, 2) roll, pitch of both feet [rad] (foot_rotation); the swing foot's moves.
+    swing_tilt_vel_rad_s, swing_tilt_acc_rad_s2: (2,) swing-foot tilt rate and acceleration.
+    landing_tilt_rad: (2,) roll, pitch target of the swing foot at landing [rad].
     liftoff_z_m: ankle height of the swing foot at lift-off [m].
     zmp_from_m: (2,) ZMP reference at the start of the double-support ramp (Eq. 3) [m].
     """
@@ -108,6 +113,10 @@ class GaitState:
     swing_vel_mps: jnp.ndarray
     swing_acc_mps2: jnp.ndarray
     landing_m: jnp.ndarray
+    foot_tilt_rad: jnp.ndarray
+    swing_tilt_vel_rad_s: jnp.ndarray
+    swing_tilt_acc_rad_s2: jnp.ndarray
+    landing_tilt_rad: jnp.ndarray
     liftoff_z_m: jnp.ndarray
     zmp_from_m: jnp.ndarray
 
@@ -115,12 +124,13 @@ class GaitState:
     def standing(cls, ankle_pos_m: jnp.ndarray) -> "GaitState":
         """Both feet down at ankle_pos_m (2, 3), no step pending."""
         dtype = ankle_pos_m.dtype
-        z3 = jnp.zeros(3, dtype)
+        z3, z2 = jnp.zeros(3, dtype), jnp.zeros(2, dtype)
         return cls(
             phase=jnp.int32(PHASE_STAND), phase_time_s=jnp.asarray(0.0, dtype),
             phase_duration_s=jnp.asarray(0.0, dtype), stance_side=jnp.int32(0),
             steps_done=jnp.int32(0), foot_pos_m=ankle_pos_m, swing_vel_mps=z3, swing_acc_mps2=z3,
-            landing_m=ankle_pos_m[0], liftoff_z_m=ankle_pos_m[0, 2],
+            landing_m=ankle_pos_m[0], foot_tilt_rad=jnp.zeros((2, 2), dtype), swing_tilt_vel_rad_s=z2,
+            swing_tilt_acc_rad_s2=z2, landing_tilt_rad=z2, liftoff_z_m=ankle_pos_m[0, 2],
             zmp_from_m=sole_center(ankle_pos_m).mean(axis=0),
         )
 
@@ -128,6 +138,24 @@ class GaitState:
 def sole_center(ankle_pos_m: jnp.ndarray) -> jnp.ndarray:
     """(..., 2) centre of the sole rectangle below ankle positions (..., 3) (feet facing +x) [m]."""
     return ankle_pos_m[..., :2] + jnp.asarray(robot.SOLE_CENTER_M, ankle_pos_m.dtype)
+
+
+def foot_rotation(tilt_rad: jnp.ndarray) -> jnp.ndarray:
+    """(3, 3) world-from-foot rotation Ry(pitch) Rx(roll) of a foot tilt (2,) = (roll, pitch) [rad]."""
+    c, s = jnp.cos(tilt_rad), jnp.sin(tilt_rad)
+    cr, cp, sr, sp = c[0], c[1], s[0], s[1]
+    z = jnp.zeros_like(cr)
+    return jnp.stack([jnp.stack([cp, sp * sr, sp * cr]), jnp.stack([z, cr, -sr]),
+                      jnp.stack([-sp, cp * sr, cp * cr])])
+
+
+def tilt_from_normal(normal: jnp.ndarray) -> jnp.ndarray:
+    """(2,) roll, pitch [rad] of the zero-yaw foot whose sole normal is the unit normal (3,).
+
+    Inverse of foot_rotation's third column (sin p cos r, -sin r, cos p cos r); (0, 0, 1) -> (0, 0).
+    """
+    roll = jnp.arctan2(-normal[1], jnp.sqrt(normal[0] ** 2 + normal[2] ** 2))
+    return jnp.stack([roll, jnp.arctan2(normal[0], normal[2])])
 
 
 def zmp_point(ankle_pos_m: jnp.ndarray, side, params: GaitParams) -> jnp.ndarray:
@@ -165,7 +193,7 @@ def advance(state: GaitState, command: Command, params: GaitParams, dt_s: float)
 
     STAND -> DOUBLE when a step is commanded; DOUBLE -> SINGLE at the end of double support
     (the landing target set to the nominal step); SINGLE -> DOUBLE at the end of the step time
-    (the swing foot's reference snaps to its target), or -> STAND after the last step.
+    (the swing foot's reference position and tilt snap to their targets), or -> STAND after the last step.
     """
     dtype = state.phase_time_s.dtype
     t = state.phase_time_s + dt_s
@@ -184,7 +212,8 @@ def advance(state: GaitState, command: Command, params: GaitParams, dt_s: float)
     landed_side = swing_side(s)
     foot_landed = s.foot_pos_m.at[landed_side].set(s.landing_m)
     feet = jnp.where(land, foot_landed, s.foot_pos_m)
-    z3 = jnp.zeros(3, dtype)
+    tilts = jnp.where(land, s.foot_tilt_rad.at[landed_side].set(s.landing_tilt_rad), s.foot_tilt_rad)
+    z3, z2 = jnp.zeros(3, dtype), jnp.zeros(2, dtype)
 
     phase = jnp.select([start, liftoff, last, land], [PHASE_DOUBLE, PHASE_SINGLE, PHASE_STAND, PHASE_DOUBLE],
                        s.phase).astype(jnp.int32)
@@ -199,16 +228,19 @@ def advance(state: GaitState, command: Command, params: GaitParams, dt_s: float)
     new = s.replace(
         phase=phase, phase_time_s=jnp.where(start | liftoff | land, 0.0, t).astype(dtype),
         phase_duration_s=duration, stance_side=stance, steps_done=s.steps_done + land.astype(jnp.int32),
-        foot_pos_m=feet,
+        foot_pos_m=feet, foot_tilt_rad=tilts,
+        swing_tilt_vel_rad_s=jnp.where(land | liftoff, z2, s.swing_tilt_vel_rad_s),
+        swing_tilt_acc_rad_s2=jnp.where(land | liftoff, z2, s.swing_tilt_acc_rad_s2),
         swing_vel_mps=jnp.where(land | liftoff, z3, s.swing_vel_mps),
         swing_acc_mps2=jnp.where(land | liftoff, z3, s.swing_acc_mps2),
         zmp_from_m=zmp_from,
     )
-    # On lift-off, target the nominal step.
+    # On lift-off, target the nominal step, flat.
     nominal = nominal_landing(new, command, params)
     swing_now = new.foot_pos_m[swing_side(new)]
     return new.replace(
         landing_m=jnp.where(liftoff, nominal, new.landing_m),
+        landing_tilt_rad=jnp.where(liftoff, z2, new.landing_tilt_rad),
         liftoff_z_m=jnp.where(liftoff, swing_now[2], new.liftoff_z_m),
     )
 
@@ -285,9 +317,9 @@ def quintic_step(pos, vel, acc, target, time_left_s, dt_s):
 def swing_update(state: GaitState, params: GaitParams, dt_s: float) -> GaitState:
     """Move the swing foot's reference one tick towards landing_m at the end of the step time.
 
-    Horizontal: quintic to the landing point at the remaining step time. Vertical: quintic to
-    the apex until half of the (current) step time, then to the landing height. No-op outside
-    single support.
+    Horizontal and tilt: quintic to the landing point and tilt at the remaining step time.
+    Vertical: quintic to the apex until half of the (current) step time, then to the landing
+    height. No-op outside single support.
     """
     side = swing_side(state)
     pos = state.foot_pos_m[side]
@@ -302,6 +334,8 @@ def swing_update(state: GaitState, params: GaitParams, dt_s: float) -> GaitState
                                     state.landing_m[:2], remaining, dt_s)
     p_z, v_z, a_z = quintic_step(pos[2], state.swing_vel_mps[2], state.swing_acc_mps2[2],
                                  z_target, z_time, dt_s)
+    tilt, tilt_v, tilt_a = quintic_step(state.foot_tilt_rad[side], state.swing_tilt_vel_rad_s,
+                                        state.swing_tilt_acc_rad_s2, state.landing_tilt_rad, remaining, dt_s)
     p = jnp.concatenate([p_xy, p_z[None]])
     v = jnp.concatenate([v_xy, v_z[None]])
     a = jnp.concatenate([a_xy, a_z[None]])
@@ -310,4 +344,7 @@ def swing_update(state: GaitState, params: GaitParams, dt_s: float) -> GaitState
         foot_pos_m=jnp.where(ss, state.foot_pos_m.at[side].set(p), state.foot_pos_m),
         swing_vel_mps=jnp.where(ss, v, state.swing_vel_mps),
         swing_acc_mps2=jnp.where(ss, a, state.swing_acc_mps2),
+        foot_tilt_rad=jnp.where(ss, state.foot_tilt_rad.at[side].set(tilt), state.foot_tilt_rad),
+        swing_tilt_vel_rad_s=jnp.where(ss, tilt_v, state.swing_tilt_vel_rad_s),
+        swing_tilt_acc_rad_s2=jnp.where(ss, tilt_a, state.swing_tilt_acc_rad_s2),
     )

@@ -153,7 +153,7 @@ def _ids(k_stones: int) -> _Ids:
 class EnvInputs:
     """Per-rollout inputs (world frame).
 
-    footholds: controller.Footholds (regions (M, N, 2) and their heights (M,)).
+    footholds: controller.Footholds (regions (M, N, 2), their heights (M,) and normals (M, 3)).
     stone_center_m (K, 3), stone_rot (K, 3, 3), stone_half_m (K, 3), stone_active (K,): the
       stone boxes, for the non-foot contact test. top_min_z_m: the lowest stone top.
     strategy: () int32. push_force_n, push_duration_s, push_direction_rad (0 = +x), push_onset_s.
@@ -176,10 +176,12 @@ class EnvInputs:
 
 
 def footholds_for(layout: Layout, cfg: MjxConfig) -> controller.Footholds:
-    """Region set of a layout and each region's height (the top under its centroid), host side."""
+    """Region set of a layout and each region's surface, host side: the height and upward unit
+    normal of the highest stone top under the region's centroid (level at 0 where none is)."""
     rs = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max,
                             sole_half_m=robot.SOLE_HALF_M)
     tops = np.zeros(cfg.m_max, np.float32)
+    normals = np.tile(np.float32([0.0, 0.0, 1.0]), (cfg.m_max, 1))
     rot = terrain.rotation_matrix(np.asarray(layout.rpy_rad))
     for i in range(cfg.m_max):
         c = int(rs.count[i])
@@ -193,9 +195,10 @@ def footholds_for(layout: Layout, cfg: MjxConfig) -> controller.Footholds:
             z = layout.top_center_m[k][2] - (n[0] * d[0] + n[1] * d[1]) / n[2]
             inside = np.all(np.abs((rot[k].T @ (np.r_[centroid, z] - layout.top_center_m[k]))[:2])
                             <= layout.half_size_m[k][:2] + 1e-9)
-            best = max(best, z) if inside else best
+            if inside and z > best:
+                best, normals[i] = z, n
         tops[i] = best if np.isfinite(best) else 0.0
-    return controller.Footholds(regions=rs, top_z_m=tops)
+    return controller.Footholds(regions=rs, top_z_m=tops, normal=normals)
 
 
 def env_inputs(layout: Layout, cfg: MjxConfig, strategy: int, push_force_n: float,

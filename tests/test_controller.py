@@ -5,9 +5,11 @@ import jax.numpy as jnp
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from gaitlab import controller, gait, polygon, robot, scenarios
+from gaitlab import controller, gait, mjx_sim, polygon, robot, scenarios, terrain
 
 
 def test_convex_hull_matches_scipy_on_random_foot_pairs():
@@ -89,6 +91,26 @@ def test_tick_vmap_equals_single(ticked):
     assert not np.allclose(np.asarray(batched[0][0]), np.asarray(batched[0][1]))
 
 
+def test_tick_targets_the_tilt_of_a_tilted_region_and_commands_it_to_the_swing_leg(ticked):
+    """The floor tilted by ~7 deg: the decision's landing tilt is the floor's, the swing foot
+    starts turning towards it (its leg's targets change), the stance foot stays level; on the
+    level floor nothing tilts."""
+    tick, st, sd, cmd, fh, params = ticked
+    normal = terrain.rotation_matrix(np.array([0.08, -0.1, 0.3]))[:, 2].astype(np.float32)
+    ctrl, nst, _ = tick(st, sd, cmd, fh.replace(normal=jnp.asarray(normal[None])), params)
+    g = nst.gait
+    assert int(g.phase) == gait.PHASE_SINGLE
+    np.testing.assert_allclose(np.asarray(gait.foot_rotation(g.landing_tilt_rad))[:, 2], normal, atol=1e-6)
+    swing = 1 - int(g.stance_side)
+    assert np.any(np.asarray(g.foot_tilt_rad[swing]) != 0.0)  # on its way
+    np.testing.assert_array_equal(np.asarray(g.foot_tilt_rad[1 - swing]), 0.0)
+    flat_ctrl, flat_st, _ = tick(st, sd, cmd, fh, params)
+    swing_act = robot.LEG_ACT_ID[swing]
+    assert np.any(np.asarray(ctrl)[swing_act] != np.asarray(flat_ctrl)[swing_act])
+    np.testing.assert_array_equal(np.asarray(flat_st.gait.foot_tilt_rad), 0.0)
+    np.testing.assert_array_equal(np.asarray(flat_st.gait.landing_tilt_rad), 0.0)
+
+
 def test_desired_zmp_is_inside_the_stance_sole_and_follows_the_cp(ticked):
     tick, st, sd, cmd, fh, params = ticked
     stance = np.asarray(st.gait.foot_pos_m[int(st.gait.stance_side)])
@@ -106,3 +128,79 @@ def test_nan_sensors_give_finite_defined_footstep_decision(ticked):
     tick, st, sd, cmd, fh, params = ticked
     _, st_new, tel = tick(st, sd.at[0].set(jnp.nan), cmd, fh, params)
     assert np.all(np.isfinite(np.asarray(tel.landing_m)))  # footstep.py flags bad input, keeps nominal
+
+
+def test_level_surface_gives_the_identity_and_the_old_landing_point_exactly():
+    """Normal (0, 0, 1): the foot rotation is exactly the identity and the landing point is the
+    former one (sole centre minus its offset, top + ankle height), bit for bit in float32."""
+    rng = np.random.default_rng(0)
+    fh = controller.Footholds.flat()
+    pose = jax.jit(controller.landing_pose)
+    for _ in range(50):
+        top = np.float32(rng.uniform(-0.3, 0.3))
+        fh = fh.replace(top_z_m=jnp.asarray([top]))
+        xy = jnp.asarray(rng.uniform(-2.0, 2.0, 2), jnp.float32)
+        ankle, tilt = pose(fh, jnp.int32(0), xy)
+        old = jnp.concatenate([xy - jnp.asarray(robot.SOLE_CENTER_M, jnp.float32),
+                               (jnp.asarray(top) + robot.ANKLE_HEIGHT_M)[None]])
+        np.testing.assert_array_equal(np.asarray(ankle), np.asarray(old))
+        np.testing.assert_array_equal(np.asarray(tilt), 0.0)
+    np.testing.assert_array_equal(np.asarray(jax.jit(gait.foot_rotation)(tilt)), np.eye(3))
+
+
+def _swinging(liftoff_tilt, landing_tilt, duration_s=0.6):
+    g = gait.GaitState.standing(jnp.asarray([[0.0, 0.09, 0.1], [0.0, -0.09, 0.1]]))
+    return g.replace(phase=jnp.int32(gait.PHASE_SINGLE), phase_duration_s=jnp.asarray(duration_s),
+                     stance_side=jnp.int32(0), landing_m=jnp.asarray([0.15, -0.09, 0.15]),
+                     foot_tilt_rad=g.foot_tilt_rad.at[1].set(liftoff_tilt).at[0].set([0.05, -0.02]),
+                     landing_tilt_rad=jnp.asarray(landing_tilt))
+
+
+@jax.jit
+def _swing_tilts(a, b):
+    """Swing-foot and stance-foot tilts (300, 2) over a 0.6 s swing from tilt a to b whose target
+    moves by 0.03 rad and whose step time shortens by 0.1 s after 100 ticks; the final state."""
+    dt, params = 0.002, gait.GaitParams()
+
+    def tick(g, k):
+        g = jax.lax.cond(k == 100, lambda g: g.replace(landing_tilt_rad=g.landing_tilt_rad + 0.03,
+                                                       phase_duration_s=g.phase_duration_s - 0.1),
+                         lambda g: g, g)
+        g = gait.swing_update(g, params, dt)
+        return g.replace(phase_time_s=g.phase_time_s + dt), (g.foot_tilt_rad[1], g.foot_tilt_rad[0])
+
+    g, (swing, stance) = jax.lax.scan(tick, _swinging(a, b), jnp.arange(300))
+    return swing, stance, g
+
+
+@given(a=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)),
+       b=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)))
+@settings(max_examples=30)
+def test_swing_tilt_goes_smoothly_from_liftoff_to_landing_tilt(a, b):
+    """The swing foot's tilt starts at its lift-off tilt at rest, moves without jumps (also when
+    the target and step time change mid-swing), ends at the landing tilt at rest, and is kept
+    at landing; the stance foot's tilt does not move."""
+    with jax.enable_x64(True):
+        swing, stance, g = jax.device_get(_swing_tilts(jnp.asarray(a), jnp.asarray(b)))
+        target = np.asarray(b) + 0.03
+        steps = np.abs(np.diff(np.concatenate([np.asarray(a)[None], swing]), axis=0))
+        assert steps[0].max() < 1e-5  # leaves the lift-off tilt at rest
+        assert steps.max() < 5e-3  # no jumps (the whole move is up to 0.39 rad)
+        np.testing.assert_array_equal(stance, np.broadcast_to([0.05, -0.02], stance.shape))
+        np.testing.assert_allclose(swing[-1], target, atol=1e-12)
+        np.testing.assert_allclose(g.swing_tilt_vel_rad_s, 0.0, atol=1e-12)
+        command = gait.Command.make(gait.MODE_STEP, 0.15, 10, dtype=jnp.float64)
+        landed = gait.advance(jax.tree.map(jnp.asarray, g), command, gait.GaitParams(), 0.002)
+        assert int(landed.phase) == gait.PHASE_DOUBLE
+        np.testing.assert_allclose(np.asarray(landed.foot_tilt_rad[1]), target, atol=1e-12)
+
+
+def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():
+    lay = terrain.make_layout([[0.0, 0.0, 0.0], [0.6, 0.0, 0.05]], [[0.3, 0.3, 0.05], [0.2, 0.2, 0.05]],
+                              [[0.0, 0.0, 0.4], [0.1, -0.15, 0.3]], k_stones=2)
+    fh = mjx_sim.footholds_for(lay, mjx_sim.MjxConfig(k_stones=2, m_max=4, n_max=8))
+    rot = terrain.rotation_matrix(np.asarray(lay.rpy_rad))
+    np.testing.assert_array_equal(np.asarray(fh.normal[0]), [0.0, 0.0, 1.0])  # level (yawed) start stone
+    np.testing.assert_allclose(np.asarray(fh.normal[1]), rot[1][:, 2], atol=1e-7)
+    np.testing.assert_array_equal(np.asarray(fh.normal[2:]), [[0.0, 0.0, 1.0]] * 2)  # unused slots
+    assert np.asarray(fh.normal).dtype == np.float32

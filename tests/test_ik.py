@@ -4,9 +4,11 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from gaitlab import robot, wholebody
+from gaitlab import controller, gait, polygon, robot, terrain, wholebody
 
 
 def _random_configs(n, seed=0):
@@ -61,3 +63,47 @@ def test_arm_step_stays_within_limits_and_drives_in_torque_direction():
         assert np.all(np.asarray(st.q_rad) >= robot.ARM_RANGE[..., 0] + p.limit_margin_rad - 1e-6)
     # A positive torque about y swings both shoulder pitch joints positive.
     assert np.all(np.asarray(st.q_rad[:, 0]) > robot.NOMINAL_ARM_Q[:, 0])
+
+
+def _tilted_region(rpy_rad, top_z_m, dtype=np.float64):
+    """Footholds of one 0.4 m square region centred at (0.3, -0.1) on a plane tilted by rpy."""
+    normal = terrain.rotation_matrix(np.asarray(rpy_rad))[:, 2]
+    sq = polygon.rectangle(0.1, 0.5, -0.3, 0.1, n_max=8, dtype=dtype)
+    return controller.Footholds(regions=polygon.stack([sq], m_max=1, n_max=8, dtype=dtype),
+                                top_z_m=np.asarray([top_z_m], dtype), normal=normal[None].astype(dtype))
+
+
+@given(roll=st.floats(-0.18, 0.18), pitch=st.floats(-0.18, 0.18), yaw=st.floats(-np.pi, np.pi),
+       top_z=st.floats(-0.1, 0.3), dx=st.floats(-0.15, 0.15), dy=st.floats(-0.15, 0.15),
+       side=st.integers(0, 1))
+@settings(max_examples=40)
+def test_landing_pose_through_ik_and_mujoco_fk_lays_the_sole_on_the_stone(roll, pitch, yaw, top_z, dx, dy,
+                                                                           side):
+    """Stone tilted up to ~10 deg: the commanded foot, through leg_ik and MuJoCo's FK, has the
+    stone's normal as sole normal, zero yaw, and its sole centre on the stone plane at the
+    decided horizontal point."""
+    m = robot.load_model()
+    d = mujoco.MjData(m)
+    with jax.enable_x64(True):
+        fh = _tilted_region([roll, pitch, yaw], top_z)
+        sole_xy = np.array([0.3 + dx, -0.1 + dy])
+        ankle, tilt = controller.landing_pose(fh, 0, jnp.asarray(sole_xy))
+        foot_rot = gait.foot_rotation(tilt)
+        d.qpos[:] = 0.0
+        d.qpos[0:3] = np.asarray(ankle) + [0.0, 0.0, 0.78] - robot.HIP_OFFSET_M[side]
+        d.qpos[3] = 1.0
+        mujoco.mj_kinematics(m, d)
+        pelvis, pelvis_rot = jnp.asarray(d.xpos[1]), jnp.asarray(d.xmat[1].reshape(3, 3))
+        q = wholebody.leg_ik(pelvis, pelvis_rot, ankle, foot_rot, side)
+    d.qpos[robot.LEG_QPOS_ADR[side]] = np.asarray(q)
+    mujoco.mj_kinematics(m, d)
+    b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.FOOT_BODIES[side])
+    rot, pos = d.xmat[b].reshape(3, 3), d.xpos[b]
+    normal = np.asarray(fh.normal[0])
+    np.testing.assert_allclose(rot[:, 2], normal, atol=1e-6)
+    assert abs(rot[1, 0]) < 1e-9  # zero yaw: the foot's x axis stays in the world x-z plane
+    np.testing.assert_allclose(pos, np.asarray(ankle), atol=1e-6)
+    sole = pos + rot @ [robot.SOLE_CENTER_M[0], robot.SOLE_CENTER_M[1], -robot.ANKLE_HEIGHT_M]
+    np.testing.assert_allclose(sole[:2], sole_xy, atol=1e-6)
+    assert abs(normal @ (sole - [0.3, -0.1, top_z])) < 1e-6  # on the plane through the centroid
+    assert abs(normal @ (pos - sole) - robot.ANKLE_HEIGHT_M) < 1e-6  # ankle height along the normal
