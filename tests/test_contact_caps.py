@@ -20,13 +20,14 @@ def _scene(cap):
 
 
 def _standing_data(mc):
-    """MJX data of the nominal posture with every sole sphere 2 mm into the start platform."""
+    """MJX data (kinematics and contacts only) of the nominal posture with every sole sphere
+    2 mm into the start platform."""
     qpos, _ = scenarios.initial_state(0)
     qpos = scenarios.settle_height(mc, qpos)
     qpos[2] -= 0.002
     m = mjx.put_model(mc)
     d = mjx.put_data(mc, mujoco.MjData(mc)).replace(qpos=qpos)
-    return m, jax.jit(mjx.forward)(m, d)
+    return m, jax.jit(lambda m, d: mjx.collision(m, mjx.kinematics(m, d)))(m, d)
 
 
 def test_caps_bound_the_contacts_mjx_carries():
