@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 from flax import struct
 
-from gaitlab import robot
+from gaitlab import robot, terrain
 
 PHASE_STAND = 0
 PHASE_DOUBLE = 1
@@ -141,12 +141,10 @@ def sole_center(ankle_pos_m: jnp.ndarray) -> jnp.ndarray:
 
 
 def foot_rotation(tilt_rad: jnp.ndarray) -> jnp.ndarray:
-    """(3, 3) world-from-foot rotation Ry(pitch) Rx(roll) of a foot tilt (2,) = (roll, pitch) [rad]."""
-    c, s = jnp.cos(tilt_rad), jnp.sin(tilt_rad)
-    cr, cp, sr, sp = c[0], c[1], s[0], s[1]
-    z = jnp.zeros_like(cr)
-    return jnp.stack([jnp.stack([cp, sp * sr, sp * cr]), jnp.stack([z, cr, -sr]),
-                      jnp.stack([-sp, cp * sr, cp * cr])])
+    """(3, 3) world-from-foot rotation Ry(pitch) Rx(roll) of a foot tilt (2,) = (roll, pitch) [rad]
+    (terrain.rotation_matrix with zero yaw, the stones' convention)."""
+    return terrain.rotation_matrix(jnp.concatenate([tilt_rad, jnp.zeros_like(tilt_rad[:1])]),
+                                   xp=jnp)
 
 
 def tilt_from_normal(normal: jnp.ndarray) -> jnp.ndarray:

@@ -330,12 +330,8 @@ def _cpu_name() -> str:
 FIGURE_CASES = 4   # fig8.png and traces.npz hold the first this many cases
 
 
-def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, argv,
-                  wall_s: float) -> list[pathlib.Path]:
-    """A results folder: cases.csv (one row per case), traces.npz (landing target, step time,
-    torque, CP, COM over time) and fig8.png of the first FIGURE_CASES cases, manifest.json.
-    Returns the written paths."""
-    out.mkdir(parents=True, exist_ok=True)
+def _write_cases_csv(path: pathlib.Path, cases, results) -> None:
+    """One row per case: its fields, the outcome's name and every scalar result column."""
     cols = [k for k in results if np.ndim(results[k]) == 1]
     lines = [",".join(["strategy", "push_force_n", "push_duration_s", "push_direction_rad",
                        "push_onset_s", "gap_width_m", "seed", "outcome_name", *cols])]
@@ -344,8 +340,17 @@ def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, a
                 c.push_onset_s, c.gap_width_m, c.seed, outcomes.name(results["outcome"][i])]
         vals += [f"{float(results[k][i]):.6g}" for k in cols]
         lines.append(",".join(str(v) for v in vals))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, argv,
+                  wall_s: float) -> list[pathlib.Path]:
+    """A results folder: cases.csv (one row per case), traces.npz (landing target, step time,
+    torque, CP, COM over time) and fig8.png of the first FIGURE_CASES cases, manifest.json.
+    Returns the written paths."""
+    out.mkdir(parents=True, exist_ok=True)
     paths = [out / "cases.csv", out / "traces.npz", out / "fig8.png", out / "manifest.json"]
-    paths[0].write_text("\n".join(lines) + "\n")
+    _write_cases_csv(paths[0], cases, results)
     keep = ("landing_m", "time_to_land_s", "phase", "cog_torque_nm", "cp_m", "com_m", "steps_done")
     shown = traces[:FIGURE_CASES]
     np.savez_compressed(paths[1], time_s=traces[0]["time_s"],
@@ -477,15 +482,8 @@ def write_comparison(path: pathlib.Path, sc: PushScenario, cases, results, rows,
     """strategies.csv (one row per case, as cases.csv) and strategies.json (the table, with
     the manifest fields) in path's folder. Returns the written paths."""
     path.mkdir(parents=True, exist_ok=True)
-    cols = [k for k in results if np.ndim(results[k]) == 1]
-    lines = [",".join(["strategy", "push_force_n", "push_duration_s", "push_onset_s", "seed",
-                       "outcome_name", *cols])]
-    for i, c in enumerate(cases):
-        lines.append(",".join(str(v) for v in [
-            c.strategy, c.push_force_n, c.push_duration_s, c.push_onset_s, c.seed,
-            outcomes.name(results["outcome"][i]), *(f"{float(results[k][i]):.6g}" for k in cols)]))
     out = [path / "strategies.csv", path / "strategies.json"]
-    out[0].write_text("\n".join(lines) + "\n")
+    _write_cases_csv(out[0], cases, results)
     extra = dict(scenario=sc.name, cases=len(cases), episode_s=sc.cfg.episode_s,
                  wall_s=round(wall_s, 1), table=rows, outcome_codes=outcomes.NAMES)
     m = manifest([], extra)
