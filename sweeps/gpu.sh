@@ -19,7 +19,7 @@ if [ "$part" = all ]; then     # one call: the map (S s), a short bench, the fid
   tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
   ls results/force-gap/chunks | wc -l
   timeout $((560 - SECONDS)) python3 -m gaitlab.cli bench step --batch 1024,4096,16384,32768 \
-    --stones 8,32 --iterations 1,2 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
+    --stones 8,16,32 --iterations 1,2,8 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
     | grep -v "import warp\|import mujoco_warp"
   left=$((570 - SECONDS))
   if [ "$left" -gt 60 ]; then
@@ -47,7 +47,7 @@ EOF
   tar czf "$out/fidelity.tgz" --exclude=chunks results/fidelity results/fidelity-reference
 elif [ "$part" = bench ]; then
   g info
-  timeout 540 python3 -m gaitlab.cli bench step --stones 8,32 --iterations 1,2,8 --caps -1 \
+  timeout 540 python3 -m gaitlab.cli bench step --stones 8,16,32 --iterations 1,2,8 --caps -1 \
     --out "$out/step-gpu.json" 2>&1 | grep -v "import warp\|import mujoco_warp"
 fi
 ls -la "$out"
