@@ -42,6 +42,11 @@ TIP_TILT_RAD = 0.5          # pelvis tilt beyond which the robot tipped
 MAX_LANDINGS = 8
 TRIGGER_MARGIN_M = 0.01     # a standing robot starts stepping when its CP is this near the edge
 RECOVERED_MARGIN_M = 0.03   # ... and stops when the CP is this deep inside the support polygon
+# A landing counts as inside a steppable region when its sole centre is this close to one. The
+# landing is taken at the tick the gait switches feet, when the sole can still be a few mm short
+# of (or past) its target; the regions are shrunk by regions.SHRINK_MARGIN_M = 3 cm, so a landing
+# within 1 cm still has the whole sole at least 2 cm inside its stone.
+LANDING_TOLERANCE_M = 0.01
 RECOVERED_SPEED_MPS = 0.15  # ... and the horizontal COM speed is below this
 _ENDLESS_STEPS = 1_000_000
 # MJX contact caps (stones.scene_spec): 8 sole spheres, each touching at most two geoms.
@@ -246,7 +251,8 @@ def stack_inputs(items) -> EnvInputs:
 
 @flax.struct.dataclass
 class _Stats:
-    """Per-rollout capture statistics; landing_* hold the landings after the push onset.
+    """Per-rollout capture statistics; landing_* hold the landings after the push onset;
+    landings_in_region counts those with the sole centre within LANDING_TOLERANCE_M of a region.
     contact_ticks / contacts_dropped: penetrating contacts and those the default caps would
     drop (`contacts_dropped`), summed over the ticks while running."""
 
@@ -390,8 +396,8 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
     side = 1 - st.gait.stance_side                       # the foot that was swinging
     ankle = d_new.site_xpos[jnp.asarray(ids.ankle_sites)][side]
     sole = ankle[:2] + jnp.asarray(robot.SOLE_CENTER_M, dtype)
-    in_region = jnp.any(jax.vmap(polygon.contains, in_axes=(0, None))(
-        env.footholds.regions, sole))
+    in_region = jnp.min(jax.vmap(polygon.project, in_axes=(0, None))(
+        env.footholds.regions, sole).distance_m) <= LANDING_TOLERANCE_M
     after = t >= env.push_onset_s
     count = alive & after
     n_after = stats.landings - stats.landings_before_push

@@ -126,6 +126,8 @@ def test_statistics_agree_with_the_recorded_trajectory(batch):
     before = steps[np.searchsorted(t, onset) - 1]
     assert res["landings_total"][i] == steps[-1]
     assert res["landings_total"][i] - before >= 2
+    # full lands every step inside a region (within mjx_sim.LANDING_TOLERANCE_M).
+    assert res["landings_in_region"][i] == res["landings_total"][i]
     first = np.argmax((steps > before) & (t > onset))
     assert t[first] - RECORD * DT <= res["first_landing_time_s"][i] <= t[first] + 1e-6
     # The first landing's sole centre from the recorded qpos (the landed ankle, MuJoCo C FK).
