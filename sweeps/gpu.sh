@@ -16,7 +16,7 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
 if [ "$part" = all ]; then     # one call: the map (S s), a short bench, the fidelity pair if time is left
   timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap \
     2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
-  tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
+  tar czf "$out/force-gap.tgz" results/force-gap   # chunks too: a fresh machine resumes from them
   ls results/force-gap/chunks | wc -l
   timeout $((560 - SECONDS)) python3 -m gaitlab.cli bench step --batch 1024,4096,16384,32768 \
     --stones 8,16,32 --iterations 1,2,8 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
@@ -32,7 +32,7 @@ if [ "$part" = all ]; then     # one call: the map (S s), a short bench, the fid
 elif [ "$part" = maps ]; then
   timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap \
     2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
-  tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
+  tar czf "$out/force-gap.tgz" results/force-gap   # chunks too: a fresh machine resumes from them
   ls results/force-gap/chunks | wc -l
   g sweep sweeps/fidelity.toml --out results/fidelity
   g sweep sweeps/fidelity-reference.toml --out results/fidelity-reference
