@@ -105,8 +105,12 @@ def cmd_bench(args):
     print(f"device: {bench_math.device_name()}")
     print(table)
     out = args.out or pathlib.Path("results/bench") / f"{args.what}-{jax.default_backend()}.json"
-    bench_math.write(rows, out, args.what)
+    doc = bench_math.write(rows, out, args.what)
     print(f"wrote {out}")
+    if args.what == "step":
+        from gaitlab import bench_plot
+
+        print(f"wrote {bench_plot.plot_step(doc, out.with_suffix('.png'))}")
 
 
 # --------------------------------------------------------------------------- strategies

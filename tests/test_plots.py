@@ -74,3 +74,17 @@ def test_compare_needs_the_same_grid(runs):
                                                    "not over the same grid (18 cells only in the "
                                                    "first, 18 only in the second")):
         plots.plot_compare(runs["a"], runs["other"])
+
+
+def test_bench_step_figure_takes_each_axis_at_the_base_configuration(tmp_path):
+    from gaitlab import bench_plot
+
+    base = dict(batch=16384, stones=16, solver_iterations=4, contact_cap=16,
+                raw_steps_per_s=2e6, pipeline_steps_per_s=1.8e6, pipeline_over_raw=0.9)
+    rows = [base] + [dict(base, batch=b) for b in (1024, 4096)] + [
+        dict(base, stones=k) for k in (8, 32)] + [dict(base, contact_cap=-1, batch=1024)]
+    assert [r["batch"] for r in bench_plot._along(rows, "batch")] == [1024, 4096, 16384]
+    assert [r["stones"] for r in bench_plot._along(rows, "stones")] == [8, 16, 32]
+    assert len(bench_plot._along(rows, "solver_iterations")) == 1      # no panel
+    path = bench_plot.plot_step(dict(device="test", rows=rows), tmp_path / "step.png")
+    assert path.stat().st_size > 10_000

@@ -1,0 +1,58 @@
+"""Figure of a `gaitlab bench step` JSON: throughput against batch size, stone count and Newton
+iterations, raw MJX beside the full pipeline (`plot_step(doc, path)`; the CLI writes it next to
+the JSON)."""
+
+import pathlib
+
+from matplotlib.figure import Figure
+
+AXES = (("batch", "batch size (envs)", True), ("stones", "stones per env", False),
+        ("solver_iterations", "Newton iterations", False))
+SERIES = (("raw_steps_per_s", "(a) raw mjx.step", "tab:gray", "o--"),
+          ("pipeline_steps_per_s", "(c) full rollout step", "tab:blue", "s-"))
+
+
+def _base(rows):
+    """The configuration every other row varies one field of: the first row's."""
+    return {k: rows[0].get(k) for k in ("batch", "stones", "solver_iterations", "contact_cap")}
+
+
+def _along(rows, key):
+    """Rows equal to the base configuration except in `key`, sorted by it."""
+    base = _base(rows)
+    same = [r for r in rows if all(r.get(k) == v for k, v in base.items() if k != key)]
+    return sorted({r[key]: r for r in same}.values(), key=lambda r: r[key])
+
+
+def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
+    """One panel per axis that has at least two measurements; throughput in env-steps/s."""
+    rows = doc["rows"]
+    panels = [(key, label, log) for key, label, log in AXES if len(_along(rows, key)) >= 2]
+    fig = Figure(figsize=(4.2 * max(len(panels), 1), 3.6), layout="constrained")
+    base = _base(rows)
+    cap = {None: "contact cap not recorded", -1: "no contact cap"}.get(
+        base["contact_cap"], f"contact cap {base['contact_cap']}")
+    fig.suptitle(f"gaitlab bench step on {doc['device']}: base batch {base['batch']}, "
+                 f"{base['stones']} stones, {base['solver_iterations']} Newton iterations, {cap}",
+                 fontsize=9)
+    for i, (key, label, log) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), i + 1)
+        sel = _along(rows, key)
+        x = [r[key] for r in sel]
+        for field, name, color, style in SERIES:
+            ax.plot(x, [r[field] for r in sel], style, color=color, label=name)
+        for r in sel:
+            ax.annotate(f"{r['pipeline_over_raw']:.2f}", (r[key], r["pipeline_steps_per_s"]),
+                        textcoords="offset points", xytext=(0, -12), ha="center", fontsize=7,
+                        color="tab:blue")
+        if log:
+            ax.set_xscale("log", base=2)
+        ax.set_xticks(x, [str(v) for v in x])
+        ax.set_xlabel(label)
+        ax.set_ylabel("env-steps/s")
+        ax.set_ylim(bottom=0)
+        ax.grid(alpha=0.3)
+        if i == 0:
+            ax.legend(fontsize=7, title="numbers: (c)/(a)", title_fontsize=7)
+    fig.savefig(path, dpi=120)
+    return path
