@@ -83,6 +83,8 @@ class ControllerParams:
     max_step_time_s: the same, largest.
     min_remaining_s: below this remaining swing time the step decision is frozen [s].
     ground_filter_s: time constant of the pelvis height following the support height [s].
+    liftoff_hold_max_s: longest extension of a double support while the CP has not reached the
+      next support foot (hold_liftoff, Eq. 7) [s]; 0 disables it.
     """
 
     gait: gait.GaitParams
@@ -102,6 +104,7 @@ class ControllerParams:
     max_step_time_s: float = 2.0
     min_remaining_s: float = 0.2
     ground_filter_s: float = 0.2
+    liftoff_hold_max_s: float = 0.0
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
@@ -297,6 +300,32 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
     return g, torque, jnp.where(active, d.case, -1)
 
 
+def hold_liftoff(g: gait.GaitState, cp_m: jnp.ndarray, params: ControllerParams,
+                 dt_s: float) -> gait.GaitState:
+    """Delay the support foot's lift-off while the CP has not yet reached the next support foot.
+
+    The ZMP pattern (Eq. 3-12) and the step decision (Sec. V) both assume that at T_d, the
+    lift-off of the current support foot, the CP is at x_f, the next support foot's ZMP point
+    (Eq. 7). After a long step the real robot can lag: across a ditch the CP was still 0.1 m
+    behind the new support foot's safe sole when the rear foot lifted, so no landing point on
+    the far side could capture it (Sec. V's regions and torque at its clamp) and it tipped
+    backwards. In double support with a lift-off due, if the measured CP lies inside the
+    double-support polygon (so the ZMP can still move it forward, Eq. 13) but behind the back
+    edge of the next support foot's safe sole, the double support is extended by one tick, at
+    most to double_support_s + liftoff_hold_max_s (0 disables the hold, the default). The
+    first lift-off (after the initial weight shift) is not held.
+    """
+    nxt = gait.sole_center(g.foot_pos_m[g.stance_side])
+    behind = cp_m[0] < nxt[0] - SAFE_SOLE_HALF_M[0]
+    inside = polygon.contains(support_polygon(g), cp_m)
+    due = (g.phase == gait.PHASE_DOUBLE) & (g.phase_time_s + dt_s >= g.phase_duration_s)
+    room = g.phase_duration_s < params.gait.double_support_s + params.liftoff_hold_max_s
+    hold = due & behind & inside & room & (g.steps_done > 0)
+    # advance() lifts off once phase_time + dt >= duration; two ticks ahead keeps the phase.
+    return g.replace(phase_duration_s=jnp.where(hold, g.phase_time_s + 2 * dt_s,
+                                                g.phase_duration_s))
+
+
 def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
          footholds: Footholds, params: ControllerParams, dt_s: float = robot.TIMESTEP_S):
     """One control tick.
@@ -316,7 +345,7 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     dtype = e.com_m.dtype
 
     # Gait phase; on a new lift-off remember the nominal step.
-    g = gait.advance(state.gait, command, params.gait, dt_s)
+    g = gait.advance(hold_liftoff(state.gait, e.cp_m, params, dt_s), command, params.gait, dt_s)
     lifted = (g.phase == gait.PHASE_SINGLE) & (state.gait.phase != gait.PHASE_SINGLE)
     nominal_landing = jnp.where(lifted, g.landing_m, state.nominal_landing_m)
     nominal_duration = jnp.where(lifted, g.phase_duration_s, state.nominal_duration_s)

@@ -4,7 +4,10 @@ Scenarios (Kojio et al. Sec. V-C, VII-C; issue 4's stepping-stone walk):
 
     paper-ditch   stepping in place (0.7 s cycle) in front of a 0.35 m ditch, pushed forward on
                   the torso: the paper's 400 N for 0.1 s on JAXON (127 kg), scaled by mass to
-                  this robot (robot.MASS_KG), i.e. PAPER_PUSH_FORCE_N (Figs. 7, 8).
+                  this robot (robot.MASS_KG), i.e. PAPER_PUSH_FORCE_N (Figs. 7, 8). A support
+                  foot lifts off only once the CP has reached it (controller.hold_liftoff), so
+                  that after a long step across a narrower ditch (--gap-width 0.15) the rear
+                  foot follows onto the far side.
     stones-push   standing still on the start stone of a stepping-stone path, pushed from
                   behind; it steps only while its capture point asks for it (Figs. 14, 15).
     stones-path   walking forward on a regular path of stones with 0.25 m gaps, no push, with
@@ -108,6 +111,8 @@ class PushScenario:
     still_s: time of the video's still [s] (None: STILL_AFTER_PUSH_S after the push onset).
     zmp_feedback_gain_per_s: the COM-compliance gain (controller.ControllerParams; None: its
       default).
+    liftoff_hold_max_s: longest extension of a double support while the CP has not reached the
+      next support foot (controller.hold_liftoff; 0: no hold, the controller's default) [s].
     """
 
     name: str
@@ -125,6 +130,7 @@ class PushScenario:
     crouch_m: float = 0.0
     still_s: float | None = None
     zmp_feedback_gain_per_s: float | None = None
+    liftoff_hold_max_s: float = 0.0
 
     def layout(self, gap_width_m: float | None = None) -> terrain.Layout:
         gap = self.gap_width_m if gap_width_m is None else gap_width_m
@@ -141,7 +147,7 @@ class PushScenario:
                                                      double_support_s=self.double_support_s),
                       pelvis_height_m=d.pelvis_height_m - self.crouch_m,
                       com_height_m=d.com_height_m - self.crouch_m,
-                      zmp_feedback_gain_per_s=gain)
+                      zmp_feedback_gain_per_s=gain, liftoff_hold_max_s=self.liftoff_hold_max_s)
 
 
 # stones-path: the plan's steps (one onto the platform front, two per stone), then a closing
@@ -160,12 +166,20 @@ _PATH_CROUCH_M = 0.05
 _PATH_ZMP_GAIN_PER_S = 5.0
 _PATH_DOUBLE_SUPPORT_S = 0.3
 _PATH_CYCLE_S = _PATH_SINGLE_SUPPORT_S + _PATH_DOUBLE_SUPPORT_S
+# paper-ditch: after a long step across the ditch the CP lagged the landing foot (the measured
+# ZMP stayed at the stance toe during the swing), and the rear foot lifted with the CP 0.1 m
+# behind the far foot's safe sole: nothing on the far side could capture it and the robot tipped
+# backwards about 1.1 s after landing (gaps 0.15 and 0.2 m, 378 and 450 N). The double support
+# waits for the CP (controller.hold_liftoff, Eq. 7), at most this long [s].
+_DITCH_LIFTOFF_HOLD_MAX_S = 1.0
 # The still: halfway through the swing across the second gap (the initial shift of 0.5 s,
 # three steps with their double supports, half a swing).
 SCENARIOS = {s.name: s for s in [
-    PushScenario("paper-ditch", "step in place before a 0.35 m ditch, pushed forward (Sec. V-C)",
+    PushScenario("paper-ditch",
+                 "step in place before a ditch (paper: 0.35 m), pushed forward (Sec. V-C)",
                  "ditch", 0.35, mjx_sim.MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
-                 PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 1.2),
+                 PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 1.2,
+                 liftoff_hold_max_s=_DITCH_LIFTOFF_HOLD_MAX_S),
     PushScenario("stones-push", "stand on stepping stones, pushed from behind (Sec. VII-C)",
                  "path", PATH_GAP_M,
                  mjx_sim.MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,
@@ -368,7 +382,8 @@ def write_results(out: pathlib.Path, sc: PushScenario, cases, results, traces, a
 
 def plot_fig8(sc: PushScenario, cases, traces, path) -> None:
     """Fig. 8 of the paper for each case: landing target (sole centre, x and y), time to landing
-    and COG torque over time, with the push shaded and the gap's x range marked."""
+    (double supports shaded) and COG torque over time, with the push shaded and the gap's x
+    range marked."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -393,6 +408,11 @@ def plot_fig8(sc: PushScenario, cases, traces, path) -> None:
                     f"at {c.push_onset_s:.2f} s", fontsize=9)
         b = ax[1, j]
         b.plot(t, np.where(ss, r["time_to_land_s"], np.nan), label="time to landing")
+        ds = (r["phase"] == gait.PHASE_DOUBLE).astype(int)
+        edges = np.flatnonzero(np.diff(np.r_[0, ds, 0]))
+        for k, (lo, hi) in enumerate(zip(edges[::2], edges[1::2])):
+            b.axvspan(t[lo], t[hi - 1], color="tab:green", alpha=0.15,
+                      label="double support" if k == 0 else None)
         b.set_ylabel("[s]")
         d = ax[2, j]
         d.plot(t, r["cog_torque_nm"][:, 1], label="COG torque about y (dL/dt)")
