@@ -37,7 +37,7 @@ def plot_run(run_dir) -> list[pathlib.Path]:
     run_dir = pathlib.Path(run_dir)
     spec = run_folder.read_spec(run_dir)
     cells = run_folder.read_csv(run_dir / run_folder.GRID_FILE)
-    rollouts = run_folder.read_csv(run_dir / run_folder.ROLLOUTS_FILE)
+    rollouts = run_folder.read_csv(run_folder.rollouts_path(run_dir))
     out_dir = _figures_dir(run_dir)
     written = []
     for suffix, title, rows in _push_groups(cells):

@@ -20,10 +20,10 @@ RECORD_EVERY = 20   # 2 ms steps per recorded frame: 25 frames per second
 
 def recorded_row(run_dir: pathlib.Path, rollout_id: int) -> dict:
     """The row of rollouts.csv for rollout_id; ValueError if the run has no such rollout."""
-    path = run_dir / run_folder.ROLLOUTS_FILE
+    path = run_folder.rollouts_path(run_dir)
     if not path.exists():
         raise ValueError(f"{run_dir}: no {run_folder.ROLLOUTS_FILE}; is it a finished sweep?")
-    with open(path, newline="") as f:
+    with run_folder.open_text(path) as f:
         for row in csv.DictReader(f):
             if int(row["rollout_id"]) == rollout_id:
                 return row

@@ -2,7 +2,7 @@
 
     <run>/spec.toml        the resolved spec (loadable by `gaitlab sweep`)
     <run>/chunks/          rollouts-<start>-<stop>.npz: backend results of rollout ids [start, stop)
-    <run>/rollouts.csv     one row per rollout
+    <run>/rollouts.csv     one row per rollout (or rollouts.csv.gz, a committed compressed copy)
     <run>/grid.csv         one row per cell (replicates aggregated)
     <run>/manifest.json    versions, devices, commit, times
     <run>/figures/         written by gaitlab.plots
@@ -12,6 +12,7 @@ sweep leaves only whole files; the finished chunks are what a resumed sweep skip
 """
 
 import csv
+import gzip
 import io
 import json
 import os
@@ -149,9 +150,23 @@ def write_csv(path: pathlib.Path, table: dict[str, np.ndarray]) -> None:
     write_text(path, text.getvalue())
 
 
+def rollouts_path(run_dir) -> pathlib.Path:
+    """The run's per-rollout table: rollouts.csv, else its gzipped copy rollouts.csv.gz (the
+    form a large run is committed in), else the rollouts.csv path (missing)."""
+    path = pathlib.Path(run_dir) / ROLLOUTS_FILE
+    packed = path.with_name(ROLLOUTS_FILE + ".gz")
+    return packed if not path.exists() and packed.exists() else path
+
+
+def open_text(path):
+    """A text file for reading, transparently gunzipped when its name ends in .gz."""
+    path = pathlib.Path(path)
+    return gzip.open(path, "rt", newline="") if path.suffix == ".gz" else open(path, newline="")
+
+
 def read_csv(path) -> dict[str, np.ndarray]:
-    """A CSV table back as columns: bool (True/False), int64, float64 or str, per column."""
-    with open(path, newline="") as f:
+    """A CSV table (or .csv.gz) back as columns: bool (True/False), int64, float64 or str."""
+    with open_text(path) as f:
         rows = list(csv.reader(f))
     if not rows:
         raise ValueError(f"{path}: empty file, expected a header row")

@@ -38,6 +38,25 @@ def test_plot_run_writes_every_figure(runs):
         assert path.read_bytes().startswith(PNG) and path.stat().st_size > 10_000
 
 
+def test_a_run_committed_with_gzipped_rollouts_still_plots(runs, tmp_path):
+    import gzip
+    import shutil
+
+    packed = tmp_path / "packed"
+    shutil.copytree(runs["a"], packed)
+    csv_path = packed / run_folder.ROLLOUTS_FILE
+    with open(csv_path, "rb") as f, gzip.open(packed / "rollouts.csv.gz", "wb") as g:
+        shutil.copyfileobj(f, g)
+    original = run_folder.read_csv(csv_path)
+    csv_path.unlink()
+    assert run_folder.rollouts_path(packed).name == "rollouts.csv.gz"
+    again = run_folder.read_csv(run_folder.rollouts_path(packed))
+    assert again.keys() == original.keys()
+    for name in original:
+        np.testing.assert_array_equal(again[name], original[name])
+    assert len(plots.plot_run(packed)) == 6
+
+
 def test_without_full_there_is_no_difference_map(runs):
     names = {p.name for p in plots.plot_run(runs["other"])}
     assert not any(name.startswith("vs-full") for name in names)
