@@ -78,7 +78,7 @@ def _functions(c: Config, n_steps: int):
     command = cfg.command()
 
     def tick_one(s, foot):
-        st = controller.init_state(s, params)
+        st = controller.init_state(s, params, foot)
 
         def body(st, _):
             _, st, _ = controller.tick(st, s, command, foot, params)

@@ -128,6 +128,9 @@ class ControllerState:
     ground_z_m: filtered height of the support surface [m].
     nominal_landing_m: (3,) the nominal plan's ankle landing point of the current step [m].
     nominal_duration_s: nominal swing duration of the current step [s].
+    reachable: the footholds' regions within the reachable rectangle of the current support
+      foot (Fig. 4), vertices (M, N + 4, 2): fixed while that foot supports, so computed at
+      each lift-off (and at start) instead of every tick.
     """
 
     gait: gait.GaitState
@@ -138,6 +141,7 @@ class ControllerState:
     ground_z_m: jnp.ndarray
     nominal_landing_m: jnp.ndarray
     nominal_duration_s: jnp.ndarray
+    reachable: polygon.Polygon
 
 
 @struct.dataclass
@@ -221,7 +225,15 @@ def support_polygon(g: gait.GaitState) -> polygon.Polygon:
                            count=jnp.where(is_ss, jnp.int32(4), hull.count))
 
 
-def init_state(sensordata: jnp.ndarray, params: ControllerParams) -> ControllerState:
+def reachable_regions(g: gait.GaitState, footholds: Footholds, params: ControllerParams):
+    """Steppable regions = regions within the reachable rectangle of g's support foot (Fig. 4)."""
+    stance = g.foot_pos_m[g.stance_side]
+    return regions.reachable_regions(footholds.regions, gait.sole_center(stance), 0.0,
+                                     gait.swing_side(g) == 0, params.reach)
+
+
+def init_state(sensordata: jnp.ndarray, params: ControllerParams,
+               footholds: Footholds) -> ControllerState:
     """Controller state for a robot standing on both feet, from its sensors."""
     omega = lipm.omega(params.com_height_m)
     e = est_mod.estimate(sensordata, omega)
@@ -232,6 +244,7 @@ def init_state(sensordata: jnp.ndarray, params: ControllerParams) -> ControllerS
         com_ref_vel_mps=jnp.zeros(2, dtype), com_offset_m=jnp.zeros(2, dtype),
         ground_z_m=jnp.min(e.ankle_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
         nominal_landing_m=g.landing_m, nominal_duration_s=jnp.asarray(0.0, dtype),
+        reachable=reachable_regions(g, footholds, params),
     )
 
 
@@ -256,6 +269,13 @@ def landing_pose(footholds: Footholds, region, sole_xy_m: jnp.ndarray):
     return ankle, tilt
 
 
+def decision_open(g: gait.GaitState, params: ControllerParams):
+    """Whether this tick makes a footstep decision: single support, more than
+    params.min_remaining_s before the landing (the decision is frozen after that)."""
+    return (g.phase == gait.PHASE_SINGLE) & (
+        g.phase_duration_s - g.phase_time_s > params.min_remaining_s)
+
+
 def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omega,
             footholds: Footholds, params: ControllerParams):
     """Footstep decision of Section V for the current tick (single support, before freezing).
@@ -267,8 +287,7 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
     dtype = g.phase_time_s.dtype
     ds = params.gait.double_support_s
     elapsed = g.phase_time_s
-    remaining = g.phase_duration_s - elapsed
-    active = (g.phase == gait.PHASE_SINGLE) & (remaining > params.min_remaining_s)
+    active = decision_open(g, params)
     stance = g.foot_pos_m[g.stance_side]
     support = polygon.Polygon(
         vertices_m=jnp.concatenate([sole_polygon(stance), jnp.repeat(sole_polygon(stance)[-1:], 4, axis=0)]),
@@ -281,10 +300,7 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
         t_min_s=jnp.maximum(params.min_step_time_s - elapsed, params.min_remaining_s + ds),
         t_max_s=jnp.maximum(params.max_step_time_s - elapsed, params.min_remaining_s + ds),
     )
-    # Steppable regions = regions within the reachable rectangle of the support foot (Fig. 4).
-    reachable = regions.reachable_regions(footholds.regions, gait.sole_center(stance), 0.0,
-                                          gait.swing_side(g) == 0, params.reach)
-    d = footstep.decide_footstep(params.strategy, s, support, reachable, params.step)
+    d = footstep.decide_footstep(params.strategy, s, support, state.reachable, params.step)
     on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)
     nominal_z = state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M
     off_region = jnp.concatenate([d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
@@ -317,10 +333,14 @@ def hold_liftoff(g: gait.GaitState, cp_m: jnp.ndarray, params: ControllerParams,
     """
     nxt = gait.sole_center(g.foot_pos_m[g.stance_side])
     behind = cp_m[0] < nxt[0] - SAFE_SOLE_HALF_M[0]
-    inside = polygon.contains(support_polygon(g), cp_m)
     due = (g.phase == gait.PHASE_DOUBLE) & (g.phase_time_s + dt_s >= g.phase_duration_s)
     room = g.phase_duration_s < params.gait.double_support_s + params.liftoff_hold_max_s
-    hold = due & behind & inside & room & (g.steps_done > 0)
+    candidate = due & behind & room & (g.steps_done > 0)
+    # The support polygon (a convex hull) only when it can matter: a select under vmap, a
+    # skipped branch for one robot on a CPU.
+    inside = jax.lax.cond(candidate, lambda: polygon.contains(support_polygon(g), cp_m),
+                          lambda: jnp.asarray(False))
+    hold = candidate & inside
     # advance() lifts off once phase_time + dt >= duration; two ticks ahead keeps the phase.
     return g.replace(phase_duration_s=jnp.where(hold, g.phase_time_s + 2 * dt_s,
                                                 g.phase_duration_s))
@@ -349,10 +369,16 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     lifted = (g.phase == gait.PHASE_SINGLE) & (state.gait.phase != gait.PHASE_SINGLE)
     nominal_landing = jnp.where(lifted, g.landing_m, state.nominal_landing_m)
     nominal_duration = jnp.where(lifted, g.phase_duration_s, state.nominal_duration_s)
-    state = state.replace(nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration)
+    reachable = jax.lax.cond(lifted, lambda: reachable_regions(g, footholds, params),
+                             lambda: state.reachable)
+    state = state.replace(nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration,
+                          reachable=reachable)
 
-    # Footstep decision (Sec. V), every tick of single support.
-    g, cog_torque, case = _decide(state, g, e, omega, footholds, params)
+    # Footstep decision (Sec. V), every tick of single support (a select under vmap, a skipped
+    # branch outside single support for one robot on a CPU).
+    g, cog_torque, case = jax.lax.cond(
+        decision_open(g, params), lambda: _decide(state, g, e, omega, footholds, params),
+        lambda: (g, jnp.zeros(2, dtype), jnp.asarray(-1, jnp.int32)))
 
     # ZMP of Eq. 10 from the measured CP, projected onto the support polygon (Sec. III-B).
     pat = gait.zmp_pattern(g, command, params.gait)

@@ -356,7 +356,8 @@ def init(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
     params = params.replace(strategy=env.strategy)
     d0 = mjx.forward(m, d_template.replace(qpos=env.qpos0, qvel=env.qvel0,
                                            ctrl=env.qpos0[jnp.asarray(robot.ACT_QPOS_ADR)]))
-    return Carry(d=d0, st=controller.init_state(d0.sensordata, params), cmd=cfg.command(),
+    return Carry(d=d0, st=controller.init_state(d0.sensordata, params, env.footholds),
+                 cmd=cfg.command(),
                  outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
                  failure_time_s=jnp.asarray(jnp.nan, dtype), stats=_Stats.zeros(dtype))
 

@@ -57,7 +57,7 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, command
     dt = float(model.opt.timestep)
     tick = _jit_tick(dt)
     dtype = jnp.float32
-    st = controller.init_state(jnp.asarray(d.sensordata, dtype), params)
+    st = controller.init_state(jnp.asarray(d.sensordata, dtype), params, footholds)
     outcome, fail_t, rec, times, qposes = scenarios.OUTCOME_SUCCESS, np.inf, [], [], []
     for k in range(n_ticks):
         ctrl, st, tel = tick(st, jnp.asarray(d.sensordata, dtype), command, footholds, params)

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
-from gaitlab import controller, gait, mjx_sim, polygon, robot, scenarios, terrain
+from gaitlab import controller, footstep, gait, mjx_sim, polygon, robot, scenarios, terrain
 
 
 def test_convex_hull_matches_scipy_on_random_foot_pairs():
@@ -62,7 +62,7 @@ def ticked():
     fh = controller.Footholds.flat()
     cmd = gait.Command.make(gait.MODE_STEP, 0.15, 10)
     sd = jnp.asarray(d.sensordata, jnp.float32)
-    st = controller.init_state(sd, params)
+    st = controller.init_state(sd, params, fh)
     tick = jax.jit(controller.tick)
     for _ in range(300):
         ctrl, st, tel = tick(st, sd, cmd, fh, params)
@@ -204,3 +204,30 @@ def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():
     np.testing.assert_allclose(np.asarray(fh.normal[1]), rot[1][:, 2], atol=1e-7)
     np.testing.assert_array_equal(np.asarray(fh.normal[2:]), [[0.0, 0.0, 1.0]] * 2)  # unused slots
     assert np.asarray(fh.normal).dtype == np.float32
+
+
+def test_reachable_regions_kept_from_lift_off_equal_those_of_the_current_support_foot():
+    """ControllerState.reachable is computed at each lift-off; through two steps in place in
+    front of a ditch (several regions) it equals, exactly, the regions recomputed every tick."""
+    _, d = _standing_sensordata()
+    params = controller.ControllerParams.make("full")
+    cfg = mjx_sim.MjxConfig(k_stones=2, episode_s=1.0)
+    env = mjx_sim.env_inputs(terrain.ditch(0.35, k_stones=2), cfg, int(footstep.Strategy.FULL),
+                             0.0, 0.1, 0.0, 1.0, seed=0)
+    fh = jax.tree_util.tree_map(jnp.asarray, env.footholds)
+    cmd = gait.Command.make(gait.MODE_STEP, 0.15, 10)
+    sd = jnp.asarray(d.sensordata, jnp.float32)
+
+    def body(st, _):
+        _, st, _ = controller.tick(st, sd, cmd, fh, params)
+        fresh = controller.reachable_regions(st.gait, fh, params)
+        same = (jnp.all(fresh.vertices_m == st.reachable.vertices_m)
+                & jnp.all(fresh.count == st.reachable.count))
+        return st, (same, st.gait.phase, st.gait.stance_side)
+
+    st0 = controller.init_state(sd, params, fh)
+    _, (same, phase, side) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=1500))(st0)
+    single = np.asarray(phase) == gait.PHASE_SINGLE
+    assert set(np.asarray(side)[single]) == {0, 1}         # both feet supported in turn
+    assert np.all(np.asarray(same)[single])
+    assert np.any(np.asarray(st0.reachable.count) > 0)
