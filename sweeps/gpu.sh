@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S]
-#   all    when device time is short: the map (S s), a shorter bench, the fidelity pair
+# Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S [D]]
+#   all    when device time is short: the map (S s), the bench, the fidelity pair, all ending
+#          within D s (default 570) of the start
 #   maps   the force-gap map (at most S seconds, default 400; resumes where it stopped when
 #          called again on the same warm machine), then the fidelity pair and its comparison
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
 # Results go to OUT_DIR as tarballs (results folders) and JSON (benchmarks).
 set -u
-out=$1; part=$2; map_s=${3:-400}
+out=$1; part=$2; map_s=${3:-400}; end_s=${4:-570}
 # No rendering here, and the GPU image has no EGL: gaitlab.cli would otherwise set MUJOCO_GL=egl.
 export MUJOCO_GL=disable
 export JAX_COMPILATION_CACHE_DIR=/tmp/jax-cache JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS=1
@@ -18,10 +19,10 @@ if [ "$part" = all ]; then     # one call: the map (S s), a short bench, the fid
     2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
   tar czf "$out/force-gap.tgz" results/force-gap   # chunks too: a fresh machine resumes from them
   ls results/force-gap/chunks | wc -l
-  timeout $((560 - SECONDS)) python3 -m gaitlab.cli bench step --batch 1024,4096,16384,32768 \
+  timeout $((end_s - 10 - SECONDS)) python3 -m gaitlab.cli bench step --batch 1024,4096,16384,32768 \
     --stones 8,16,32 --iterations 1,2,8 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
     | grep -v "import warp\|import mujoco_warp"
-  left=$((570 - SECONDS))
+  left=$((end_s - SECONDS))
   if [ "$left" -gt 60 ]; then
     timeout "$left" bash -c 'python3 -m gaitlab.cli sweep sweeps/fidelity.toml --out results/fidelity \
       && python3 -m gaitlab.cli sweep sweeps/fidelity-reference.toml --out results/fidelity-reference \
