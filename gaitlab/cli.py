@@ -92,6 +92,11 @@ def cmd_bench(args):
         batches = args.batch or ([64, 256] if cpu else [1024, 4096, 16384])
         rows = bench_lipm.run(batches, repeats=min(args.repeats, 3))
         table = bench_lipm.format_rows(rows)
+    elif args.what == "tick":
+        from gaitlab import bench_tick
+
+        rows = bench_tick.run(repeats=min(args.repeats, 5))
+        table = bench_tick.format_rows(rows)
     else:
         from gaitlab import bench_step
 
@@ -305,8 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
                        description="math: batched step modification, B robots x M regions x "
                                    "N vertices; lipm: pendulum-backend rollouts per second; "
                                    "step: raw mjx.step vs controller tick vs full MJX rollout "
-                                   "step. All on the default JAX device.")
-    p.add_argument("what", choices=["math", "lipm", "step"], help="what to benchmark")
+                                   "step; tick: one robot's controller tick after jit (us). "
+                                   "All on the default JAX device.")
+    p.add_argument("what", choices=["math", "lipm", "step", "tick"], help="what to benchmark")
     p.add_argument("--batch", type=_ints, default=None,
                    help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
     p.add_argument("--regions", type=int, default=16, help="regions per robot, M (16)")
