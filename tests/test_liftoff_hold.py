@@ -1,6 +1,8 @@
 """controller.hold_liftoff: the support foot's lift-off waits while the CP is inside the
 double-support polygon but behind the next support foot's safe sole (Eq. 7), up to a bound."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import pytest
@@ -23,14 +25,18 @@ def _double_support_due(phase_time_s=DS - DT / 2, steps_done=1):
                      steps_done=jnp.int32(steps_done))
 
 
-def _phase_after(g, cp_x, hold_max_s=1.0):
+@functools.cache
+def _step(hold_max_s):
+    """The jitted hold + gait advance, compiled once per bound."""
     params = controller.ControllerParams.make(
         "full", gait=gait.GaitParams(double_support_s=DS), liftoff_hold_max_s=hold_max_s)
     cmd = gait.Command.make(gait.MODE_STEP, 0.0, 1_000_000)
-    cp = jnp.asarray([cp_x, 0.0], jnp.float32)
-    step = jax.jit(lambda g, cp: gait.advance(controller.hold_liftoff(g, cp, params, DT), cmd,
+    return jax.jit(lambda g, cp: gait.advance(controller.hold_liftoff(g, cp, params, DT), cmd,
                                               params.gait, DT))
-    return step(g, cp)
+
+
+def _phase_after(g, cp_x, hold_max_s=1.0):
+    return _step(hold_max_s)(g, jnp.asarray([cp_x, 0.0], jnp.float32))
 
 
 BACK_EDGE_X = FRONT_X + float(robot.SOLE_CENTER_M[0]) - controller.SAFE_SOLE_HALF_M[0]
