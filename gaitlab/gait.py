@@ -19,7 +19,6 @@ surface's the same way as the horizontal position (Sec. VI: the landing foot's i
 
 from __future__ import annotations
 
-import jax
 import jax.numpy as jnp
 from flax import struct
 

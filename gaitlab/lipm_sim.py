@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitlab import footstep, grid, lipm, outcomes, polygon, regions, robot, sharding, terrain, zmp
+from gaitlab import footstep, grid, lipm, outcomes, polygon, regions, robot, sharding, zmp
 
 SOLE_HALF_M = robot.SOLE_HALF_M
 MAX_LANDINGS = 8  # landings recorded per rollout (positions); counts cover all of them
