@@ -26,13 +26,20 @@ def config_for(spec) -> mjx_sim.MjxConfig:
     return mjx_sim.MjxConfig(episode_s=spec.episode_s, **given)
 
 
+def controller_params(controller_fields=()) -> controller.ControllerParams:
+    """The controller's parameters for a spec's [controller] table ((field, value) pairs): the
+    defaults with those fields replaced (the strategy is set per rollout)."""
+    return controller.ControllerParams.make("full", **dict(controller_fields))
+
+
 @functools.lru_cache(maxsize=8)
-def _compiled(cfg: mjx_sim.MjxConfig, record_every: int = 0):
-    """(model, jitted f(batched_model, env) -> (results, trace)) for one config."""
+def _compiled(cfg: mjx_sim.MjxConfig, controller_fields: tuple = (), record_every: int = 0):
+    """(model, jitted f(batched_model, env) -> (results, trace)) for one config and
+    [controller] table."""
     mc = cfg.model()
     m = mjx.put_model(mc)
     d_template = mjx.put_data(mc, mujoco.MjData(mc))
-    params = controller.ControllerParams.make("full")
+    params = controller_params(controller_fields)
     probe = terrain.stack_layouts([terrain.ditch(0.3, k_stones=cfg.k_stones)])
     _, in_axes = stones.randomize(m, probe)
 
@@ -64,7 +71,7 @@ def row_inputs(spec, cells):
 def simulate(spec, cells, record_every: int = 0):
     """(results, trace) of a batch of cells; the trace is None unless record_every > 0."""
     cfg = config_for(spec)
-    m, fn = _compiled(cfg, record_every)
+    m, fn = _compiled(cfg, spec.controller, record_every)
     layouts, env = row_inputs(spec, cells)
     batched_m, _ = stones.randomize(m, terrain.stack_layouts(layouts))
     batched_fields = {name: sharding.shard_rows(getattr(batched_m, name))
@@ -83,4 +90,5 @@ def compile_info(spec) -> dict:
     mc = cfg.model()
     return dict(dataclasses.asdict(cfg), n_ticks=cfg.n_ticks, timestep_s=float(mc.opt.timestep),
                 solver_iterations=int(mc.opt.iterations), ls_iterations=int(mc.opt.ls_iterations),
-                nbody=int(mc.nbody), ngeom=int(mc.ngeom), nu=int(mc.nu))
+                nbody=int(mc.nbody), ngeom=int(mc.ngeom), nu=int(mc.nu),
+                controller=dict(spec.controller))

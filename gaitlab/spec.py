@@ -28,8 +28,11 @@ the strategies and the run's size:
     solver_iterations = 4            # Newton iterations and line-search iterations
     ls_iterations = 8
 
-Fields left out of [mjx] take the backend's defaults (gaitlab.mjx_sim.MjxConfig); the
-manifest records the values used. Every problem raises ValueError naming the field by its dotted path and what is allowed. The
+    [controller]                     # optional, mjx only: gaitlab.controller.ControllerParams
+    liftoff_hold_max_s = 1.0         # scalars, e.g. the lift-off hold of `paper-ditch`
+
+Fields left out of [mjx] and [controller] take the backend's defaults (gaitlab.mjx_sim.MjxConfig,
+gaitlab.controller.ControllerParams); the manifest records the values used. Every problem raises ValueError naming the field by its dotted path and what is allowed. The
 resolved spec (axes expanded, defaults filled in) is written back with `to_toml`; loading that
 text gives the same spec.
 """
@@ -49,7 +52,7 @@ from gaitlab import backend, footstep, terrain
 
 AXES = ("push_force_n", "gap_width_m", "push_direction_deg", "push_onset_s", "push_duration_s")
 TOP_LEVEL = ("scenario", "sim", "strategies", "replicates", "episode_s", "seed", "batch_size",
-             "terrain", "axes", "mjx")
+             "terrain", "axes", "mjx", "controller")
 MJX_FIELDS = {                 # [mjx] field -> (lowest allowed value, whether -1 means "none")
     "stones": (1, False),
     "max_contact_points": (1, True),
@@ -57,6 +60,13 @@ MJX_FIELDS = {                 # [mjx] field -> (lowest allowed value, whether -
     "solver_iterations": (1, False),
     "ls_iterations": (1, False),
 }
+# [controller] fields: the scalar fields of gaitlab.controller.ControllerParams (all >= 0);
+# named here so that validating a spec does not import the humanoid (tests check the names).
+CONTROLLER_FIELDS = ("com_height_m", "pelvis_height_m", "zmp_feedback_gain_per_s",
+                     "zmp_feedback_leak_per_s", "zmp_feedback_limit_m", "min_horizon_s",
+                     "sync_pos_per_s", "sync_vel_per_s", "min_step_time_s", "max_step_time_s",
+                     "min_remaining_s", "ground_filter_s", "liftoff_hold_max_s")
+OPTIONAL_TABLES = ("mjx", "controller")
 DEFAULTS = {"seed": 0, "batch_size": 256}
 MAX_ROLLOUTS = 2**31 - 1       # rollout ids fit int32 on the device
 MAX_SEED = 2**32 - 1           # jax.random.PRNGKey takes a uint32 seed
@@ -78,7 +88,8 @@ class SweepSpec:
     terrain: (key, value) pairs of the [terrain] table (lists as tuples); `terrain_config`
     gives them as the dict that `terrain.from_config` takes. Axis values are floats in the
     units of their names; push_direction_deg in (-180, 180]. mjx: the (field, value) pairs
-    given in the [mjx] table, in MJX_FIELDS order (empty: all backend defaults).
+    given in the [mjx] table, in MJX_FIELDS order (empty: all backend defaults); controller:
+    the (field, value) pairs of the [controller] table, in CONTROLLER_FIELDS order.
     """
 
     scenario: str
@@ -95,6 +106,7 @@ class SweepSpec:
     push_onset_s: tuple[float, ...]
     push_duration_s: tuple[float, ...]
     mjx: tuple[tuple[str, int], ...] = ()
+    controller: tuple[tuple[str, float], ...] = ()
 
     @property
     def terrain_config(self) -> dict:
@@ -120,13 +132,14 @@ class SweepSpec:
 
     def to_dict(self) -> dict:
         """The spec as a TOML-shaped dict: top-level fields, [terrain], [axes] and (when given)
-        [mjx] tables."""
+        [mjx] and [controller] tables."""
         data = {"scenario": self.scenario, "sim": self.sim, "strategies": list(self.strategies),
                 "replicates": self.replicates, "episode_s": self.episode_s, "seed": self.seed,
                 "batch_size": self.batch_size, "terrain": self.terrain_config,
                 "axes": {name: list(v) for name, v in self.axes.items()}}
-        if self.mjx:
-            data["mjx"] = dict(self.mjx)
+        for table in OPTIONAL_TABLES:
+            if getattr(self, table):
+                data[table] = dict(getattr(self, table))
         return data
 
 
@@ -151,7 +164,8 @@ def load(path: str | pathlib.Path, *, batch_size: int | None = None,
 
 def from_dict(data: Mapping) -> SweepSpec:
     """Validate a TOML-shaped dict (as `tomllib` returns it) into a resolved SweepSpec."""
-    _check_keys("spec", data, TOP_LEVEL, required=set(TOP_LEVEL) - set(DEFAULTS) - {"mjx"})
+    _check_keys("spec", data, TOP_LEVEL,
+                required=set(TOP_LEVEL) - set(DEFAULTS) - set(OPTIONAL_TABLES))
     data = {**DEFAULTS, **data}
     scenario = _name("scenario", data["scenario"])
     sim = _choice("sim", data["sim"], backend.BACKENDS)
@@ -165,7 +179,8 @@ def from_dict(data: Mapping) -> SweepSpec:
     axes = _axes(data["axes"], episode_s)
     spec = SweepSpec(scenario=scenario, sim=sim, strategies=strategies, replicates=replicates,
                      episode_s=episode_s, seed=seed, batch_size=batch_size,
-                     terrain=_terrain(data["terrain"]), mjx=_mjx(data.get("mjx", {})), **axes)
+                     terrain=_terrain(data["terrain"]), mjx=_mjx(data.get("mjx", {})),
+                     controller=_controller(data.get("controller", {}), sim), **axes)
     if spec.n_rollouts > MAX_ROLLOUTS:
         raise ValueError(f"axes: the grid has {spec.n_rollouts} rollouts; at most {MAX_ROLLOUTS}")
     _check_layouts(spec)
@@ -176,7 +191,7 @@ def to_toml(spec: SweepSpec) -> str:
     """TOML text of the resolved spec; `from_dict(tomllib.loads(text))` gives it back."""
     data = spec.to_dict()
     lines = [f"{k} = {_toml_value(v)}" for k, v in data.items() if not isinstance(v, dict)]
-    for table in ("terrain", "axes", "mjx"):
+    for table in ("terrain", "axes", *OPTIONAL_TABLES):
         if table not in data:
             continue
         lines += ["", f"[{table}]"] + [f"{k} = {_toml_value(v)}" for k, v in data[table].items()]
@@ -190,7 +205,7 @@ def differences(a: SweepSpec, b: SweepSpec, *, ignore=("batch_size",)) -> list[s
     for key in TOP_LEVEL:
         if key in ignore:
             continue
-        va, vb = da.get(key, {}), db.get(key, {})   # only [mjx] may be absent
+        va, vb = da.get(key, {}), db.get(key, {})   # only the optional tables may be absent
         if isinstance(va, dict):
             out += [f"{key}.{k}" for k in sorted(set(va) | set(vb)) if va.get(k) != vb.get(k)]
         elif va != vb:
@@ -317,6 +332,21 @@ def _mjx(value) -> tuple[tuple[str, int], ...]:
             out.append((name, _integer(f"mjx.{name}", v, low=low)))
         except ValueError as e:
             raise ValueError(f"{e}{' (or -1 for no cap)' if none_allowed else ''}") from None
+    return tuple(out)
+
+
+def _controller(value, sim) -> tuple[tuple[str, float], ...]:
+    _check_keys("controller", value, CONTROLLER_FIELDS)
+    if value and sim != "mjx":
+        raise ValueError(f"controller: only the mjx backend runs the humanoid's controller "
+                         f"(sim = {sim!r}); remove the [controller] table or set sim = \"mjx\"")
+    out = []
+    for name in CONTROLLER_FIELDS:
+        if name in value:
+            v = _number(f"controller.{name}", value[name])
+            if v < 0:
+                raise ValueError(f"controller.{name}: must be >= 0, got {v}")
+            out.append((name, v))
     return tuple(out)
 
 

@@ -158,3 +158,37 @@ def test_mjx_table_is_optional_round_trips_and_counts_as_a_difference():
     assert tuned.mjx == (("stones", 8), ("max_contact_points", -1))    # MJX_FIELDS order
     assert spec.from_dict(tomllib.loads(spec.to_toml(tuned))) == tuned
     assert spec.differences(plain, tuned) == ["mjx.max_contact_points", "mjx.stones"]
+
+
+def test_controller_table_is_for_mjx_round_trips_and_counts_as_a_difference():
+    mjx = {**base(), "sim": "mjx"}
+    plain = spec.from_dict(mjx)
+    assert plain.controller == () and "controller" not in spec.to_toml(plain)
+    held = spec.from_dict({**mjx, "controller": {"liftoff_hold_max_s": 1, "com_height_m": 0.93}})
+    assert held.controller == (("com_height_m", 0.93), ("liftoff_hold_max_s", 1.0))
+    assert spec.from_dict(tomllib.loads(spec.to_toml(held))) == held
+    assert spec.differences(plain, held) == ["controller.com_height_m",
+                                             "controller.liftoff_hold_max_s"]
+    for table, message in [
+        ({"liftoff_hold": 1.0}, "controller.liftoff_hold: unknown field; allowed: com_height_m"),
+        ({"min_step_time_s": -0.1}, "controller.min_step_time_s: must be >= 0, got -0.1"),
+        ({"min_step_time_s": "fast"}, "controller.min_step_time_s: expected a number"),
+    ]:
+        with pytest.raises(ValueError, match=re.escape(message)):
+            spec.from_dict({**mjx, "controller": table})
+    with pytest.raises(ValueError, match=re.escape("controller: only the mjx backend runs")):
+        spec.from_dict({**base(), "controller": {"liftoff_hold_max_s": 1.0}})
+
+
+def test_controller_fields_are_the_scalar_parameters_of_the_controller():
+    import dataclasses
+
+    from gaitlab import controller, mjx_sweep
+
+    params = controller.ControllerParams.make("full")
+    scalars = [f.name for f in dataclasses.fields(params)
+               if isinstance(getattr(params, f.name), float)]
+    assert sorted(spec.CONTROLLER_FIELDS) == sorted(scalars)
+    held = spec.from_dict({**base(), "sim": "mjx", "controller": {"liftoff_hold_max_s": 1.0}})
+    assert mjx_sweep.controller_params(held.controller).liftoff_hold_max_s == 1.0
+    assert mjx_sweep.controller_params().liftoff_hold_max_s == params.liftoff_hold_max_s
