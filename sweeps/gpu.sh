@@ -19,8 +19,9 @@ if [ "$part" = all ]; then     # one call: the map (S s), a short bench, the fid
     2>&1 | tr '\r' '\n' | grep -v "import warp\|import mujoco_warp" | tail -n 6
   tar czf "$out/force-gap.tgz" results/force-gap   # chunks too: a fresh machine resumes from them
   ls results/force-gap/chunks | wc -l
-  timeout $((end_s - 10 - SECONDS)) python3 -m gaitlab.cli bench step --batch 1024,4096,16384,32768 \
-    --stones 8,16,32 --iterations 1,2,8 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
+  # The targets' rows first: the base batch alone, then 8 and 32 stones, uncapped, the batch sweep.
+  timeout $((end_s - 10 - SECONDS)) python3 -m gaitlab.cli bench step --batch 16384,4096,32768,1024 \
+    --stones 8,32 --iterations 1,2 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 \
     | grep -v "import warp\|import mujoco_warp"
   left=$((end_s - SECONDS))
   if [ "$left" -gt 60 ]; then
