@@ -85,6 +85,9 @@ class ControllerParams:
     ground_filter_s: time constant of the pelvis height following the support height [s].
     liftoff_hold_max_s: longest extension of a double support while the CP has not reached the
       next support foot (hold_liftoff, Eq. 7) [s]; 0 disables it.
+    swing_speed_max_mps: mean horizontal speed the swing foot can still make: the step time of
+      a landing d metres from the swing foot is at least d / this (footstep.StepState's reach
+      limit) [m/s]; 0 disables it.
     """
 
     gait: gait.GaitParams
@@ -105,6 +108,7 @@ class ControllerParams:
     min_remaining_s: float = 0.2
     ground_filter_s: float = 0.2
     liftoff_hold_max_s: float = 0.0
+    swing_speed_max_mps: float = 0.0
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
@@ -299,6 +303,10 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
         time_to_liftoff_s=jnp.maximum(state.nominal_duration_s - elapsed, 0.0) + ds,
         t_min_s=jnp.maximum(params.min_step_time_s - elapsed, params.min_remaining_s + ds),
         t_max_s=jnp.maximum(params.max_step_time_s - elapsed, params.min_remaining_s + ds),
+        swing_foot_m=gait.sole_center(g.foot_pos_m[gait.swing_side(g)]),
+        swing_s_per_m=jnp.where(params.swing_speed_max_mps > 0,
+                                1.0 / jnp.maximum(params.swing_speed_max_mps, 1e-6), 0.0).astype(dtype),
+        lead_s=jnp.asarray(ds, dtype),
     )
     d = footstep.decide_footstep(params.strategy, s, support, state.reachable, params.step)
     on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)

@@ -3,6 +3,8 @@
 Kojio et al. Section V: for one convex region, Eq. 18 (inside test), the circular capture region
 CCR (Eq. 19-30), the rectangular capture region RCR step time (Eq. 31-34) and the COG torque for
 the deficient length (Eq. 35); for a set of regions, the dot-product choice of Eq. 36-37.
+Optionally the lower limit of the step time depends on how far the swing foot still has to go
+(StepState's reach limit): the paper sets that limit so that the hardware can make the step.
 
 Frames: inputs and outputs are in the world frame; the computation runs, as in the paper, in the
 support-foot frame (origin at the support foot, x along its heading). Time: t = 0 is now;
@@ -120,6 +122,11 @@ class StepState:
     nominal_landing_m (2,): landing point of the nominal footstep plan.
     time_to_liftoff_s (): nominal T_d.
     t_min_s, t_max_s (): limits of T_d (e.g. max(min step time - elapsed, min remaining time)).
+    swing_foot_m (2,), swing_s_per_m (), lead_s () (optional, together): where the swing foot
+      is now, the least swing time per metre it still has to travel [s/m] and T_d - T_s [s].
+      With them the lower limit of T_d depends on the landing point: a landing at distance d
+      from the swing foot needs T_d >= lead_s + swing_s_per_m d (the paper sets its lower limit
+      "such that joint velocities and torques do not exceed the hardware specification").
     """
 
     cp_m: jax.Array
@@ -130,6 +137,9 @@ class StepState:
     time_to_liftoff_s: jax.Array
     t_min_s: jax.Array
     t_max_s: jax.Array
+    swing_foot_m: jax.Array | None = None
+    swing_s_per_m: jax.Array | None = None
+    lead_s: jax.Array | None = None
 
 
 @flax.struct.dataclass
@@ -215,8 +225,18 @@ def rcr_step_time(p_hat, cp, zmin, zmax, w, u0):
     return jnp.any(modified_axis), t_unlim
 
 
-def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, use_time):
-    """Section V-A for one region (foot frame). Returns (landing, t, case, status, inside)."""
+def reach_time(landing, swing_foot, s_per_m, lead):
+    """Least T_d at which the swing foot, now at swing_foot, can land at landing (StepState's
+    reach limit): lead + s_per_m |landing - swing_foot| [s]."""
+    return lead + s_per_m * jnp.sqrt(jnp.sum((landing - swing_foot) ** 2) + 1e-18)
+
+
+def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, use_time,
+                       swing_foot, s_per_m, lead):
+    """Section V-A for one region (foot frame). Returns (landing, t, case, status, inside).
+
+    T_d's lower limit is t_min raised to the reach_time of the candidate landing point
+    (lead = -inf gives the paper's fixed limit)."""
     u0 = jnp.exp(jnp.minimum(w * t0, MAX_OMEGA_T))
     first = polygon.project(region, p_bal)
     inside = first.inside                                           # Eq. 18, Fig. 5(a)
@@ -236,12 +256,17 @@ def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, us
                      jnp.where(limited, Case.D_LIMITED, Case.C_POSITION_TIME))
     status = jnp.where(meets_now | has_tangent, 0, STATUS_NO_TANGENT)
 
-    # RCR (Eq. 31-32) with limits.
-    modified, t_unlim = rcr_step_time(p_hat, cp, zmin, zmax, w, u0)
-    t_new = jnp.where(modified, jnp.clip(t_unlim, t_min, t_max), t0)
+    # RCR (Eq. 31-32) with limits; a nominal time too short for the swing is raised to its limit.
+    reach = jnp.minimum(reach_time(p_hat, swing_foot, s_per_m, lead), t_max)
+    t_min_hat = jnp.maximum(t_min, reach)
+    rcr_modified, t_unlim = rcr_step_time(p_hat, cp, zmin, zmax, w, u0)
+    too_soon = ~rcr_modified & (t0 < reach)
+    t_new = jnp.where(rcr_modified, jnp.clip(t_unlim, t_min_hat, t_max), jnp.maximum(t0, reach))
+    modified = rcr_modified | too_soon
     case = jnp.where(modified, Case.E_RCR_TIME, case)
-    status = status | jnp.where(modified & (t_unlim < t_min), STATUS_TIME_AT_MIN, 0)
-    status = status | jnp.where(modified & (t_unlim > t_max), STATUS_TIME_AT_MAX, 0)
+    status = status | jnp.where((rcr_modified & (t_unlim < t_min_hat)) | too_soon,
+                                STATUS_TIME_AT_MIN, 0)
+    status = status | jnp.where(rcr_modified & (t_unlim > t_max), STATUS_TIME_AT_MAX, 0)
 
     # Strategy position+region: the projection, time kept.
     landing = jnp.where(use_time, p_hat, first.point_m)
@@ -249,10 +274,14 @@ def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, us
     case = jnp.where(use_time, case, Case.B_POSITION)
     status = jnp.where(use_time, status, 0)
 
+    # Fig. 5(a): the balance point is already in the region; its time is kept unless the swing
+    # cannot reach it by then (raised to the limit, case (e)).
+    t_min_bal = jnp.minimum(reach_time(p_bal, swing_foot, s_per_m, lead), t_max)
+    late = use_time & (t0 < t_min_bal)
     landing = jnp.where(inside, p_bal, landing)
-    t_out = jnp.where(inside, t0, t_out)
-    case = jnp.where(inside, Case.A_NOTHING, case)
-    status = jnp.where(inside, 0, status)
+    t_out = jnp.where(inside, jnp.where(late, t_min_bal, t0), t_out)
+    case = jnp.where(inside, jnp.where(late, Case.E_RCR_TIME, Case.A_NOTHING), case)
+    status = jnp.where(inside, jnp.where(late, STATUS_TIME_AT_MIN, 0), status)
     return landing, t_out, case.astype(jnp.int32), status.astype(jnp.int32), inside
 
 
@@ -307,11 +336,15 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     # Each region in the foot frame (Section V-A), then the choice of Eq. 36-37.
     regions_foot = polygon.Polygon(vertices_m=to_foot(regions.vertices_m), count=regions.count)
     use_time = strategy >= Strategy.POSITION_TIME
+    if clean.swing_foot_m is None:   # no reach limit: the paper's fixed lower limit
+        swing_foot, s_per_m, lead = cp, jnp.zeros((), dtype), jnp.asarray(-jnp.inf, dtype)
+    else:
+        swing_foot, s_per_m, lead = to_foot(clean.swing_foot_m), clean.swing_s_per_m, clean.lead_s
     per_region = jax.vmap(
         _modify_one_region,
-        in_axes=(0, None, None, None, None, None, None, None, None, None, None),
+        in_axes=(0,) + (None,) * 13,
     )(regions_foot, p_bal, cp, w, t0, clean.t_min_s, clean.t_max_s, zmin, zmax,
-      params.ccr_radius_m, use_time)
+      params.ccr_radius_m, use_time, swing_foot, s_per_m, lead)
     land_k, t_k, case_k, status_k, inside_k = per_region
     valid_k = jax.vmap(polygon.validity)(regions_foot) == polygon.POLY_OK
     score = land_k @ p_bal + params.safety_weight * safety            # Eq. 36-37

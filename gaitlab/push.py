@@ -7,7 +7,9 @@ Scenarios (Kojio et al. Sec. V-C, VII-C; issue 4's stepping-stone walk):
                   this robot (robot.MASS_KG), i.e. PAPER_PUSH_FORCE_N (Figs. 7, 8). A support
                   foot lifts off only once the CP has reached it (controller.hold_liftoff), so
                   that after a long step across a narrower ditch (--gap-width 0.15) the rear
-                  foot follows onto the far side.
+                  foot follows onto the far side; a step's time is at least what the swing foot
+                  needs to reach its landing point (swing_speed_max_mps), so that a push late
+                  in the swing is answered by a longer step across.
     stones-push   standing still on the start stone of a stepping-stone path, pushed from
                   behind; it steps only while its capture point asks for it (Figs. 14, 15).
     stones-path   walking forward on a regular path of stones with 0.25 m gaps, no push, with
@@ -113,6 +115,8 @@ class PushScenario:
       default).
     liftoff_hold_max_s: longest extension of a double support while the CP has not reached the
       next support foot (controller.hold_liftoff; 0: no hold, the controller's default) [s].
+    swing_speed_max_mps: the swing foot's mean speed limit of the step time
+      (controller.ControllerParams; 0: no limit, the controller's default) [m/s].
     """
 
     name: str
@@ -131,6 +135,7 @@ class PushScenario:
     still_s: float | None = None
     zmp_feedback_gain_per_s: float | None = None
     liftoff_hold_max_s: float = 0.0
+    swing_speed_max_mps: float = 0.0
 
     def layout(self, gap_width_m: float | None = None) -> terrain.Layout:
         gap = self.gap_width_m if gap_width_m is None else gap_width_m
@@ -147,7 +152,8 @@ class PushScenario:
                                                      double_support_s=self.double_support_s),
                       pelvis_height_m=d.pelvis_height_m - self.crouch_m,
                       com_height_m=d.com_height_m - self.crouch_m,
-                      zmp_feedback_gain_per_s=gain, liftoff_hold_max_s=self.liftoff_hold_max_s)
+                      zmp_feedback_gain_per_s=gain, liftoff_hold_max_s=self.liftoff_hold_max_s,
+                      swing_speed_max_mps=self.swing_speed_max_mps)
 
 
 # stones-path: the plan's steps (one onto the platform front, two per stone), then a closing
@@ -172,6 +178,13 @@ _PATH_CYCLE_S = _PATH_SINGLE_SUPPORT_S + _PATH_DOUBLE_SUPPORT_S
 # backwards about 1.1 s after landing (gaps 0.15 and 0.2 m, 378 and 450 N). The double support
 # waits for the CP (controller.hold_liftoff, Eq. 7), at most this long [s].
 _DITCH_LIFTOFF_HOLD_MAX_S = 1.0
+# paper-ditch: pushed late in the swing (0.15 m ditch, 300-450 N at 1.4-1.5 s), the decision
+# moved the landing 0.5 m forward with about 0.27 s left; the foot could not get there and came
+# down on the near edge (4.4 kN). The step time of a landing d metres away is at least d / this
+# (footstep.StepState's reach limit, the paper's "lower limit such that joint velocities ... do
+# not exceed the hardware specification"). Seed 0, 300/378/450 N x onsets 1.2-1.5 s over 0.15 m:
+# 11 of 15 succeed (9 without the limit, 10 at 1.0 m/s).
+_DITCH_SWING_SPEED_MPS = 1.5
 # The still: halfway through the swing across the second gap (the initial shift of 0.5 s,
 # three steps with their double supports, half a swing).
 SCENARIOS = {s.name: s for s in [
@@ -179,7 +192,8 @@ SCENARIOS = {s.name: s for s in [
                  "step in place before a ditch (paper: 0.35 m), pushed forward (Sec. V-C)",
                  "ditch", 0.35, mjx_sim.MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
                  PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 1.2,
-                 liftoff_hold_max_s=_DITCH_LIFTOFF_HOLD_MAX_S),
+                 liftoff_hold_max_s=_DITCH_LIFTOFF_HOLD_MAX_S,
+                 swing_speed_max_mps=_DITCH_SWING_SPEED_MPS),
     PushScenario("stones-push", "stand on stepping stones, pushed from behind (Sec. VII-C)",
                  "path", PATH_GAP_M,
                  mjx_sim.MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,

@@ -34,11 +34,14 @@ def regions(*rects, m_max=4):
                    np.float64)
 
 
-def state(cp, nominal, t0=T0, t_min=T_MIN, t_max=T_MAX, foot=(0.0, 0.0), yaw=0.0):
+def state(cp, nominal, t0=T0, t_min=T_MIN, t_max=T_MAX, foot=(0.0, 0.0), yaw=0.0, swing=None):
+    """StepState; swing = (swing foot (2,), s per m, lead s) for the reach limit."""
     f = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
+    reach = {} if swing is None else dict(swing_foot_m=f(swing[0]), swing_s_per_m=f(swing[1]),
+                                          lead_s=f(swing[2]))
     return F.StepState(cp_m=f(cp), omega_per_s=f(W), foot_pos_m=f(foot), foot_yaw_rad=f(yaw),
                        nominal_landing_m=f(nominal), time_to_liftoff_s=f(t0), t_min_s=f(t_min),
-                       t_max_s=f(t_max))
+                       t_max_s=f(t_max), **reach)
 
 
 def run(strategy, cp, nominal, regs, **kw):
@@ -154,6 +157,58 @@ def test_case_f_time_at_limit_and_torque_for_the_deficient_length():
     # Physical dL/dt about world x, y: (-M g offset_y, M g offset_x) with offset = -tau/(M g).
     np.testing.assert_allclose(d.cog_torque_nm, [tau_paper[1], -tau_paper[0]], atol=1e-9)
     assert deficient[0] > 0 and float(d.cog_torque_nm[1]) > 0
+
+
+LEAD = 0.1   # T_d - T_s of the reach-limit tests [s]
+
+
+@pytest.mark.parametrize("cfg", [CASE_A, CASE_B, CASE_C, CASE_D, CASE_E, CASE_F])
+def test_reach_limit_that_never_binds_changes_nothing(cfg):
+    """A swing foot at the landing point with no time per metre: the paper's decision exactly."""
+    plain = decide_case(cfg)
+    reach = run(F.Strategy.FULL, cfg["cp"], cfg["nominal"], regions(cfg["rect"]),
+                swing=(np.asarray(plain.landing_m), 0.0, LEAD))
+    for a, b in zip(jax.tree_util.tree_leaves(plain), jax.tree_util.tree_leaves(reach)):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("cfg", [CASE_A, CASE_B])
+def test_reach_limit_raises_a_step_time_the_swing_cannot_make(cfg):
+    """Cases (a), (b) keep T0 unless the swing foot, 0.5 m away at 1 m/s, cannot land by then:
+    T_d is raised to lead + d / v (case (e), time at its lower limit); the landing is kept and
+    a deficiency at the longer time gets the torque of Eq. 35."""
+    plain = decide_case(cfg)
+    land = np.asarray(plain.landing_m)
+    swing_foot = land - np.array([0.5, 0.0])
+    regs = regions(cfg["rect"])
+    d = run(F.Strategy.FULL, cfg["cp"], cfg["nominal"], regs, swing=(swing_foot, 1.0, LEAD))
+    t = LEAD + 0.5
+    assert float(d.time_to_liftoff_s) == pytest.approx(t, abs=1e-9) and t > T0
+    assert int(d.status) & F.STATUS_TIME_AT_MIN
+    np.testing.assert_allclose(d.landing_m, land, atol=1e-12)
+    lo, hi = rcr(cfg["cp"], t)
+    deficient = np.clip(land, lo, hi) - land
+    np.testing.assert_allclose(d.deficient_length_m, deficient, atol=1e-12)
+    expected_case = F.Case.F_TORQUE if np.any(np.abs(deficient) > 1e-9) else F.Case.E_RCR_TIME
+    assert int(d.case) == expected_case
+    pt = run(F.Strategy.POSITION_TIME, cfg["cp"], cfg["nominal"], regs, swing=(swing_foot, 1.0, LEAD))
+    assert int(pt.case) == F.Case.E_RCR_TIME and float(pt.time_to_liftoff_s) == pytest.approx(t)
+    # Strategies that keep the time ignore the limit.
+    pr = run(F.Strategy.POSITION_REGION, cfg["cp"], cfg["nominal"], regs,
+             swing=(swing_foot, 1.0, LEAD))
+    assert float(pr.time_to_liftoff_s) == T0
+
+
+def test_reach_limit_is_the_lower_bound_of_an_rcr_time():
+    """Case (f): the RCR asks for a time below t_min; a reach limit above t_min replaces it."""
+    plain = decide_case(CASE_F)
+    land = np.asarray(plain.landing_m)
+    d = run(F.Strategy.FULL, CASE_F["cp"], CASE_F["nominal"], regions(CASE_F["rect"]),
+            swing=(land - np.array([0.0, 0.4]), 1.0, LEAD))
+    assert float(d.time_to_liftoff_s) == pytest.approx(LEAD + 0.4) and LEAD + 0.4 > T_MIN
+    assert int(d.case) == F.Case.F_TORQUE and int(d.status) & F.STATUS_TIME_AT_MIN
+    # The longer time leaves a longer deficient length, hence more torque.
+    assert np.linalg.norm(d.deficient_length_m) > np.linalg.norm(plain.deficient_length_m)
 
 
 def _flywheel_lipm_cp(cp0, zmp, dLdt, t_end, mass=127.0, g=9.80665, h=1.0, steps=20000):
