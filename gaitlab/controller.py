@@ -88,6 +88,8 @@ class ControllerParams:
     swing_speed_max_mps: mean horizontal speed the swing foot can still make: the step time of
       a landing d metres from the swing foot is at least d / this (footstep.StepState's reach
       limit) [m/s]; 0 disables it.
+    landing_tail_s: the swing foot's horizontal motion ends this long before its landing, so it
+      comes down vertically onto the target (gait.swing_update); the reach limit adds it [s].
     """
 
     gait: gait.GaitParams
@@ -109,6 +111,7 @@ class ControllerParams:
     ground_filter_s: float = 0.2
     liftoff_hold_max_s: float = 0.0
     swing_speed_max_mps: float = 0.0
+    landing_tail_s: float = 0.0
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
@@ -306,7 +309,7 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
         swing_foot_m=gait.sole_center(g.foot_pos_m[gait.swing_side(g)]),
         swing_s_per_m=jnp.where(params.swing_speed_max_mps > 0,
                                 1.0 / jnp.maximum(params.swing_speed_max_mps, 1e-6), 0.0).astype(dtype),
-        lead_s=jnp.asarray(ds, dtype),
+        lead_s=jnp.asarray(ds + params.landing_tail_s, dtype),
     )
     d = footstep.decide_footstep(params.strategy, s, support, state.reachable, params.step)
     on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)
@@ -410,7 +413,7 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     com_cmd = com_ref + offset
 
     # Swing foot towards the (possibly modified) landing point and time.
-    g = gait.swing_update(g, params.gait, dt_s)
+    g = gait.swing_update(g, params.gait, dt_s, params.landing_tail_s)
 
     # Support height followed by the pelvis.
     support_z = g.foot_pos_m[g.stance_side, 2] - robot.ANKLE_HEIGHT_M

@@ -311,10 +311,13 @@ def quintic_step(pos, vel, acc, target, time_left_s, dt_s):
     return jnp.where(snap, target, p), jnp.where(snap, zero, v), jnp.where(snap, zero, a)
 
 
-def swing_update(state: GaitState, params: GaitParams, dt_s: float) -> GaitState:
+def swing_update(state: GaitState, params: GaitParams, dt_s: float,
+                 landing_tail_s: float = 0.0) -> GaitState:
     """Move the swing foot's reference one tick towards landing_m at the end of the step time.
 
-    Horizontal and tilt: quintic to the landing point and tilt at the remaining step time.
+    Horizontal: quintic to the landing point landing_tail_s [s] before the end of the step time
+    (the foot then comes down vertically onto its target). Tilt: quintic to the landing tilt at
+    the end.
     Vertical: quintic to the apex until half of the (current) step time, then to the landing
     height. No-op outside single support.
     """
@@ -328,7 +331,7 @@ def swing_update(state: GaitState, params: GaitParams, dt_s: float) -> GaitState
     z_target = jnp.where(going_up, apex, state.landing_m[2])
     z_time = jnp.where(going_up, half - elapsed, remaining)
     p_xy, v_xy, a_xy = quintic_step(pos[:2], state.swing_vel_mps[:2], state.swing_acc_mps2[:2],
-                                    state.landing_m[:2], remaining, dt_s)
+                                    state.landing_m[:2], remaining - landing_tail_s, dt_s)
     p_z, v_z, a_z = quintic_step(pos[2], state.swing_vel_mps[2], state.swing_acc_mps2[2],
                                  z_target, z_time, dt_s)
     tilt, tilt_v, tilt_a = quintic_step(state.foot_tilt_rad[side], state.swing_tilt_vel_rad_s,

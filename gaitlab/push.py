@@ -117,6 +117,8 @@ class PushScenario:
       next support foot (controller.hold_liftoff; 0: no hold, the controller's default) [s].
     swing_speed_max_mps: the swing foot's mean speed limit of the step time
       (controller.ControllerParams; 0: no limit, the controller's default) [m/s].
+    landing_tail_s: the swing foot comes down vertically this long before its landing
+      (controller.ControllerParams; 0: the controller's default) [s].
     """
 
     name: str
@@ -136,6 +138,7 @@ class PushScenario:
     zmp_feedback_gain_per_s: float | None = None
     liftoff_hold_max_s: float = 0.0
     swing_speed_max_mps: float = 0.0
+    landing_tail_s: float = 0.0
 
     def layout(self, gap_width_m: float | None = None) -> terrain.Layout:
         gap = self.gap_width_m if gap_width_m is None else gap_width_m
@@ -153,7 +156,8 @@ class PushScenario:
                       pelvis_height_m=d.pelvis_height_m - self.crouch_m,
                       com_height_m=d.com_height_m - self.crouch_m,
                       zmp_feedback_gain_per_s=gain, liftoff_hold_max_s=self.liftoff_hold_max_s,
-                      swing_speed_max_mps=self.swing_speed_max_mps)
+                      swing_speed_max_mps=self.swing_speed_max_mps,
+                      landing_tail_s=self.landing_tail_s)
 
 
 # stones-path: the plan's steps (one onto the platform front, two per stone), then a closing
@@ -185,6 +189,11 @@ _DITCH_LIFTOFF_HOLD_MAX_S = 1.0
 # not exceed the hardware specification"). Seed 0, 300/378/450 N x onsets 1.2-1.5 s over 0.15 m:
 # 11 of 15 succeed (9 without the limit, 10 at 1.0 m/s).
 _DITCH_SWING_SPEED_MPS = 1.5
+# paper-ditch: with that limit the late long steps still landed 3 cm short, the heel on the far
+# stone's edge, or came down early on it (450 N at 1.4-1.5 s tipped): the foot was still moving
+# forward while it descended. Its horizontal motion now ends this long before the landing, so it
+# comes down vertically: 15 of the same 15 cases succeed, every landing in a region.
+_DITCH_LANDING_TAIL_S = 0.08
 # The still: halfway through the swing across the second gap (the initial shift of 0.5 s,
 # three steps with their double supports, half a swing).
 SCENARIOS = {s.name: s for s in [
@@ -193,7 +202,8 @@ SCENARIOS = {s.name: s for s in [
                  "ditch", 0.35, mjx_sim.MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
                  PAPER_PUSH_FORCE_N, PAPER_PUSH_DURATION_S, 0.0, 1.2,
                  liftoff_hold_max_s=_DITCH_LIFTOFF_HOLD_MAX_S,
-                 swing_speed_max_mps=_DITCH_SWING_SPEED_MPS),
+                 swing_speed_max_mps=_DITCH_SWING_SPEED_MPS,
+                 landing_tail_s=_DITCH_LANDING_TAIL_S),
     PushScenario("stones-push", "stand on stepping stones, pushed from behind (Sec. VII-C)",
                  "path", PATH_GAP_M,
                  mjx_sim.MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,

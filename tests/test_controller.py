@@ -1,5 +1,7 @@
 """Controller pieces and the tick: hull, swing trajectory, Eq. 10 wiring, jit/vmap, determinism."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -193,6 +195,34 @@ def test_swing_tilt_goes_smoothly_from_liftoff_to_landing_tilt(a, b):
         landed = gait.advance(jax.tree.map(jnp.asarray, g), command, gait.GaitParams(), 0.002)
         assert int(landed.phase) == gait.PHASE_DOUBLE
         np.testing.assert_allclose(np.asarray(landed.foot_tilt_rad[1]), target, atol=1e-12)
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _swing_path(tail_s):
+    """Swing-foot ankle positions (300, 3) over a 0.6 s swing with a landing tail of tail_s."""
+    dt, params = 0.002, gait.GaitParams()
+
+    def tick(g, _):
+        g = gait.swing_update(g, params, dt, tail_s)
+        return g.replace(phase_time_s=g.phase_time_s + dt), g.foot_pos_m[1]
+
+    return jax.lax.scan(tick, _swinging([0.0, 0.0], [0.0, 0.0]), None, length=300)[1]
+
+
+def test_landing_tail_brings_the_foot_down_vertically_onto_its_target():
+    """With a landing tail the horizontal motion ends tail_s before the landing, at the target,
+    at rest, while the foot is still above the landing height; both paths end at the target."""
+    plain, tailed = (np.asarray(jax.device_get(_swing_path(t))) for t in (0.0, 0.08))
+    target = np.asarray([0.15, -0.09, 0.15])
+    for path in (plain, tailed):
+        np.testing.assert_allclose(path[-1], target, atol=1e-6)
+    tail_ticks = round(0.08 / 0.002)
+    last = tailed[-tail_ticks:]
+    np.testing.assert_allclose(last[:, :2], np.broadcast_to(target[:2], (tail_ticks, 2)), atol=1e-6)
+    assert last[0, 2] > target[2] + 0.005          # still up when the horizontal motion ends
+    assert np.all(np.diff(last[:, 2]) <= 1e-7)      # then only down
+    # Without the tail the foot is still short of the target horizontally at that time.
+    assert np.linalg.norm(plain[-tail_ticks, :2] - target[:2]) > 0.001
 
 
 def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():

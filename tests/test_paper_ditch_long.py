@@ -2,7 +2,8 @@
 pushed forward with the paper's push (scaled by mass), the robot steps across the ditch, waits
 in double support for its CP (controller.hold_liftoff), brings the rear foot across and stays
 up. Pushed early in the swing it lands across at the nominal time; pushed late, the step time is
-lengthened so that the swing foot can get across (the reach limit of footstep.StepState). One
+lengthened so that the swing foot can get across (the reach limit of footstep.StepState) and come
+down vertically onto the far side (ControllerParams.landing_tail_s). One
 MJX batch of the two, about a minute on a 2-core CPU."""
 
 import numpy as np
@@ -19,12 +20,10 @@ def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_
              for onset in (EARLY_S, LATE_S)]
     _, res, (early, _) = push.run_cases(sc, cases, record_every=5)
     assert np.all(res["outcome"] == outcomes.SUCCESS)
-    # The first landing (sole centre) is across the ditch: early, in (or within 2 cm of) the far
-    # side's region (eroded by the sole); late, 3 cm short of it, the heel at the far edge.
-    far_edge = terrain.EDGE_X_M + GAP_M
-    far_start = far_edge + robot.SOLE_HALF_M[0] + regions.SHRINK_MARGIN_M
-    assert res["first_landing_x_m"][0] > far_start - 0.02
-    assert res["first_landing_x_m"][1] - robot.SOLE_HALF_M[0] > far_edge - 0.01
+    # The first landing (sole centre) is across the ditch, in (or within 2 cm of) the far side's
+    # region (eroded by the sole).
+    far_start = terrain.EDGE_X_M + GAP_M + robot.SOLE_HALF_M[0] + regions.SHRINK_MARGIN_M
+    assert np.all(res["first_landing_x_m"] > far_start - 0.02)
     # Early push: the double support after that landing was held beyond the nominal 0.1 s, and
     # the rear foot then landed on the far side too: every later landing is in a region.
     ph, t = early["phase"], early["time_s"]
@@ -33,7 +32,9 @@ def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_
     assert t[lift] - t[first] > sc.double_support_s + 0.05
     assert res["landings_in_region"][0] == res["landings_total"][0]
     # Late push: the long step lands later than the early one (which lands at the nominal
-    # time), with little COG torque.
+    # time), with little COG torque, and every landing is in a region (the foot comes down
+    # vertically, ControllerParams.landing_tail_s).
+    assert res["landings_in_region"][1] == res["landings_total"][1]
     nominal = res["first_landing_time_s"][0]
     assert res["first_landing_time_s"][1] > nominal + 0.05
     assert res["max_step_time_change_s"][1] > 0.05
