@@ -29,15 +29,14 @@ import math
 import os
 import pathlib
 import platform
-import subprocess
 import sys
 import time
 
 import jax
 import numpy as np
 
-from gaitlab import (controller, footstep, gait, mjx_sim, outcomes, regions, robot, scenarios,
-                     terrain)
+from gaitlab import (controller, footstep, gait, mjx_sim, outcomes, regions, robot, run_folder,
+                     scenarios, terrain)
 
 JAXON_MASS_KG = 127.0
 PAPER_PUSH_FORCE_N = 400.0 * robot.MASS_KG / JAXON_MASS_KG   # the paper's push, scaled by mass
@@ -333,22 +332,15 @@ def manifest(command_line: list[str], extra: dict) -> dict:
     """Versions, git commit, command line and device of a results folder."""
     import importlib.metadata as md
 
-    def git(*args):
-        try:
-            return subprocess.run(["git", *args], capture_output=True, text=True,
-                                  cwd=pathlib.Path(__file__).parent, check=True).stdout.strip()
-        except (OSError, subprocess.CalledProcessError):
-            return None
-
     versions = {}
     for name in ("gaitlab", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "matplotlib"):
         try:
             versions[name] = md.version(name)
         except md.PackageNotFoundError:
             versions[name] = None
-    dirty = git("status", "--porcelain", "--", "gaitlab", "envs")
-    return dict(command=" ".join(["gaitlab", *command_line]), git_commit=git("rev-parse", "HEAD"),
-                git_dirty=bool(dirty), versions=versions, python=platform.python_version(),
+    git = run_folder.git_state()
+    return dict(command=" ".join(["gaitlab", *command_line]), git_commit=git["commit"],
+                git_dirty=git["dirty"], versions=versions, python=platform.python_version(),
                 device=f"{jax.default_backend()}: {jax.devices()[0].device_kind}",
                 host=f"{_cpu_name()}, {os.cpu_count()} cores", written=time.strftime(
                     "%Y-%m-%dT%H:%M:%S%z"), timestep_s=robot.TIMESTEP_S,

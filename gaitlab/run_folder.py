@@ -18,6 +18,7 @@ import json
 import os
 import pathlib
 import re
+import subprocess
 
 import numpy as np
 
@@ -185,3 +186,23 @@ def _parse_column(values: np.ndarray) -> np.ndarray:
         except ValueError:
             pass
     return values
+
+
+def git_state(package: pathlib.Path | None = None) -> dict:
+    """{"commit", "dirty"} of the checkout gaitlab runs from (or of package's), for manifests:
+    HEAD, and whether its code (gaitlab/, envs/, pyproject.toml) differs from HEAD or has
+    untracked files (results and specs do not count: a results folder is rewritten before its
+    manifest). Both None outside a git checkout (e.g. an installed package)."""
+    package = pathlib.Path(__file__).resolve().parent if package is None else package
+    root = package.parent
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()
+
+    try:
+        code = [str(p) for p in (package, root / "envs", root / "pyproject.toml") if p.exists()]
+        return {"commit": git("rev-parse", "HEAD"),
+                "dirty": bool(git("status", "--porcelain", "--", *code))}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}

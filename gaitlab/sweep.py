@@ -13,9 +13,7 @@ import dataclasses
 import datetime
 import importlib.metadata
 import json
-import pathlib
 import platform
-import subprocess
 import sys
 import time
 
@@ -151,20 +149,6 @@ def _versions() -> dict:
     return out
 
 
-def _git() -> dict:
-    here = pathlib.Path(__file__).resolve().parent
-
-    def git(*args):
-        return subprocess.run(["git", "-C", str(here), *args], capture_output=True, text=True,
-                              timeout=10, check=True).stdout.strip()
-
-    try:
-        return {"commit": git("rev-parse", "HEAD"),
-                "dirty": bool(git("status", "--porcelain", "--untracked-files=no"))}
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
-
-
 def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
     info = module.compile_info(spec) if callable(getattr(module, "compile_info", None)) else None
     return {
@@ -182,7 +166,7 @@ def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
                     for d in jax.local_devices()],
         "packages": _versions(),
         "command": sys.argv,
-        "git": _git(),
+        "git": run_folder.git_state(),
         "grid_order": list(grid.ORDER),
         "outcome_codes": {str(c): n for c, n in outcomes.NAMES.items()},
         "strategy_codes": {s: int(footstep.STRATEGY_NAMES[s]) for s in spec.strategies},

@@ -268,3 +268,25 @@ def test_cli_sweep_help_reads_well(capsys):
     text = capsys.readouterr().out
     for phrase in ("Wilson 95% intervals", "sweeps/default.toml", "--batch-size B", "--out DIR"):
         assert phrase in text
+
+
+def test_git_state_marks_code_changes_dirty_and_not_results(tmp_path):
+    """Manifests' git state: clean after a commit, dirty after a code edit or a new code file,
+    clean again after a results-only edit; None outside a checkout."""
+    assert run_folder.git_state(tmp_path / "gaitlab") == {"commit": None, "dirty": None}
+    for rel in ("gaitlab/a.py", "results/r.csv", "pyproject.toml"):
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text("x\n")
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run(git + ["init", "-q"], check=True)
+    subprocess.run(git + ["add", "."], check=True)
+    subprocess.run(git + ["commit", "-q", "-m", "c"], check=True)
+    state = lambda: run_folder.git_state(tmp_path / "gaitlab")  # noqa: E731
+    assert state()["dirty"] is False and len(state()["commit"]) == 40
+    (tmp_path / "results/r.csv").write_text("y\n")
+    assert state()["dirty"] is False
+    (tmp_path / "gaitlab/a.py").write_text("y\n")
+    assert state()["dirty"] is True
+    subprocess.run(git + ["checkout", "-q", "gaitlab/a.py"], check=True)
+    (tmp_path / "gaitlab/b.py").write_text("new\n")
+    assert state()["dirty"] is True
