@@ -89,7 +89,9 @@ class ControllerParams:
       a landing d metres from the swing foot is at least d / this (footstep.StepState's reach
       limit) [m/s]; 0 disables it.
     landing_tail_s: the swing foot's horizontal motion ends this long before its landing, so it
-      comes down vertically onto the target (gait.swing_update); the reach limit adds it [s].
+      comes down vertically onto the target (gait.swing_update); the reach limit adds it, and the
+      decision is frozen at least this long before the landing (decision_open), so the target
+      does not move once the foot has arrived above it [s].
     """
 
     gait: gait.GaitParams
@@ -278,9 +280,10 @@ def landing_pose(footholds: Footholds, region, sole_xy_m: jnp.ndarray):
 
 def decision_open(g: gait.GaitState, params: ControllerParams):
     """Whether this tick makes a footstep decision: single support, more than
-    params.min_remaining_s before the landing (the decision is frozen after that)."""
-    return (g.phase == gait.PHASE_SINGLE) & (
-        g.phase_duration_s - g.phase_time_s > params.min_remaining_s)
+    params.min_remaining_s (and params.landing_tail_s) before the landing (the decision is
+    frozen after that)."""
+    frozen_s = jnp.maximum(params.min_remaining_s, params.landing_tail_s)
+    return (g.phase == gait.PHASE_SINGLE) & (g.phase_duration_s - g.phase_time_s > frozen_s)
 
 
 def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omega,

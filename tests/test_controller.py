@@ -225,6 +225,20 @@ def test_landing_tail_brings_the_foot_down_vertically_onto_its_target():
     assert np.linalg.norm(plain[-tail_ticks, :2] - target[:2]) > 0.001
 
 
+def test_decision_is_frozen_before_the_landing_tail_begins():
+    """The footstep decision closes min_remaining_s before the landing, or landing_tail_s when
+    that is longer, so the target cannot move while the foot comes down vertically."""
+    g = _swinging([0.0, 0.0], [0.0, 0.0])           # a 0.6 s swing
+    at = lambda t: g.replace(phase_time_s=jnp.asarray(t))  # noqa: E731
+    plain = controller.ControllerParams.make("full")
+    tailed = controller.ControllerParams.make("full", landing_tail_s=0.3)
+    assert plain.min_remaining_s == 0.2
+    assert bool(controller.decision_open(at(0.35), plain))       # 0.25 s left
+    assert not bool(controller.decision_open(at(0.35), tailed))
+    assert bool(controller.decision_open(at(0.25), tailed))      # 0.35 s left
+    assert not bool(controller.decision_open(at(0.45), plain))   # 0.15 s left
+
+
 def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():
     lay = terrain.make_layout([[0.0, 0.0, 0.0], [0.6, 0.0, 0.05]], [[0.3, 0.3, 0.05], [0.2, 0.2, 0.05]],
                               [[0.0, 0.0, 0.4], [0.1, -0.15, 0.3]], k_stones=2)
