@@ -4,6 +4,7 @@ A backend is a module (imported lazily, on first use) with
 
     run_batch(spec: SweepSpec, cells: dict[str, np.ndarray]) -> dict[str, array]
     compile_info(spec: SweepSpec) -> dict        # optional
+    check_spec(spec: SweepSpec) -> None          # optional: ValueError for a spec it cannot run
 
 `cells` holds (B,) NumPy arrays, B = spec.batch_size in every call (so nothing recompiles):
 
@@ -28,7 +29,8 @@ not on the batch it ran in. Per-row arrays that enter the backend's jitted rollo
 
 The engine writes every returned column; names must be identifiers and must not clash with the
 cell columns. `compile_info(spec)` returns JSON-serializable facts about the compiled rollout
-(time step, model sizes) for the manifest.
+(time step, model sizes) for the manifest. `check_spec(spec)` runs before the results folder is
+made, so a spec the backend refuses leaves no folder behind.
 """
 
 from collections.abc import Mapping

@@ -117,14 +117,36 @@ class ControllerParams:
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
-        """Defaults for the gaitlab humanoid with a named strategy (footstep.STRATEGY_NAMES)."""
+        """Defaults for the gaitlab humanoid with a named strategy (footstep.STRATEGY_NAMES).
+
+        Raises ValueError, naming the field, when the step times do not fit together (check).
+        """
         return cls(
             gait=overrides.pop("gait", gait.GaitParams()),
             arm=overrides.pop("arm", wholebody.ArmParams()),
             step=overrides.pop("step", footstep.step_params(mass_kg=robot.MASS_KG, dtype=dtype)),
             strategy=jnp.int32(footstep.strategy_from_name(strategy)),
             **overrides,
-        )
+        ).check()
+
+    def check(self) -> "ControllerParams":
+        """self, after checking (on concrete values) that the step times fit together: the
+        shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
+        >= min_step_time_s, and landing_tail_s shorter than the shortest swing (else the foot
+        would reach its target's x-y at lift-off). ValueError naming the field otherwise."""
+        ds_s = float(self.gait.double_support_s)
+        min_s, max_s = float(self.min_step_time_s), float(self.max_step_time_s)
+        if min_s <= ds_s:
+            raise ValueError(f"min_step_time_s: must be > gait.double_support_s = {ds_s:g} s "
+                             f"(the step time includes the double support), got {min_s:g}")
+        if max_s < min_s:
+            raise ValueError(f"max_step_time_s: must be >= min_step_time_s = {min_s:g} s, "
+                             f"got {max_s:g}")
+        if float(self.landing_tail_s) >= min_s - ds_s:
+            raise ValueError(f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
+                             f"gait.double_support_s = {min_s - ds_s:g} s, got "
+                             f"{float(self.landing_tail_s):g}")
+        return self
 
 
 @struct.dataclass

@@ -80,6 +80,15 @@ def simulate(spec, cells, record_every: int = 0):
     return fn(batched_m.tree_replace(batched_fields), sharding.shard_rows(env))
 
 
+def check_spec(spec) -> None:
+    """Sweep backend interface: ValueError when the [controller] table's step times do not fit
+    together (controller.ControllerParams.check)."""
+    try:
+        controller_params(spec.controller)
+    except ValueError as e:
+        raise ValueError(f"controller.{e}") from None
+
+
 def run_batch(spec, cells) -> dict:
     """Sweep backend interface: one batch of cells -> per-rollout results (gaitlab.backend)."""
     return simulate(spec, cells)[0]

@@ -60,11 +60,13 @@ def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
     """Run (or finish) the sweep of spec into out_dir; returns its manifest.
 
     Raises ValueError when the batch size does not split over the local devices, when out_dir
-    holds another spec, or when the backend breaks its interface.
+    holds another spec, when the backend refuses the spec, or when it breaks its interface.
     """
     started = _now()
     sharding.check_batch_size(spec.batch_size)
     module = backend.load(spec.sim)
+    if hasattr(module, "check_spec"):
+        module.check_spec(spec)
     run_dir = run_folder.prepare(out_dir, spec)
     finished = run_folder.finished_ranges(run_dir)
     todo = run_folder.missing_ranges(spec.n_rollouts, finished, spec.batch_size)

@@ -192,3 +192,22 @@ def test_controller_fields_are_the_scalar_parameters_of_the_controller():
     held = spec.from_dict({**base(), "sim": "mjx", "controller": {"liftoff_hold_max_s": 1.0}})
     assert mjx_sweep.controller_params(held.controller).liftoff_hold_max_s == 1.0
     assert mjx_sweep.controller_params().liftoff_hold_max_s == params.liftoff_hold_max_s
+
+
+def test_controller_step_times_that_do_not_fit_are_refused_before_the_folder_is_made(tmp_path):
+    from gaitlab import controller, sweep
+
+    for overrides, message in [
+        ({"landing_tail_s": 0.4}, "landing_tail_s: must be < the shortest swing, min_step_time_s"
+                                  " - gait.double_support_s = 0.4 s, got 0.4"),
+        ({"min_step_time_s": 0.1}, "min_step_time_s: must be > gait.double_support_s = 0.1 s"),
+        ({"max_step_time_s": 0.3}, "max_step_time_s: must be >= min_step_time_s = 0.5 s, got 0.3"),
+    ]:
+        with pytest.raises(ValueError, match=re.escape(message)):
+            controller.ControllerParams.make("full", **overrides)
+    controller.ControllerParams.make("full", landing_tail_s=0.39)
+    bad = spec.from_dict({**base(), "sim": "mjx", "controller": {"landing_tail_s": 0.45}})
+    with pytest.raises(ValueError, match=re.escape("controller.landing_tail_s: must be < the "
+                                                   "shortest swing")):
+        sweep.run(bad, tmp_path / "run", progress=False)
+    assert not (tmp_path / "run").exists()
