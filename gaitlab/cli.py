@@ -31,19 +31,15 @@ def _ints(text):
 
 
 def cmd_info(args):
-    import importlib.metadata as md
     import platform
 
     import jax
 
+    from gaitlab import run_folder
+
     print(f"python      {platform.python_version()} ({sys.executable})")
-    for name in ("gaitlab", "jax", "jaxlib", "mujoco", "mujoco-mjx", "brax", "flax", "numpy",
-                 "shapely"):
-        try:
-            version = md.version(name)
-        except md.PackageNotFoundError:
-            version = "not installed"
-        print(f"{name:<11} {version}")
+    for name, version in run_folder.package_versions().items():
+        print(f"{name:<11} {version or 'not installed'}")
     print(f"backend     {jax.default_backend()}")
     for d in jax.devices():
         print(f"device      {d.id}: {getattr(d, 'device_kind', d.platform)}")

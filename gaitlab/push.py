@@ -330,17 +330,9 @@ def largest_survived(forces_n, success) -> float:
 
 def manifest(command_line: list[str], extra: dict) -> dict:
     """Versions, git commit, command line and device of a results folder."""
-    import importlib.metadata as md
-
-    versions = {}
-    for name in ("gaitlab", "jax", "jaxlib", "mujoco", "mujoco-mjx", "numpy", "matplotlib"):
-        try:
-            versions[name] = md.version(name)
-        except md.PackageNotFoundError:
-            versions[name] = None
     git = run_folder.git_state()
     return dict(command=" ".join(["gaitlab", *command_line]), git_commit=git["commit"],
-                git_dirty=git["dirty"], versions=versions, python=platform.python_version(),
+                git_dirty=git["dirty"], versions=run_folder.package_versions(), python=platform.python_version(),
                 device=f"{jax.default_backend()}: {jax.devices()[0].device_kind}",
                 host=f"{_cpu_name()}, {os.cpu_count()} cores", written=time.strftime(
                     "%Y-%m-%dT%H:%M:%S%z"), timestep_s=robot.TIMESTEP_S,

@@ -13,6 +13,7 @@ sweep leaves only whole files; the finished chunks are what a resumed sweep skip
 
 import csv
 import gzip
+import importlib.metadata
 import io
 import json
 import os
@@ -186,6 +187,21 @@ def _parse_column(values: np.ndarray) -> np.ndarray:
         except ValueError:
             pass
     return values
+
+
+PACKAGES = ("gaitlab", "jax", "jaxlib", "numpy", "mujoco", "mujoco-mjx", "brax", "flax", "shapely",
+            "matplotlib", "tqdm")   # what manifests and `gaitlab info` report
+
+
+def package_versions(names=PACKAGES) -> dict:
+    """{name: installed version, or None where it is not installed}, for manifests."""
+    out = {}
+    for name in names:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = None
+    return out
 
 
 def git_state(package: pathlib.Path | None = None) -> dict:

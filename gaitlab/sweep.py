@@ -11,7 +11,6 @@ manifest describes the session that ran the last rollouts (a finished folder is 
 
 import dataclasses
 import datetime
-import importlib.metadata
 import json
 import platform
 import sys
@@ -24,8 +23,6 @@ from tqdm import tqdm
 from gaitlab import backend, footstep, grid, outcomes, run_folder, sharding, stats
 from gaitlab.spec import AXES, SweepSpec
 
-PACKAGES = ("gaitlab", "jax", "jaxlib", "numpy", "mujoco", "mujoco-mjx", "brax", "flax",
-            "matplotlib", "tqdm")
 ROLLOUT_COLUMNS = ("rollout_id", "strategy", "strategy_code") + AXES + (
     "replicate", "outcome", "outcome_code", "success", "failure_time_s")
 GRID_KEYS = ("strategy",) + AXES
@@ -141,16 +138,6 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
-def _versions() -> dict:
-    out = {"python": platform.python_version()}
-    for name in PACKAGES:
-        try:
-            out[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            out[name] = None
-    return out
-
-
 def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
     info = module.compile_info(spec) if callable(getattr(module, "compile_info", None)) else None
     return {
@@ -166,7 +153,7 @@ def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
         "timing": timing.summary(),
         "devices": [{"id": d.id, "platform": d.platform, "kind": d.device_kind}
                     for d in jax.local_devices()],
-        "packages": _versions(),
+        "packages": {"python": platform.python_version(), **run_folder.package_versions()},
         "command": sys.argv,
         "git": run_folder.git_state(),
         "grid_order": list(grid.ORDER),
