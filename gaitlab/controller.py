@@ -92,6 +92,12 @@ class ControllerParams:
       comes down vertically onto the target (gait.swing_update); the reach limit adds it, and the
       decision is frozen at least this long before the landing (decision_open), so the target
       does not move once the foot has arrived above it [s].
+    swing_pelvis_feedback: how much (0-1) of the measured pelvis pose the swing leg's IK uses in
+      place of the reference pose (the COM's pelvis position, upright): its position and its
+      roll and pitch, not its yaw; the stance leg's IK keeps the reference. At 0 (off) a body
+      leaning forward 4.5 deg after a push lowers a swing foot 0.45 m ahead by about 3.5 cm,
+      and crossing a ditch the toe caught the far edge; at 1 the swing foot follows its world
+      reference.
     """
 
     gait: gait.GaitParams
@@ -114,6 +120,7 @@ class ControllerParams:
     liftoff_hold_max_s: float = 0.0
     swing_speed_max_mps: float = 0.0
     landing_tail_s: float = 0.0
+    swing_pelvis_feedback: float = 0.0
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
@@ -132,8 +139,9 @@ class ControllerParams:
     def check(self) -> "ControllerParams":
         """self, after checking (on concrete values) that the step times fit together: the
         shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
-        >= min_step_time_s, and landing_tail_s shorter than the shortest swing (else the foot
-        would reach its target's x-y at lift-off). ValueError naming the field otherwise."""
+        >= min_step_time_s, swing_pelvis_feedback in [0, 1], and landing_tail_s shorter than the
+        shortest swing (else the foot would reach its target's x-y at lift-off). ValueError
+        naming the field otherwise."""
         ds_s = float(self.gait.double_support_s)
         min_s, max_s = float(self.min_step_time_s), float(self.max_step_time_s)
         if min_s <= ds_s:
@@ -142,6 +150,9 @@ class ControllerParams:
         if max_s < min_s:
             raise ValueError(f"max_step_time_s: must be >= min_step_time_s = {min_s:g} s, "
                              f"got {max_s:g}")
+        if not 0.0 <= float(self.swing_pelvis_feedback) <= 1.0:
+            raise ValueError(f"swing_pelvis_feedback: must be in [0, 1], got "
+                             f"{float(self.swing_pelvis_feedback):g}")
         if float(self.landing_tail_s) >= min_s - ds_s:
             raise ValueError(f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
                              f"gait.double_support_s = {min_s - ds_s:g} s, got "
@@ -452,8 +463,17 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     com_to_pelvis = e.pelvis_pos_m[:2] - e.com_m[:2]
     pelvis = jnp.concatenate([com_cmd + com_to_pelvis, (ground_z + params.pelvis_height_m)[None]])
     eye = jnp.eye(3, dtype=dtype)
-    legs = [wholebody.leg_ik(pelvis, eye, g.foot_pos_m[s], gait.foot_rotation(g.foot_tilt_rad[s]), s)
-            for s in range(2)]
+    # The swing leg's IK from the pelvis pose blended towards the measured one (swing_pelvis_
+    # feedback), so that the swing foot follows its world reference when the body leans or lags.
+    w = params.swing_pelvis_feedback
+    tilt = w * gait.tilt_from_normal(est_mod.quat_to_mat(e.pelvis_quat)[:, 2])
+    swinging = ((g.phase == gait.PHASE_SINGLE) & (gait.swing_side(g) == jnp.arange(2))
+                & (w > 0))   # at 0 the reference exactly, whatever the measured pose holds
+    pelvis_at = [jnp.where(swinging[s], pelvis + w * (e.pelvis_pos_m - pelvis), pelvis)
+                 for s in range(2)]
+    pelvis_rot = [jnp.where(swinging[s], gait.foot_rotation(tilt), eye) for s in range(2)]
+    legs = [wholebody.leg_ik(pelvis_at[s], pelvis_rot[s], g.foot_pos_m[s],
+                             gait.foot_rotation(g.foot_tilt_rad[s]), s) for s in range(2)]
     arm = wholebody.arm_step(state.arm, cog_torque, params.arm, dt_s)
 
     ctrl = jnp.zeros(robot.NU, dtype)

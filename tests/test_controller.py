@@ -275,3 +275,30 @@ def test_reachable_regions_kept_from_lift_off_equal_those_of_the_current_support
     assert set(np.asarray(side)[single]) == {0, 1}         # both feet supported in turn
     assert np.all(np.asarray(same)[single])
     assert np.any(np.asarray(st0.reachable.count) > 0)
+
+
+def test_swing_pelvis_feedback_keeps_the_swing_foot_on_its_world_reference_when_leaning(ticked):
+    """The pelvis measured 5 deg pitched forward (and 2 deg rolled): with the compensation the
+    swing leg's joint targets, put on the leaning pelvis (MuJoCo kinematics), place the ankle
+    at its world reference; without it the ankle is centimetres off; the stance leg's targets
+    do not depend on it."""
+    tick, st, _, cmd, fh, params = ticked
+    m, d = _standing_sensordata()
+    lean = terrain.rotation_matrix(np.array([np.deg2rad(2.0), np.deg2rad(5.0), 0.0]))
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, lean.reshape(-1))
+    d.qpos[3:7] = q
+    mujoco.mj_forward(m, d)
+    sd = jnp.asarray(d.sensordata, jnp.float32)
+    swing = 1 - int(st.gait.stance_side)
+    errors = []
+    for w in (0.0, 1.0):
+        ctrl, nst, _ = tick(st, sd, cmd, fh, params.replace(swing_pelvis_feedback=w))
+        d.qpos[robot.LEG_QPOS_ADR[swing]] = np.asarray(ctrl)[robot.LEG_ACT_ID[swing]]
+        mujoco.mj_kinematics(m, d)
+        ankle = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, robot.ANKLE_SITES[swing])]
+        errors.append(np.linalg.norm(ankle - np.asarray(nst.gait.foot_pos_m[swing])))
+        if w == 0.0:
+            stance_ctrl = np.asarray(ctrl)[robot.LEG_ACT_ID[1 - swing]]
+    assert errors[1] < 1e-3 < 0.03 < errors[0]
+    np.testing.assert_array_equal(np.asarray(ctrl)[robot.LEG_ACT_ID[1 - swing]], stance_ctrl)

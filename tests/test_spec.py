@@ -202,6 +202,7 @@ def test_controller_step_times_that_do_not_fit_are_refused_before_the_folder_is_
                                   " - gait.double_support_s = 0.4 s, got 0.4"),
         ({"min_step_time_s": 0.1}, "min_step_time_s: must be > gait.double_support_s = 0.1 s"),
         ({"max_step_time_s": 0.3}, "max_step_time_s: must be >= min_step_time_s = 0.5 s, got 0.3"),
+        ({"swing_pelvis_feedback": 1.5}, "swing_pelvis_feedback: must be in [0, 1], got 1.5"),
     ]:
         with pytest.raises(ValueError, match=re.escape(message)):
             controller.ControllerParams.make("full", **overrides)
