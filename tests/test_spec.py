@@ -30,6 +30,8 @@ def test_shipped_specs_load_and_force_gap_is_gpu_sized():
         fast, ref = spec.load(SWEEPS / f"{name}.toml"), spec.load(SWEEPS / f"{name}-reference.toml")
         assert fast.mjx == () and dict(ref.mjx)["max_contact_points"] == -1
         assert {d.split(".")[0] for d in spec.differences(fast, ref)} == {"scenario", "mjx"}
+        assert fast.controller == big.controller                   # the map's controller
+    assert spec.load(SWEEPS / "force-gap-cpu.toml").controller == big.controller
 
 
 def test_resolved_spec_round_trips_through_toml():
