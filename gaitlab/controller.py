@@ -126,7 +126,7 @@ class ControllerParams:
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
         """Defaults for the gaitlab humanoid with a named strategy (footstep.STRATEGY_NAMES).
 
-        Raises ValueError, naming the field, when the step times do not fit together (check).
+        Raises ValueError, naming the field, for parameters that do not fit together (check).
         """
         return cls(
             gait=overrides.pop("gait", gait.GaitParams()),
