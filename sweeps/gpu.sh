@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S [D]]
+# (for `rest`: bash sweeps/gpu.sh OUT_DIR rest [D])
 #   map    the force-gap map alone, at most S s (default 400); its tarball keeps the chunks, so a
 #          later call (or a fresh machine given the folder back) resumes where it stopped
 #   rest   the targets' bench rows, then the fidelity pair if time is left, all within D s
@@ -40,7 +41,7 @@ run_rest() {   # the targets' rows first: the base batch alone, 8 and 32 stones,
 
 case "$part" in
   map) run_map ;;
-  rest) run_rest ;;
+  rest) end_s=${3:-570}; run_rest ;;
   all) run_map; run_rest ;;
   maps)
     run_map
