@@ -81,8 +81,8 @@ def simulate(spec, cells, record_every: int = 0):
 
 
 def check_spec(spec) -> None:
-    """Sweep backend interface: ValueError when the [controller] table's step times do not fit
-    together (controller.ControllerParams.check)."""
+    """Sweep backend interface: ValueError, naming the field, when the [controller] table's
+    values do not fit together (controller.ControllerParams.check)."""
     try:
         controller_params(spec.controller)
     except ValueError as e:

@@ -332,7 +332,8 @@ def manifest(command_line: list[str], extra: dict) -> dict:
     """Versions, git commit, command line and device of a results folder."""
     git = run_folder.git_state()
     return dict(command=" ".join(["gaitlab", *command_line]), git_commit=git["commit"],
-                git_dirty=git["dirty"], versions=run_folder.package_versions(), python=platform.python_version(),
+                git_dirty=git["dirty"], versions=run_folder.package_versions(),
+                python=platform.python_version(),
                 device=f"{jax.default_backend()}: {jax.devices()[0].device_kind}",
                 host=f"{_cpu_name()}, {os.cpu_count()} cores", written=time.strftime(
                     "%Y-%m-%dT%H:%M:%S%z"), timestep_s=robot.TIMESTEP_S,
