@@ -466,12 +466,12 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     # The swing leg's IK from the pelvis pose blended towards the measured one (swing_pelvis_
     # feedback), so that the swing foot follows its world reference when the body leans or lags.
     w = params.swing_pelvis_feedback
-    tilt = w * gait.tilt_from_normal(est_mod.quat_to_mat(e.pelvis_quat)[:, 2])
+    lean = gait.foot_rotation(w * gait.tilt_from_normal(est_mod.quat_to_mat(e.pelvis_quat)[:, 2]))
     swinging = ((g.phase == gait.PHASE_SINGLE) & (gait.swing_side(g) == jnp.arange(2))
                 & (w > 0))   # at 0 the reference exactly, whatever the measured pose holds
     pelvis_at = [jnp.where(swinging[s], pelvis + w * (e.pelvis_pos_m - pelvis), pelvis)
                  for s in range(2)]
-    pelvis_rot = [jnp.where(swinging[s], gait.foot_rotation(tilt), eye) for s in range(2)]
+    pelvis_rot = [jnp.where(swinging[s], lean, eye) for s in range(2)]
     legs = [wholebody.leg_ik(pelvis_at[s], pelvis_rot[s], g.foot_pos_m[s],
                              gait.foot_rotation(g.foot_tilt_rad[s]), s) for s in range(2)]
     arm = wholebody.arm_step(state.arm, cog_torque, params.arm, dt_s)
