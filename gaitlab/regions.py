@@ -3,6 +3,7 @@
 Host side, once per layout (the paper runs it online at about 15 Hz):
 footholds -> union -> morphological closing, joining footholds closer than 2 closing_m so a
 sole can stand on two stones at once (Fig. 12) -> shrink by the sole margin (Fig. 3) ->
+eroded by the sole rectangle, each of its corner contacts on an unclosed foothold ->
 convex partition: constrained Delaunay triangles (shapely/GEOS) merged greedily into few
 convex pieces (Section IV-A) -> a padded region set, a batched `polygon.Polygon` with
 vertices (M_MAX, N_MAX, 2) and counts (M_MAX,).
@@ -22,6 +23,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import shapely
+import shapely.affinity
 import shapely.ops
 
 from gaitlab import polygon
@@ -43,21 +45,30 @@ def steppable_area(layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSIN
 
     With sole_half_m = (hx, hy) the area is also eroded by the sole rectangle (feet facing +x),
     so that a landing point inside it keeps the whole sole on the footholds (Section IV-A: "not
-    only the point but also the whole sole are inside the region").
+    only the point but also the whole sole are inside the region"), and each of the sole's four
+    corners must lie on the shrunk footholds themselves, unclosed: the humanoid touches the
+    ground only with a contact sphere at each corner (envs/humanoid.xml), so a sole straddling
+    a gap the closing joined (Fig. 12) stands only with its heel on one side and its toe on the
+    other, never with a corner over the gap.
     """
     if not (np.isfinite(margin_m) and margin_m >= 0):
         raise ValueError(f"margin_m: must be a finite number >= 0, got {margin_m}")
     if not (np.isfinite(closing_m) and closing_m >= 0):
         raise ValueError(f"closing_m: must be a finite number >= 0, got {closing_m}")
     # Snapping to a fine grid makes the edges of touching stones coincide, so they unite.
-    area = shapely.union_all(shapely.set_precision(foothold_polygons(layout), SNAP_M))
+    footholds = shapely.union_all(shapely.set_precision(foothold_polygons(layout), SNAP_M))
     opts = dict(join_style="mitre", mitre_limit=MITRE_LIMIT)
+    area = footholds
     if closing_m > 0:
         area = area.buffer(closing_m, **opts).buffer(-closing_m, **opts)
     if margin_m > 0:
         area = area.buffer(-margin_m, **opts)
+        footholds = footholds.buffer(-margin_m, **opts)
     if sole_half_m is not None:
         area = erode_by_rectangle(area, *sole_half_m)
+        hx, hy = sole_half_m
+        for cx, cy in ((-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)):
+            area = area.intersection(shapely.affinity.translate(footholds, -cx, -cy))
     return _clean(area)
 
 

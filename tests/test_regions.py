@@ -190,3 +190,29 @@ def test_ditch_regions_with_the_sole_end_a_half_sole_before_the_edge():
     assert xs[0][1] == pytest.approx(terrain.EDGE_X_M - regions.SHRINK_MARGIN_M - 0.105, abs=1e-6)
     assert xs[1][0] == pytest.approx(terrain.EDGE_X_M + 0.35 + regions.SHRINK_MARGIN_M + 0.105,
                                      abs=1e-6)
+
+
+def test_a_gap_the_closing_joins_is_straddled_only_with_every_sole_corner_on_a_foothold():
+    """A 0.05 m ditch is closed (< 2 CLOSING_M), yet each landing point of the region set keeps
+    the four corner contacts of the sole on the shrunk, unclosed footholds: near ground, a strip
+    with the heel before the ditch and the toe beyond it, far ground."""
+    gap, hx, hy = 0.05, 0.105, 0.065
+    layout = terrain.ditch(gap, k_stones=2)
+    pieces = regions.convex_pieces(layout, sole_half_m=(hx, hy))
+    near_end = terrain.EDGE_X_M - regions.SHRINK_MARGIN_M
+    far_start = terrain.EDGE_X_M + gap + regions.SHRINK_MARGIN_M
+    xs = sorted((p[:, 0].min(), p[:, 0].max()) for p in pieces)
+    assert len(xs) == 3
+    np.testing.assert_allclose([xs[0][1], xs[1][0], xs[1][1], xs[2][0]],
+                               [near_end - hx, far_start - hx, near_end + hx, far_start + hx],
+                               atol=1e-6)
+    ground = shapely.union_all(terrain.foothold_polygons(layout)).buffer(
+        -regions.SHRINK_MARGIN_M + 1e-9, join_style="mitre")
+    area = shapely.union_all([shapely.Polygon(p) for p in pieces])
+    rng = np.random.default_rng(3)
+    x0, y0, x1, y1 = area.bounds
+    for x, y in rng.uniform([x0, y0], [x1, y1], (2000, 2)):
+        if area.contains(shapely.Point(x, y)):
+            corners = shapely.MultiPoint([(x + sx * hx, y + sy * hy) for sx in (-1, 1)
+                                          for sy in (-1, 1)])
+            assert ground.contains(corners), (x, y)
