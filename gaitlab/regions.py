@@ -3,7 +3,7 @@
 Host side, once per layout (the paper runs it online at about 15 Hz):
 footholds -> union -> morphological closing, joining footholds closer than 2 closing_m so a
 sole can stand on two stones at once (Fig. 12) -> shrink by the sole margin (Fig. 3) ->
-eroded by the sole rectangle, each of its corner contacts on an unclosed foothold ->
+erosion by the sole rectangle, each of its corner contacts on an unclosed foothold ->
 convex partition: constrained Delaunay triangles (shapely/GEOS) merged greedily into few
 convex pieces (Section IV-A) -> a padded region set, a batched `polygon.Polygon` with
 vertices (M_MAX, N_MAX, 2) and counts (M_MAX,).
