@@ -56,5 +56,7 @@ def replay(run_dir, rollout_id: int, out=None) -> dict:
     summary = dict(recorded=row["outcome"], replayed=replayed, video=str(out))
     if replayed != row["outcome"]:
         raise ValueError(f"render: rollout {rollout_id} replayed as {replayed}, recorded as "
-                         f"{row['outcome']} (video {out})")
+                         f"{row['outcome']} (video {out}); keys, layouts and pushes do not "
+                         "depend on the batch, but float rounding does, so a rollout on the "
+                         "edge of its cell's outcome can end the other way when simulated alone")
     return summary
