@@ -98,6 +98,15 @@ class ControllerParams:
       leaning forward 4.5 deg after a push lowers a swing foot 0.45 m ahead by about 3.5 cm,
       and crossing a ditch the toe caught the far edge; at 1 the swing foot follows its world
       reference.
+    pelvis_reach_margin_m: reach-aware pelvis height (pelvis_drop); 0 (the default) disables
+      it. When > 0, in double support the commanded pelvis is lowered below pelvis_height_m
+      (at most pelvis_drop_max_m, at pelvis_drop_rate_mps) so that the rear foot, the one to
+      lift off next, stays within thigh + shank - this margin of its hip; and the LIPM's omega
+      (Eq. 2) wherever the tick uses it (CP, step decision, Eq. 10 ZMP, COM reference, and so
+      the lift-off hold) is that of the COM height commanded, com_height_m - the lowering [m].
+    pelvis_drop_max_m: the largest such lowering [m].
+    pelvis_drop_rate_mps: the speed at which the lowering follows what the reach needs, down
+      and back up [m/s].
     """
 
     gait: gait.GaitParams
@@ -121,6 +130,9 @@ class ControllerParams:
     swing_speed_max_mps: float = 0.0
     landing_tail_s: float = 0.0
     swing_pelvis_feedback: float = 0.0
+    pelvis_reach_margin_m: float = 0.0
+    pelvis_drop_max_m: float = 0.1
+    pelvis_drop_rate_mps: float = 0.1
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
@@ -139,7 +151,8 @@ class ControllerParams:
     def check(self) -> "ControllerParams":
         """self, after checking (on concrete values) that the step times fit together: the
         shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
-        >= min_step_time_s, swing_pelvis_feedback in [0, 1], and landing_tail_s shorter than the
+        >= min_step_time_s, swing_pelvis_feedback in [0, 1], pelvis_reach_margin_m and
+        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, and landing_tail_s shorter than the
         shortest swing (else the foot would reach its target's x-y at lift-off). ValueError
         naming the field otherwise."""
         ds_s = float(self.gait.double_support_s)
@@ -153,6 +166,12 @@ class ControllerParams:
         if not 0.0 <= float(self.swing_pelvis_feedback) <= 1.0:
             raise ValueError(f"swing_pelvis_feedback: must be in [0, 1], got "
                              f"{float(self.swing_pelvis_feedback):g}")
+        for name in ("pelvis_reach_margin_m", "pelvis_drop_max_m"):
+            if not float(getattr(self, name)) >= 0.0:
+                raise ValueError(f"{name}: must be >= 0, got {float(getattr(self, name)):g}")
+        if not float(self.pelvis_drop_rate_mps) > 0.0:
+            raise ValueError(f"pelvis_drop_rate_mps: must be > 0, got "
+                             f"{float(self.pelvis_drop_rate_mps):g}")
         if float(self.landing_tail_s) >= min_s - ds_s:
             raise ValueError(f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
                              f"gait.double_support_s = {min_s - ds_s:g} s, got "
@@ -173,6 +192,8 @@ class ControllerState:
     reachable: the footholds' regions within the reachable rectangle of the current support
       foot (Fig. 4), vertices (M, N + 4, 2): fixed while that foot supports, so computed at
       each lift-off (and at start) instead of every tick.
+    pelvis_drop_m: how far the last tick lowered the commanded pelvis, and with it the COM,
+      below their nominal heights (pelvis_drop; 0 unless params.pelvis_reach_margin_m > 0) [m].
     """
 
     gait: gait.GaitState
@@ -184,6 +205,7 @@ class ControllerState:
     nominal_landing_m: jnp.ndarray
     nominal_duration_s: jnp.ndarray
     reachable: polygon.Polygon
+    pelvis_drop_m: jnp.ndarray
 
 
 @struct.dataclass
@@ -287,6 +309,7 @@ def init_state(sensordata: jnp.ndarray, params: ControllerParams,
         ground_z_m=jnp.min(e.ankle_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
         nominal_landing_m=g.landing_m, nominal_duration_s=jnp.asarray(0.0, dtype),
         reachable=reachable_regions(g, footholds, params),
+        pelvis_drop_m=jnp.asarray(0.0, dtype),
     )
 
 
@@ -393,6 +416,44 @@ def hold_liftoff(g: gait.GaitState, cp_m: jnp.ndarray, params: ControllerParams,
                                                 g.phase_duration_s))
 
 
+def commanded_omega(drop_m, params: ControllerParams):
+    """LIPM omega of Eq. 2, omega = sqrt(g / z), for the COM height commanded with a pelvis
+    lowered by drop_m (pelvis_drop): z = com_height_m - drop_m. The pelvis carries the trunk,
+    most of the mass, so the COM is taken to go down with it (as push.Scenario's crouch_m
+    does)."""
+    return lipm.omega(params.com_height_m - drop_m)
+
+
+def pelvis_drop(pelvis_xy_m: jnp.ndarray, pelvis_z_m: jnp.ndarray, g: gait.GaitState,
+                drop_prev_m: jnp.ndarray, params: ControllerParams, dt_s: float) -> jnp.ndarray:
+    """How far to lower the commanded pelvis below pelvis_z_m [m] (0 when disabled).
+
+    With the pelvis at a fixed height, a leg reaches a foot on the ground at most
+    sqrt((thigh + shank)^2 - h^2) away horizontally from its hip (0.38 m at h = 0.75 m): after
+    a long step the rear leg loses the ground as the COM moves over the front foot, its load
+    goes to 0, the ZMP stays on the front heel and the CP stops short of where the lift-off
+    hold (Eq. 7) waits for it. In double support the rear foot (the next to lift off, whose
+    load lets the ZMP move the CP forward, Eq. 13) is kept within thigh + shank -
+    params.pelvis_reach_margin_m of its hip (the hip of an upright pelvis, as the stance legs'
+    IK takes it) by lowering the pelvis, at most params.pelvis_drop_max_m. The lowering moves
+    towards what is needed at params.pelvis_drop_rate_mps, down and back up: applied at once
+    it brought the rear leg back onto the ground within 40 ms (1.85 kN, the ZMP thrown onto the
+    rear foot and the CP past the next landing), and the front (landing) leg, stretched at a
+    long step's touch-down, is left as it is for the same reason.
+    """
+    dtype = pelvis_xy_m.dtype
+    hip = jnp.asarray(robot.HIP_OFFSET_M, dtype)
+    reach = robot.THIGH_LENGTH_M + robot.SHANK_LENGTH_M - params.pelvis_reach_margin_m
+    rear = (g.phase == gait.PHASE_DOUBLE) & (jnp.arange(2) == gait.swing_side(g))
+    dh = jnp.linalg.norm(pelvis_xy_m[None] + hip[:, :2] - g.foot_pos_m[:, :2], axis=1)
+    z_max = g.foot_pos_m[:, 2] + jnp.sqrt(jnp.maximum(reach ** 2 - dh ** 2, 0.0)) - hip[:, 2]
+    need = jnp.max(jnp.where(rear, jnp.maximum(pelvis_z_m - z_max, 0.0), 0.0))
+    need = jnp.minimum(need, params.pelvis_drop_max_m)
+    step = params.pelvis_drop_rate_mps * dt_s
+    drop = drop_prev_m + jnp.clip(need - drop_prev_m, -step, step)
+    return jnp.where(params.pelvis_reach_margin_m > 0, drop, 0.0).astype(dtype)
+
+
 def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
          footholds: Footholds, params: ControllerParams, dt_s: float = robot.TIMESTEP_S):
     """One control tick.
@@ -407,7 +468,13 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     Returns:
       (ctrl (robot.NU,) joint targets [rad], next ControllerState, Telemetry).
     """
-    omega = lipm.omega(params.com_height_m)
+    # Eq. 2 at the COM height commanded (com_height_m unless pelvis_drop lowers it): the last
+    # tick's command, which the robot is tracking now; used for the CP (Eq. 8), the step
+    # decision, the ZMP of Eq. 10 and the COM reference alike. Disabled, the constant of
+    # com_height_m as before (a select, so that a constant margin folds it away).
+    omega = jnp.where(params.pelvis_reach_margin_m > 0,
+                      commanded_omega(state.pelvis_drop_m, params),
+                      lipm.omega(params.com_height_m))
     e = est_mod.estimate(sensordata, omega)
     dtype = e.com_m.dtype
 
@@ -461,7 +528,10 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     # tilts: the swing foot's towards the landing surface's, the stance foot's as it landed),
     # torso upright.
     com_to_pelvis = e.pelvis_pos_m[:2] - e.com_m[:2]
-    pelvis = jnp.concatenate([com_cmd + com_to_pelvis, (ground_z + params.pelvis_height_m)[None]])
+    pelvis_xy = com_cmd + com_to_pelvis
+    pelvis_z = ground_z + params.pelvis_height_m
+    drop = pelvis_drop(pelvis_xy, pelvis_z, g, state.pelvis_drop_m, params, dt_s)
+    pelvis = jnp.concatenate([pelvis_xy, (pelvis_z - drop)[None]])
     eye = jnp.eye(3, dtype=dtype)
     # The swing leg's IK from the pelvis pose blended towards the measured one (swing_pelvis_
     # feedback), so that the swing foot follows its world reference when the body leans or lags.
@@ -483,7 +553,7 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     ctrl = jnp.clip(ctrl, lo, hi)
 
     new_state = state.replace(gait=g, arm=arm, com_ref_m=com_ref, com_ref_vel_mps=com_ref_vel,
-                              com_offset_m=offset, ground_z_m=ground_z)
+                              com_offset_m=offset, ground_z_m=ground_z, pelvis_drop_m=drop)
     telemetry = Telemetry(
         com_m=e.com_m, cp_m=e.cp_m, zmp_des_m=zmp_des, zmp_raw_m=zmp_raw, zmp_meas_m=e.zmp_m,
         landing_m=g.landing_m, time_to_land_s=jnp.where(g.phase == gait.PHASE_SINGLE,
