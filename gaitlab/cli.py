@@ -357,11 +357,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Draw the figures of a results folder into RUN/figures: success-rate maps per "
                     "strategy with k/n and Wilson 95% intervals, differences against 'full', "
                     "capture statistics and landing positions. With --compare OTHER, draw "
-                    "instead the cell-by-cell difference of RUN minus OTHER (same grid, e.g. the "
-                    "lipm and mjx backends).")
+                    "instead the cell-by-cell difference of RUN minus OTHER over the cells both "
+                    "hold (e.g. the lipm and mjx backends over one grid, or a run over a "
+                    "sub-grid of another's).")
     p.add_argument("run", type=pathlib.Path, metavar="RUN", help="results folder of a sweep")
     p.add_argument("--compare", type=pathlib.Path, default=None, metavar="OTHER",
-                   help="results folder of a sweep over the same grid")
+                   help="results folder of a sweep sharing cells with RUN")
     p.set_defaults(func=cmd_plot)
     return parser
 

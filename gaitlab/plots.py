@@ -8,10 +8,12 @@ Into RUN/figures/:
     capture.png               capture statistics against push force, per strategy
     landings.png              first landing points over the footholds, coloured by outcome
 `plot_compare(A, B)` writes A/figures/compare-<B>[-<push>].png and compare-<B>.csv: the
-cell-by-cell difference of two runs over the same grid (e.g. the lipm and mjx backends).
+cell-by-cell difference of two runs over the cells they share (e.g. the lipm and mjx backends
+over one grid, or a run over a sub-grid of another's).
 <push> names the push direction, onset and duration when a sweep has several of them.
 """
 
+import dataclasses
 import math
 import pathlib
 
@@ -52,11 +54,12 @@ def plot_run(run_dir) -> list[pathlib.Path]:
 
 
 def plot_compare(run_a, run_b) -> list[pathlib.Path]:
-    """Cell-by-cell difference of run A minus run B; ValueError unless their grids match."""
+    """Cell-by-cell difference of run A minus run B over the cells both hold (panels over the
+    shared forces, gaps and strategies); ValueError if they share none."""
     run_a, run_b = pathlib.Path(run_a), pathlib.Path(run_b)
     spec_a, spec_b = run_folder.read_spec(run_a), run_folder.read_spec(run_b)
-    a = run_folder.read_csv(run_a / run_folder.GRID_FILE)
-    b = _aligned(a, run_folder.read_csv(run_b / run_folder.GRID_FILE), run_a, run_b)
+    a, b = _shared_cells(run_folder.read_csv(run_a / run_folder.GRID_FILE),
+                         run_folder.read_csv(run_b / run_folder.GRID_FILE), run_a, run_b)
     table = {name: a[name] for name in GRID_KEYS}
     for label, side in (("a", a), ("b", b)):
         for name in ("n", "k", "success_rate", "success_ci_low", "success_ci_high"):
@@ -67,12 +70,16 @@ def plot_compare(run_a, run_b) -> list[pathlib.Path]:
     csv_path = out_dir / f"compare-{run_b.name}.csv"
     run_folder.write_csv(csv_path, table)
     written = [csv_path]
+    shared = dataclasses.replace(
+        spec_a, strategies=tuple(s for s in spec_a.strategies if s in set(a["strategy"])),
+        push_force_n=tuple(np.unique(a["push_force_n"])),
+        gap_width_m=tuple(np.unique(a["gap_width_m"])))
     label = f"{run_a.name} ({spec_a.sim}) - {run_b.name} ({spec_b.sim})"
     for suffix, title, rows in _push_groups(a):
-        fig, axes = _panels(spec_a, len(spec_a.strategies))
-        for ax, strategy in zip(axes, spec_a.strategies):
+        fig, axes = _panels(shared, len(shared.strategies))
+        for ax, strategy in zip(axes, shared.strategies):
             mine = rows & (a["strategy"] == strategy)
-            image = _difference_panel(ax, spec_a, a, mine, table["difference"],
+            image = _difference_panel(ax, shared, a, mine, table["difference"],
                                       table["intervals_disjoint"])
             ax.set_title(strategy)
         fig.colorbar(image, ax=axes, label="success rate difference", shrink=0.8)
@@ -274,22 +281,20 @@ def _aligned_to_strategy(cells, rows, strategy) -> np.ndarray:
     return out
 
 
-def _aligned(a, b, run_a, run_b):
-    """The rows of grid table b in the order of a's cells; ValueError unless both have the same."""
+def _shared_cells(a, b, run_a, run_b):
+    """The rows of grid tables a and b for the cells both hold, in a's order; ValueError if none."""
     def keys(table):
         return [tuple(table[k][i] for k in GRID_KEYS) for i in range(len(table["n"]))]
 
-    keys_a, keys_b = keys(a), keys(b)
-    if set(keys_a) != set(keys_b) or len(keys_a) != len(keys_b):
-        only_a, only_b = sorted(set(keys_a) - set(keys_b)), sorted(set(keys_b) - set(keys_a))
-        example = (f"{run_a} only: {dict(zip(GRID_KEYS, only_a[0]))}" if only_a else
-                   f"{run_b} only: {dict(zip(GRID_KEYS, only_b[0]))}")
-        raise ValueError(f"compare: {run_a} and {run_b} are not over the same grid "
-                         f"({len(only_a)} cells only in the first, {len(only_b)} only in the "
-                         f"second; e.g. {example})")
-    where = {key: i for i, key in enumerate(keys_b)}
-    order = np.array([where[key] for key in keys_a])
-    return {name: values[order] for name, values in b.items()}
+    keys_a = keys(a)
+    where_b = {key: i for i, key in enumerate(keys(b))}
+    rows_a = np.array([i for i, key in enumerate(keys_a) if key in where_b], dtype=np.int64)
+    if rows_a.size == 0:
+        raise ValueError(f"compare: {run_a} and {run_b} share no cell (e.g. {run_a} has "
+                         f"{dict(zip(GRID_KEYS, keys_a[0]))}, which {run_b} lacks)")
+    rows_b = np.array([where_b[keys_a[i]] for i in rows_a], dtype=np.int64)
+    return ({name: values[rows_a] for name, values in a.items()},
+            {name: values[rows_b] for name, values in b.items()})
 
 
 def _disjoint(a, b) -> np.ndarray:

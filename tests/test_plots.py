@@ -14,13 +14,15 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
-    """Two toy runs of the same grid with two push onsets (seeds 0 and 1), and one other grid."""
+    """Two toy runs of the same grid with two push onsets (seeds 0 and 1), one sharing only
+    strategy `none` with them, and one sharing nothing."""
     axes = {**tiny_spec()["axes"], "push_onset_s": [0.5, 1.0]}
     out = {}
     with pytest.MonkeyPatch.context() as mp:
         mp.setitem(backend.BACKENDS, "toy", "toy_backend")
         for name, overrides in (("a", {}), ("b", {"seed": 1}),
-                                ("other", {"strategies": ["none", "position"]})):
+                                ("other", {"strategies": ["none", "position"]}),
+                                ("elsewhere", {"strategies": ["position"]})):
             out[name] = tmp_path_factory.mktemp(name)
             sweep.run(spec.from_dict(tiny_spec(axes=axes, batch_size=48, **overrides)),
                       out[name], progress=False)
@@ -88,11 +90,27 @@ def test_compare_of_a_run_with_itself_is_zero(runs):
     assert np.all(table["difference"] == 0.0) and not table["intervals_disjoint"].any()
 
 
-def test_compare_needs_the_same_grid(runs):
-    with pytest.raises(ValueError, match=re.escape(f"compare: {runs['a']} and {runs['other']} are "
-                                                   "not over the same grid (18 cells only in the "
-                                                   "first, 18 only in the second")):
-        plots.plot_compare(runs["a"], runs["other"])
+def test_compare_over_the_cells_both_runs_hold(runs):
+    written = plots.plot_compare(runs["a"], runs["other"])
+    table = run_folder.read_csv(written[0])
+    assert len(table["difference"]) == 18 and set(table["strategy"]) == {"none"}
+    a = run_folder.read_csv(runs["a"] / run_folder.GRID_FILE)
+    other = run_folder.read_csv(runs["other"] / run_folder.GRID_FILE)
+    rate = {}
+    for name, grid in (("a", a), ("other", other)):
+        for i in np.flatnonzero(grid["strategy"] == "none"):
+            key = tuple(grid[k][i] for k in sweep.GRID_KEYS)
+            rate[name, key] = grid["success_rate"][i]
+    for i in range(18):
+        key = tuple(table[k][i] for k in sweep.GRID_KEYS)
+        assert table["difference"][i] == rate["a", key] - rate["other", key]
+    assert len(written) == 3 and all(p.read_bytes().startswith(PNG) for p in written[1:])
+
+
+def test_compare_needs_a_shared_cell(runs):
+    with pytest.raises(ValueError, match=re.escape(f"compare: {runs['a']} and "
+                                                   f"{runs['elsewhere']} share no cell")):
+        plots.plot_compare(runs["a"], runs["elsewhere"])
 
 
 def test_bench_step_figure_takes_each_axis_at_the_base_configuration(tmp_path):
