@@ -1,4 +1,4 @@
-"""MuJoCo C replay of the recorded MJX trajectories (out/rec_*.npz from record_full_torque.py):
+"""MuJoCo C replay of the recorded MJX trajectories (results/cog-torque/rec_*.npz from record_full_torque.py):
 commanded COG torque vs realized rate of centroidal angular momentum.
 
 For each tick k the recorded post-step state (qpos_k, qvel_k) is loaded into MuJoCo C (the

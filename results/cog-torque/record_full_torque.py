@@ -2,11 +2,11 @@
 (the gaitlab machinery: push.run_cases' inputs, mjx_sweep.row_inputs for the sweep cell,
 mjx_sim.init/step unchanged), for the COG-torque realization measurement.
 
-Writes out/rec_<group>.npz with per-tick: time, qpos, qvel (post-step), ctrl, actuator_force,
+Writes results/cog-torque/rec_<group>.npz with per-tick: time, qpos, qvel (post-step), ctrl, actuator_force,
 sensordata (pre-step, as MJX computed it), xfrc (push force on the torso), the controller's
 cog_torque_nm, phase, arm reference (state.arm.q_rad), outcome code.
 
-usage: python out/record_full_torque.py GROUP   (GROUP in ditch, stones, sweep)
+usage: python results/cog-torque/record_full_torque.py GROUP   (GROUP in ditch, stones, sweep)
 """
 import sys, time, pathlib
 import numpy as np

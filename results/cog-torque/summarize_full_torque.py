@@ -1,4 +1,4 @@
-"""Numbers and figure from out/replay_ditch_stones_sweep.pkl (analyze_full_torque.py)."""
+"""Numbers and figure from results/cog-torque/replay_ditch_stones_sweep.pkl (analyze_full_torque.py)."""
 import pickle, pathlib, json
 import numpy as np
 from gaitlab import robot
