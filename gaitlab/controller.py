@@ -107,6 +107,13 @@ class ControllerParams:
     pelvis_drop_max_m: the largest such lowering [m].
     pelvis_drop_rate_mps: the speed at which the lowering follows what the reach needs, down
       and back up [m/s].
+    arm_momentum_drive: how the arms realize the COG torque of Eq. 35 (wholebody.arm_step):
+      0 (the default) the constant-inertia drive of the committed results (wrong sign near the
+      idle posture, ~10x too large: wholebody's docstring); 1 the momentum drive, joint
+      accelerations solved from the arms' centroidal momentum matrix at the current arm
+      reference, rotated into the world with the measured pelvis orientation, within the arm
+      actuators' force limits and the joint ranges (the paper's "whole-body IK with
+      constraints on angular momentum", Sec. V-A(2)).
     """
 
     gait: gait.GaitParams
@@ -133,6 +140,7 @@ class ControllerParams:
     pelvis_reach_margin_m: float = 0.0
     pelvis_drop_max_m: float = 0.1
     pelvis_drop_rate_mps: float = 0.1
+    arm_momentum_drive: float = 0.0
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, **overrides) -> "ControllerParams":
@@ -152,9 +160,9 @@ class ControllerParams:
         """self, after checking (on concrete values) that the step times fit together: the
         shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
         >= min_step_time_s, swing_pelvis_feedback in [0, 1], pelvis_reach_margin_m and
-        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, and landing_tail_s shorter than the
-        shortest swing (else the foot would reach its target's x-y at lift-off). ValueError
-        naming the field otherwise."""
+        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, arm_momentum_drive 0 or 1, and
+        landing_tail_s shorter than the shortest swing (else the foot would reach its target's
+        x-y at lift-off). ValueError naming the field otherwise."""
         ds_s = float(self.gait.double_support_s)
         min_s, max_s = float(self.min_step_time_s), float(self.max_step_time_s)
         if min_s <= ds_s:
@@ -172,6 +180,9 @@ class ControllerParams:
         if not float(self.pelvis_drop_rate_mps) > 0.0:
             raise ValueError(f"pelvis_drop_rate_mps: must be > 0, got "
                              f"{float(self.pelvis_drop_rate_mps):g}")
+        if float(self.arm_momentum_drive) not in (0.0, 1.0):
+            raise ValueError(f"arm_momentum_drive: must be 0 (constant-inertia arm drive) or 1 "
+                             f"(momentum drive), got {float(self.arm_momentum_drive):g}")
         if float(self.landing_tail_s) >= min_s - ds_s:
             raise ValueError(f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
                              f"gait.double_support_s = {min_s - ds_s:g} s, got "
@@ -544,7 +555,9 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     pelvis_rot = [jnp.where(swinging[s], lean, eye) for s in range(2)]
     legs = [wholebody.leg_ik(pelvis_at[s], pelvis_rot[s], g.foot_pos_m[s],
                              gait.foot_rotation(g.foot_tilt_rad[s]), s) for s in range(2)]
-    arm = wholebody.arm_step(state.arm, cog_torque, params.arm, dt_s)
+    arm = wholebody.arm_step(state.arm, cog_torque, params.arm, dt_s,
+                             momentum_drive=params.arm_momentum_drive,
+                             base_rot=est_mod.quat_to_mat(e.pelvis_quat))
 
     ctrl = jnp.zeros(robot.NU, dtype)
     ctrl = ctrl.at[robot.LEG_ACT_ID[0]].set(legs[0]).at[robot.LEG_ACT_ID[1]].set(legs[1])

@@ -67,7 +67,8 @@ CONTROLLER_FIELDS = ("com_height_m", "pelvis_height_m", "zmp_feedback_gain_per_s
                      "sync_pos_per_s", "sync_vel_per_s", "min_step_time_s", "max_step_time_s",
                      "min_remaining_s", "ground_filter_s", "liftoff_hold_max_s",
                      "swing_speed_max_mps", "landing_tail_s", "swing_pelvis_feedback",
-                     "pelvis_reach_margin_m", "pelvis_drop_max_m", "pelvis_drop_rate_mps")
+                     "pelvis_reach_margin_m", "pelvis_drop_max_m", "pelvis_drop_rate_mps",
+                     "arm_momentum_drive")
 OPTIONAL_TABLES = ("mjx", "controller")
 DEFAULTS = {"seed": 0, "batch_size": 256}
 MAX_ROLLOUTS = 2**31 - 1       # rollout ids fit int32 on the device

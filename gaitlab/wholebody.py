@@ -8,15 +8,31 @@ joint angles follow in closed form from the pose of the pelvis and the pose of t
 (Kajita et al., "Introduction to Humanoid Robotics", Sec. 2.5, re-derived for this chain).
 
 Arm motion (paper Sec. V-A(2), Eq. 35): the COG torque tau is realized by accelerating the arms.
-A torque tau about the COG is a rate of change of centroidal angular momentum; swinging both
-arms in pitch (about y) with angular acceleration qdd gives dL_y/dt ~ I_arm qdd, and swinging
-them sideways in roll (about x) gives dL_x/dt ~ I_arm qdd.  The arm reference is a damped
-spring back to the idle posture driven by that acceleration, kept inside the joint limits.
+A torque tau about the COG is a rate of change of centroidal angular momentum.  The paper realizes
+it "through whole-body inverse kinematics (IK) with constraints on angular momentum [19]", and
+"the robot mainly swung its arms".  Two drives are implemented (arm_step):
+
+* the constant-inertia drive (the default, kept so that committed results reproduce): both
+  shoulder pitch joints accelerate by tau_y / I and both roll joints by tau_x / I.  Measured in
+  MuJoCo C it has the wrong sign near the idle posture and is about 10x too large: the arms'
+  centroidal angular momentum per unit shoulder-pitch rate is -0.47 kg m^2 at idle (the arm mass
+  moving forward/back above the COM outweighs the arm's own rotation), not +3.
+* the momentum drive (opt-in, controller.ControllerParams.arm_momentum_drive = 1): the arms'
+  centroidal momentum matrix A(q) (arm_momentum_matrix: closed-form kinematics of the two arm
+  chains from envs/humanoid.xml) gives dL/dt = A qdd + dA/dt qd; the joint accelerations that
+  make the arms' momentum change at rate tau (x and y rows, all 8 arm joints) are solved by
+  damped least squares, weighted by the accelerations the actuators' force limits allow, with
+  joints braked to stop at their range limits and the whole drive scaled down (direction kept)
+  where an actuator's acceleration bound would be exceeded.
 """
 
 from __future__ import annotations
 
+import functools
+
+import jax
 import jax.numpy as jnp
+import mujoco
 import numpy as np
 from flax import struct
 
@@ -106,6 +122,15 @@ class ArmParams:
     return_freq_hz: natural frequency of the spring pulling the arms back to the idle posture.
     damping_ratio: damping of that spring.
     limit_margin_rad: distance kept from the joint limits [rad].
+    The momentum drive only (arm_step(momentum_drive=1)):
+    force_fraction: the share of each arm actuator's force limit (envs/humanoid.xml
+      forcerange) that the reference's acceleration may ask for: |qdd_j| <= force_fraction *
+      F_max_j / M_jj, M_jj the joint-space inertia (armature included) at the idle posture; the
+      rest is left for gravity and the servo's tracking error.
+    dls_damping_nm: damping of the least-squares solve, in N m (the rate of momentum one
+      joint gives at its bound acceleration is the scale); keeps the drive bounded where the
+      arms' momentum matrix is near singular (e.g. the shoulder pitch column's y component
+      changes sign between 0.6 and 0.9 rad).
     """
 
     inertia_pitch_kgm2: float = 3.0
@@ -113,37 +138,271 @@ class ArmParams:
     return_freq_hz: float = 0.8
     damping_ratio: float = 1.0
     limit_margin_rad: float = 0.1
+    force_fraction: float = 0.7
+    dls_damping_nm: float = 5.0
+
+
+def _axis_rot(axis: np.ndarray, angle_rad: jnp.ndarray) -> jnp.ndarray:
+    """Rotation matrix (3, 3) about a constant unit axis (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    c, s = jnp.cos(angle_rad), jnp.sin(angle_rad)
+    return (jnp.eye(3, dtype=angle_rad.dtype) + s * jnp.asarray(k, angle_rad.dtype)
+            + (1.0 - c) * jnp.asarray(k @ k, angle_rad.dtype))
+
+
+@functools.cache
+def arm_tables() -> dict:
+    """The arm chains of envs/humanoid.xml as NumPy constants, built once (lazily, so that
+    importing gaitlab does not start JAX) from the MuJoCo model at the reference posture: pelvis
+    upright at the origin, waist joints 0, legs standing as scenarios.nominal_qpos (leg_ik),
+    arm joints 0.  Positions are in the pelvis frame [m].
+
+    Keys: shoulder_m (2, 3) upper-arm body origin; upper_rot (2, 3, 3) its orientation at q = 0;
+    upper_axes (2, 3, 3) its three joint axes (local); forearm_pos_m (2, 3), forearm_rot
+    (2, 3, 3) the forearm body relative to the upper arm; elbow_axis (2, 3) (local);
+    ipos_m (2, 2, 3), inertia (2, 2, 3, 3), mass_kg (2, 2): per side, [upper arm, forearm]
+    COM (local), inertia about the COM (local) and mass; rest_moment_kgm (3,) = sum of mass *
+    COM over every other body; total_mass_kg; acc_max (8,): F_max_j / M_jj [rad/s^2] of each
+    arm joint (robot.ARM_JOINTS order, left then right) at the idle posture.
+    """
+    m = robot.load_model()
+    d = mujoco.MjData(m)
+    bid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
+    jid = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)  # noqa: E731
+    d.qpos[:] = 0.0
+    d.qpos[3] = 1.0
+    pelvis = np.array([0.0, 0.0, robot.NOMINAL_PELVIS_HEIGHT_M])
+    for s in range(2):   # legs as scenarios.nominal_qpos, pelvis lifted to the nominal height
+        ankle = np.array([0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M,
+                          robot.ANKLE_HEIGHT_M])
+        with jax.ensure_compile_time_eval():   # may be first called while tracing
+            d.qpos[robot.LEG_QPOS_ADR[s]] = np.asarray(leg_ik(
+                jnp.asarray(pelvis), jnp.eye(3), jnp.asarray(ankle), jnp.eye(3), s))
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    root = robot.ROOT_BODY_ID
+    origin = d.xpos[root].copy()
+    names = [(f"{p}_upper_arm", f"{p}_forearm") for p in ("l", "r")]
+    out = {k: [] for k in ("shoulder_m", "upper_rot", "upper_axes", "forearm_pos_m",
+                           "forearm_rot", "elbow_axis", "ipos_m", "inertia", "mass_kg")}
+    arm_moment = np.zeros(3)
+    for s, (up, fo) in enumerate(names):
+        bu, bf = bid(up), bid(fo)
+        joints = robot.ARM_JOINTS[s]
+        if (m.body_parentid[bf] != bu or m.body_parentid[bu] != bid(robot.TORSO_BODY)
+                or m.body_jntnum[bu] != 3 or m.body_jntnum[bf] != 1
+                or [m.jnt_bodyid[jid(n)] for n in joints] != [bu, bu, bu, bf]
+                or any(np.any(m.jnt_pos[jid(n)] != 0) for n in joints)
+                or any(m.jnt_type[jid(n)] != mujoco.mjtJoint.mjJNT_HINGE for n in joints)):
+            raise ValueError("humanoid.xml: arm chain differs from the one arm_tables assumes")
+        xmat = lambda b: d.xmat[b].reshape(3, 3)  # noqa: E731
+        out["shoulder_m"].append(d.xpos[bu] - origin)
+        out["upper_rot"].append(xmat(bu).copy())
+        out["upper_axes"].append(np.stack([m.jnt_axis[jid(n)] for n in joints[:3]]))
+        out["forearm_pos_m"].append(m.body_pos[bf].copy())
+        rf = np.zeros(9)
+        mujoco.mju_quat2Mat(rf, m.body_quat[bf])
+        out["forearm_rot"].append(rf.reshape(3, 3))
+        out["elbow_axis"].append(m.jnt_axis[jid(joints[3])].copy())
+        ip, inert, mass = [], [], []
+        for b in (bu, bf):
+            ri = np.zeros(9)
+            mujoco.mju_quat2Mat(ri, m.body_iquat[b])
+            ri = ri.reshape(3, 3)
+            ip.append(m.body_ipos[b].copy())
+            inert.append(ri @ np.diag(m.body_inertia[b]) @ ri.T)
+            mass.append(float(m.body_mass[b]))
+            arm_moment += m.body_mass[b] * (d.xipos[b] - origin)
+        out["ipos_m"].append(ip)
+        out["inertia"].append(inert)
+        out["mass_kg"].append(mass)
+    tables = {k: np.asarray(v, np.float64) for k, v in out.items()}
+    total = float(m.body_subtreemass[root])
+    tables["total_mass_kg"] = total
+    tables["rest_moment_kgm"] = total * (d.subtree_com[root] - origin) - arm_moment
+    # Acceleration bound of each arm joint from its actuator's force limit, at the idle posture.
+    arm_adr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID]
+    d.qpos[arm_adr] = robot.NOMINAL_ARM_Q
+    mujoco.mj_forward(m, d)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    dofs = robot.ACT_DOF_ADR[robot.ARM_ACT_ID].ravel()
+    acts = robot.ARM_ACT_ID.ravel()
+    fmax = np.minimum(np.abs(m.actuator_forcerange[acts, 0]), np.abs(m.actuator_forcerange[acts, 1]))
+    tables["acc_max"] = fmax / full[dofs, dofs]
+    return tables
+
+
+def arm_momentum_matrix(q_rad: jnp.ndarray) -> jnp.ndarray:
+    """Centroidal momentum matrix of the arm joints, (3, 8) [kg m^2]: the whole body's angular
+    momentum about its COM, pelvis frame, per unit rate of each arm joint (robot.ARM_JOINTS
+    order, left then right) with every other joint and the pelvis still.
+
+    Closed-form kinematics of the two arm chains (arm_tables), pelvis upright, waist joints 0,
+    legs at the nominal standing posture: L = sum_b I_b w_b + m_b (c_b - c) x v_b over the four
+    arm bodies (the rest of the body does not move; c, the whole-body COM, moves with the arms).
+    What it ignores: the actual leg posture (it moves the whole-body COM relative to the
+    shoulders) and the waist joints; the pelvis orientation is not in it (arm_step rotates the
+    result into the world with the measured one).  tests/test_arm_torque.py bounds the error
+    against MuJoCo C.
+
+    Args:
+      q_rad: (2, 4) arm joint angles [rad].
+    """
+    t = arm_tables()
+    dtype = q_rad.dtype
+    c_ = lambda x: jnp.asarray(x, dtype)  # noqa: E731
+    bodies = []   # per side: [(com, inertia world, mass, [(axis, anchor) of joints moving it])]
+    for s in range(2):
+        rot = c_(t["upper_rot"][s])
+        axes_w = []
+        for k in range(3):
+            axes_w.append(rot @ c_(t["upper_axes"][s, k]))
+            rot = rot @ _axis_rot(t["upper_axes"][s, k], q_rad[s, k])
+        p_u = c_(t["shoulder_m"][s])
+        p_f = p_u + rot @ c_(t["forearm_pos_m"][s])
+        rot_f0 = rot @ c_(t["forearm_rot"][s])
+        elbow_w = rot_f0 @ c_(t["elbow_axis"][s])
+        rot_f = rot_f0 @ _axis_rot(t["elbow_axis"][s], q_rad[s, 3])
+        shoulder_joints = [(a, p_u) for a in axes_w]
+        for r, p, b, joints in ((rot, p_u, 0, shoulder_joints),
+                                (rot_f, p_f, 1, shoulder_joints + [(elbow_w, p_f)])):
+            com = p + r @ c_(t["ipos_m"][s, b])
+            bodies.append((s, com, r @ c_(t["inertia"][s, b]) @ r.T, float(t["mass_kg"][s, b]),
+                           joints))
+    c = (c_(t["rest_moment_kgm"]) + sum(mb * com for _, com, _, mb, _ in bodies)) / t["total_mass_kg"]
+    cols = [jnp.zeros(3, dtype) for _ in range(8)]
+    for s, com, inert, mb, joints in bodies:
+        for k, (axis, anchor) in enumerate(joints):
+            cols[4 * s + k] = cols[4 * s + k] + inert @ axis + mb * jnp.cross(
+                com - c, jnp.cross(axis, com - anchor))
+    return jnp.stack(cols, axis=1)
+
+
+def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype):
+    """Joint accelerations (8,) of the momentum drive (see arm_step)."""
+    t = arm_tables()
+    wn = 2.0 * np.pi * params.return_freq_hz
+    q0 = jnp.asarray(robot.NOMINAL_ARM_Q.ravel(), dtype)
+    spring = -wn * wn * (q - q0) - 2.0 * params.damping_ratio * wn * qd
+    # The arms' momentum (world x, y) and its rate at zero acceleration, dA/dt qd.
+    a_fn = lambda x: arm_momentum_matrix(x.reshape(2, 4))  # noqa: E731
+    a_loc, da_loc = jax.jvp(a_fn, (q,), (qd,))
+    rot = jnp.asarray(base_rot, dtype)[:2]
+    a_mat, bias = rot @ a_loc, rot @ (da_loc @ qd)          # (2, 8), (2,)
+    acc = params.force_fraction * jnp.asarray(t["acc_max"], dtype)
+    lo = jnp.asarray(robot.ARM_RANGE[..., 0].ravel(), dtype) + params.limit_margin_rad
+    hi = jnp.asarray(robot.ARM_RANGE[..., 1].ravel(), dtype) - params.limit_margin_rad
+    active = jnp.any(tau != 0.0)
+    lam2 = jnp.asarray(params.dls_damping_nm, dtype) ** 2
+
+    def solve(free, base):
+        """Acceleration over the free joints that makes A (base + drive) + bias = tau, damped
+        least squares in the joints' bound-normalized accelerations, scaled down (direction
+        kept) so that no joint exceeds its bound."""
+        w = acc * free
+        an = a_mat * w[None, :]
+        b = jnp.where(active, tau - bias - a_mat @ base, 0.0)
+        g = an @ an.T + lam2 * jnp.eye(2, dtype=dtype)
+        det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]
+        y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
+        drive = w * (an.T @ y)
+        room = jnp.maximum(acc - jnp.abs(base), 0.0)
+        scale = jnp.min(jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12),
+                                  jnp.inf))
+        return base + jnp.minimum(scale, 1.0) * drive
+
+    # Joints that would pass their braking distance to a limit are braked to stop at it (or
+    # follow the spring, where that pulls away harder) and left out of the drive; the drive is
+    # solved again over the others (which may block more joints: three solves, then any joint
+    # still overrunning is braked without a new solve).
+    def overrun(qdd):
+        qd1 = qd + dt_s * qdd
+        q1 = q + dt_s * qd1
+        up = qd1 > 0.0
+        room_next = jnp.where(up, hi - q1, q1 - lo)
+        over = qd1 * qd1 >= 2.0 * acc * jnp.maximum(room_next, 0.0)
+        dist = jnp.maximum(jnp.where(up, hi - q, q - lo), 1e-4)
+        speed = jnp.maximum(jnp.where(up, qd, -qd), 0.0)
+        brake = jnp.minimum(speed * speed / (2.0 * dist), acc)
+        braked = jnp.where(up, jnp.minimum(spring, -brake), jnp.maximum(spring, brake))
+        return over, braked
+
+    blocked = jnp.zeros(8, bool)
+    base = spring
+    qdd = solve(jnp.ones(8, dtype), base)
+    for _ in range(2):
+        over, braked = overrun(qdd)
+        base = jnp.where(over & ~blocked, braked, base)
+        blocked = blocked | over
+        qdd = solve(jnp.where(blocked, 0.0, 1.0).astype(dtype), base)
+    over, braked = overrun(qdd)
+    return jnp.where(over & ~blocked, braked, qdd)
 
 
 def arm_step(
-    state: ArmState, cog_torque_nm: jnp.ndarray, params: ArmParams, dt_s: float
+    state: ArmState, cog_torque_nm: jnp.ndarray, params: ArmParams, dt_s: float,
+    momentum_drive=0.0, base_rot=None,
 ) -> ArmState:
     """Advance the arm reference by one tick so that the arms produce a torque about the COG.
 
-    The robot's body receives the reaction of the arms' angular acceleration: to make the
-    centroidal angular momentum change at rate -tau (so that the rest of the body feels +tau,
-    the torque that shifts the effective ZMP in Eq. 35), both shoulder pitch joints accelerate
-    together by tau_y / I_pitch and both shoulder roll joints by -/+ tau_x / I_roll
-    (mirrored per side so the arms swing in the same world direction).
+    Constant-inertia drive (momentum_drive = 0, the default; kept bit-identical for the
+    committed results): both shoulder pitch joints accelerate together by tau_y / I_pitch and
+    both shoulder roll joints by tau_x / I_roll, on top of a damped spring back to the idle
+    posture.  Its sign is wrong near the idle posture and its size ~10x too large (module
+    docstring).
+
+    Momentum drive (momentum_drive = 1): the reference's accelerations qdd (all 8 arm joints)
+    make the arms' centroidal angular momentum change at rate tau, world x and y:
+    R A(q) qdd + R dA/dt(q, qd) qd = tau, A = arm_momentum_matrix, R = base_rot (rows x, y) --
+    the paper's "whole-body IK with constraints on angular momentum" (Sec. V-A(2), Eq. 35)
+    for the arms alone.  Solved by damped least squares (ArmParams.dls_damping_nm) weighted by
+    each joint's acceleration bound (ArmParams.force_fraction of its actuator's force limit over
+    its joint-space inertia), with the spring's acceleration as the base that the solve
+    compensates; joints that would overrun their range are braked to stop at its limit and left
+    out; the drive is scaled down uniformly where a bound would be exceeded, so the rate keeps
+    the commanded direction.  With tau = 0 it is the spring alone, as in the old drive.
 
     Args:
       state: current arm reference.
-      cog_torque_nm: (2,) commanded torque about the COG, (tau_x, tau_y) [N m].
+      cog_torque_nm: (2,) commanded torque about the COG, (tau_x, tau_y) [N m]: the rate of
+        centroidal angular momentum (footstep.py's sign convention).
       params: arm parameters.
       dt_s: control period [s].
+      momentum_drive: 0 (old drive) or 1 (momentum drive); a Python number or a concrete
+        array picks the branch at trace time (the old drive's graph unchanged), a traced one
+        selects with jnp.where.
+      base_rot: (3, 3) orientation of the pelvis (world from pelvis) for the momentum drive;
+        None: upright.
     Returns:
       The next ArmState; references stay within the joint limits minus a margin and the rate is
       zeroed where a limit is reached.
     """
     dtype = state.q_rad.dtype
     tau = jnp.asarray(cog_torque_nm, dtype)
-    # Shoulder pitch axis is +y on both arms; shoulder roll axis is +x on both arms.
-    drive = jnp.zeros((2, 4), dtype)
-    drive = drive.at[:, 0].set(tau[1] / params.inertia_pitch_kgm2)
-    drive = drive.at[:, 1].set(tau[0] / params.inertia_roll_kgm2)
     wn = 2.0 * np.pi * params.return_freq_hz
     q0 = jnp.asarray(robot.NOMINAL_ARM_Q, dtype)
-    qdd = drive - wn * wn * (state.q_rad - q0) - 2.0 * params.damping_ratio * wn * state.qd_rad_s
+    try:
+        flag = float(momentum_drive)        # concrete: pick the branch now
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        flag = None
+
+    def old_qdd():
+        # Shoulder pitch axis is +y on both arms; shoulder roll axis is +x on both arms.
+        drive = jnp.zeros((2, 4), dtype)
+        drive = drive.at[:, 0].set(tau[1] / params.inertia_pitch_kgm2)
+        drive = drive.at[:, 1].set(tau[0] / params.inertia_roll_kgm2)
+        return drive - wn * wn * (state.q_rad - q0) - 2.0 * params.damping_ratio * wn * state.qd_rad_s
+
+    def new_qdd():
+        rot = jnp.eye(3, dtype=dtype) if base_rot is None else base_rot
+        return _arm_qdd_momentum(state.q_rad.reshape(8), state.qd_rad_s.reshape(8), tau, params,
+                                 dt_s, rot, dtype).reshape(2, 4)
+
+    if flag is None:
+        qdd = jnp.where(momentum_drive > 0, new_qdd(), old_qdd())
+    else:
+        qdd = new_qdd() if flag > 0 else old_qdd()
     qd = state.qd_rad_s + dt_s * qdd
     q = state.q_rad + dt_s * qd
     lo = jnp.asarray(robot.ARM_RANGE[..., 0], dtype) + params.limit_margin_rad

@@ -1,0 +1,178 @@
+"""The arms' momentum drive for the COG torque (paper Sec. V-A(2), Eq. 35: "realized through
+whole-body IK with constraints on angular momentum [19]; the robot mainly swung its arms"):
+wholebody.arm_momentum_matrix against MuJoCo C, arm_step(momentum_drive=1) realizing the
+commanded rate of the arms' centroidal angular momentum (measured in MuJoCo C) within the arm
+actuators' acceleration bounds and the joint ranges, the opt-in field, and the old drive
+unchanged when it is off."""
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+
+from gaitlab import controller, robot, scenarios, wholebody
+
+DT = robot.TIMESTEP_S
+DOFS = robot.ACT_DOF_ADR[robot.ARM_ACT_ID].ravel()
+QADR = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID].ravel()
+LO, HI = robot.ARM_RANGE.reshape(8, 2).T
+PARAMS = wholebody.ArmParams()
+MARGIN = PARAMS.limit_margin_rad
+
+
+@functools.cache
+def _c():
+    m = robot.load_model()
+    return m, mujoco.MjData(m)
+
+
+def _c_momentum(q_arm, qd_arm, quat=(1.0, 0.0, 0.0, 0.0)):
+    """MuJoCo C: whole-body angular momentum about the COM (subtree_angmom of the root) with
+    only the arm joints moving, the rest at the standing posture (pelvis orientation quat)."""
+    m, d = _c()
+    qpos = scenarios.nominal_qpos()
+    qpos[QADR] = np.asarray(q_arm, np.float64).ravel()
+    qpos[3:7] = quat
+    d.qpos[:] = qpos
+    d.qvel[:] = 0.0
+    d.qvel[DOFS] = np.asarray(qd_arm, np.float64).ravel()
+    mujoco.mj_forward(m, d)
+    mujoco.mj_subtreeVel(m, d)
+    return d.subtree_angmom[robot.ROOT_BODY_ID].copy()
+
+
+def _c_matrix(q_arm, quat=(1.0, 0.0, 0.0, 0.0)):
+    return np.stack([_c_momentum(q_arm, np.eye(8)[k], quat) for k in range(8)], axis=1)
+
+
+_matrix = jax.jit(wholebody.arm_momentum_matrix)
+_step_new = jax.jit(lambda st, tau: wholebody.arm_step(st, tau, PARAMS, DT, momentum_drive=1.0))
+_BOUND = PARAMS.force_fraction * wholebody.arm_tables()["acc_max"]
+
+
+def _postures(n, seed, inset=0.0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(LO + inset, HI - inset, (n, 8)).astype(np.float32)
+
+
+def test_momentum_matrix_matches_mujoco_c_over_the_arm_range():
+    # A grid over the shoulder pitch (the column whose y entry changes sign twice) and random
+    # postures of all 8 arm joints.
+    grid = np.repeat(robot.NOMINAL_ARM_Q.ravel()[None], 8, 0).astype(np.float32)
+    grid[:, 0] = grid[:, 4] = np.linspace(LO[0], HI[0], 8)
+    for q in np.concatenate([grid, _postures(24, seed=0)]):
+        a = np.asarray(_matrix(jnp.asarray(q.reshape(2, 4))), np.float64)
+        np.testing.assert_allclose(a, _c_matrix(q), atol=2e-5)
+
+
+def test_momentum_matrix_reproduces_the_measured_pitch_and_roll_columns():
+    # Both arms together (the previous measurement): -0.47 kg m^2 per rad/s of shoulder pitch
+    # at idle, +0.15 at 0.9 rad, roll -0.21: the sign of the constant-inertia drive's +3 is wrong.
+    q = robot.NOMINAL_ARM_Q.astype(np.float32)
+    a = np.asarray(_matrix(jnp.asarray(q)))
+    assert a[1, 0] + a[1, 4] == pytest.approx(-0.47, abs=0.01)
+    assert a[0, 1] + a[0, 5] == pytest.approx(-0.21, abs=0.01)
+    a09 = np.asarray(_matrix(jnp.asarray(q).at[:, 0].set(0.9)))
+    assert a09[1, 0] + a09[1, 4] == pytest.approx(0.15, abs=0.01)
+
+
+def test_rotated_into_the_world_with_the_pelvis_orientation():
+    quat = np.array([np.cos(0.06), 0.04, 0.1, 0.03])
+    quat /= np.linalg.norm(quat)
+    rot = np.zeros(9)
+    mujoco.mju_quat2Mat(rot, quat)
+    for q in _postures(4, seed=1):
+        a = rot.reshape(3, 3) @ np.asarray(_matrix(jnp.asarray(q.reshape(2, 4))), np.float64)
+        np.testing.assert_allclose(a, _c_matrix(q, quat), atol=2e-5)
+
+
+def _rate(st, tau):
+    """(next state, rate of the arms' momentum x, y [N m] over the tick, from MuJoCo C)."""
+    nxt = _step_new(st, jnp.asarray(tau, jnp.float32))
+    rate = (_c_momentum(nxt.q_rad, nxt.qd_rad_s) - _c_momentum(st.q_rad, st.qd_rad_s)) / DT
+    return nxt, rate[:2]
+
+
+def _state(q, qd):
+    return wholebody.ArmState(q_rad=jnp.asarray(q.reshape(2, 4), jnp.float32),
+                              qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32))
+
+
+def test_unsaturated_command_is_realized_in_sign_and_size():
+    rng = np.random.default_rng(2)
+    for q in _postures(12, seed=3, inset=0.3):
+        qd = rng.uniform(-1.0, 1.0, 8).astype(np.float32)
+        tau = rng.uniform(-20.0, 20.0, 2)
+        _, rate = _rate(_state(q, qd), tau)
+        np.testing.assert_allclose(rate, tau, atol=0.05 * np.linalg.norm(tau) + 0.3)
+
+
+def test_saturated_command_keeps_its_direction_and_the_acceleration_bounds():
+    rng = np.random.default_rng(4)
+    # Including shoulder pitch 0.75 rad, where its y column vanishes (near singular).
+    qs = np.concatenate([_postures(8, seed=5, inset=0.3),
+                         np.r_[0.75, 0.15, 0.0, -0.4, 0.75, -0.15, 0.0, -0.4][None]])
+    for q in qs.astype(np.float32):
+        for tau in ([0.0, 1000.0], [0.0, -1000.0], [1000.0, 0.0], [-700.0, 700.0]):
+            qd = rng.uniform(-0.5, 0.5, 8).astype(np.float32)
+            st = _state(q, qd)
+            nxt, rate = _rate(st, tau)
+            qdd = (np.asarray(nxt.qd_rad_s) - qd.reshape(2, 4)).ravel() / DT
+            assert np.all(np.isfinite(qdd))
+            assert np.all(np.abs(qdd) <= _BOUND * (1 + 1e-4) + 1e-3)
+            assert rate @ np.asarray(tau) > 0.0                  # the commanded direction
+            assert np.linalg.norm(rate) < np.linalg.norm(tau)    # saturated, not amplified
+
+
+def test_a_sustained_command_keeps_the_joint_ranges_and_the_acceleration_bounds():
+    for tau in ([0.0, 1000.0], [0.0, -1000.0], [1000.0, 0.0], [-500.0, -500.0]):
+        st, qs, qdd = wholebody.ArmState.nominal(), [], []
+        for k in range(400):      # 0.5 s of torque, then 0.3 s of none
+            cmd = tau if k < 250 else [0.0, 0.0]
+            nxt = _step_new(st, jnp.asarray(cmd, jnp.float32))
+            qdd.append((np.asarray(nxt.qd_rad_s) - np.asarray(st.qd_rad_s)).ravel() / DT)
+            qs.append(np.asarray(nxt.q_rad).ravel())
+            st = nxt
+        qs, qdd = np.array(qs), np.array(qdd)
+        assert np.all(qs >= LO + MARGIN - 1e-5) and np.all(qs <= HI - MARGIN + 1e-5)
+        assert np.all(np.abs(qdd) <= _BOUND * (1 + 1e-4) + 1e-3)   # braked, never clipped hard
+
+
+def test_no_command_is_the_spring_alone_as_in_the_old_drive():
+    rng = np.random.default_rng(6)
+    q = robot.NOMINAL_ARM_Q.ravel() + rng.uniform(-0.2, 0.2, 8)
+    st = _state(q.astype(np.float32), rng.uniform(-0.5, 0.5, 8).astype(np.float32))
+    old = wholebody.arm_step(st, jnp.zeros(2), PARAMS, DT)
+    new = _step_new(st, jnp.zeros(2, jnp.float32))
+    np.testing.assert_allclose(np.asarray(new.q_rad), np.asarray(old.q_rad), atol=1e-6)
+    np.testing.assert_allclose(np.asarray(new.qd_rad_s), np.asarray(old.qd_rad_s), atol=1e-4)
+
+
+def test_off_by_default_and_the_old_drive_is_unchanged():
+    assert controller.ControllerParams.make("full").arm_momentum_drive == 0.0
+    rng = np.random.default_rng(7)
+    st = _state(rng.uniform(LO + 0.3, HI - 0.3).astype(np.float32),
+                rng.uniform(-1, 1, 8).astype(np.float32))
+    tau = jnp.asarray([120.0, -340.0], jnp.float32)
+    out = jax.jit(lambda s, t: wholebody.arm_step(s, t, PARAMS, DT))(st, tau)
+    # The constant-inertia drive, written out (as committed before the momentum drive).
+    wn = 2 * np.pi * PARAMS.return_freq_hz
+    drive = jnp.zeros((2, 4)).at[:, 0].set(tau[1] / 3.0).at[:, 1].set(tau[0] / 3.0)
+    qdd = drive - wn * wn * (st.q_rad - robot.NOMINAL_ARM_Q) - 2.0 * wn * st.qd_rad_s
+    qd = st.qd_rad_s + DT * qdd
+    np.testing.assert_allclose(np.asarray(out.qd_rad_s), np.asarray(qd), rtol=1e-6)
+    # A traced flag selects the same values as the static one.
+    traced = jax.jit(lambda s, t, f: wholebody.arm_step(s, t, PARAMS, DT, momentum_drive=f))
+    for f in (0.0, 1.0):
+        a = traced(st, tau, jnp.float32(f))
+        b = wholebody.arm_step(st, tau, PARAMS, DT, momentum_drive=f)
+        np.testing.assert_allclose(np.asarray(a.q_rad), np.asarray(b.q_rad), atol=1e-6)
+
+
+@pytest.mark.parametrize("value", [0.5, 2.0, -1.0])
+def test_bad_arm_momentum_drive_is_refused_naming_the_field(value):
+    with pytest.raises(ValueError, match="arm_momentum_drive"):
+        controller.ControllerParams.make("full", arm_momentum_drive=value)
