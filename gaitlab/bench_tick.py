@@ -6,7 +6,9 @@ paper's 0.35 m ditch (two stones, its regions), stepping in place; per strategy:
     decision_us  time per tick in single support with the footstep decision open (Sec. V),
                  the costliest tick: the same state each iteration, sensors nudged so that
                  nothing is hoisted out of the loop
-Best of `repeats` timed calls, in microseconds.
+Best of `repeats` timed calls, in microseconds.  With arm_momentum_drive, a row "full+arm"
+times `full` with ControllerParams.arm_momentum_drive = 1 (wholebody.arm_step's momentum drive;
+its solve runs every tick, torque or not).
 """
 
 import time
@@ -43,11 +45,14 @@ def _best_us(fn, arg, n_ticks, repeats):
     return best / n_ticks * 1e6
 
 
-def run(n_ticks=2000, repeats=5, strategies=STRATEGIES) -> list[dict]:
+def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False) -> list[dict]:
     sens, fh, cmd = _setup()
     rows = []
-    for name in strategies:
-        params = controller.ControllerParams.make(name)
+    cases = [(name, name, {}) for name in strategies]
+    if arm_momentum_drive:
+        cases.append(("full+arm", "full", {"arm_momentum_drive": 1.0}))
+    for label, name, overrides in cases:
+        params = controller.ControllerParams.make(name, **overrides)
         st0 = controller.init_state(sens, params, fh)
 
         def tick(st, s):
@@ -76,7 +81,7 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES) -> list[dict]:
                 return k + 1.0, ctrl[0]
             return jax.lax.scan(body, 0.0, None, length=n_ticks)[1]
 
-        rows.append(dict(strategy=name, n_ticks=n_ticks,
+        rows.append(dict(strategy=label, n_ticks=n_ticks,
                          cycle_us=_best_us(cycle, st0, n_ticks, repeats),
                          decision_us=_best_us(decision, st, n_ticks, repeats)))
     return rows

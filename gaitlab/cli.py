@@ -91,7 +91,8 @@ def cmd_bench(args):
     elif args.what == "tick":
         from gaitlab import bench_tick
 
-        rows = bench_tick.run(repeats=min(args.repeats, 5))
+        rows = bench_tick.run(repeats=min(args.repeats, 5),
+                              arm_momentum_drive=args.arm_momentum_drive)
         table = bench_tick.format_rows(rows)
     else:
         from gaitlab import bench_step
@@ -315,6 +316,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vertices", type=int, default=8, help="vertices per region, N (8)")
     p.add_argument("--repeats", type=int, default=20, help="timed calls per batch size (20)")
     p.add_argument("--strategy", default="full", help="math: strategy to time (full)")
+    p.add_argument("--arm-momentum-drive", action="store_true",
+                   help="tick: also time `full` with the arms' momentum drive "
+                        "(ControllerParams.arm_momentum_drive = 1), row full+arm")
     p.add_argument("--stones", type=_ints, default=[],
                    help="step: other stone pool sizes at the base batch, e.g. 8,32 (base: 16)")
     p.add_argument("--iterations", type=_ints, default=[],

@@ -142,12 +142,15 @@ class ArmParams:
     dls_damping_nm: float = 5.0
 
 
-def _axis_rot(axis: np.ndarray, angle_rad: jnp.ndarray) -> jnp.ndarray:
-    """Rotation matrix (3, 3) about a constant unit axis (Rodrigues)."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    c, s = jnp.cos(angle_rad), jnp.sin(angle_rad)
-    return (jnp.eye(3, dtype=angle_rad.dtype) + s * jnp.asarray(k, angle_rad.dtype)
-            + (1.0 - c) * jnp.asarray(k @ k, angle_rad.dtype))
+def _mm(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
+    """Batched matrix product as a fused multiply-sum (small matrices: XLA CPU runs each dot
+    as its own call)."""
+    return jnp.sum(a[..., :, :, None] * b[..., None, :, :], -2)
+
+
+def _mv(a: jnp.ndarray, v: jnp.ndarray) -> jnp.ndarray:
+    """Batched matrix-vector product, as _mm."""
+    return jnp.sum(a * v[..., None, :], -1)
 
 
 @functools.cache
@@ -163,7 +166,9 @@ def arm_tables() -> dict:
     ipos_m (2, 2, 3), inertia (2, 2, 3, 3), mass_kg (2, 2): per side, [upper arm, forearm]
     COM (local), inertia about the COM (local) and mass; rest_moment_kgm (3,) = sum of mass *
     COM over every other body; total_mass_kg; acc_max (8,): F_max_j / M_jj [rad/s^2] of each
-    arm joint (robot.ARM_JOINTS order, left then right) at the idle posture.
+    arm joint (robot.ARM_JOINTS order, left then right) at the idle posture; axes (2, 4, 3)
+    the four joint axes (local), axis_k, axis_k2 (2, 4, 3, 3) their cross-product matrices and
+    squares (Rodrigues); moves (4, 2): whether joint k moves body b.
     """
     m = robot.load_model()
     d = mujoco.MjData(m)
@@ -217,6 +222,11 @@ def arm_tables() -> dict:
         out["inertia"].append(inert)
         out["mass_kg"].append(mass)
     tables = {k: np.asarray(v, np.float64) for k, v in out.items()}
+    tables["axes"] = np.concatenate([tables["upper_axes"], tables["elbow_axis"][:, None]], 1)
+    cross = lambda a: np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])  # noqa: E731
+    tables["axis_k"] = np.array([[cross(a) for a in side] for side in tables["axes"]])
+    tables["axis_k2"] = tables["axis_k"] @ tables["axis_k"]
+    tables["moves"] = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.0, 1.0]])  # joint k moves body b
     total = float(m.body_subtreemass[root])
     tables["total_mass_kg"] = total
     tables["rest_moment_kgm"] = total * (d.subtree_com[root] - origin) - arm_moment
@@ -252,31 +262,34 @@ def arm_momentum_matrix(q_rad: jnp.ndarray) -> jnp.ndarray:
     t = arm_tables()
     dtype = q_rad.dtype
     c_ = lambda x: jnp.asarray(x, dtype)  # noqa: E731
-    bodies = []   # per side: [(com, inertia world, mass, [(axis, anchor) of joints moving it])]
-    for s in range(2):
-        rot = c_(t["upper_rot"][s])
-        axes_w = []
-        for k in range(3):
-            axes_w.append(rot @ c_(t["upper_axes"][s, k]))
-            rot = rot @ _axis_rot(t["upper_axes"][s, k], q_rad[s, k])
-        p_u = c_(t["shoulder_m"][s])
-        p_f = p_u + rot @ c_(t["forearm_pos_m"][s])
-        rot_f0 = rot @ c_(t["forearm_rot"][s])
-        elbow_w = rot_f0 @ c_(t["elbow_axis"][s])
-        rot_f = rot_f0 @ _axis_rot(t["elbow_axis"][s], q_rad[s, 3])
-        shoulder_joints = [(a, p_u) for a in axes_w]
-        for r, p, b, joints in ((rot, p_u, 0, shoulder_joints),
-                                (rot_f, p_f, 1, shoulder_joints + [(elbow_w, p_f)])):
-            com = p + r @ c_(t["ipos_m"][s, b])
-            bodies.append((s, com, r @ c_(t["inertia"][s, b]) @ r.T, float(t["mass_kg"][s, b]),
-                           joints))
-    c = (c_(t["rest_moment_kgm"]) + sum(mb * com for _, com, _, mb, _ in bodies)) / t["total_mass_kg"]
-    cols = [jnp.zeros(3, dtype) for _ in range(8)]
-    for s, com, inert, mb, joints in bodies:
-        for k, (axis, anchor) in enumerate(joints):
-            cols[4 * s + k] = cols[4 * s + k] + inert @ axis + mb * jnp.cross(
-                com - c, jnp.cross(axis, com - anchor))
-    return jnp.stack(cols, axis=1)
+    k_mat = c_(t["axis_k"])        # (2, 4, 3, 3) cross-product matrices of the joint axes
+    k_sq = c_(t["axis_k2"])
+    sin, cos = jnp.sin(q_rad), jnp.cos(q_rad)
+    rots = (jnp.eye(3, dtype=dtype) + sin[..., None, None] * k_mat
+            + (1.0 - cos)[..., None, None] * k_sq)                     # (2, 4, 3, 3)
+    axes_local = c_(t["axes"])                                         # (2, 4, 3)
+    r0 = c_(t["upper_rot"])
+    r1 = _mm(r0, rots[:, 0])
+    r2 = _mm(r1, rots[:, 1])
+    r_u = _mm(r2, rots[:, 2])
+    r_f0 = _mm(r_u, c_(t["forearm_rot"]))
+    r_f = _mm(r_f0, rots[:, 3])
+    ax = jnp.stack([_mv(r0, axes_local[:, 0]), _mv(r1, axes_local[:, 1]),
+                    _mv(r2, axes_local[:, 2]), _mv(r_f0, axes_local[:, 3])], 1)
+    p_u = c_(t["shoulder_m"])
+    p_f = p_u + _mv(r_u, c_(t["forearm_pos_m"]))
+    rb = jnp.stack([r_u, r_f], 1)                                      # (2, 2, 3, 3)
+    com = jnp.stack([p_u, p_f], 1) + _mv(rb, c_(t["ipos_m"]))          # (2, 2, 3)
+    inert = _mm(_mm(rb, c_(t["inertia"])), jnp.swapaxes(rb, -1, -2))
+    mass = c_(t["mass_kg"])
+    c = (c_(t["rest_moment_kgm"]) + jnp.sum(mass[..., None] * com, (0, 1))) / t["total_mass_kg"]
+    anchor = jnp.stack([p_u, p_u, p_u, p_f], 1)                        # (2, 4, 3)
+    # per side s, joint k, body b: I_b a_k + m_b (c_b - c) x (a_k x (c_b - anchor_k))
+    spin = jnp.sum(inert[:, None] * ax[:, :, None, None, :], -1)       # (2, 4, 2, 3)
+    vel = jnp.cross(ax[:, :, None, :], com[:, None, :, :] - anchor[:, :, None, :])
+    orbit = mass[:, None, :, None] * jnp.cross((com - c)[:, None, :, :], vel)
+    cols = jnp.sum(c_(t["moves"])[None, :, :, None] * (spin + orbit), 2)   # (2, 4, 3)
+    return cols.reshape(8, 3).T
 
 
 def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype):
@@ -289,7 +302,8 @@ def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtyp
     a_fn = lambda x: arm_momentum_matrix(x.reshape(2, 4))  # noqa: E731
     a_loc, da_loc = jax.jvp(a_fn, (q,), (qd,))
     rot = jnp.asarray(base_rot, dtype)[:2]
-    a_mat, bias = rot @ a_loc, rot @ (da_loc @ qd)          # (2, 8), (2,)
+    a_mat = jnp.sum(rot[:, :, None] * a_loc[None], 1)                  # (2, 8)
+    bias = jnp.sum(rot * jnp.sum(da_loc * qd, 1)[None], 1)             # (2,): R dA/dt qd
     acc = params.force_fraction * jnp.asarray(t["acc_max"], dtype)
     lo = jnp.asarray(robot.ARM_RANGE[..., 0].ravel(), dtype) + params.limit_margin_rad
     hi = jnp.asarray(robot.ARM_RANGE[..., 1].ravel(), dtype) - params.limit_margin_rad
@@ -302,11 +316,11 @@ def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtyp
         kept) so that no joint exceeds its bound."""
         w = acc * free
         an = a_mat * w[None, :]
-        b = jnp.where(active, tau - bias - a_mat @ base, 0.0)
-        g = an @ an.T + lam2 * jnp.eye(2, dtype=dtype)
+        b = jnp.where(active, tau - bias - jnp.sum(a_mat * base, 1), 0.0)
+        g = jnp.sum(an[:, None, :] * an[None, :, :], -1) + lam2 * jnp.eye(2, dtype=dtype)
         det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]
         y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
-        drive = w * (an.T @ y)
+        drive = w * jnp.sum(an * y[:, None], 0)
         room = jnp.maximum(acc - jnp.abs(base), 0.0)
         scale = jnp.min(jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12),
                                   jnp.inf))
