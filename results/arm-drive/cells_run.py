@@ -1,7 +1,7 @@
 """`full` with the momentum arm drive on the committed force-gap-cpu rollouts of the cells
 400/600 N x 0.35/0.5 m (replicates 0..R-1, same rollout ids, so the same layouts and initial
 perturbations as results/force-gap-cpu), batches of 12. usage: python cells_run.py R DRIVE"""
-import sys, time, csv, json
+import csv, json, pathlib, sys, time
 import numpy as np, jax
 from gaitlab import spec as spec_mod, grid, mjx_sweep, outcomes
 R, DRIVE = int(sys.argv[1]), float(sys.argv[2])
@@ -20,7 +20,7 @@ for b in range(0, len(ids), 12):
         row = {kk: np.asarray(v)[k].item() for kk, v in res.items() if np.asarray(v).ndim == 1}
         row["rollout_id"] = int(i); out.append(row)
     print(f"batch {b // 12}: {time.perf_counter() - t0:.0f} s", flush=True)
-json.dump(out, open(f"/tmp/arm13_out/cells_d{int(DRIVE)}_r{R}.json", "w"), indent=1)
+json.dump(out, open(pathlib.Path(__file__).resolve().parent / f"cells_d{int(DRIVE)}_r{R}.json", "w"), indent=1)
 print("keys", list(out[0]))
 for i, row in zip(ids, out):
     c = rows[i]

@@ -1,11 +1,11 @@
 """Commanded vs realized COG torque, old (constant-inertia) vs new (momentum) arm drive, on the
-6 rollouts of /tmp/inv9 (MuJoCo C replay with /tmp/inv9/out/analyze_full_torque.replay).
-usage: python compare.py   (needs rec_<group>_d1_full.npz here and /tmp/inv9/out/rec_<group>.npz)"""
+6 rollouts of results/cog-torque (MuJoCo C replay with its analyze_full_torque.replay).
+usage: python compare.py   (needs rec_<group>_d1_full.npz here and results/cog-torque/rec_<group>.npz)"""
 import importlib.util, json, pathlib, re
 import numpy as np
 from gaitlab import robot
 HERE = pathlib.Path(__file__).resolve().parent
-spec = importlib.util.spec_from_file_location("an", "/tmp/inv9/out/analyze_full_torque.py")
+spec = importlib.util.spec_from_file_location("an", "results/cog-torque/analyze_full_torque.py")
 an = importlib.util.module_from_spec(spec); spec.loader.exec_module(an)
 DT = robot.TIMESTEP_S
 ARM_QADR = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID].ravel(); ARM_ACT = robot.ARM_ACT_ID.ravel()
@@ -63,7 +63,7 @@ def metrics(r, b):
 
 rows = []
 for g in ("ditch", "stones", "sweep"):
-    old = load(f"/tmp/inv9/out/rec_{g}.npz")
+    old = load(HERE.parent / "cog-torque" / f"rec_{g}.npz")
     new = load(HERE / f"rec_{g}_d1_full.npz")
     for k in old:
         pt = old[k]["pt"]

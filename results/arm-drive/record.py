@@ -2,13 +2,13 @@
 (the gaitlab machinery: push.run_cases' inputs, mjx_sweep.row_inputs for the sweep cell,
 mjx_sim.init/step unchanged), for the COG-torque realization measurement.
 
-Writes out/rec_<group>.npz with per-tick: time, qpos, qvel (post-step), ctrl, actuator_force,
+Writes results/arm-drive/rec_<group>_d<DRIVE>[_full].npz with per-tick: time, qpos, qvel (post-step), ctrl, actuator_force,
 sensordata (pre-step, as MJX computed it), xfrc (push force on the torso), the controller's
 cog_torque_nm, phase, arm reference (state.arm.q_rad), outcome code.
 
 usage: python record.py GROUP DRIVE [full]  (GROUP in ditch, stones, sweep; DRIVE 0/1 =
 ControllerParams.arm_momentum_drive; "full": only the full rollouts)
-Adapted from /tmp/inv9/out/record_full_torque.py.
+Adapted from results/cog-torque/record_full_torque.py.
 """
 import sys, time, pathlib
 import numpy as np

@@ -1,6 +1,7 @@
+"""arm_momentum_matrix against MuJoCo C away from its assumptions: pelvis lean, waist joints,
+leg posture (150 random arm postures each). usage: python results/arm-drive/matrix_error.py"""
 import numpy as np, mujoco, jax, jax.numpy as jnp
 from gaitlab import robot, scenarios, wholebody
-exec(open('/tmp/arm13_out/check_cmm.py').read().split("lo, hi =")[0].split("rng =")[1].join(["rng =", ""]) if False else "")
 m = robot.load_model(); d = mujoco.MjData(m)
 dofs = robot.ACT_DOF_ADR[robot.ARM_ACT_ID].ravel(); qadr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID].ravel()
 fn = jax.jit(wholebody.arm_momentum_matrix)
