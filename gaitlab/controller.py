@@ -113,7 +113,13 @@ class ControllerParams:
       accelerations solved from the arms' centroidal momentum matrix at the current arm
       reference, rotated into the world with the measured pelvis orientation, within the arm
       actuators' force limits and the joint ranges (the paper's "whole-body IK with
-      constraints on angular momentum", Sec. V-A(2)).
+      constraints on angular momentum", Sec. V-A(2)); 2 the same solve over the arms and the
+      waist pitch (wholebody.torso_momentum_matrix), the waist_p target then following the
+      drive's waist reference (otherwise it is 0, upright, as is waist_y always).  The waist
+      pitch moves the whole-body COM (hip strategy); the COM tracking keeps it: the pelvis is
+      placed at com_cmd + (measured pelvis - measured COM), the COM read from the sensors
+      (estimate.py: subtreecom of the root), so the legs shift the pelvis against the torso's
+      COM shift one tick later.
     """
 
     gait: gait.GaitParams
@@ -160,7 +166,7 @@ class ControllerParams:
         """self, after checking (on concrete values) that the step times fit together: the
         shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
         >= min_step_time_s, swing_pelvis_feedback in [0, 1], pelvis_reach_margin_m and
-        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, arm_momentum_drive 0 or 1, and
+        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, arm_momentum_drive 0, 1 or 2, and
         landing_tail_s shorter than the shortest swing (else the foot would reach its target's
         x-y at lift-off). ValueError naming the field otherwise."""
         ds_s = float(self.gait.double_support_s)
@@ -180,9 +186,10 @@ class ControllerParams:
         if not float(self.pelvis_drop_rate_mps) > 0.0:
             raise ValueError(f"pelvis_drop_rate_mps: must be > 0, got "
                              f"{float(self.pelvis_drop_rate_mps):g}")
-        if float(self.arm_momentum_drive) not in (0.0, 1.0):
-            raise ValueError(f"arm_momentum_drive: must be 0 (constant-inertia arm drive) or 1 "
-                             f"(momentum drive), got {float(self.arm_momentum_drive):g}")
+        if float(self.arm_momentum_drive) not in (0.0, 1.0, 2.0):
+            raise ValueError(f"arm_momentum_drive: must be 0 (constant-inertia arm drive), 1 "
+                             f"(momentum drive) or 2 (arms and waist), got "
+                             f"{float(self.arm_momentum_drive):g}")
         if float(self.landing_tail_s) >= min_s - ds_s:
             raise ValueError(f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
                              f"gait.double_support_s = {min_s - ds_s:g} s, got "
@@ -562,6 +569,15 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     ctrl = jnp.zeros(robot.NU, dtype)
     ctrl = ctrl.at[robot.LEG_ACT_ID[0]].set(legs[0]).at[robot.LEG_ACT_ID[1]].set(legs[1])
     ctrl = ctrl.at[robot.ARM_ACT_ID].set(arm.q_rad)
+    try:
+        drive = float(params.arm_momentum_drive)     # concrete: 0 and 1 leave the waist at 0
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        drive = None
+    if drive is None:
+        ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(
+            jnp.where(params.arm_momentum_drive > 1.5, arm.waist_q_rad, 0.0))
+    elif drive > 1.5:
+        ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(arm.waist_q_rad)
     lo, hi = jnp.asarray(robot.ACT_CTRL_RANGE[:, 0], dtype), jnp.asarray(robot.ACT_CTRL_RANGE[:, 1], dtype)
     ctrl = jnp.clip(ctrl, lo, hi)
 

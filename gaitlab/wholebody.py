@@ -101,15 +101,22 @@ class ArmState:
 
     q_rad: (2, 4) arm joint reference per side, robot.ARM_JOINTS order [rad].
     qd_rad_s: (2, 4) its rate [rad/s].
+    waist_q_rad: () waist pitch (waist_p) reference [rad]; moved only by the arms-and-waist
+      drive (arm_step(momentum_drive=2)), else carried unchanged (nominal: 0, upright); None
+      is read as 0.
+    waist_qd_rad_s: () its rate [rad/s].
     """
 
     q_rad: jnp.ndarray
     qd_rad_s: jnp.ndarray
+    waist_q_rad: jnp.ndarray | None = None
+    waist_qd_rad_s: jnp.ndarray | None = None
 
     @classmethod
     def nominal(cls, dtype=jnp.float32) -> "ArmState":
         q = jnp.asarray(robot.NOMINAL_ARM_Q, dtype)
-        return cls(q_rad=q, qd_rad_s=jnp.zeros_like(q))
+        return cls(q_rad=q, qd_rad_s=jnp.zeros_like(q), waist_q_rad=jnp.zeros((), dtype),
+                   waist_qd_rad_s=jnp.zeros((), dtype))
 
 
 @struct.dataclass
@@ -262,6 +269,15 @@ def arm_momentum_matrix(q_rad: jnp.ndarray) -> jnp.ndarray:
     t = arm_tables()
     dtype = q_rad.dtype
     c_ = lambda x: jnp.asarray(x, dtype)  # noqa: E731
+    ax, com, inert, mass, anchor = _arm_bodies(q_rad, t, dtype)
+    c = (c_(t["rest_moment_kgm"]) + jnp.sum(mass[..., None] * com, (0, 1))) / t["total_mass_kg"]
+    return _arm_columns(ax, com, inert, mass, anchor, c, t, dtype)
+
+
+def _arm_bodies(q_rad, t, dtype):
+    """The arm chains' joint axes (2, 4, 3), body COMs (2, 2, 3), inertias about them
+    (2, 2, 3, 3), masses (2, 2) and joint anchors (2, 4, 3), pelvis frame, waist joints 0."""
+    c_ = lambda x: jnp.asarray(x, dtype)  # noqa: E731
     k_mat = c_(t["axis_k"])        # (2, 4, 3, 3) cross-product matrices of the joint axes
     k_sq = c_(t["axis_k2"])
     sin, cos = jnp.sin(q_rad), jnp.cos(q_rad)
@@ -282,14 +298,104 @@ def arm_momentum_matrix(q_rad: jnp.ndarray) -> jnp.ndarray:
     com = jnp.stack([p_u, p_f], 1) + _mv(rb, c_(t["ipos_m"]))          # (2, 2, 3)
     inert = _mm(_mm(rb, c_(t["inertia"])), jnp.swapaxes(rb, -1, -2))
     mass = c_(t["mass_kg"])
-    c = (c_(t["rest_moment_kgm"]) + jnp.sum(mass[..., None] * com, (0, 1))) / t["total_mass_kg"]
     anchor = jnp.stack([p_u, p_u, p_u, p_f], 1)                        # (2, 4, 3)
+    return ax, com, inert, mass, anchor
+
+
+def _arm_columns(ax, com, inert, mass, anchor, c, t, dtype):
+    """(3, 8) arm columns of the centroidal momentum matrix about the whole-body COM c."""
     # per side s, joint k, body b: I_b a_k + m_b (c_b - c) x (a_k x (c_b - anchor_k))
     spin = jnp.sum(inert[:, None] * ax[:, :, None, None, :], -1)       # (2, 4, 2, 3)
     vel = jnp.cross(ax[:, :, None, :], com[:, None, :, :] - anchor[:, :, None, :])
     orbit = mass[:, None, :, None] * jnp.cross((com - c)[:, None, :, :], vel)
-    cols = jnp.sum(c_(t["moves"])[None, :, :, None] * (spin + orbit), 2)   # (2, 4, 3)
+    cols = jnp.sum(jnp.asarray(t["moves"], dtype)[None, :, :, None] * (spin + orbit), 2)   # (2, 4, 3)
     return cols.reshape(8, 3).T
+
+
+@functools.cache
+def waist_tables() -> dict:
+    """The torso body (chest, neck, head) and the waist pitch joint of envs/humanoid.xml, at
+    arm_tables' reference posture, pelvis frame: joint_m (3,) waist joint position; axis (3,)
+    waist_p axis (waist_y = 0); mass_kg, com_m (3,), inertia (3, 3) of the torso body alone
+    (about its COM); fixed_moment_kgm (3,) sum of mass * COM over the bodies that the waist does
+    not move (pelvis, legs); range_rad (2,); acc_max: F_max / M_jj of waist_p [rad/s^2] at the
+    idle posture (arms nominal, armature included)."""
+    t = arm_tables()
+    m = robot.load_model()
+    d = mujoco.MjData(m)
+    jid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "waist_p")
+    jy = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "waist_y")
+    bt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.TORSO_BODY)
+    root = robot.ROOT_BODY_ID
+    arm_mass = float(np.sum(t["mass_kg"]))
+    if (m.jnt_bodyid[jid] != bt or m.jnt_bodyid[jy] != bt or m.body_jntnum[bt] != 2
+            or np.any(m.jnt_pos[jid] != 0) or np.any(m.jnt_pos[jy] != 0)
+            or m.body_parentid[bt] != root
+            or abs(m.body_subtreemass[bt] - m.body_mass[bt] - arm_mass) > 1e-9):
+        raise ValueError("humanoid.xml: torso differs from the one waist_tables assumes")
+    d.qpos[:] = 0.0
+    d.qpos[3] = 1.0
+    ri = np.zeros(9)
+    mujoco.mju_quat2Mat(ri, m.body_iquat[bt])
+    ri = ri.reshape(3, 3)
+    # The torso's placement in the pelvis frame does not depend on the legs or the pelvis height.
+    joint = m.body_pos[bt].astype(np.float64)
+    com = joint + m.body_ipos[bt]
+    mass = float(m.body_mass[bt])
+    out = dict(joint_m=joint, axis=m.jnt_axis[jid].astype(np.float64), mass_kg=mass, com_m=com,
+               inertia=ri @ np.diag(m.body_inertia[bt]) @ ri.T,
+               fixed_moment_kgm=t["rest_moment_kgm"] - mass * com,
+               range_rad=m.jnt_range[jid].astype(np.float64))
+    # acceleration bound at the idle posture
+    arm_adr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID]
+    d.qpos[arm_adr] = robot.NOMINAL_ARM_Q
+    mujoco.mj_forward(m, d)
+    full = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, full)
+    dof = int(m.jnt_dofadr[jid])
+    act = int(robot.WAIST_ACT_ID[1])
+    fmax = min(abs(m.actuator_forcerange[act, 0]), abs(m.actuator_forcerange[act, 1]))
+    out["acc_max"] = float(fmax / full[dof, dof])
+    return out
+
+
+def torso_momentum_matrix(q_rad: jnp.ndarray, waist_q_rad: jnp.ndarray) -> jnp.ndarray:
+    """Centroidal momentum matrix of the arm joints and the waist pitch, (3, 9) [kg m^2]: the
+    whole body's angular momentum about its COM, pelvis frame, per unit rate of each arm joint
+    (robot.ARM_JOINTS order, left then right; columns 0-7) and of waist_p (column 8), every
+    other joint and the pelvis still, waist_y at 0.
+
+    arm_momentum_matrix's arm chains rotated with the torso by the waist pitch about the waist
+    joint; the waist column sums I_b a + m_b (c_b - c) x (a x (c_b - p_waist)) over the torso
+    and the four arm bodies; the whole-body COM c moves with the arms and the waist (what it
+    ignores: the leg posture, as arm_momentum_matrix).  tests/test_arm_torque.py checks it
+    against MuJoCo C.
+
+    Args:
+      q_rad: (2, 4) arm joint angles [rad].
+      waist_q_rad: () waist pitch [rad].
+    """
+    t, w = arm_tables(), waist_tables()
+    dtype = q_rad.dtype
+    c_ = lambda x: jnp.asarray(x, dtype)  # noqa: E731
+    ax, com, inert, mass, anchor = _arm_bodies(q_rad, t, dtype)
+    rw = rot_y(jnp.asarray(waist_q_rad, dtype))
+    pw = c_(w["joint_m"])
+    turn = lambda p: pw + jnp.sum(rw * (p - pw)[..., None, :], -1)  # noqa: E731
+    ax = jnp.sum(rw * ax[..., None, :], -1)
+    com, anchor = turn(com), turn(anchor)
+    inert = _mm(_mm(jnp.broadcast_to(rw, inert.shape), inert),
+                jnp.broadcast_to(rw.T, inert.shape))
+    com_t = turn(c_(w["com_m"]))
+    inert_t = rw @ c_(w["inertia"]) @ rw.T
+    c = (c_(w["fixed_moment_kgm"]) + w["mass_kg"] * com_t
+         + jnp.sum(mass[..., None] * com, (0, 1))) / t["total_mass_kg"]
+    arms = _arm_columns(ax, com, inert, mass, anchor, c, t, dtype)
+    a = c_(w["axis"])                                                  # waist_p axis (y)
+    col = inert_t @ a + w["mass_kg"] * jnp.cross(com_t - c, jnp.cross(a, com_t - pw))
+    col = col + jnp.sum(jnp.sum(inert * a, -1)
+                        + mass[..., None] * jnp.cross(com - c, jnp.cross(a, com - pw)), (0, 1))
+    return jnp.concatenate([arms, col[:, None]], 1)
 
 
 def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype):
@@ -307,6 +413,14 @@ def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtyp
     acc = params.force_fraction * jnp.asarray(t["acc_max"], dtype)
     lo = jnp.asarray(robot.ARM_RANGE[..., 0].ravel(), dtype) + params.limit_margin_rad
     hi = jnp.asarray(robot.ARM_RANGE[..., 1].ravel(), dtype) - params.limit_margin_rad
+    return _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
+
+
+def _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params: ArmParams, dt_s, dtype):
+    """Accelerations (n,) of the joints q (n,) whose momentum matrix (world x, y rows) is a_mat
+    (2, n): damped least squares for a_mat qdd + bias = tau around the spring's accelerations,
+    within the bounds acc and the ranges [lo, hi] (see arm_step)."""
+    n = q.shape[0]
     active = jnp.any(tau != 0.0)
     lam2 = jnp.asarray(params.dls_damping_nm, dtype) ** 2
 
@@ -342,9 +456,9 @@ def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtyp
         braked = jnp.where(up, jnp.minimum(spring, -brake), jnp.maximum(spring, brake))
         return over, braked
 
-    blocked = jnp.zeros(8, bool)
+    blocked = jnp.zeros(n, bool)
     base = spring
-    qdd = solve(jnp.ones(8, dtype), base)
+    qdd = solve(jnp.ones(n, dtype), base)
     for _ in range(2):
         over, braked = overrun(qdd)
         base = jnp.where(over & ~blocked, braked, base)
@@ -352,6 +466,26 @@ def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtyp
         qdd = solve(jnp.where(blocked, 0.0, 1.0).astype(dtype), base)
     over, braked = overrun(qdd)
     return jnp.where(over & ~blocked, braked, qdd)
+
+
+def _torso_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype):
+    """Joint accelerations (9,) of the arms-and-waist drive: the 8 arm joints and waist_p (see
+    arm_step(momentum_drive=2)); the waist's spring pulls it upright (0) as the arms' does to
+    the idle posture, with the same frequency and damping."""
+    t, w = arm_tables(), waist_tables()
+    wn = 2.0 * np.pi * params.return_freq_hz
+    q0 = jnp.asarray(np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0], dtype)
+    spring = -wn * wn * (q - q0) - 2.0 * params.damping_ratio * wn * qd
+    a_fn = lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8])  # noqa: E731
+    a_loc, da_loc = jax.jvp(a_fn, (q,), (qd,))
+    rot = jnp.asarray(base_rot, dtype)[:2]
+    a_mat = jnp.sum(rot[:, :, None] * a_loc[None], 1)                  # (2, 9)
+    bias = jnp.sum(rot * jnp.sum(da_loc * qd, 1)[None], 1)
+    acc = params.force_fraction * jnp.asarray(np.r_[t["acc_max"], w["acc_max"]], dtype)
+    rng = np.concatenate([robot.ARM_RANGE.reshape(8, 2), w["range_rad"][None]])
+    lo = jnp.asarray(rng[:, 0], dtype) + params.limit_margin_rad
+    hi = jnp.asarray(rng[:, 1], dtype) - params.limit_margin_rad
+    return _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
 
 
 def arm_step(
@@ -377,13 +511,21 @@ def arm_step(
     out; the drive is scaled down uniformly where a bound would be exceeded, so the rate keeps
     the commanded direction.  With tau = 0 it is the spring alone, as in the old drive.
 
+    Arms and waist (momentum_drive = 2): the same solve over 9 joints, the 8 arm joints and the
+    waist pitch (torso_momentum_matrix: the torso and arms pitched about the waist joint, the
+    whole-body COM moving with them), the waist's acceleration bound force_fraction * 400 N m
+    over its joint-space inertia (waist_tables), its range (-0.3..0.6 rad) less the margin,
+    and a spring to upright (0) with the arms' frequency and damping; the reference is
+    state.waist_q_rad (controller.py commands it to waist_p; waist_y stays 0).  With 0 or 1
+    the waist fields are carried unchanged.
+
     Args:
       state: current arm reference.
       cog_torque_nm: (2,) commanded torque about the COG, (tau_x, tau_y) [N m]: the rate of
         centroidal angular momentum (footstep.py's sign convention).
       params: arm parameters.
       dt_s: control period [s].
-      momentum_drive: 0 (old drive) or 1 (momentum drive); a Python number or a concrete
+      momentum_drive: 0 (old drive), 1 (momentum drive) or 2 (arms and waist); a Python number or a concrete
         array picks the branch at trace time (the old drive's graph unchanged), a traced one
         selects with jnp.where.
       base_rot: (3, 3) orientation of the pelvis (world from pelvis) for the momentum drive;
@@ -413,14 +555,41 @@ def arm_step(
         return _arm_qdd_momentum(state.q_rad.reshape(8), state.qd_rad_s.reshape(8), tau, params,
                                  dt_s, rot, dtype).reshape(2, 4)
 
+    def torso_qdd():
+        rot = jnp.eye(3, dtype=dtype) if base_rot is None else base_rot
+        q9 = jnp.concatenate([state.q_rad.reshape(8), jnp.reshape(wq, (1,))])
+        qd9 = jnp.concatenate([state.qd_rad_s.reshape(8), jnp.reshape(wqd, (1,))])
+        out = _torso_qdd_momentum(q9, qd9, tau, params, dt_s, rot, dtype)
+        return out[:8].reshape(2, 4), out[8]
+
+    wq = jnp.zeros((), dtype) if state.waist_q_rad is None else state.waist_q_rad
+    wqd = jnp.zeros((), dtype) if state.waist_qd_rad_s is None else state.waist_qd_rad_s
     if flag is None:
-        qdd = jnp.where(momentum_drive > 0, new_qdd(), old_qdd())
+        qdd2, wqdd = torso_qdd()
+        qdd = jnp.where(momentum_drive > 1.5, qdd2,
+                        jnp.where(momentum_drive > 0, new_qdd(), old_qdd()))
+        waist = True
+    elif flag > 1.5:
+        qdd, wqdd = torso_qdd()
+        waist = True
     else:
         qdd = new_qdd() if flag > 0 else old_qdd()
+        waist = False
     qd = state.qd_rad_s + dt_s * qdd
     q = state.q_rad + dt_s * qd
     lo = jnp.asarray(robot.ARM_RANGE[..., 0], dtype) + params.limit_margin_rad
     hi = jnp.asarray(robot.ARM_RANGE[..., 1], dtype) - params.limit_margin_rad
     q_clipped = jnp.clip(q, lo, hi)
     qd = jnp.where(q_clipped != q, 0.0, qd)
-    return ArmState(q_rad=q_clipped, qd_rad_s=qd)
+    out = state.replace(q_rad=q_clipped, qd_rad_s=qd)
+    if not waist:
+        return out
+    wr = waist_tables()["range_rad"]
+    wqd1 = wqd + dt_s * wqdd
+    wq1 = wq + dt_s * wqd1
+    wq1c = jnp.clip(wq1, wr[0] + params.limit_margin_rad, wr[1] - params.limit_margin_rad)
+    wqd1 = jnp.where(wq1c != wq1, 0.0, wqd1)
+    if flag is None:      # traced: the waist moves only with the arms-and-waist drive
+        wq1c = jnp.where(momentum_drive > 1.5, wq1c, wq)
+        wqd1 = jnp.where(momentum_drive > 1.5, wqd1, wqd)
+    return out.replace(waist_q_rad=wq1c, waist_qd_rad_s=wqd1)

@@ -3,7 +3,9 @@ whole-body IK with constraints on angular momentum [19]; the robot mainly swung 
 wholebody.arm_momentum_matrix against MuJoCo C, arm_step(momentum_drive=1) realizing the
 commanded rate of the arms' centroidal angular momentum (measured in MuJoCo C) within the arm
 actuators' acceleration bounds and the joint ranges, the opt-in field, and the old drive
-unchanged when it is off."""
+unchanged when it is off; the arms-and-waist drive (momentum_drive=2): torso_momentum_matrix
+against MuJoCo C with the waist pitched, the 9-joint solve realizing the command within the
+waist's bound and range."""
 
 import functools
 
@@ -172,7 +174,105 @@ def test_off_by_default_and_the_old_drive_is_unchanged():
         np.testing.assert_allclose(np.asarray(a.q_rad), np.asarray(b.q_rad), atol=1e-6)
 
 
-@pytest.mark.parametrize("value", [0.5, 2.0, -1.0])
+@pytest.mark.parametrize("value", [0.5, 3.0, 1.5, -1.0])
 def test_bad_arm_momentum_drive_is_refused_naming_the_field(value):
     with pytest.raises(ValueError, match="arm_momentum_drive"):
         controller.ControllerParams.make("full", arm_momentum_drive=value)
+
+
+# --- arms and waist (momentum_drive = 2) ---------------------------------------------------
+
+_WJ = robot.load_model().jnt_dofadr[mujoco.mj_name2id(robot.load_model(), mujoco.mjtObj.mjOBJ_JOINT,
+                                                        "waist_p")]
+_WQ = robot.load_model().jnt_qposadr[mujoco.mj_name2id(robot.load_model(),
+                                                         mujoco.mjtObj.mjOBJ_JOINT, "waist_p")]
+_torso = jax.jit(wholebody.torso_momentum_matrix)
+_step2 = jax.jit(lambda st, tau: wholebody.arm_step(st, tau, PARAMS, DT, momentum_drive=2.0))
+_W = wholebody.waist_tables()
+_BOUND9 = PARAMS.force_fraction * np.r_[wholebody.arm_tables()["acc_max"], _W["acc_max"]]
+
+
+def _c_momentum9(q_arm, qd_arm, qw, qdw):
+    """MuJoCo C: as _c_momentum, the waist pitch at qw moving at qdw as well."""
+    m, d = _c()
+    qpos = scenarios.nominal_qpos()
+    qpos[QADR] = np.asarray(q_arm, np.float64).ravel()
+    qpos[_WQ] = float(qw)
+    d.qpos[:] = qpos
+    d.qvel[:] = 0.0
+    d.qvel[DOFS] = np.asarray(qd_arm, np.float64).ravel()
+    d.qvel[_WJ] = float(qdw)
+    mujoco.mj_forward(m, d)
+    mujoco.mj_subtreeVel(m, d)
+    return d.subtree_angmom[robot.ROOT_BODY_ID].copy()
+
+
+def test_torso_momentum_matrix_matches_mujoco_c_with_the_waist_pitched():
+    rng = np.random.default_rng(8)
+    wr = _W["range_rad"]
+    for q, qw in zip(_postures(12, seed=9), np.r_[wr, rng.uniform(*wr, 10)].astype(np.float32)):
+        a = np.asarray(_torso(jnp.asarray(q.reshape(2, 4)), jnp.float32(qw)), np.float64)
+        c = np.stack([_c_momentum9(q, np.eye(9)[k, :8], qw, np.eye(9)[k, 8]) for k in range(9)], 1)
+        np.testing.assert_allclose(a, c, atol=2e-5)
+
+
+def test_torso_matrix_upright_is_the_arm_matrix_and_a_waist_column():
+    q = robot.NOMINAL_ARM_Q.astype(np.float32)
+    a = np.asarray(_torso(jnp.asarray(q), jnp.float32(0.0)))
+    np.testing.assert_allclose(a[:, :8], np.asarray(_matrix(jnp.asarray(q))), atol=1e-6)
+    assert a[1, 8] == pytest.approx(8.1, abs=0.05)      # kg m^2 per rad/s of waist pitch
+    assert abs(a[0, 8]) < 1e-5 and abs(a[2, 8]) < 1e-5
+    assert _W["acc_max"] == pytest.approx(50.5, abs=0.5)   # 400 N m / M_jj [rad/s^2]
+
+
+def _state9(q, qd, qw, qdw):
+    return _state(q, qd).replace(waist_q_rad=jnp.float32(qw), waist_qd_rad_s=jnp.float32(qdw))
+
+
+def test_arms_and_waist_realize_the_command_within_the_bounds():
+    rng = np.random.default_rng(10)
+    for q in _postures(6, seed=11, inset=0.3):
+        qd = rng.uniform(-1.0, 1.0, 8).astype(np.float32)
+        qw, qdw = np.float32(rng.uniform(-0.1, 0.4)), np.float32(rng.uniform(-0.5, 0.5))
+        st = _state9(q, qd, qw, qdw)
+        for tau in (rng.uniform(-40.0, 40.0, 2), [0.0, 1000.0], [0.0, -1000.0], [600.0, 300.0]):
+            nxt = _step2(st, jnp.asarray(tau, jnp.float32))
+            rate = (_c_momentum9(nxt.q_rad, nxt.qd_rad_s, nxt.waist_q_rad, nxt.waist_qd_rad_s)
+                    - _c_momentum9(st.q_rad, st.qd_rad_s, qw, qdw))[:2] / DT
+            qdd = np.r_[(np.asarray(nxt.qd_rad_s) - qd.reshape(2, 4)).ravel(),
+                        float(nxt.waist_qd_rad_s) - qdw] / DT
+            assert np.all(np.abs(qdd) <= _BOUND9 * (1 + 1e-4) + 1e-3)
+            if np.linalg.norm(tau) < 100:
+                np.testing.assert_allclose(rate, tau, atol=0.05 * np.linalg.norm(tau) + 0.3)
+            else:
+                assert rate @ np.asarray(tau) > 0.0
+                assert np.linalg.norm(rate) < np.linalg.norm(tau)
+                # the waist adds to what the arms alone give (about 40-70 N m)
+                assert rate @ np.asarray(tau) / np.linalg.norm(tau) > 100.0
+
+
+def test_waist_keeps_its_range_and_returns_upright():
+    lo, hi = _W["range_rad"] + np.r_[MARGIN, -MARGIN]
+    for tau in ([0.0, 1000.0], [0.0, -1000.0]):
+        st, wq = wholebody.ArmState.nominal(), []
+        for k in range(1000):      # 0.5 s of torque, then 1.5 s of none
+            st = _step2(st, jnp.asarray(tau if k < 250 else [0.0, 0.0], jnp.float32))
+            wq.append(float(st.waist_q_rad))
+        wq = np.array(wq)
+        assert np.all(wq >= lo - 1e-5) and np.all(wq <= hi + 1e-5)
+        assert np.sign(wq[100]) == np.sign(tau[1])        # +y torque: torso pitches forward
+        assert abs(wq[-1]) < 0.02
+
+
+def test_drives_0_and_1_carry_the_waist_and_a_traced_flag_matches():
+    st = _state9(robot.NOMINAL_ARM_Q.ravel().astype(np.float32), np.zeros(8, np.float32), 0.1, 0.2)
+    tau = jnp.asarray([50.0, -300.0], jnp.float32)
+    traced = jax.jit(lambda s, t, f: wholebody.arm_step(s, t, PARAMS, DT, momentum_drive=f))
+    for f in (0.0, 1.0, 2.0):
+        a = traced(st, tau, jnp.float32(f))
+        b = wholebody.arm_step(st, tau, PARAMS, DT, momentum_drive=f)
+        np.testing.assert_allclose(np.asarray(a.q_rad), np.asarray(b.q_rad), atol=1e-6)
+        np.testing.assert_allclose(float(a.waist_q_rad), float(b.waist_q_rad), atol=1e-6)
+        if f < 2:
+            assert b.waist_q_rad == np.float32(0.1) and b.waist_qd_rad_s == np.float32(0.2)
+    assert controller.ControllerParams.make("full", arm_momentum_drive=2.0).arm_momentum_drive == 2.0
