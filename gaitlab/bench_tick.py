@@ -8,7 +8,8 @@ paper's 0.35 m ditch (two stones, its regions), stepping in place; per strategy:
                  nothing is hoisted out of the loop
 Best of `repeats` timed calls, in microseconds.  With arm_momentum_drive, a row "full+arm"
 times `full` with ControllerParams.arm_momentum_drive = 1 (wholebody.arm_step's momentum drive;
-its solve runs every tick, torque or not).
+its solve runs every tick, torque or not) and a row "full+waist" with arm_momentum_drive = 2
+(the arms and the waist pitch).
 """
 
 import time
@@ -51,6 +52,7 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False
     cases = [(name, name, {}) for name in strategies]
     if arm_momentum_drive:
         cases.append(("full+arm", "full", {"arm_momentum_drive": 1.0}))
+        cases.append(("full+waist", "full", {"arm_momentum_drive": 2.0}))
     for label, name, overrides in cases:
         params = controller.ControllerParams.make(name, **overrides)
         st0 = controller.init_state(sens, params, fh)

@@ -318,7 +318,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", default="full", help="math: strategy to time (full)")
     p.add_argument("--arm-momentum-drive", action="store_true",
                    help="tick: also time `full` with the arms' momentum drive "
-                        "(ControllerParams.arm_momentum_drive = 1), row full+arm")
+                        "(ControllerParams.arm_momentum_drive = 1), row full+arm, and with the "
+                        "arms and waist (= 2), row full+waist")
     p.add_argument("--stones", type=_ints, default=[],
                    help="step: other stone pool sizes at the base batch, e.g. 8,32 (base: 16)")
     p.add_argument("--iterations", type=_ints, default=[],

@@ -1,0 +1,33 @@
+"""`full` with the arm drive DRIVE (2: arms and waist) on the committed force-gap-cpu rollouts of the cells
+400/600 N x 0.35/0.5 m (replicates 0..R-1, same rollout ids, so the same layouts and initial
+perturbations as results/force-gap-cpu), batches of 12. usage: python cells_run.py R DRIVE [FORCE:GAP,...]"""
+import csv, json, pathlib, sys, time
+import numpy as np, jax
+from gaitlab import spec as spec_mod, grid, mjx_sweep, outcomes
+R, DRIVE = int(sys.argv[1]), float(sys.argv[2])
+# optional: the cells as FORCE:GAP,... (default 400:0.35,400:0.5,600:0.35,600:0.5)
+CELLS = [tuple(c.split(":")) for c in (sys.argv[3].split(",") if len(sys.argv) > 3 else
+                                       ["400:0.35", "400:0.5", "600:0.35", "600:0.5"])]
+TAG = "" if len(sys.argv) <= 3 else "_" + sys.argv[3].replace(":", "x").replace(",", "_")
+sp = spec_mod.load("sweeps/force-gap-cpu.toml")
+d = sp.to_dict(); d["controller"] = {**d.get("controller", {}), "arm_momentum_drive": DRIVE}
+sp2 = spec_mod.from_dict(d)
+rows = {int(r["rollout_id"]): r for r in csv.DictReader(open("results/force-gap-cpu/rollouts.csv"))}
+ids = sorted(i for i, r in rows.items() if r["strategy"] == "full" and int(r["replicate"]) < R
+             and (str(float(r["push_force_n"])), str(float(r["gap_width_m"])))
+             in {(str(float(f)), str(float(g))) for f, g in CELLS})
+out = []
+t0 = time.perf_counter()
+for b in range(0, len(ids), 12):
+    chunk = np.array(ids[b:b + 12])
+    res = jax.device_get(mjx_sweep.simulate(sp2, grid.cells(sp2, chunk))[0])
+    for k, i in enumerate(chunk):
+        row = {kk: np.asarray(v)[k].item() for kk, v in res.items() if np.asarray(v).ndim == 1}
+        row["rollout_id"] = int(i); out.append(row)
+    print(f"batch {b // 12}: {time.perf_counter() - t0:.0f} s", flush=True)
+json.dump(out, open(pathlib.Path(__file__).resolve().parent / f"cells_d{int(DRIVE)}_r{R}{TAG}.json", "w"), indent=1)
+print("keys", list(out[0]))
+for i, row in zip(ids, out):
+    c = rows[i]
+    print(i, c["push_force_n"], c["gap_width_m"], "rep", c["replicate"], "committed:", c["outcome"], c["failure_time_s"],
+          "torque int", c["cog_torque_integral_nms"], "| new:", {k: row[k] for k in row if k in ("outcome", "outcome_code", "failure_time_s", "cog_torque_integral_nms", "max_cog_torque_nm", "success")})
