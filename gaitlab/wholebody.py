@@ -24,6 +24,10 @@ it "through whole-body inverse kinematics (IK) with constraints on angular momen
   damped least squares, weighted by the accelerations the actuators' force limits allow, with
   joints braked to stop at their range limits and the whole drive scaled down (direction kept)
   where an actuator's acceleration bound would be exceeded.
+* the arms-and-waist drive (arm_momentum_drive = 2): the same solve over the 8 arm joints and
+  the waist pitch (torso_momentum_matrix, 3 x 9: the arm chains turned with the torso about
+  the waist joint, plus the waist column), the waist within its 400 N m force limit and range,
+  with a spring back to upright; results/waist-drive.
 """
 
 from __future__ import annotations

@@ -6,8 +6,8 @@ Writes results/waist-drive/rec_<group>_d<DRIVE>[_full].npz with per-tick: time, 
 sensordata (pre-step, as MJX computed it), xfrc (push force on the torso), the controller's
 cog_torque_nm, phase, arm reference (state.arm.q_rad), outcome code.
 
-usage: python record.py GROUP DRIVE [full]  (GROUP in ditch, stones, sweep; DRIVE 0/1/2 =
-ControllerParams.arm_momentum_drive; "full": only the full rollouts)
+usage: python record.py GROUP DRIVE [full [IDS]]  (GROUP in ditch, stones, sweep; DRIVE 0/1/2 =
+ControllerParams.arm_momentum_drive; "full": only the full rollouts; IDS, sweep only: force-gap-cpu rollout ids, comma-separated)
 Adapted from results/cog-torque/record_full_torque.py.
 """
 import sys, time, pathlib
@@ -77,9 +77,13 @@ else:
     # rollouts of the cell 600 N / 0.35 m (full 2136, position+time 2112) and 400 N / 0.35 m
     # (full 1536, position+time 1512), replicate 0
     ids_ = np.array([2136, 1536] if FULL_ONLY else [2136, 2112, 1536, 1512])
+    if len(sys.argv) > 4:       # other rollout ids of force-gap-cpu: record.py sweep DRIVE full ID,ID
+        ids_ = np.array([int(x) for x in sys.argv[4].split(",")])
     cells = grid.cells(sp, ids_)
     import dataclasses
     cfg = dataclasses.replace(mjx_sweep.config_for(sp), episode_s=EPISODE)
+    if len(sys.argv) > 4:       # other ids: the sweep's own episode
+        cfg = mjx_sweep.config_for(sp)
     params = mjx_sweep.controller_params(sp.controller).replace(arm_momentum_drive=DRIVE)
     layouts, env = mjx_sweep.row_inputs(sp, cells)
     k_layouts = terrain.stack_layouts(layouts)
@@ -97,7 +101,8 @@ wall = time.perf_counter() - t0
 tr = {k: np.asarray(v) for k, v in tr.items()}
 # stone geoms per env, for the C replay
 geom = {f"geom_{k}": np.asarray(getattr(batched_m, k)) for k in ("geom_pos", "geom_quat", "geom_size")}
-np.savez_compressed(OUT / f"rec_{group}_d{int(DRIVE)}{'_full' if FULL_ONLY else ''}.npz", labels=np.array(labels), onsets=np.array(onsets),
+TAG = ("_" + sys.argv[4].replace(",", "_")) if len(sys.argv) > 4 else ""
+np.savez_compressed(OUT / f"rec_{group}{TAG}_d{int(DRIVE)}{'_full' if FULL_ONLY else ''}.npz", labels=np.array(labels), onsets=np.array(onsets),
                     k_stones=cfg.k_stones, wall_s=wall, batch=len(labels), **tr, **geom)
 print(group, "batch", len(labels), "ticks", cfg.n_ticks, f"wall {wall:.1f} s (compile incl.)")
 for i, lab in enumerate(labels):
