@@ -569,10 +569,7 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     ctrl = jnp.zeros(robot.NU, dtype)
     ctrl = ctrl.at[robot.LEG_ACT_ID[0]].set(legs[0]).at[robot.LEG_ACT_ID[1]].set(legs[1])
     ctrl = ctrl.at[robot.ARM_ACT_ID].set(arm.q_rad)
-    try:
-        drive = float(params.arm_momentum_drive)     # concrete: 0 and 1 leave the waist at 0
-    except (TypeError, jax.errors.ConcretizationTypeError):
-        drive = None
+    drive = wholebody.concrete_float(params.arm_momentum_drive)  # 0 and 1 leave the waist at 0
     if drive is None:
         ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(
             jnp.where(params.arm_momentum_drive > 1.5, arm.waist_q_rad, 0.0))

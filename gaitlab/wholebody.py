@@ -492,6 +492,15 @@ def _torso_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dt
     return _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
 
 
+def concrete_float(x) -> float | None:
+    """x as a Python float when it is known at trace time (a number or a concrete array), else
+    None (a tracer): lets an option pick its branch while tracing and select only if traced."""
+    try:
+        return float(x)
+    except (TypeError, jax.errors.ConcretizationTypeError):
+        return None
+
+
 def arm_step(
     state: ArmState, cog_torque_nm: jnp.ndarray, params: ArmParams, dt_s: float,
     momentum_drive=0.0, base_rot=None,
@@ -542,10 +551,7 @@ def arm_step(
     tau = jnp.asarray(cog_torque_nm, dtype)
     wn = 2.0 * np.pi * params.return_freq_hz
     q0 = jnp.asarray(robot.NOMINAL_ARM_Q, dtype)
-    try:
-        flag = float(momentum_drive)        # concrete: pick the branch now
-    except (TypeError, jax.errors.ConcretizationTypeError):
-        flag = None
+    flag = concrete_float(momentum_drive)   # concrete: pick the branch now
 
     def old_qdd():
         # Shoulder pitch axis is +y on both arms; shoulder roll axis is +x on both arms.
