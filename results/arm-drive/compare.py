@@ -1,6 +1,6 @@
 """Commanded vs realized COG torque, old (constant-inertia) vs new (momentum) arm drive, on the
 6 rollouts of results/cog-torque (MuJoCo C replay with its analyze_full_torque.replay).
-usage: python compare.py   (needs rec_<group>_d1_full.npz here and results/cog-torque/rec_<group>.npz)"""
+usage: python compare.py   (needs results/waist-drive/rec_<group>_d1_full.npz, from `results/waist-drive/record.py GROUP 1 full`, and results/waist-drive/rec_<group>_d0.npz from `record.py GROUP 0`)"""
 import importlib.util, json, pathlib, re
 import numpy as np
 from gaitlab import robot
@@ -63,8 +63,8 @@ def metrics(r, b):
 
 rows = []
 for g in ("ditch", "stones", "sweep"):
-    old = load(HERE.parent / "cog-torque" / f"rec_{g}.npz")
-    new = load(HERE / f"rec_{g}_d1_full.npz")
+    old = load(HERE.parent / "waist-drive" / f"rec_{g}_d0.npz")
+    new = load(HERE.parent / "waist-drive" / f"rec_{g}_d1_full.npz")
     for k in old:
         pt = old[k]["pt"]
         row = dict(case=k, pt=window(pt)[2] and "tipped at %.2f s" % window(pt)[1] or "success",

@@ -1,4 +1,4 @@
-"""MuJoCo C replay of the recorded MJX trajectories (results/cog-torque/rec_*.npz from record_full_torque.py):
+"""MuJoCo C replay of the recorded MJX trajectories (results/waist-drive/rec_<group>_d0.npz from `results/waist-drive/record.py GROUP 0`):
 commanded COG torque vs realized rate of centroidal angular momentum.
 
 For each tick k the recorded post-step state (qpos_k, qvel_k) is loaded into MuJoCo C (the
@@ -98,7 +98,7 @@ def main(groups):
     summary = []
     series = {}
     for g in groups:
-        rec = dict(np.load(OUT / f"rec_{g}.npz"))
+        rec = dict(np.load(OUT.parent / "waist-drive" / f"rec_{g}_d0.npz"))
         for i, label in enumerate(rec["labels"]):
             label = str(label)
             r = replay(rec, i)
