@@ -1,7 +1,9 @@
 """`full` with the arm drive DRIVE (2: arms and waist) on the committed force-gap-cpu rollouts of the cells
 400/600 N x 0.35/0.5 m (replicates 0..R-1, same rollout ids, so the same layouts and initial
-perturbations as results/force-gap-cpu), batches of 12. usage: python cells_run.py R DRIVE [FORCE:GAP,...]"""
-import csv, json, pathlib, sys, time
+perturbations as results/force-gap-cpu), batches of 12. usage: python cells_run.py R DRIVE [FORCE:GAP,...]
+With TORQUE_MAX_NM=T in the environment, the decision's COG torque clamp (footstep.StepParams
+.torque_max_nm, 1000 N m by default) is T, and the output's name ends in _tmaxT."""
+import csv, json, os, pathlib, sys, time
 import numpy as np, jax
 from gaitlab import spec as spec_mod, grid, mjx_sweep, outcomes
 R, DRIVE = int(sys.argv[1]), float(sys.argv[2])
@@ -12,6 +14,13 @@ TAG = "" if len(sys.argv) <= 3 else "_" + sys.argv[3].replace(":", "x").replace(
 sp = spec_mod.load("sweeps/force-gap-cpu.toml")
 d = sp.to_dict(); d["controller"] = {**d.get("controller", {}), "arm_momentum_drive": DRIVE}
 sp2 = spec_mod.from_dict(d)
+TORQUE_MAX = os.environ.get("TORQUE_MAX_NM")
+if TORQUE_MAX:      # the sweep builds its params with mjx_sweep.controller_params: bound them
+    _params = mjx_sweep.controller_params
+    mjx_sweep.controller_params = lambda fields=(): (lambda p: p.replace(
+        step=p.step.replace(torque_max_nm=jax.numpy.asarray(float(TORQUE_MAX), p.step.torque_max_nm.dtype))))(
+        _params(fields))
+    TAG += f"_tmax{float(TORQUE_MAX):g}"
 rows = {int(r["rollout_id"]): r for r in csv.DictReader(open("results/force-gap-cpu/rollouts.csv"))}
 ids = sorted(i for i, r in rows.items() if r["strategy"] == "full" and int(r["replicate"]) < R
              and (str(float(r["push_force_n"])), str(float(r["gap_width_m"])))
