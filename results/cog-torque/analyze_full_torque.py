@@ -11,7 +11,7 @@ scene model of the rollout, its stones set per env), with the next tick's ctrl a
                the push about the COM at state k (what must equal (L_{k+1} - L_k) / dt)
 Rates are forward differences / dt, smoothed with a 10 ms moving average for peaks.
 """
-import sys, pathlib, json, copy
+import sys, pathlib, copy
 import numpy as np
 import mujoco
 from gaitlab import mjx_sim, robot
@@ -48,7 +48,6 @@ def replay(rec, i):
     torso = bid(robot.TORSO_BODY)
     robot_bodies = np.arange(1, m.nbody)[np.array([m.body_rootid[b] == 1 for b in range(1, m.nbody)])]
     arm_dofs = robot.ACT_DOF_ADR[robot.ARM_ACT_ID].ravel()
-    arm_qadr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID].ravel()
     T = rec["qpos"].shape[1]
     qpos, qvel, ctrl, xfrc = rec["qpos"][i], rec["qvel"][i], rec["ctrl"][i], rec["xfrc"][i]
     arm_ref = rec["arm_ref"][i].reshape(T, -1)
@@ -102,10 +101,8 @@ def main(groups):
         for i, label in enumerate(rec["labels"]):
             label = str(label)
             r = replay(rec, i)
-            t = r["t"]
             onset = float(rec["onsets"][i])
             out = rec["outcome"][i]
-            failed = np.flatnonzero(out != 0)   # outcomes.RUNNING == 0? checked below
             cmd = rec["cog"][i].astype(float)   # (T, 2): x, y
             series[label] = dict(r, cmd=cmd, outcome=out, onset=onset,
                                  arm_ref=rec["arm_ref"][i], qpos=rec["qpos"][i],

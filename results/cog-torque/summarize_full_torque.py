@@ -10,7 +10,6 @@ ARM_NAMES = [n for side in robot.ARM_JOINTS for n in side]
 ARM_RANGE = robot.ARM_RANGE.reshape(8, 2)
 ARM_QADR = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID].ravel()
 ARM_ACT = robot.ARM_ACT_ID.ravel()
-import mujoco
 from gaitlab import robot as _r
 _m = _r.load_model()
 FORCE_LIM = _m.actuator_forcerange[ARM_ACT, 1]

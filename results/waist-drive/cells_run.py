@@ -5,7 +5,7 @@ With TORQUE_MAX_NM=T in the environment, the decision's COG torque clamp (footst
 .torque_max_nm, 1000 N m by default) is T, and the output's name ends in _tmaxT."""
 import csv, json, os, pathlib, sys, time
 import numpy as np, jax
-from gaitlab import spec as spec_mod, grid, mjx_sweep, outcomes
+from gaitlab import spec as spec_mod, grid, mjx_sweep
 R, DRIVE = int(sys.argv[1]), float(sys.argv[2])
 # optional: the cells as FORCE:GAP,... (default 400:0.35,400:0.5,600:0.35,600:0.5)
 CELLS = [tuple(c.split(":")) for c in (sys.argv[3].split(",") if len(sys.argv) > 3 else
