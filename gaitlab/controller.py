@@ -554,7 +554,8 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     # The swing leg's IK from the pelvis pose blended towards the measured one (swing_pelvis_
     # feedback), so that the swing foot follows its world reference when the body leans or lags.
     w = params.swing_pelvis_feedback
-    lean = gait.foot_rotation(w * gait.tilt_from_normal(est_mod.quat_to_mat(e.pelvis_quat)[:, 2]))
+    pelvis_rot_meas = est_mod.quat_to_mat(e.pelvis_quat)
+    lean = gait.foot_rotation(w * gait.tilt_from_normal(pelvis_rot_meas[:, 2]))
     swinging = ((g.phase == gait.PHASE_SINGLE) & (gait.swing_side(g) == jnp.arange(2))
                 & (w > 0))   # at 0 the reference exactly, whatever the measured pose holds
     pelvis_at = [jnp.where(swinging[s], pelvis + w * (e.pelvis_pos_m - pelvis), pelvis)
@@ -564,7 +565,7 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
                              gait.foot_rotation(g.foot_tilt_rad[s]), s) for s in range(2)]
     arm = wholebody.arm_step(state.arm, cog_torque, params.arm, dt_s,
                              momentum_drive=params.arm_momentum_drive,
-                             base_rot=est_mod.quat_to_mat(e.pelvis_quat))
+                             base_rot=pelvis_rot_meas)
 
     ctrl = jnp.zeros(robot.NU, dtype)
     ctrl = ctrl.at[robot.LEG_ACT_ID[0]].set(legs[0]).at[robot.LEG_ACT_ID[1]].set(legs[1])

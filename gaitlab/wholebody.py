@@ -106,15 +106,14 @@ class ArmState:
     q_rad: (2, 4) arm joint reference per side, robot.ARM_JOINTS order [rad].
     qd_rad_s: (2, 4) its rate [rad/s].
     waist_q_rad: () waist pitch (waist_p) reference [rad]; moved only by the arms-and-waist
-      drive (arm_step(momentum_drive=2)), else carried unchanged (nominal: 0, upright); None
-      is read as 0.
+      drive (arm_step(momentum_drive=2)), else carried unchanged (nominal: 0, upright).
     waist_qd_rad_s: () its rate [rad/s].
     """
 
     q_rad: jnp.ndarray
     qd_rad_s: jnp.ndarray
-    waist_q_rad: jnp.ndarray | None = None
-    waist_qd_rad_s: jnp.ndarray | None = None
+    waist_q_rad: jnp.ndarray
+    waist_qd_rad_s: jnp.ndarray
 
     @classmethod
     def nominal(cls, dtype=jnp.float32) -> "ArmState":
@@ -133,7 +132,7 @@ class ArmParams:
     return_freq_hz: natural frequency of the spring pulling the arms back to the idle posture.
     damping_ratio: damping of that spring.
     limit_margin_rad: distance kept from the joint limits [rad].
-    The momentum drive only (arm_step(momentum_drive=1)):
+    The momentum drives only (arm_step(momentum_drive=1 or 2)):
     force_fraction: the share of each arm actuator's force limit (envs/humanoid.xml
       forcerange) that the reference's acceleration may ask for: |qdd_j| <= force_fraction *
       F_max_j / M_jj, M_jj the joint-space inertia (armature included) at the idle posture; the
@@ -402,21 +401,21 @@ def torso_momentum_matrix(q_rad: jnp.ndarray, waist_q_rad: jnp.ndarray) -> jnp.n
     return jnp.concatenate([arms, col[:, None]], 1)
 
 
-def _arm_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype):
-    """Joint accelerations (8,) of the momentum drive (see arm_step)."""
-    t = arm_tables()
+def _momentum_qdd(matrix_fn, q0, acc_max, range_rad, q, qd, tau, params: ArmParams,
+                  dt_s: float, base_rot, dtype):
+    """Joint accelerations (n,) of a momentum drive (see arm_step) over the joints q (n,):
+    matrix_fn(q) (3, n) their centroidal momentum matrix (pelvis frame), q0 (n,) the spring's
+    rest posture, acc_max (n,) the force-limited accelerations, range_rad (n, 2) the ranges."""
     wn = 2.0 * np.pi * params.return_freq_hz
-    q0 = jnp.asarray(robot.NOMINAL_ARM_Q.ravel(), dtype)
-    spring = -wn * wn * (q - q0) - 2.0 * params.damping_ratio * wn * qd
-    # The arms' momentum (world x, y) and its rate at zero acceleration, dA/dt qd.
-    a_fn = lambda x: arm_momentum_matrix(x.reshape(2, 4))  # noqa: E731
-    a_loc, da_loc = jax.jvp(a_fn, (q,), (qd,))
+    spring = -wn * wn * (q - jnp.asarray(q0, dtype)) - 2.0 * params.damping_ratio * wn * qd
+    # The joints' momentum matrix (world x, y) and the rate at zero acceleration, dA/dt qd.
+    a_loc, da_loc = jax.jvp(matrix_fn, (q,), (qd,))
     rot = jnp.asarray(base_rot, dtype)[:2]
-    a_mat = jnp.sum(rot[:, :, None] * a_loc[None], 1)                  # (2, 8)
+    a_mat = jnp.sum(rot[:, :, None] * a_loc[None], 1)                  # (2, n)
     bias = jnp.sum(rot * jnp.sum(da_loc * qd, 1)[None], 1)             # (2,): R dA/dt qd
-    acc = params.force_fraction * jnp.asarray(t["acc_max"], dtype)
-    lo = jnp.asarray(robot.ARM_RANGE[..., 0].ravel(), dtype) + params.limit_margin_rad
-    hi = jnp.asarray(robot.ARM_RANGE[..., 1].ravel(), dtype) - params.limit_margin_rad
+    acc = params.force_fraction * jnp.asarray(acc_max, dtype)
+    lo = jnp.asarray(range_rad[:, 0], dtype) + params.limit_margin_rad
+    hi = jnp.asarray(range_rad[:, 1], dtype) - params.limit_margin_rad
     return _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
 
 
@@ -470,26 +469,6 @@ def _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params: ArmParams,
         qdd = solve(jnp.where(blocked, 0.0, 1.0).astype(dtype), base)
     over, braked = overrun(qdd)
     return jnp.where(over & ~blocked, braked, qdd)
-
-
-def _torso_qdd_momentum(q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype):
-    """Joint accelerations (9,) of the arms-and-waist drive: the 8 arm joints and waist_p (see
-    arm_step(momentum_drive=2)); the waist's spring pulls it upright (0) as the arms' does to
-    the idle posture, with the same frequency and damping."""
-    t, w = arm_tables(), waist_tables()
-    wn = 2.0 * np.pi * params.return_freq_hz
-    q0 = jnp.asarray(np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0], dtype)
-    spring = -wn * wn * (q - q0) - 2.0 * params.damping_ratio * wn * qd
-    a_fn = lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8])  # noqa: E731
-    a_loc, da_loc = jax.jvp(a_fn, (q,), (qd,))
-    rot = jnp.asarray(base_rot, dtype)[:2]
-    a_mat = jnp.sum(rot[:, :, None] * a_loc[None], 1)                  # (2, 9)
-    bias = jnp.sum(rot * jnp.sum(da_loc * qd, 1)[None], 1)
-    acc = params.force_fraction * jnp.asarray(np.r_[t["acc_max"], w["acc_max"]], dtype)
-    rng = np.concatenate([robot.ARM_RANGE.reshape(8, 2), w["range_rad"][None]])
-    lo = jnp.asarray(rng[:, 0], dtype) + params.limit_margin_rad
-    hi = jnp.asarray(rng[:, 1], dtype) - params.limit_margin_rad
-    return _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
 
 
 def concrete_float(x) -> float | None:
@@ -560,20 +539,29 @@ def arm_step(
         drive = drive.at[:, 1].set(tau[0] / params.inertia_roll_kgm2)
         return drive - wn * wn * (state.q_rad - q0) - 2.0 * params.damping_ratio * wn * state.qd_rad_s
 
+    rot = jnp.eye(3, dtype=dtype) if base_rot is None else base_rot
+    wq, wqd = state.waist_q_rad, state.waist_qd_rad_s
+
     def new_qdd():
-        rot = jnp.eye(3, dtype=dtype) if base_rot is None else base_rot
-        return _arm_qdd_momentum(state.q_rad.reshape(8), state.qd_rad_s.reshape(8), tau, params,
-                                 dt_s, rot, dtype).reshape(2, 4)
+        t = arm_tables()
+        return _momentum_qdd(lambda x: arm_momentum_matrix(x.reshape(2, 4)),
+                             robot.NOMINAL_ARM_Q.ravel(), t["acc_max"],
+                             robot.ARM_RANGE.reshape(8, 2), state.q_rad.reshape(8),
+                             state.qd_rad_s.reshape(8), tau, params, dt_s, rot,
+                             dtype).reshape(2, 4)
 
     def torso_qdd():
-        rot = jnp.eye(3, dtype=dtype) if base_rot is None else base_rot
-        q9 = jnp.concatenate([state.q_rad.reshape(8), jnp.reshape(wq, (1,))])
-        qd9 = jnp.concatenate([state.qd_rad_s.reshape(8), jnp.reshape(wqd, (1,))])
-        out = _torso_qdd_momentum(q9, qd9, tau, params, dt_s, rot, dtype)
+        # The 8 arm joints and waist_p, whose spring pulls it upright (0).
+        t, w = arm_tables(), waist_tables()
+        out = _momentum_qdd(lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8]),
+                            np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0],
+                            np.r_[t["acc_max"], w["acc_max"]],
+                            np.concatenate([robot.ARM_RANGE.reshape(8, 2), w["range_rad"][None]]),
+                            jnp.concatenate([state.q_rad.reshape(8), jnp.reshape(wq, (1,))]),
+                            jnp.concatenate([state.qd_rad_s.reshape(8), jnp.reshape(wqd, (1,))]),
+                            tau, params, dt_s, rot, dtype)
         return out[:8].reshape(2, 4), out[8]
 
-    wq = jnp.zeros((), dtype) if state.waist_q_rad is None else state.waist_q_rad
-    wqd = jnp.zeros((), dtype) if state.waist_qd_rad_s is None else state.waist_qd_rad_s
     if flag is None:
         qdd2, wqdd = torso_qdd()
         qdd = jnp.where(momentum_drive > 1.5, qdd2,

@@ -100,7 +100,8 @@ def _rate(st, tau):
 
 def _state(q, qd):
     return wholebody.ArmState(q_rad=jnp.asarray(q.reshape(2, 4), jnp.float32),
-                              qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32))
+                              qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32),
+                              waist_q_rad=jnp.float32(0.0), waist_qd_rad_s=jnp.float32(0.0))
 
 
 def test_unsaturated_command_is_realized_in_sign_and_size():
