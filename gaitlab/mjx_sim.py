@@ -210,28 +210,55 @@ def env_inputs(layout: Layout, cfg: MjxConfig, strategy: int, push_force_n: floa
                push_duration_s: float, push_direction_rad: float, push_onset_s: float,
                seed: int) -> EnvInputs:
     """Inputs of one rollout (host side): regions, stone boxes, push, perturbed initial state."""
+    return rollout_inputs(layout_inputs(layout, cfg), cfg, strategy, push_force_n,
+                          push_duration_s, push_direction_rad, push_onset_s, seed)
+
+
+def layout_inputs(layout: Layout, cfg: MjxConfig) -> dict:
+    """The layout's share of EnvInputs (host side; computed once per layout, shared by every
+    rollout on it): its footholds, stone boxes, lowest stone top, and `start_top_m`, the top
+    under the robot's start."""
     terrain.validate(layout)
     if layout.k_stones != cfg.k_stones:
         raise ValueError(f"layout: has {layout.k_stones} stone slots, cfg.k_stones={cfg.k_stones}")
+    start_top = _under_origin(layout)
+    if start_top is None:
+        raise ValueError("layout: no stone under the robot's start at the origin")
     active = np.asarray(layout.active, bool)
     rot = terrain.rotation_matrix(np.asarray(layout.rpy_rad))
     half = np.asarray(layout.half_size_m)
     center = np.asarray(layout.top_center_m) - rot[..., :, 2] * half[..., 2:3]
     tops = np.asarray(layout.top_center_m)[active, 2]
-    qpos, qvel = scenarios.initial_state(seed)
-    qpos = scenarios.settle_height(scene_model(cfg.k_stones), qpos)
-    start_top = _under_origin(layout)
-    if start_top is None:
-        raise ValueError("layout: no stone under the robot's start at the origin")
-    qpos[2] += start_top
     f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
+    return dict(footholds=footholds_for(layout, cfg), stone_center_m=f32(center),
+                stone_rot=f32(rot), stone_half_m=f32(half), stone_active=active,
+                top_min_z_m=f32(tops.min()), start_top_m=start_top)
+
+
+def rollout_inputs(shared: dict, cfg: MjxConfig, strategy: int, push_force_n: float,
+                   push_duration_s: float, push_direction_rad: float, push_onset_s: float,
+                   seed: int) -> EnvInputs:
+    """EnvInputs of one rollout from its layout's `layout_inputs`: the strategy, the push and
+    the initial state of `seed` (scenarios.initial_state), settled onto the start's stone."""
+    qpos, qvel = scenarios.initial_state(seed)
+    model, scratch = _kinematics(cfg.k_stones)
+    qpos = scenarios.settle_height(model, qpos, scratch)
+    qpos[2] += shared["start_top_m"]
+    f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
+    fields = {k: v for k, v in shared.items() if k != "start_top_m"}
     return EnvInputs(
-        footholds=footholds_for(layout, cfg), stone_center_m=f32(center), stone_rot=f32(rot),
-        stone_half_m=f32(half), stone_active=active, top_min_z_m=f32(tops.min()),
-        strategy=np.int32(strategy),
+        **fields, strategy=np.int32(strategy),
         push_force_n=f32(push_force_n), push_duration_s=f32(push_duration_s),
         push_direction_rad=f32(push_direction_rad), push_onset_s=f32(push_onset_s),
         qpos0=f32(qpos), qvel0=f32(qvel))
+
+
+@functools.lru_cache(maxsize=4)
+def _kinematics(k_stones: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
+    """The scene's MuJoCo C model and a scratch MjData, for host-side kinematics only (one
+    thread: the sweep's host set-up)."""
+    m = scene_model(k_stones)
+    return m, mujoco.MjData(m)
 
 
 def _under_origin(layout: Layout):

@@ -55,16 +55,16 @@ def row_inputs(spec, cells):
     seeds = grid.layout_seeds(spec.seed, cells["rollout_id"])
     layouts = grid.row_layouts(spec.terrain_config, cells["gap_width_m"], seeds,
                                k_stones=cfg.k_stones)
-    envs, cache = [], {}
+    shared = {}   # rows on one layout (row_layouts shares the object) share its inputs
+    envs = []
     for i, layout in enumerate(layouts):
+        if id(layout) not in shared:
+            shared[id(layout)] = mjx_sim.layout_inputs(layout, cfg)
         # The initial perturbation's seed: 1 + the rollout's layout seed (0 is unperturbed).
-        row = (id(layout), int(cells["strategy"][i]), float(cells["push_force_n"][i]),
-               float(cells["push_duration_s"][i]), float(cells["push_direction_deg"][i]),
-               float(cells["push_onset_s"][i]), int(seeds[i]))
-        if row not in cache:
-            cache[row] = mjx_sim.env_inputs(layout, cfg, row[1], row[2], row[3],
-                                            np.deg2rad(row[4]), row[5], seed=1 + row[6])
-        envs.append(cache[row])
+        envs.append(mjx_sim.rollout_inputs(
+            shared[id(layout)], cfg, int(cells["strategy"][i]), float(cells["push_force_n"][i]),
+            float(cells["push_duration_s"][i]), np.deg2rad(float(cells["push_direction_deg"][i])),
+            float(cells["push_onset_s"][i]), seed=1 + int(seeds[i])))
     return layouts, mjx_sim.stack_inputs(envs)
 
 

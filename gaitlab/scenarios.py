@@ -8,6 +8,7 @@ and the joint angles a little (see `initial_state`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import jax.numpy as jnp
 import mujoco
@@ -75,6 +76,13 @@ def flat_model() -> mujoco.MjModel:
 def nominal_qpos(pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M) -> np.ndarray:
     """(NQ,) standing posture: pelvis pelvis_height_m [m] above the soles (default: nominal),
     feet flat, ankles 0.18 m apart."""
+    return _nominal_qpos(float(pelvis_height_m)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _nominal_qpos(pelvis_height_m: float) -> np.ndarray:
+    """nominal_qpos, computed once per height (its two leg IKs dominate a sweep's host set-up);
+    read-only: callers get a copy."""
     qpos = np.zeros(robot.NQ)
     pelvis = np.array([0.0, 0.0, pelvis_height_m])
     qpos[0:3] = pelvis
@@ -86,6 +94,7 @@ def nominal_qpos(pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M) -> np.n
         qpos[robot.LEG_QPOS_ADR[s]] = np.asarray(q)
     arm_adr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID]
     qpos[arm_adr] = robot.NOMINAL_ARM_Q
+    qpos.flags.writeable = False
     return qpos
 
 
@@ -105,9 +114,11 @@ def initial_state(seed: int, pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGH
     return qpos, qvel
 
 
-def settle_height(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
-    """qpos shifted vertically so the lowest sole-contact sphere just touches z = 0."""
-    d = mujoco.MjData(model)
+def settle_height(model: mujoco.MjModel, qpos: np.ndarray,
+                  data: mujoco.MjData | None = None) -> np.ndarray:
+    """qpos shifted vertically so the lowest sole-contact sphere just touches z = 0.
+    data: a scratch MjData of model to reuse (allocating one costs more than the kinematics)."""
+    d = mujoco.MjData(model) if data is None else data
     d.qpos[:] = qpos
     mujoco.mj_kinematics(model, d)
     ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for side in robot.SOLE_CONTACT_GEOMS for n in side]
