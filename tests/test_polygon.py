@@ -118,7 +118,12 @@ def test_shrink_matches_halfplane_reference(points, margin):
     poly = convex(points)
     verts = np.asarray(poly.vertices_m)[: int(poly.count)]
     out = shrink(poly, margin)
-    assert float(area(out)) == pytest.approx(_halfplane_reference_area(verts, margin), abs=1e-8)
+    # Clipping merges vertices within MERGE_EPS_M (polygon._dedupe); each merge may drop a
+    # sliver of at most MERGE_EPS_M x diameter / 2 (e.g. a vertex 1e-7 m off a 1 m edge).
+    diameter = max(np.linalg.norm(a - b) for a in verts for b in verts)
+    merged = N_MAX * P.MERGE_EPS_M * diameter / 2
+    assert float(area(out)) == pytest.approx(_halfplane_reference_area(verts, margin),
+                                             abs=1e-8 + merged)
     if int(out.count):
         pts = np.asarray(out.vertices_m)[: int(out.count)]
         # Every vertex of the eroded polygon is at least `margin` inside the original.
