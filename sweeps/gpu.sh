@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S [D]]
 # (for `rest`: bash sweeps/gpu.sh OUT_DIR rest [D])
-#   map    the force-gap map alone, at most S s (default 400); its tarball keeps the chunks, so a
-#          later call (or a fresh machine given the folder back) resumes where it stopped
+#   map    the force-gap map alone, at most S s (default 400); its chunks come back in a tarball,
+#          so a later call (or a fresh machine given the folder back) resumes where it stopped
 #   rest   the targets' bench rows, then the fidelity pair if time is left, all within D s
 #          (default 570) of the start
 #   all    map (S s), then rest (ending within D s): one call when device time is short
@@ -22,7 +22,10 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
 run_map() {
   timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap \
     2>&1 | quiet | tail -n 6
-  tar czf "$out/force-gap.tgz" results/force-gap   # chunks too: a fresh machine resumes from them
+  # Two tarballs (each file back from the machine must stay under 16 MiB): the run folder, and
+  # its chunks, from which a fresh machine resumes an unfinished map.
+  tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
+  tar czf "$out/force-gap-chunks.tgz" results/force-gap/chunks
   ls results/force-gap/chunks | wc -l
 }
 
