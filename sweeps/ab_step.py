@@ -1,0 +1,46 @@
+"""A/B of the MJX pipeline step between code trees on one GPU, in one call.
+
+Each tree runs this file as its own process (PYTHONPATH = the tree): all compile `gaitlab bench
+step`'s pipeline and controller functions at one batch at once, then each times its own in
+turn (ORDER 0, 1, ...; a turn-K file in OUT marks K done), so the timings do not overlap.
+Writes OUT/ab-NAME.json (env-steps/s of the pipeline and of the controller alone).
+
+  for each tree i: (cd TREE_i && PYTHONPATH=$PWD python3 sweeps/ab_step.py NAME_i i OUT 16384 &)
+"""
+
+import json
+import os
+import sys
+import time
+
+import jax
+import numpy as np
+
+from gaitlab import bench_step
+
+
+def main(name: str, order: int, out: str, batch: int, n_steps: int = 100, repeats: int = 5):
+    fns = bench_step._functions(bench_step.Config(batch=batch), n_steps)
+    t0 = time.perf_counter()
+    compiled = {k: fns[k][0].lower(*fns[k][1]).compile() for k in ("pipe", "tick")}
+    row = {"variant": name, "batch": batch, "device": jax.devices()[0].device_kind,
+           "compile_s": time.perf_counter() - t0}
+    while order and not os.path.exists(f"{out}/turn-{order - 1}"):
+        time.sleep(0.5)
+    for k, f in compiled.items():
+        args = fns[k][1]
+        jax.block_until_ready(f(*args))
+        times = []
+        for _ in range(repeats):
+            t = time.perf_counter()
+            jax.block_until_ready(f(*args))
+            times.append(time.perf_counter() - t)
+        row[f"{k}_steps_per_s"] = batch * n_steps / float(np.median(times))
+    with open(f"{out}/ab-{name}.json", "w") as f:
+        json.dump(row, f)
+    open(f"{out}/turn-{order}", "w").close()
+    print(row, flush=True)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], int(sys.argv[2]), sys.argv[3], int(sys.argv[4]))
