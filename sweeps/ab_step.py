@@ -14,7 +14,6 @@ import sys
 import time
 
 import jax
-import numpy as np
 
 from gaitlab import bench_step
 
@@ -28,14 +27,7 @@ def main(name: str, order: int, out: str, batch: int, n_steps: int = 100, repeat
     while order and not os.path.exists(f"{out}/turn-{order - 1}"):
         time.sleep(0.5)
     for k, f in compiled.items():
-        args = fns[k][1]
-        jax.block_until_ready(f(*args))
-        times = []
-        for _ in range(repeats):
-            t = time.perf_counter()
-            jax.block_until_ready(f(*args))
-            times.append(time.perf_counter() - t)
-        row[f"{k}_steps_per_s"] = batch * n_steps / float(np.median(times))
+        row[f"{k}_steps_per_s"] = batch * n_steps / bench_step._time(f, fns[k][1], repeats)
     with open(f"{out}/ab-{name}.json", "w") as f:
         json.dump(row, f)
     open(f"{out}/turn-{order}", "w").close()
