@@ -23,6 +23,7 @@ RECOVERED_MARGIN_M inside it and the COM is slower than RECOVERED_SPEED_MPS.
 
 import dataclasses
 import functools
+from typing import NamedTuple
 
 import flax.struct
 import jax
@@ -142,7 +143,7 @@ class _Ids:
 
 @functools.lru_cache(maxsize=4)
 def _ids(k_stones: int) -> _Ids:
-    m = scene_model(k_stones)
+    m, _ = _kinematics(k_stones)
     body = lambda n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n)  # noqa: E731
     feet = tuple(body(n) for n in robot.FOOT_BODIES)
     non_foot = tuple(i for i in range(1, m.nbody) if i not in feet)
@@ -214,10 +215,18 @@ def env_inputs(layout: Layout, cfg: MjxConfig, strategy: int, push_force_n: floa
                           push_duration_s, push_direction_rad, push_onset_s, seed)
 
 
-def layout_inputs(layout: Layout, cfg: MjxConfig) -> dict:
-    """The layout's share of EnvInputs (host side; computed once per layout, shared by every
-    rollout on it): its footholds, stone boxes, lowest stone top, and `start_top_m`, the top
-    under the robot's start."""
+class LayoutInputs(NamedTuple):
+    """A layout's share of its rollouts' EnvInputs (host side; built once per layout):
+    `fields`, the EnvInputs fields that depend on the layout alone, and `start_top_m`, the
+    height of the stone top under the robot's start."""
+
+    fields: dict
+    start_top_m: float
+
+
+def layout_inputs(layout: Layout, cfg: MjxConfig) -> LayoutInputs:
+    """The layout's share of EnvInputs: its footholds, stone boxes and lowest stone top, and
+    the start's stone height (validated: a layout without a stone at the start is refused)."""
     terrain.validate(layout)
     if layout.k_stones != cfg.k_stones:
         raise ValueError(f"layout: has {layout.k_stones} stone slots, cfg.k_stones={cfg.k_stones}")
@@ -229,13 +238,13 @@ def layout_inputs(layout: Layout, cfg: MjxConfig) -> dict:
     half = np.asarray(layout.half_size_m)
     center = np.asarray(layout.top_center_m) - rot[..., :, 2] * half[..., 2:3]
     tops = np.asarray(layout.top_center_m)[active, 2]
-    f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
-    return dict(footholds=footholds_for(layout, cfg), stone_center_m=f32(center),
-                stone_rot=f32(rot), stone_half_m=f32(half), stone_active=active,
-                top_min_z_m=f32(tops.min()), start_top_m=start_top)
+    fields = dict(footholds=footholds_for(layout, cfg), stone_center_m=_f32(center),
+                  stone_rot=_f32(rot), stone_half_m=_f32(half), stone_active=active,
+                  top_min_z_m=_f32(tops.min()))
+    return LayoutInputs(fields=fields, start_top_m=start_top)
 
 
-def rollout_inputs(shared: dict, cfg: MjxConfig, strategy: int, push_force_n: float,
+def rollout_inputs(shared: LayoutInputs, cfg: MjxConfig, strategy: int, push_force_n: float,
                    push_duration_s: float, push_direction_rad: float, push_onset_s: float,
                    seed: int) -> EnvInputs:
     """EnvInputs of one rollout from its layout's `layout_inputs`: the strategy, the push and
@@ -243,20 +252,22 @@ def rollout_inputs(shared: dict, cfg: MjxConfig, strategy: int, push_force_n: fl
     qpos, qvel = scenarios.initial_state(seed)
     model, scratch = _kinematics(cfg.k_stones)
     qpos = scenarios.settle_height(model, qpos, scratch)
-    qpos[2] += shared["start_top_m"]
-    f32 = lambda x: np.asarray(x, np.float32)  # noqa: E731
-    fields = {k: v for k, v in shared.items() if k != "start_top_m"}
+    qpos[2] += shared.start_top_m
     return EnvInputs(
-        **fields, strategy=np.int32(strategy),
-        push_force_n=f32(push_force_n), push_duration_s=f32(push_duration_s),
-        push_direction_rad=f32(push_direction_rad), push_onset_s=f32(push_onset_s),
-        qpos0=f32(qpos), qvel0=f32(qvel))
+        **shared.fields, strategy=np.int32(strategy),
+        push_force_n=_f32(push_force_n), push_duration_s=_f32(push_duration_s),
+        push_direction_rad=_f32(push_direction_rad), push_onset_s=_f32(push_onset_s),
+        qpos0=_f32(qpos), qvel0=_f32(qvel))
+
+
+def _f32(x) -> np.ndarray:
+    return np.asarray(x, np.float32)
 
 
 @functools.lru_cache(maxsize=4)
 def _kinematics(k_stones: int) -> tuple[mujoco.MjModel, mujoco.MjData]:
-    """The scene's MuJoCo C model and a scratch MjData, for host-side kinematics only (one
-    thread: the sweep's host set-up)."""
+    """The scene's MuJoCo C model (host-side name lookups and kinematics; never modified) and
+    a scratch MjData for settle_height (one thread: the sweep's host set-up)."""
     m = scene_model(k_stones)
     return m, mujoco.MjData(m)
 
