@@ -179,6 +179,9 @@ def cmd_sweep(args):
     out = args.out or pathlib.Path("results") / stem
     manifest = sweep.run(resolved, out, progress=not args.quiet)
     print(sweep.describe(manifest, out))
+    from gaitlab import summary
+
+    print(f"wrote {summary.write(out)}")
     if not args.no_plots:
         from gaitlab import plots
 
@@ -195,12 +198,14 @@ def cmd_render(args):
 
 
 def cmd_plot(args):
-    from gaitlab import plots
+    from gaitlab import plots, summary
 
-    figures = (plots.plot_compare(args.run, args.compare) if args.compare
-               else plots.plot_run(args.run))
-    for figure in figures:
-        print(f"wrote {figure}")
+    if args.compare:
+        written = plots.plot_compare(args.run, args.compare)
+    else:
+        written = [*plots.plot_run(args.run), summary.write(args.run)]
+    for path in written:
+        print(f"wrote {path}")
 
 
 # --------------------------------------------------------------------------- parser
@@ -361,7 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
         "plot", help="rebuild a sweep's figures, or compare two sweeps cell by cell",
         description="Draw the figures of a results folder into RUN/figures: success-rate maps per "
                     "strategy with k/n and Wilson 95% intervals, differences against 'full', "
-                    "capture statistics and landing positions. With --compare OTHER, draw "
+                    "capture statistics and landing positions; and RUN/summary.md: each "
+                    "strategy's successes, the largest push force it withstands per gap width, "
+                    "the cells where it is above or below 'full'. With --compare OTHER, draw "
                     "instead the cell-by-cell difference of RUN minus OTHER over the cells both "
                     "hold (e.g. the lipm and mjx backends over one grid, or a run over a "
                     "sub-grid of another's).")

@@ -42,7 +42,7 @@ def plot_run(run_dir) -> list[pathlib.Path]:
     rollouts = run_folder.read_csv(run_folder.rollouts_path(run_dir))
     out_dir = _figures_dir(run_dir)
     written = []
-    for suffix, title, rows in _push_groups(cells):
+    for suffix, title, rows in push_groups(cells):
         written.append(_success_maps(spec, cells, rows, out_dir / f"success{suffix}.png", title))
         if "full" in spec.strategies and len(spec.strategies) > 1:
             written.append(_difference_maps(spec, cells, rows, out_dir / f"vs-full{suffix}.png",
@@ -65,7 +65,7 @@ def plot_compare(run_a, run_b) -> list[pathlib.Path]:
         for name in ("n", "k", "success_rate", "success_ci_low", "success_ci_high"):
             table[f"{name}_{label}"] = side[name]
     table["difference"] = a["success_rate"] - b["success_rate"]
-    table["intervals_disjoint"] = _disjoint(a, b)
+    table["intervals_disjoint"] = disjoint(a, b)
     out_dir = _figures_dir(run_a)
     csv_path = out_dir / f"compare-{run_b.name}.csv"
     run_folder.write_csv(csv_path, table)
@@ -75,7 +75,7 @@ def plot_compare(run_a, run_b) -> list[pathlib.Path]:
         push_force_n=tuple(np.unique(a["push_force_n"])),
         gap_width_m=tuple(np.unique(a["gap_width_m"])))
     label = f"{run_a.name} ({spec_a.sim}) - {run_b.name} ({spec_b.sim})"
-    for suffix, title, rows in _push_groups(a):
+    for suffix, title, rows in push_groups(a):
         fig, axes = _panels(shared, len(shared.strategies))
         for ax, strategy in zip(axes, shared.strategies):
             mine = rows & (a["strategy"] == strategy)
@@ -108,14 +108,14 @@ def _success_maps(spec: SweepSpec, cells, rows, path, title) -> pathlib.Path:
 
 def _difference_maps(spec: SweepSpec, cells, rows, path, title) -> pathlib.Path:
     others = [s for s in spec.strategies if s != "full"]
-    full = {name: values[_aligned_to_strategy(cells, rows, "full")]
+    full = {name: values[aligned_to_strategy(cells, rows, "full")]
             for name, values in cells.items()}
     difference = cells["success_rate"] - full["success_rate"]
-    disjoint = _disjoint(cells, full)
+    apart = disjoint(cells, full)
     fig, axes = _panels(spec, len(others))
     for ax, strategy in zip(axes, others):
         mine = rows & (cells["strategy"] == strategy)
-        image = _difference_panel(ax, spec, cells, mine, difference, disjoint)
+        image = _difference_panel(ax, spec, cells, mine, difference, apart)
         ax.set_title(f"{strategy} - full")
     fig.colorbar(image, ax=axes, label="success rate difference", shrink=0.8)
     fig.suptitle(f"{spec.scenario} ({spec.sim}): success rate against full; * Wilson 95% "
@@ -247,7 +247,7 @@ def _figures_dir(run_dir: pathlib.Path) -> pathlib.Path:
     return out
 
 
-def _push_groups(cells):
+def push_groups(cells):
     """(file suffix, title suffix, row mask) per combination of push direction, onset, duration."""
     keys, inverse = stats.group_index(cells, PUSH_KEYS)
     n = len(keys[PUSH_KEYS[0]])
@@ -270,7 +270,7 @@ def _panels(spec: SweepSpec, n: int):
     return fig, list(axes[:n])
 
 
-def _aligned_to_strategy(cells, rows, strategy) -> np.ndarray:
+def aligned_to_strategy(cells, rows, strategy) -> np.ndarray:
     """For every row of `rows`, the index of the row of `strategy` in the same cell (else 0)."""
     cell_keys = [k for k in GRID_KEYS if k != "strategy"]
     index = {tuple(cells[k][i] for k in cell_keys): i
@@ -297,7 +297,7 @@ def _shared_cells(a, b, run_a, run_b):
             {name: values[rows_b] for name, values in b.items()})
 
 
-def _disjoint(a, b) -> np.ndarray:
+def disjoint(a, b) -> np.ndarray:
     """Whether the Wilson intervals of two aligned grid tables do not overlap, per cell."""
     return ((a["success_ci_high"] < b["success_ci_low"])
             | (b["success_ci_high"] < a["success_ci_low"]))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from toy_backend import tiny_spec, toy_registered  # noqa: F401 (a fixture)
 
-from gaitlab import backend, cli, plots, run_folder, spec, sweep
+from gaitlab import backend, cli, plots, run_folder, spec, stats, summary, sweep
 
 pytestmark = pytest.mark.usefixtures("toy_registered")
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -125,3 +125,42 @@ def test_bench_step_figure_takes_each_axis_at_the_base_configuration(tmp_path):
     assert len(bench_plot._along(rows, "solver_iterations")) == 1      # no panel
     path = bench_plot.plot_step(dict(device="test", rows=rows), tmp_path / "step.png")
     assert path.stat().st_size > 10_000
+
+
+def test_summary_counts_each_strategy_per_push(runs, capsys):
+    cli.main(["plot", str(runs["a"])])
+    assert f"wrote {runs['a'] / summary.FILE}" in capsys.readouterr().out
+    text = (runs["a"] / summary.FILE).read_text()
+    cells = run_folder.read_csv(runs["a"] / run_folder.GRID_FILE)
+    for onset in (0.5, 1.0):
+        section = text.split(f"at {onset:g} s")[1].split("## ")[0]
+        for s in ("none", "full"):
+            mine = (cells["strategy"] == s) & (cells["push_onset_s"] == onset)
+            assert f"| {s} | {cells['k'][mine].sum()}/{cells['n'][mine].sum()} |" in section
+        assert section.count("| 0.1 | ") == 1 and "| none | " in section.split("`full`")[1]
+
+
+def test_withstood_force_is_the_last_force_of_the_unbroken_run():
+    forces = np.array([300.0, 0.0, 200.0, 100.0])            # any order
+    assert summary.withstood_force(forces, [1.0, 1.0, 0.5, 0.95]) == 100.0
+    assert summary.withstood_force(forces, [1.0, 1.0, 0.9, 0.95]) == 300.0
+    assert np.isnan(summary.withstood_force(forces, [1.0, 0.8, 1.0, 1.0]))
+
+
+def test_summary_against_full_counts_disjoint_cells():
+    sp = spec.from_dict(tiny_spec(axes={**tiny_spec()["axes"], "push_force_n": [0.0, 100.0],
+                                        "gap_width_m": [0.1]}))
+    k = {"none": [0, 10], "full": [10, 10]}
+    cells = {key: [] for key in ("strategy", "push_force_n", "gap_width_m", "push_direction_deg",
+                                 "push_onset_s", "push_duration_s", "n", "k")}
+    for s in ("none", "full"):
+        for force, ks in zip((0.0, 100.0), k[s]):
+            for key, v in zip(cells, (s, force, 0.1, 0.0, 1.0, 0.1, 10, ks)):
+                cells[key].append(v)
+    cells = {key: np.asarray(v) for key, v in cells.items()}
+    cells["success_rate"] = cells["k"] / cells["n"]
+    cells["success_ci_low"], cells["success_ci_high"] = stats.wilson_interval(cells["k"],
+                                                                              cells["n"])
+    text = summary.summarize(sp, cells)
+    assert "| none | 0 | 1 | -0.500 |" in text
+    assert "| 0.1 | - | 100 |" in text
