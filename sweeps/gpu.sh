@@ -8,6 +8,8 @@
 #   all    map (S s), then rest (ending within D s): one call when device time is short
 #   maps   the map (S s), then the 64-replicate fidelity pair and its comparison
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
+#   ab     bash sweeps/gpu.sh OUT_DIR ab S TREE...: sweeps/ab_step.py's A/B of this tree against
+#          the other code trees (each with gaitlab/, envs/, sweeps/ab_step.py), at most S s
 # A machine taken back mid-call returns nothing, so separate calls (map, then rest) lose less.
 # Results go to OUT_DIR as tarballs (results folders) and JSON (benchmarks).
 set -u
@@ -42,6 +44,17 @@ run_rest() {   # the targets' rows first: the base batch alone, 8 and 32 stones,
   fi
 }
 
+run_ab() {   # this tree is variant "head"; the others are named after their folders
+  i=0; rm -f /tmp/ab-turn-*
+  for tree in . "$@"; do
+    name=$(basename "$(cd "$tree" && pwd)"); [ "$tree" = . ] && name=head
+    (cd "$tree" && PYTHONPATH=/tmp/site:$PWD timeout "$map_s" python3 sweeps/ab_step.py \
+      "$name" "$i" "$out" 16384 2>&1 | quiet | tail -n 3) &
+    i=$((i + 1))
+  done
+  wait
+}
+
 case "$part" in
   map) run_map ;;
   rest) end_s=${3:-570}; run_rest ;;
@@ -59,6 +72,7 @@ print(f"reference run: {t} penetrating contact-ticks, {d} of them dropped by the
       f"(fraction {d / max(t, 1):.2e})")
 EOF
     tar czf "$out/fidelity.tgz" --exclude=chunks results/fidelity results/fidelity-reference ;;
+  ab) shift 3; run_ab "$@" ;;
   bench)
     g info
     timeout 540 python3 -m gaitlab.cli bench step --stones 8,16,32 --iterations 1,2,8 --caps -1 \
