@@ -53,6 +53,10 @@ _ENDLESS_STEPS = 1_000_000
 # MJX contact caps (stones.scene_spec): 8 sole spheres, each touching at most two geoms.
 CONTACT_CAP = 16
 SOLVER_ITERATIONS, LS_ITERATIONS = 4, 8   # envs/humanoid.xml's Newton settings
+# The mjx.Data fields a step reads or the controller reads next tick (sensordata); the rest are
+# recomputed from these by every mjx.step.
+_STATE_FIELDS = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl", "xfrc_applied",
+                 "sensordata")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -435,8 +439,8 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
     side = 1 - st.gait.stance_side                       # the foot that was swinging
     ankle = d_new.site_xpos[jnp.asarray(ids.ankle_sites)][side]
     sole = ankle[:2] + jnp.asarray(robot.SOLE_CENTER_M, dtype)
-    in_region = jnp.min(jax.vmap(polygon.project, in_axes=(0, None))(
-        env.footholds.regions, sole).distance_m) <= LANDING_TOLERANCE_M
+    in_region = jnp.min(jax.vmap(polygon.distance, in_axes=(0, None))(
+        env.footholds.regions, sole)) <= LANDING_TOLERANCE_M
     after = t >= env.push_onset_s
     count = alive & after
     n_after = stats.landings - stats.landings_before_push
@@ -471,7 +475,11 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
     keep = new_out == outcomes.RUNNING
     freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
         lambda x, y: jnp.where(keep, x, y), a, b)
-    d_kept = freeze(d_new, d)
+    # Only the state that mjx.step reads is frozen: the rest of d_new is derived from it anew
+    # each step, and a failed rollout's derived fields are never read (a where over every
+    # field of mjx.Data would move the whole Data through memory each step).
+    d_kept = d_new.replace(**freeze({f: getattr(d_new, f) for f in _STATE_FIELDS},
+                                    {f: getattr(d, f) for f in _STATE_FIELDS}))
     carry = Carry(d=d_kept, st=freeze(st_new, st), cmd=cmd, outcome=new_out,
                   failure_time_s=new_fail, stats=stats)
     return carry, tel, d_kept.qpos

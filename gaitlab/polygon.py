@@ -344,6 +344,26 @@ def project(poly: Polygon, p) -> Projection:
     return Projection(point_m=point, inside=inside, edge=edge, distance_m=dist, valid=valid)
 
 
+def distance(poly: Polygon, p):
+    """Distance [m] from p to the polygon (0 inside, +inf if not valid), over all edges at once.
+
+    Equals `project(poly, p).distance_m` without its search: O(N_MAX) but loop-free, for
+    bookkeeping that runs every tick (a data-dependent loop costs more than N_MAX lanes there).
+    """
+    poly = _as_jax(poly)
+    idx = jnp.arange(poly.n_max)
+    a = poly.vertices_m
+    ab = a[jnp.mod(idx + 1, _safe_count(poly))] - a
+    ap = p[None, :] - a
+    ee = jnp.sum(ab * ab, axis=-1)
+    t = jnp.clip(jnp.sum(ap * ab, axis=-1) / jnp.where(ee > 0, ee, 1.0), 0.0, 1.0)
+    gap = jnp.sqrt(jnp.sum((ap - t[:, None] * ab) ** 2, axis=-1))
+    rows = _valid_rows(poly)
+    inside = jnp.all(jnp.where(rows, _cross(ab, ap) >= 0.0, True))
+    dist = jnp.where(inside, 0.0, jnp.min(jnp.where(rows, gap, jnp.inf)))
+    return jnp.where(validity(poly) == POLY_OK, dist, jnp.inf)
+
+
 def _compact(points, keep, capacity: int):
     """Move the kept rows of points (K, 2) to the front of a (capacity, 2) array; pad with the last."""
     pos = jnp.cumsum(keep) - 1

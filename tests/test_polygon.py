@@ -17,6 +17,7 @@ pytestmark = pytest.mark.usefixtures("x64")
 
 N_MAX = 8
 project = jax.jit(P.project)
+distance = jax.jit(P.distance)
 contains = jax.jit(P.contains)
 intersect = jax.jit(P.intersect)
 shrink = jax.jit(P.shrink)
@@ -57,6 +58,7 @@ def test_projection_matches_shapely(points, q):
     ref = shp(poly)
     res = project(poly, jnp.asarray(q))
     assert float(res.distance_m) == pytest.approx(ref.distance(sg.Point(q)), abs=1e-9)
+    assert float(distance(poly, jnp.asarray(q))) == pytest.approx(float(res.distance_m), abs=1e-12)
     if not ref.contains(sg.Point(q)):
         near = np.asarray(sg.Point(q).__class__(ref.exterior.interpolate(
             ref.exterior.project(sg.Point(q)))).coords[0])
@@ -234,6 +236,7 @@ def test_degenerate_polygons_give_status_not_nan():
         assert int(P.validity(poly)) == code % 10
         res = project(poly, q)
         assert not bool(res.valid) and not bool(res.inside)
+        assert float(distance(poly, q)) == np.inf
         assert np.all(np.isfinite(res.point_m))
         assert not bool(contains(poly, q))
         assert int(intersect(poly, good).count) == 0 and int(intersect(good, poly).count) == 0
