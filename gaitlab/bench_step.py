@@ -9,8 +9,10 @@ Throughput in env-steps/s, compile time, device memory of each compiled function
 The configurations: every batch size at the base (K, iterations, cap), then each other K,
 iteration count and cap at the base batch. The base configuration compiles alone, so its
 compile times are clean; the others compile concurrently in threads (XLA releases the GIL),
-which saves device time but inflates their compile times (`compile_concurrent` in the row);
-each is timed as soon as it is compiled, so a time limit keeps the rows done so far.
+which saves device time but inflates their compile times (`compile_concurrent` in the row).
+Nothing is timed while a compile runs: the host that compiles is the one that drives the
+device's loops (on a CPU, the one that computes), so the others are timed one by one once
+all have compiled.
 """
 
 from concurrent.futures import ThreadPoolExecutor
@@ -136,8 +138,8 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
 
 def run(cfgs, n_steps=100, repeats=3, workers=8, log=print, on_rows=None):
     """One row per configuration; throughputs in env-steps/s. The first compiles and runs
-    alone, then the others compile concurrently and run one by one. on_rows(rows so far) is
-    called after each row (e.g. to save them before a time limit)."""
+    alone, then the others compile concurrently and, once all have, run one by one.
+    on_rows(rows so far) is called after each row (e.g. to save them before a time limit)."""
     rows = []
 
     def add(row):
@@ -152,9 +154,9 @@ def run(cfgs, n_steps=100, repeats=3, workers=8, log=print, on_rows=None):
     if len(cfgs) > 1:
         log(f"compiling {len(cfgs) - 1} more configurations in {workers} threads")
         with ThreadPoolExecutor(workers) as pool:
-            built = [pool.submit(lambda c: _compile(_functions(c, n_steps)), c) for c in cfgs[1:]]
-            for c, fns in zip(cfgs[1:], built):        # each timed as soon as it is compiled
-                add(_row(c, fns.result(), n_steps, repeats, True))
+            built = list(pool.map(lambda c: _compile(_functions(c, n_steps)), cfgs[1:]))
+        for c, fns in zip(cfgs[1:], built):
+            add(_row(c, fns, n_steps, repeats, True))
     return rows
 
 

@@ -45,11 +45,11 @@ run_rest() {   # the targets' rows first: the base batch alone, 8 and 32 stones,
 }
 
 run_ab() {   # this tree is variant "head"; the others are named after their folders
-  i=0; rm -f /tmp/ab-turn-*
+  i=0; n=$(($# + 1)); rm -f /tmp/ab-turn-*
   for tree in . "$@"; do
     name=$(basename "$(cd "$tree" && pwd)"); [ "$tree" = . ] && name=head
     (cd "$tree" && PYTHONPATH=/tmp/site:$PWD timeout "$map_s" python3 sweeps/ab_step.py \
-      "$name" "$i" "$out" 16384 2>&1 | quiet | tail -n 3) &
+      "$name" "$i" "$n" "$out" 16384 2>&1 | quiet | tail -n 3) &
     i=$((i + 1))
   done
   wait
