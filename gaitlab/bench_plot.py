@@ -2,6 +2,7 @@
 iterations, raw MJX beside the full pipeline (`plot_step(doc, path)`; the CLI writes it next to
 the JSON)."""
 
+import collections
 import pathlib
 
 from matplotlib.figure import Figure
@@ -13,8 +14,11 @@ SERIES = (("raw_steps_per_s", "(a) raw mjx.step", "tab:gray", "o--"),
 
 
 def _base(rows):
-    """The configuration every other row varies one field of: the first row's."""
-    return {k: rows[0].get(k) for k in ("batch", "stones", "solver_iterations", "contact_cap")}
+    """The configuration every other row varies one field of: that of the first row at the
+    batch most rows share (the stone, iteration and cap rows all run at the base batch)."""
+    batch = collections.Counter(r["batch"] for r in rows).most_common(1)[0][0]
+    base = next(r for r in rows if r["batch"] == batch)
+    return {k: base.get(k) for k in ("batch", "stones", "solver_iterations", "contact_cap")}
 
 
 def _along(rows, key):

@@ -22,8 +22,16 @@ g() { python3 -m gaitlab.cli "$@" 2>&1 | quiet | tail -n 12; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
 
 run_map() {
+  # The chunks so far are packed into OUT every 20 s (packed aside, then renamed), so a call cut
+  # off by its time limit still returns them.
+  (while sleep 20; do
+     [ -d results/force-gap/chunks ] && tar czf "$out/chunks.partial" results/force-gap/chunks \
+       && mv "$out/chunks.partial" "$out/force-gap-chunks.tgz"
+   done) &
+  saver=$!
   timeout "$map_s" python3 -m gaitlab.cli sweep sweeps/force-gap.toml --out results/force-gap \
     2>&1 | quiet | tail -n 6
+  kill "$saver"; wait "$saver" 2>/dev/null; rm -f "$out/chunks.partial"
   # Two tarballs (each file back from the machine must stay under 16 MiB): the run folder, and
   # its chunks, from which a fresh machine resumes an unfinished map.
   tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap

@@ -123,6 +123,8 @@ def test_bench_step_figure_takes_each_axis_at_the_base_configuration(tmp_path):
     assert [r["batch"] for r in bench_plot._along(rows, "batch")] == [1024, 4096, 16384]
     assert [r["stones"] for r in bench_plot._along(rows, "stones")] == [8, 16, 32]
     assert len(bench_plot._along(rows, "solver_iterations")) == 1      # no panel
+    cpu = [dict(base, batch=b) for b in (16, 64, 256)] + [dict(base, batch=256, stones=8)]
+    assert [r["stones"] for r in bench_plot._along(cpu, "stones")] == [8, 16]  # base: last batch
     path = bench_plot.plot_step(dict(device="test", rows=rows), tmp_path / "step.png")
     assert path.stat().st_size > 10_000
 
