@@ -6,7 +6,7 @@ PY312 := $(firstword $(wildcard $(PYENV_ROOT)/versions/3.12.*/bin/python3.12) $(
 VENV := .venv
 STAMP := $(VENV)/.installed
 
-.PHONY: run test venv clean
+.PHONY: run test venv clean gpu-wheels
 
 venv: $(STAMP)
 
@@ -24,6 +24,13 @@ run: $(STAMP)
 
 test: $(STAMP)
 	$(VENV)/bin/python -m pytest
+
+# The GPU machine's image lacks MuJoCo, MJX, Brax and shapely and has no network: fill .whl/
+# (git-ignored; carried to it, see README, Performance) with their Python 3.12 wheels.
+gpu-wheels: $(STAMP)
+	bash ../shared/device/wheels.sh
+	$(VENV)/bin/python -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 \
+	  --platform manylinux_2_28_x86_64 -d .whl 'shapely>=2.0'
 
 clean:
 	rm -rf $(VENV)

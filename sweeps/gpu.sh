@@ -20,6 +20,8 @@ export JAX_COMPILATION_CACHE_DIR=/tmp/jax-cache JAX_PERSISTENT_CACHE_MIN_COMPILE
 quiet() { tr '\r' '\n' | grep -v "import warp\|import mujoco_warp"; }
 g() { python3 -m gaitlab.cli "$@" 2>&1 | quiet | tail -n 12; }
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
+# Fail at once, not after a compile, when a wheel is missing from .whl (make gpu-wheels).
+python3 -c "import gaitlab.sweep, gaitlab.bench_step" || exit 3
 
 run_map() {
   # The chunks so far are packed into OUT every 20 s (packed aside, then renamed), so a call cut
@@ -56,7 +58,9 @@ run_ab() {   # this tree is variant "head"; the others are named after their fol
   i=0; n=$(($# + 1)); rm -f /tmp/ab-turn-*
   for tree in . "$@"; do
     name=$(basename "$(cd "$tree" && pwd)"); [ "$tree" = . ] && name=head
-    (cd "$tree" && PYTHONPATH=/tmp/site:$PWD timeout "$map_s" python3 sweeps/ab_step.py \
+    # Several processes share the GPU: allocate on demand, not JAX's 75 % each.
+    (cd "$tree" && PYTHONPATH=/tmp/site:$PWD XLA_PYTHON_CLIENT_PREALLOCATE=false \
+      timeout "$map_s" python3 sweeps/ab_step.py \
       "$name" "$i" "$n" "$out" 16384 2>&1 | quiet | tail -n 3) &
     i=$((i + 1))
   done
