@@ -291,7 +291,9 @@ def convex_hull(points_m: jnp.ndarray, n_max: int = SUPPORT_N_MAX) -> polygon.Po
         return verts, count, nxt, done | closes
 
     verts0 = jnp.zeros((n_max, 2), points_m.dtype)
-    verts, count, _, _ = jax.lax.fori_loop(0, n_max, body, (verts0, jnp.int32(0), start, jnp.array(False)))
+    verts, count, _, _ = jax.lax.fori_loop(0, n_max, body, (verts0, jnp.int32(0), start,
+                                                           jnp.array(False)),
+                                           unroll=polygon.unrolled_loops())
     return polygon.Polygon(vertices_m=verts, count=count)
 
 

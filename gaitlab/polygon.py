@@ -245,6 +245,17 @@ def edge_line(poly: Polygon, i):
     return n, jnp.dot(n, a)
 
 
+def unrolled_loops() -> bool:
+    """Whether this module's loops (and controller.convex_hull's) unroll; read at trace time.
+
+    Off the CPU each iteration of a rolled loop launches its body's kernels anew, and a
+    data-dependent while_loop reads its predicate back every iteration: there the loops are
+    unrolled into straight-line code and `project`'s edge walk takes N_MAX masked steps. On a
+    CPU (one env) the rolled loops, with the walk's early exit, are 2-3x faster.
+    """
+    return jax.default_backend() != "cpu"
+
+
 def wedge_edge(poly: Polygon, p):
     """Index i such that p lies in the wedge (p_c, v_i, v_{i+1}) of Fig. 2, by binary search.
 
@@ -272,7 +283,8 @@ def wedge_edge(poly: Polygon, p):
         return lo, hi
 
     steps = math.ceil(math.log2(max(poly.n_max, 2))) + 1
-    lo, _ = jax.lax.fori_loop(0, steps, body, (jnp.int32(0), poly.count.astype(jnp.int32)))
+    lo, _ = jax.lax.fori_loop(0, steps, body, (jnp.int32(0), poly.count.astype(jnp.int32)),
+                              unroll=unrolled_loops())
     return lo
 
 
@@ -312,18 +324,19 @@ def project(poly: Polygon, p) -> Projection:
     def keep_walking(d, ok):
         return ~ok | jnp.where(direction < 0, d < 0.0, d > 1.0)
 
-    def cond(state):
-        _, steps, done = state
-        return ~done & (steps < poly.count)
+    def step(steps, state):   # one edge further; a no-op once done or after count steps
+        i, done = state
+        walk = ~done & (steps < poly.count)
+        i_next = i + direction
+        d, ok = _edge_param(poly, i_next, p)
+        return jnp.where(walk, i_next, i), done | (walk & ~keep_walking(d, ok))
 
-    def body(state):
-        i, steps, _ = state
-        i = i + direction
-        d, ok = _edge_param(poly, i, p)
-        return i, steps + 1, ~keep_walking(d, ok)
-
-    done0 = inside | ~valid | ~keep_walking(d0, ok0)
-    i, _, _ = jax.lax.while_loop(cond, body, (start, jnp.int32(0), done0))
+    state0 = (start, inside | ~valid | ~keep_walking(d0, ok0))
+    if unrolled_loops():      # N_MAX masked steps
+        i, _ = jax.lax.fori_loop(0, poly.n_max, step, state0, unroll=True)
+    else:                     # until done
+        _, (i, _) = jax.lax.while_loop(lambda c: ~c[1][1] & (c[0] < poly.count),
+                                       lambda c: (c[0] + 1, step(*c)), (jnp.int32(0), state0))
     i = jnp.mod(i, _safe_count(poly))
 
     d, _ = _edge_param(poly, i, p)
@@ -430,7 +443,8 @@ def intersect(a: Polygon, b: Polygon) -> Polygon:
         use = (j < b.count) & jnp.any(n != 0)
         return jnp.where(use, v2, v), jnp.where(use, c2, c)
 
-    verts, count = jax.lax.fori_loop(0, b.n_max, body, (verts, count))
+    verts, count = jax.lax.fori_loop(0, b.n_max, body, (verts, count),
+                                     unroll=unrolled_loops())
     return _finish(verts, count)
 
 
@@ -450,7 +464,8 @@ def shrink(poly: Polygon, margin_m) -> Polygon:
         use = (j < poly.count) & jnp.any(n != 0)
         return jnp.where(use, v2, v), jnp.where(use, c2, c)
 
-    verts, count = jax.lax.fori_loop(0, poly.n_max, body, (poly.vertices_m, count))
+    verts, count = jax.lax.fori_loop(0, poly.n_max, body, (poly.vertices_m, count),
+                                     unroll=unrolled_loops())
     return _finish(verts, count)
 
 

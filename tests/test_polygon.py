@@ -11,6 +11,7 @@ from hypothesis import assume, given
 from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
+from gaitlab import controller
 from gaitlab import polygon as P
 
 pytestmark = pytest.mark.usefixtures("x64")
@@ -279,3 +280,32 @@ def test_float32_inputs_stay_float32_and_match_float64():
     assert r32.point_m.dtype == jnp.float32
     np.testing.assert_allclose(r32.point_m, r64.point_m, atol=1e-6)
     assert intersect(p32, p32).vertices_m.dtype == jnp.float32
+
+
+def test_unrolled_loops_give_the_rolled_results(monkeypatch):
+    """The GPU's loop form (polygon.unrolled_loops) against the CPU's, on random polygons."""
+    rng = np.random.default_rng(7)
+    clouds = [rng.uniform(-2, 2, (N_MAX, 2)) for _ in range(64)]
+    polys = [P.from_points(c[ConvexHull(c).vertices], N_MAX, np.float64) for c in clouds]
+    polys.append(P.from_points([(0, 0), (10, 0), (10.5, 0.5), (10, 1), (0, 1), (-0.5, 0.5)],
+                               N_MAX, np.float64))   # the long walks of the test above
+    batch = P.stack(polys, len(polys), N_MAX, np.float64)
+    others = P.Polygon(batch.vertices_m[::-1] * 0.7 + 0.3, batch.count[::-1])
+    qs = jnp.asarray(rng.uniform(-13, 13, (len(polys), 2)))
+    support = jnp.asarray(rng.uniform(-0.3, 0.3, (len(polys), 8, 2)))
+
+    def run():
+        return (jax.jit(jax.vmap(P.project))(batch, qs),
+                jax.jit(jax.vmap(P.intersect))(batch, others),
+                jax.jit(jax.vmap(P.shrink, in_axes=(0, None)))(batch, 0.2),
+                jax.jit(jax.vmap(controller.convex_hull))(support))
+
+    def loops():
+        return jax.jit(jax.vmap(P.project)).lower(batch, qs).as_text().count("stablehlo.while")
+
+    rolled, rolled_loops = run(), loops()
+    monkeypatch.setattr(P, "unrolled_loops", lambda: True)
+    unrolled = run()
+    assert rolled_loops == 2 and loops() == 0       # wedge search and walk, then none
+    for a, b in zip(jax.tree_util.tree_leaves(rolled), jax.tree_util.tree_leaves(unrolled)):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
