@@ -12,6 +12,7 @@ or returns NaN for a degenerate polygon (fewer than 3 vertices, zero area, non-f
 """
 
 import math
+import os
 
 import flax.struct
 import jax
@@ -248,12 +249,16 @@ def edge_line(poly: Polygon, i):
 def unrolled_loops() -> bool:
     """Whether this module's loops (and controller.convex_hull's) unroll; read at trace time.
 
-    Off the CPU each iteration of a rolled loop launches its body's kernels anew, and a
-    data-dependent while_loop reads its predicate back every iteration: there the loops are
-    unrolled into straight-line code and `project`'s edge walk takes N_MAX masked steps. On a
-    CPU (one env) the rolled loops, with the walk's early exit, are 2-3x faster.
+    Off by default; GAITLAB_UNROLL_LOOPS=1 unrolls them into straight-line code and makes
+    `project`'s edge walk take N_MAX masked steps (same results, bit for bit). On a GPU each
+    iteration of a rolled loop launches its body's kernels anew and a data-dependent while_loop
+    reads its predicate back every iteration, which unrolling avoids (not measured yet); on a
+    CPU the rolled loops, with the walk's early exit, are 2-3x faster for one env.
     """
-    return jax.default_backend() != "cpu"
+    value = os.environ.get("GAITLAB_UNROLL_LOOPS", "0")
+    if value not in ("0", "1"):
+        raise ValueError(f"GAITLAB_UNROLL_LOOPS={value!r}: expected 0 (rolled loops) or 1")
+    return value == "1"
 
 
 def wedge_edge(poly: Polygon, p):

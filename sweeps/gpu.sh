@@ -8,8 +8,9 @@
 #   all    map (S s), then rest (ending within D s): one call when device time is short
 #   maps   the map (S s), then the 64-replicate fidelity pair and its comparison
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
-#   ab     bash sweeps/gpu.sh OUT_DIR ab S TREE...: sweeps/ab_step.py's A/B of this tree against
-#          the other code trees (each with gaitlab/, envs/, sweeps/ab_step.py), at most S s
+#   ab     bash sweeps/gpu.sh OUT_DIR ab S NAME:DIR[:VAR=VALUE]...: sweeps/ab_step.py's A/B of
+#          this tree against other code trees (each with gaitlab/, envs/, sweeps/ab_step.py) or
+#          this one with an environment setting (unrolled:.:GAITLAB_UNROLL_LOOPS=1), at most S s
 # A machine taken back mid-call returns nothing, so separate calls (map, then rest) lose less.
 # Results go to OUT_DIR as tarballs (results folders) and JSON (benchmarks).
 set -u
@@ -54,14 +55,14 @@ run_rest() {   # the targets' rows first: the base batch alone, 8 and 32 stones,
   fi
 }
 
-run_ab() {   # this tree is variant "head"; the others are named after their folders
+run_ab() {   # this tree is variant "head"; the others are NAME:DIR[:VAR=VALUE]
   i=0; n=$(($# + 1)); rm -f /tmp/ab-turn-*
-  for tree in . "$@"; do
-    name=$(basename "$(cd "$tree" && pwd)"); [ "$tree" = . ] && name=head
+  for variant in head:. "$@"; do
+    IFS=: read -r name tree setting <<< "$variant"
     # Several processes share the GPU: allocate on demand, not JAX's 75 % each.
-    (cd "$tree" && PYTHONPATH=/tmp/site:$PWD XLA_PYTHON_CLIENT_PREALLOCATE=false \
-      timeout "$map_s" python3 sweeps/ab_step.py \
-      "$name" "$i" "$n" "$out" 16384 2>&1 | quiet | tail -n 3) &
+    (cd "$tree" && env PYTHONPATH=/tmp/site:$PWD XLA_PYTHON_CLIENT_PREALLOCATE=false $setting \
+      timeout "$map_s" python3 sweeps/ab_step.py "$name" "$i" "$n" "$out" 16384 2>&1 \
+      | quiet | tail -n 3) &
     i=$((i + 1))
   done
   wait

@@ -283,7 +283,7 @@ def test_float32_inputs_stay_float32_and_match_float64():
 
 
 def test_unrolled_loops_give_the_rolled_results(monkeypatch):
-    """The GPU's loop form (polygon.unrolled_loops) against the CPU's, on random polygons."""
+    """Unrolled loops (GAITLAB_UNROLL_LOOPS=1) against the default rolled ones."""
     rng = np.random.default_rng(7)
     clouds = [rng.uniform(-2, 2, (N_MAX, 2)) for _ in range(64)]
     polys = [P.from_points(c[ConvexHull(c).vertices], N_MAX, np.float64) for c in clouds]
@@ -304,8 +304,11 @@ def test_unrolled_loops_give_the_rolled_results(monkeypatch):
         return jax.jit(jax.vmap(P.project)).lower(batch, qs).as_text().count("stablehlo.while")
 
     rolled, rolled_loops = run(), loops()
-    monkeypatch.setattr(P, "unrolled_loops", lambda: True)
+    monkeypatch.setenv("GAITLAB_UNROLL_LOOPS", "1")
     unrolled = run()
     assert rolled_loops == 2 and loops() == 0       # wedge search and walk, then none
+    monkeypatch.setenv("GAITLAB_UNROLL_LOOPS", "yes")
+    with pytest.raises(ValueError, match="GAITLAB_UNROLL_LOOPS='yes'"):
+        P.unrolled_loops()
     for a, b in zip(jax.tree_util.tree_leaves(rolled), jax.tree_util.tree_leaves(unrolled)):
         np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
