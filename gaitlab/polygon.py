@@ -366,7 +366,7 @@ def distance(poly: Polygon, p):
     """Distance [m] from p to the polygon (0 inside, +inf if not valid), over all edges at once.
 
     Equals `project(poly, p).distance_m` without its search: O(N_MAX) but loop-free, for
-    bookkeeping that runs every tick (a data-dependent loop costs more than N_MAX lanes there).
+    bookkeeping that runs every tick and needs neither the nearest point nor the edge.
     """
     poly = _as_jax(poly)
     idx = jnp.arange(poly.n_max)
