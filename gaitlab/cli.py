@@ -171,7 +171,7 @@ DEFAULT_SWEEP_SPEC = pathlib.Path(__file__).resolve().parents[1] / "sweeps" / "d
 
 
 def cmd_sweep(args):
-    from gaitlab import spec, sweep
+    from gaitlab import spec, summary, sweep
 
     path = args.spec or DEFAULT_SWEEP_SPEC
     resolved = spec.load(path, batch_size=args.batch_size, sim=args.sim)
@@ -179,8 +179,6 @@ def cmd_sweep(args):
     out = args.out or pathlib.Path("results") / stem
     manifest = sweep.run(resolved, out, progress=not args.quiet)
     print(sweep.describe(manifest, out))
-    from gaitlab import summary
-
     print(f"wrote {summary.write(out)}")
     if not args.no_plots:
         from gaitlab import plots

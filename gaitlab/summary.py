@@ -64,12 +64,13 @@ def summarize(spec: SweepSpec, cells) -> str:
 
 def _against(spec: SweepSpec, cells, rows, reference: str) -> list[str]:
     """Table rows: per strategy, its cells above and below `reference` (disjoint intervals)."""
+    ref = aligned_to_strategy(cells, rows, reference)
     out = []
     for s in spec.strategies:
         if s == reference:
             continue
         mine = rows & (cells["strategy"] == s)
-        other = aligned_to_strategy(cells, rows, reference)[mine]
+        other = ref[mine]
         a = {k: v[mine] for k, v in cells.items()}
         b = {k: v[other] for k, v in cells.items()}
         apart = disjoint(a, b)
