@@ -2,6 +2,7 @@
 
     <run>/spec.toml        the resolved spec (loadable by `gaitlab sweep`)
     <run>/chunks/          rollouts-<start>-<stop>.npz: backend results of rollout ids [start, stop)
+    <run>/sessions.json    one record per sweep session that wrote chunks: device, commit, ranges
     <run>/rollouts.csv     one row per rollout (or rollouts.csv.gz, a committed compressed copy)
     <run>/grid.csv         one row per cell (replicates aggregated)
     <run>/manifest.json    versions, devices, commit, times
@@ -30,6 +31,7 @@ CHUNKS_DIR = "chunks"
 ROLLOUTS_FILE = "rollouts.csv"
 GRID_FILE = "grid.csv"
 MANIFEST_FILE = "manifest.json"
+SESSIONS_FILE = "sessions.json"
 FIGURES_DIR = "figures"
 TMP_SUFFIX = ".tmp"
 _CHUNK = re.compile(r"rollouts-(\d+)-(\d+)\.npz")
@@ -138,6 +140,49 @@ def read_chunks(run_dir, n_rollouts: int) -> dict[str, np.ndarray]:
             raise ValueError(f"chunks: rollouts {start}-{stop} have columns {sorted(part)}, the "
                              f"first chunk {sorted(names)}; the backend changed between runs")
     return {name: np.concatenate([part[name] for part in parts]) for name in names}
+
+
+# --------------------------------------------------------------------------- sessions
+
+
+def read_sessions(run_dir) -> list[dict]:
+    """The records of the sweep sessions that wrote this folder's chunks, oldest first."""
+    path = pathlib.Path(run_dir) / SESSIONS_FILE
+    return json.loads(path.read_text()) if path.exists() else []
+
+
+def record_session(run_dir, session: dict) -> list[dict]:
+    """Store session (a dict with an "id") in sessions.json, replacing the record of the same id;
+    returns all records. Called after each chunk, so a killed session's record names its chunks."""
+    sessions = [s for s in read_sessions(run_dir) if s["id"] != session["id"]] + [session]
+    write_json(pathlib.Path(run_dir) / SESSIONS_FILE, sessions)
+    return sessions
+
+
+def other_commits(sessions: list[dict], git: dict) -> list[str]:
+    """Why the chunks of earlier sessions may not match this code (git as from git_state):
+    one line per session that ran another commit, or from a checkout with uncommitted code."""
+    lines = []
+    for s in sessions:
+        ranges = ", ".join(f"{a}-{b - 1}" for a, b in _merged(s["rollout_ranges"]))
+        if s["git"]["commit"] != git["commit"]:
+            lines.append(f"rollouts {ranges} ran at commit {s['git']['commit']} "
+                         f"(this session: {git['commit']})")
+        elif s["git"]["dirty"] or git["dirty"]:
+            lines.append(f"rollouts {ranges} ran at commit {s['git']['commit']} with "
+                         "uncommitted code in that session or this one")
+    return lines
+
+
+def _merged(ranges) -> list[tuple[int, int]]:
+    """[start, stop) ranges with the touching ones joined: [[0, 16], [16, 32]] -> [(0, 32)]."""
+    out = []
+    for a, b in sorted(ranges):
+        if out and a == out[-1][1]:
+            out[-1] = (out[-1][0], b)
+        else:
+            out.append((a, b))
+    return out
 
 
 # --------------------------------------------------------------------------- CSV tables

@@ -6,7 +6,10 @@ Each batch is spec.batch_size rollouts of consecutive ids (the last one padded),
 backend of spec.sim (gaitlab.backend) and written at once as a chunk file; a sweep killed and
 started again with the same folder runs only the chunks that are missing. When every rollout is
 in, the chunks are joined into rollouts.csv and grid.csv and the manifest is written; the
-manifest describes the session that ran the last rollouts (a finished folder is left as it is).
+manifest describes the session that ran the last rollouts, and lists under "sessions" each
+session that wrote chunks (device, commit, rollout ranges; kept in sessions.json as chunks land),
+so a map finished over several machines says where each part ran. A finished folder is left as
+it is.
 """
 
 import dataclasses
@@ -15,6 +18,8 @@ import json
 import platform
 import sys
 import time
+import uuid
+import warnings
 
 import jax
 import numpy as np
@@ -72,19 +77,42 @@ def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
     if not todo and manifest_path.exists():       # finished earlier: nothing to run or rewrite
         return json.loads(manifest_path.read_text())
     timing = Timing()
+    session = _start_session(run_dir, started)
     with tqdm(total=spec.n_rollouts, initial=n_before, unit="rollout", disable=not progress,
               desc=spec.scenario, dynamic_ncols=True) as bar:
         for start, stop in todo:
             _run_chunk(spec, module, run_dir, start, stop, timing)
+            session["rollout_ranges"].append([start, stop])
+            session["finished_at"] = _now()
+            run_folder.record_session(run_dir, session)
             bar.update(stop - start)
             if len(timing.call_s) == 1:
                 bar.set_postfix(first_call=f"{timing.call_s[0]:.1f}s")
     rollouts = rollouts_table(spec, run_folder.read_chunks(run_dir, spec.n_rollouts))
     run_folder.write_csv(run_dir / run_folder.ROLLOUTS_FILE, rollouts)
     run_folder.write_csv(run_dir / run_folder.GRID_FILE, grid_table(rollouts))
-    manifest = _manifest(spec, module, started, timing, n_before)
+    manifest = _manifest(spec, module, run_dir, started, timing, n_before)
     run_folder.write_json(manifest_path, manifest)
     return manifest
+
+
+def _start_session(run_dir, started: str) -> dict:
+    """This session's record (rollout_ranges filled as chunks land); warns when chunks of earlier
+    sessions ran other code."""
+    git = run_folder.git_state()
+    mismatched = run_folder.other_commits(run_folder.read_sessions(run_dir), git)
+    if mismatched:
+        warnings.warn(f"out: {run_dir}: {'; '.join(mismatched)}. The tables join those chunks "
+                      "with this session's: they agree only if the rollout code is the same "
+                      "(the manifest lists each session)", stacklevel=3)
+    return {"id": uuid.uuid4().hex, "started_at": started, "finished_at": None,
+            "host": platform.node(), "devices": _devices(), "git": git, "command": sys.argv,
+            "rollout_ranges": []}
+
+
+def _devices() -> list[dict]:
+    return [{"id": d.id, "platform": d.platform, "kind": d.device_kind}
+            for d in jax.local_devices()]
 
 
 def _run_chunk(spec, module, run_dir, start, stop, timing: Timing) -> None:
@@ -138,7 +166,7 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
-def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
+def _manifest(spec, module, run_dir, started, timing: Timing, n_before: int) -> dict:
     info = module.compile_info(spec) if callable(getattr(module, "compile_info", None)) else None
     return {
         "scenario": spec.scenario,
@@ -151,16 +179,17 @@ def _manifest(spec, module, started, timing: Timing, n_before: int) -> dict:
         "started_at": started,
         "finished_at": _now(),
         "timing": timing.summary(),
-        "devices": [{"id": d.id, "platform": d.platform, "kind": d.device_kind}
-                    for d in jax.local_devices()],
+        "devices": _devices(),
         "packages": {"python": platform.python_version(), **run_folder.package_versions()},
         "command": sys.argv,
         "git": run_folder.git_state(),
+        "sessions": run_folder.read_sessions(run_dir),
         "grid_order": list(grid.ORDER),
         "outcome_codes": {str(c): n for c, n in outcomes.NAMES.items()},
         "strategy_codes": {s: int(footstep.STRATEGY_NAMES[s]) for s in spec.strategies},
         "files": {"spec": run_folder.SPEC_FILE, "rollouts": run_folder.ROLLOUTS_FILE,
-                  "grid": run_folder.GRID_FILE, "chunks": run_folder.CHUNKS_DIR},
+                  "grid": run_folder.GRID_FILE, "chunks": run_folder.CHUNKS_DIR,
+                  "sessions": run_folder.SESSIONS_FILE},
     }
 
 
@@ -178,4 +207,10 @@ def describe(manifest: dict, run_dir) -> str:
         devices = manifest["devices"]
         lines.append(f"compile ~{compile_s}, run {t['run_s']:.1f} s in {t['calls']} calls of "
                      f"{manifest['batch_size']}; {rate} on {len(devices)} x {devices[0]['kind']}")
+    sessions = manifest.get("sessions", [])
+    if len(sessions) > 1:
+        lines.append(f"chunks from {len(sessions)} sessions: " + "; ".join(
+            f"{sum(b - a for a, b in s['rollout_ranges'])} rollouts on "
+            f"{len(s['devices'])} x {s['devices'][0]['kind']} at {str(s['git']['commit'])[:7]}"
+            for s in sessions))
     return "\n".join(lines)

@@ -25,10 +25,14 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv
 python3 -c "import gaitlab.sweep, gaitlab.bench_step" || exit 3
 
 run_map() {
-  # The chunks so far are packed into OUT every 20 s (packed aside, then renamed), so a call cut
-  # off by its time limit still returns them.
+  # The chunks so far, with the spec and the session records a resume needs, are packed into
+  # OUT every 20 s (packed aside, then renamed), so a call cut off by its time limit returns them.
+  pack_chunks() {
+    tar czf "$1" results/force-gap/spec.toml results/force-gap/sessions.json \
+      results/force-gap/chunks 2>/dev/null
+  }
   (while sleep 20; do
-     [ -d results/force-gap/chunks ] && tar czf "$out/chunks.partial" results/force-gap/chunks \
+     [ -f results/force-gap/sessions.json ] && pack_chunks "$out/chunks.partial" \
        && mv "$out/chunks.partial" "$out/force-gap-chunks.tgz"
    done) &
   saver=$!
@@ -36,9 +40,9 @@ run_map() {
     2>&1 | quiet | tail -n 6
   kill "$saver"; wait "$saver" 2>/dev/null; rm -f "$out/chunks.partial"
   # Two tarballs (each file back from the machine must stay under 16 MiB): the run folder, and
-  # its chunks, from which a fresh machine resumes an unfinished map.
+  # its chunks (with spec and sessions), from which a fresh machine resumes an unfinished map.
   tar czf "$out/force-gap.tgz" --exclude=chunks results/force-gap
-  tar czf "$out/force-gap-chunks.tgz" results/force-gap/chunks
+  pack_chunks "$out/force-gap-chunks.tgz"
   ls results/force-gap/chunks | wc -l
 }
 

@@ -162,6 +162,32 @@ def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_pa
     assert manifest["rollouts_resumed"] == 32 and manifest["rollouts_this_session"] == 40
     assert rollouts_csv(tmp_path / "run") == rollouts_csv(out)
     assert not list((tmp_path / "run" / run_folder.CHUNKS_DIR).glob("*.tmp"))
+    first, second = manifest["sessions"]
+    assert first["rollout_ranges"] == [[0, 16], [16, 32]] and first["finished_at"]
+    assert second["rollout_ranges"] == [[32, 48], [48, 64], [64, 72]]
+    assert second["devices"] == manifest["devices"] and second["git"] == manifest["git"]
+    assert "chunks from 2 sessions: 32 rollouts on 1 x cpu" in sweep.describe(manifest, "run")
+
+
+def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path, monkeypatch):
+    monkeypatch.setattr(run_folder, "git_state", lambda: {"commit": "a" * 40, "dirty": False})
+    real = toy_backend.run_batch
+
+    def interrupted(spec_, cells):
+        if len(toy_backend.calls) == 1:
+            raise KeyboardInterrupt
+        return real(spec_, cells)
+
+    monkeypatch.setattr(toy_backend, "run_batch", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        sweep.run(tiny(), tmp_path, progress=False)
+    monkeypatch.setattr(toy_backend, "run_batch", real)
+    monkeypatch.setattr(run_folder, "git_state", lambda: {"commit": "b" * 40, "dirty": False})
+    with pytest.warns(UserWarning, match=re.escape(f"out: {tmp_path}: rollouts 0-15 ran at commit "
+                                                   f"{'a' * 40} (this session: {'b' * 40})")):
+        manifest = sweep.run(tiny(), tmp_path, progress=False)
+    assert [s["git"]["commit"][0] for s in manifest["sessions"]] == ["a", "b"]
+    assert manifest["rollouts_resumed"] == 16
 
 
 def test_killed_sweep_resumes_with_another_batch_size(reference, tmp_path):
@@ -178,6 +204,8 @@ def test_killed_sweep_resumes_with_another_batch_size(reference, tmp_path):
     assert killed.returncode == -9, killed.stderr
     assert run_folder.finished_ranges(tmp_path / "run") == [(0, 16), (16, 32), (32, 48)]
     assert not (tmp_path / "run" / run_folder.ROLLOUTS_FILE).exists()
+    [killed_session] = run_folder.read_sessions(tmp_path / "run")
+    assert killed_session["rollout_ranges"] == [[0, 16], [16, 32], [32, 48]]
     manifest = sweep.run(tiny(batch_size=8), tmp_path / "run", progress=False)
     assert np.concatenate(toy_backend.calls).tolist() == list(range(48, 72))
     assert manifest["rollouts_resumed"] == 48 and manifest["batch_size"] == 8
