@@ -140,22 +140,27 @@ def test_tables_and_manifest(reference):
     assert spec.load(out / run_folder.SPEC_FILE) == tiny()
 
 
-def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_path, monkeypatch):
-    out, _ = reference
+def interrupt_sweep(out, monkeypatch, after_calls: int) -> None:
+    """Run the tiny spec into out, stopped by a KeyboardInterrupt after after_calls batches."""
     real = toy_backend.run_batch
 
     def interrupted(spec_, cells):
-        if len(toy_backend.calls) == 2:
+        if len(toy_backend.calls) == after_calls:
             raise KeyboardInterrupt
         return real(spec_, cells)
 
-    monkeypatch.setattr(toy_backend, "run_batch", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        sweep.run(tiny(), tmp_path / "run", progress=False)
+    with monkeypatch.context() as mp:
+        mp.setattr(toy_backend, "run_batch", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            sweep.run(tiny(), out, progress=False)
+
+
+def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_path, monkeypatch):
+    out, _ = reference
+    interrupt_sweep(tmp_path / "run", monkeypatch, after_calls=2)
     assert run_folder.finished_ranges(tmp_path / "run") == [(0, 16), (16, 32)]
     (tmp_path / "run" / run_folder.CHUNKS_DIR / "rollouts-000000032-000000048.npz.tmp").write_bytes(
         b"half a file")
-    monkeypatch.setattr(toy_backend, "run_batch", real)
     toy_backend.calls.clear()
     manifest = sweep.run(tiny(), tmp_path / "run", progress=False)
     assert np.concatenate(toy_backend.calls).tolist() == list(range(32, 72))
@@ -171,17 +176,7 @@ def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_pa
 
 def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path, monkeypatch):
     monkeypatch.setattr(run_folder, "git_state", lambda: {"commit": "a" * 40, "dirty": False})
-    real = toy_backend.run_batch
-
-    def interrupted(spec_, cells):
-        if len(toy_backend.calls) == 1:
-            raise KeyboardInterrupt
-        return real(spec_, cells)
-
-    monkeypatch.setattr(toy_backend, "run_batch", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        sweep.run(tiny(), tmp_path, progress=False)
-    monkeypatch.setattr(toy_backend, "run_batch", real)
+    interrupt_sweep(tmp_path, monkeypatch, after_calls=1)
     monkeypatch.setattr(run_folder, "git_state", lambda: {"commit": "b" * 40, "dirty": False})
     with pytest.warns(UserWarning, match=re.escape(f"out: {tmp_path}: rollouts 0-15 ran at commit "
                                                    f"{'a' * 40} (this session: {'b' * 40})")):
