@@ -91,7 +91,7 @@ def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
     rollouts = rollouts_table(spec, run_folder.read_chunks(run_dir, spec.n_rollouts))
     run_folder.write_csv(run_dir / run_folder.ROLLOUTS_FILE, rollouts)
     run_folder.write_csv(run_dir / run_folder.GRID_FILE, grid_table(rollouts))
-    manifest = _manifest(spec, module, run_dir, started, timing, n_before)
+    manifest = _manifest(spec, module, run_dir, session, timing, n_before)
     run_folder.write_json(manifest_path, manifest)
     return manifest
 
@@ -105,14 +105,11 @@ def _start_session(run_dir, started: str) -> dict:
         warnings.warn(f"out: {run_dir}: {'; '.join(mismatched)}. The tables join those chunks "
                       "with this session's: they agree only if the rollout code is the same "
                       "(the manifest lists each session)", stacklevel=3)
+    devices = [{"id": d.id, "platform": d.platform, "kind": d.device_kind}
+               for d in jax.local_devices()]
     return {"id": uuid.uuid4().hex, "started_at": started, "finished_at": None,
-            "host": platform.node(), "devices": _devices(), "git": git, "command": sys.argv,
+            "host": platform.node(), "devices": devices, "git": git, "command": sys.argv,
             "rollout_ranges": []}
-
-
-def _devices() -> list[dict]:
-    return [{"id": d.id, "platform": d.platform, "kind": d.device_kind}
-            for d in jax.local_devices()]
 
 
 def _run_chunk(spec, module, run_dir, start, stop, timing: Timing) -> None:
@@ -166,7 +163,7 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
 
 
-def _manifest(spec, module, run_dir, started, timing: Timing, n_before: int) -> dict:
+def _manifest(spec, module, run_dir, session: dict, timing: Timing, n_before: int) -> dict:
     info = module.compile_info(spec) if callable(getattr(module, "compile_info", None)) else None
     return {
         "scenario": spec.scenario,
@@ -176,13 +173,13 @@ def _manifest(spec, module, run_dir, started, timing: Timing, n_before: int) -> 
         "rollouts_this_session": spec.n_rollouts - n_before,
         "rollouts_resumed": n_before,
         "batch_size": spec.batch_size,
-        "started_at": started,
+        "started_at": session["started_at"],
         "finished_at": _now(),
         "timing": timing.summary(),
-        "devices": _devices(),
+        "devices": session["devices"],
         "packages": {"python": platform.python_version(), **run_folder.package_versions()},
         "command": sys.argv,
-        "git": run_folder.git_state(),
+        "git": session["git"],
         "sessions": run_folder.read_sessions(run_dir),
         "grid_order": list(grid.ORDER),
         "outcome_codes": {str(c): n for c, n in outcomes.NAMES.items()},
