@@ -145,10 +145,39 @@ def read_chunks(run_dir, n_rollouts: int) -> dict[str, np.ndarray]:
 # --------------------------------------------------------------------------- sessions
 
 
+SESSION_KEYS = ("id", "started_at", "finished_at", "host", "devices", "git", "command",
+                "rollout_ranges")
+
+
 def read_sessions(run_dir) -> list[dict]:
-    """The records of the sweep sessions that wrote this folder's chunks, oldest first."""
+    """The records of the sweep sessions that wrote this folder's chunks, oldest first; a file
+    that is not such a list (edited by hand, cut short) is refused with what is wrong in it."""
     path = pathlib.Path(run_dir) / SESSIONS_FILE
-    return json.loads(path.read_text()) if path.exists() else []
+    if not path.exists():
+        return []
+    try:
+        sessions = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise _bad_sessions(path, f"not JSON ({err})") from None
+    if not isinstance(sessions, list):
+        raise _bad_sessions(path, "expected a list of session records, got "
+                            f"{type(sessions).__name__}")
+    for i, s in enumerate(sessions):
+        missing = [k for k in SESSION_KEYS if not isinstance(s, dict) or k not in s]
+        if missing:
+            raise _bad_sessions(path, f"record {i} lacks {', '.join(missing)}")
+        if not (isinstance(s["git"], dict) and {"commit", "dirty"} <= s["git"].keys()):
+            raise _bad_sessions(path, f"record {i}: git must hold commit and dirty")
+        if not all(isinstance(r, list) and len(r) == 2 and all(isinstance(v, int) for v in r)
+                   and 0 <= r[0] < r[1] for r in s["rollout_ranges"]):
+            raise _bad_sessions(path, f"record {i}: rollout_ranges must be [start, stop] pairs "
+                                "of rollout ids with start < stop")
+    return sessions
+
+
+def _bad_sessions(path, why: str) -> ValueError:
+    return ValueError(f"{path}: {why}. It only records which session ran which chunks (the "
+                      "chunks hold the results): restore it, or remove it to start the record anew")
 
 
 def record_session(run_dir, session: dict) -> list[dict]:

@@ -185,6 +185,27 @@ def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path
     assert manifest["rollouts_resumed"] == 16
 
 
+@pytest.mark.parametrize("text, why", [
+    ('[{"id": "x"', "not JSON"),
+    ('{"id": "x"}', "expected a list of session records, got dict"),
+    ('[{"id": "x"}]', "record 0 lacks started_at, finished_at, host, devices, git, command, "
+                      "rollout_ranges"),
+    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], "git": "a", '
+     '"command": [], "rollout_ranges": []}]', "record 0: git must hold commit and dirty"),
+    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+     '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": [[16, 0]]}]',
+     "record 0: rollout_ranges must be [start, stop] pairs"),
+])
+def test_resuming_over_a_broken_sessions_file_names_what_is_wrong(tmp_path, monkeypatch, text,
+                                                                  why):
+    interrupt_sweep(tmp_path, monkeypatch, after_calls=1)
+    (tmp_path / run_folder.SESSIONS_FILE).write_text(text)
+    with pytest.raises(ValueError,
+                       match=re.escape(f"{tmp_path / run_folder.SESSIONS_FILE}: {why}")):
+        sweep.run(tiny(), tmp_path, progress=False)
+    assert run_folder.finished_ranges(tmp_path) == [(0, 16)]
+
+
 def test_killed_sweep_resumes_with_another_batch_size(reference, tmp_path):
     out, _ = reference
     spec_path = tmp_path / "tiny.toml"
