@@ -178,7 +178,7 @@ def _manifest(spec, module, run_dir, session: dict, timing: Timing, n_before: in
         "timing": timing.summary(),
         "devices": session["devices"],
         "packages": {"python": platform.python_version(), **run_folder.package_versions()},
-        "command": sys.argv,
+        "command": session["command"],
         "git": session["git"],
         "sessions": run_folder.read_sessions(run_dir),
         "grid_order": list(grid.ORDER),

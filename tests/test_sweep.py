@@ -168,6 +168,7 @@ def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_pa
     assert rollouts_csv(tmp_path / "run") == rollouts_csv(out)
     assert not list((tmp_path / "run" / run_folder.CHUNKS_DIR).glob("*.tmp"))
     first, second = manifest["sessions"]
+    assert set(first) == set(second) == set(run_folder.SESSION_KEYS)
     assert first["rollout_ranges"] == [[0, 16], [16, 32]] and first["finished_at"]
     assert second["rollout_ranges"] == [[32, 48], [48, 64], [64, 72]]
     assert second["devices"] == manifest["devices"] and second["git"] == manifest["git"]
@@ -194,6 +195,9 @@ def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path
      '"command": [], "rollout_ranges": []}]', "record 0: git must hold commit and dirty"),
     ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
      '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": [[16, 0]]}]',
+     "record 0: rollout_ranges must be [start, stop] pairs"),
+    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+     '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": 16}]',
      "record 0: rollout_ranges must be [start, stop] pairs"),
 ])
 def test_resuming_over_a_broken_sessions_file_names_what_is_wrong(tmp_path, monkeypatch, text,
