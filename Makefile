@@ -22,8 +22,10 @@ $(STAMP): pyproject.toml
 run: $(STAMP)
 	$(VENV)/bin/gaitlab sweep
 
+# Two worker processes, each test file whole in one of them (its shared compiled fixtures
+# compile once); `pytest tests/FILE.py` alone runs in one process.
 test: $(STAMP)
-	$(VENV)/bin/python -m pytest
+	$(VENV)/bin/python -m pytest -n 2 --dist loadfile
 
 # The GPU machine's image lacks MuJoCo, MJX, Brax and shapely and has no network: fill .whl/
 # (git-ignored; carried to it, see README, Performance) with their Python 3.12 wheels.

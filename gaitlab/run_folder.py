@@ -170,7 +170,7 @@ def read_sessions(run_dir) -> list[dict]:
             raise _bad_sessions(path, f"record {i}: git must hold commit and dirty")
         ranges = s["rollout_ranges"]
         if not isinstance(ranges, list) or not all(
-                isinstance(r, list) and len(r) == 2 and all(isinstance(v, int) for v in r)
+                isinstance(r, list) and len(r) == 2 and all(type(v) is int for v in r)
                 and 0 <= r[0] < r[1] for r in ranges):
             raise _bad_sessions(path, f"record {i}: rollout_ranges must be [start, stop] pairs "
                                 "of rollout ids with start < stop")

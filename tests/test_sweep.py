@@ -199,6 +199,9 @@ def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path
     ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
      '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": 16}]',
      "record 0: rollout_ranges must be [start, stop] pairs"),
+    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+     '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": [[false, true]]}]',
+     "record 0: rollout_ranges must be [start, stop] pairs"),
 ])
 def test_resuming_over_a_broken_sessions_file_names_what_is_wrong(tmp_path, monkeypatch, text,
                                                                   why):
