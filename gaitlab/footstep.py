@@ -244,10 +244,11 @@ def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, us
     # CCR (Eq. 19-29).
     n, c = polygon.edge_line(region, first.edge)
     meets_now, has_tangent, u_tan = ccr_tangent_u(n, c, cp, r, u0)
-    centre_now = polygon.project(region, u0 * cp).point_m          # Fig. 5(b)
     centre_tan = u_tan * cp
     foot_tan = centre_tan - (jnp.dot(n, centre_tan) - c) * n        # Eq. 27-28
-    p_tmp = jnp.where(meets_now, centre_now, jnp.where(has_tangent, foot_tan, p_bal))
+    # Fig. 5(b): the CCR's centre u0 cp projected onto the region. The projection is
+    # idempotent, so that case needs no second one: p_tmp holds the centre itself.
+    p_tmp = jnp.where(meets_now, u0 * cp, jnp.where(has_tangent, foot_tan, p_bal))
     # Eq. 30: limit to the region. On the edge line this is the paper's clamp to the edge's
     # x and y range; off it (Eq. 29's point) it is the projection onto the region.
     p_hat = polygon.project(region, p_tmp).point_m

@@ -65,6 +65,9 @@ def test_projection_matches_shapely(points, q):
             ref.exterior.project(sg.Point(q)))).coords[0])
         np.testing.assert_allclose(np.asarray(res.point_m), near, atol=1e-9)
         assert ref.exterior.distance(sg.Point(np.asarray(res.point_m))) < 1e-9
+    # Idempotent (footstep's Fig. 5(b) projects the CCR centre once, relying on it).
+    np.testing.assert_allclose(np.asarray(project(poly, res.point_m).point_m),
+                               np.asarray(res.point_m), atol=1e-12)
 
 
 @given(cloud_st, point_st)
