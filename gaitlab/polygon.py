@@ -253,7 +253,8 @@ def unrolled_loops() -> bool:
     `project`'s edge walk take N_MAX masked steps (same results, bit for bit). On a GPU each
     iteration of a rolled loop launches its body's kernels anew and a data-dependent while_loop
     reads its predicate back every iteration, which unrolling avoids (not measured yet); on a
-    CPU the rolled loops, with the walk's early exit, are 2-3x faster for one env.
+    CPU the rolled loops, with the walk's early exit, are 2-3x faster for one env. The wedge
+    search's few fixed steps unroll either way (faster on the CPU too).
     """
     value = os.environ.get("GAITLAB_UNROLL_LOOPS", "0")
     if value not in ("0", "1"):
@@ -287,9 +288,9 @@ def wedge_edge(poly: Polygon, p):
         hi = jnp.where(active & ~go_right, mid, hi)
         return lo, hi
 
-    steps = math.ceil(math.log2(max(poly.n_max, 2))) + 1
+    steps = math.ceil(math.log2(max(poly.n_max, 2))) + 1   # few and fixed: unrolled
     lo, _ = jax.lax.fori_loop(0, steps, body, (jnp.int32(0), poly.count.astype(jnp.int32)),
-                              unroll=unrolled_loops())
+                              unroll=True)
     return lo
 
 

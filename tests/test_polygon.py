@@ -309,7 +309,7 @@ def test_unrolled_loops_give_the_rolled_results(monkeypatch):
     rolled, rolled_loops = run(), loops()
     monkeypatch.setenv("GAITLAB_UNROLL_LOOPS", "1")
     unrolled = run()
-    assert rolled_loops == 2 and loops() == 0       # wedge search and walk, then none
+    assert rolled_loops == 1 and loops() == 0       # the walk (the wedge search always unrolls)
     monkeypatch.setenv("GAITLAB_UNROLL_LOOPS", "yes")
     with pytest.raises(ValueError, match="GAITLAB_UNROLL_LOOPS='yes'"):
         P.unrolled_loops()
