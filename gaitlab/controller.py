@@ -299,14 +299,19 @@ def convex_hull(points_m: jnp.ndarray, n_max: int = SUPPORT_N_MAX) -> polygon.Po
 
 def support_polygon(g: gait.GaitState) -> polygon.Polygon:
     """Support polygon for the ZMP projection: the stance safe sole in single support, the
-    hull of both safe soles otherwise."""
-    both = jnp.concatenate([sole_polygon(g.foot_pos_m[0]), sole_polygon(g.foot_pos_m[1])])
-    stance = sole_polygon(g.foot_pos_m[g.stance_side])
-    single = jnp.concatenate([stance, jnp.repeat(stance[-1:], SUPPORT_N_MAX - 4, axis=0)])
-    hull = convex_hull(both)
-    is_ss = g.phase == gait.PHASE_SINGLE
-    return polygon.Polygon(vertices_m=jnp.where(is_ss, single, hull.vertices_m),
-                           count=jnp.where(is_ss, jnp.int32(4), hull.count))
+    hull of both safe soles otherwise (a select under vmap; for one robot on a CPU the hull's
+    gift wrapping is skipped in single support)."""
+    def single():
+        stance = sole_polygon(g.foot_pos_m[g.stance_side])
+        return polygon.Polygon(
+            vertices_m=jnp.concatenate([stance, jnp.repeat(stance[-1:], SUPPORT_N_MAX - 4, axis=0)]),
+            count=jnp.int32(4))
+
+    def hull():
+        return convex_hull(jnp.concatenate([sole_polygon(g.foot_pos_m[0]),
+                                            sole_polygon(g.foot_pos_m[1])]))
+
+    return jax.lax.cond(g.phase == gait.PHASE_SINGLE, single, hull)
 
 
 def reachable_regions(g: gait.GaitState, footholds: Footholds, params: ControllerParams):
