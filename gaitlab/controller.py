@@ -301,17 +301,19 @@ def support_polygon(g: gait.GaitState) -> polygon.Polygon:
     """Support polygon for the ZMP projection: the stance safe sole in single support, the
     hull of both safe soles otherwise (a select under vmap; for one robot on a CPU the hull's
     gift wrapping is skipped in single support)."""
-    def single():
-        stance = sole_polygon(g.foot_pos_m[g.stance_side])
-        return polygon.Polygon(
-            vertices_m=jnp.concatenate([stance, jnp.repeat(stance[-1:], SUPPORT_N_MAX - 4, axis=0)]),
-            count=jnp.int32(4))
-
     def hull():
         return convex_hull(jnp.concatenate([sole_polygon(g.foot_pos_m[0]),
                                             sole_polygon(g.foot_pos_m[1])]))
 
-    return jax.lax.cond(g.phase == gait.PHASE_SINGLE, single, hull)
+    return jax.lax.cond(g.phase == gait.PHASE_SINGLE, lambda: stance_polygon(g), hull)
+
+
+def stance_polygon(g: gait.GaitState) -> polygon.Polygon:
+    """The stance foot's safe sole as a Polygon padded to SUPPORT_N_MAX vertices."""
+    sole = sole_polygon(g.foot_pos_m[g.stance_side])
+    return polygon.Polygon(
+        vertices_m=jnp.concatenate([sole, jnp.repeat(sole[-1:], SUPPORT_N_MAX - 4, axis=0)]),
+        count=jnp.int32(4))
 
 
 def reachable_regions(g: gait.GaitState, footholds: Footholds, params: ControllerParams):
@@ -380,9 +382,7 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
     elapsed = g.phase_time_s
     active = decision_open(g, params)
     stance = g.foot_pos_m[g.stance_side]
-    support = polygon.Polygon(
-        vertices_m=jnp.concatenate([sole_polygon(stance), jnp.repeat(sole_polygon(stance)[-1:], 4, axis=0)]),
-        count=jnp.int32(4))
+    support = stance_polygon(g)
     s = footstep.StepState(
         cp_m=e.cp_m, omega_per_s=jnp.asarray(omega, dtype), foot_pos_m=gait.sole_center(stance),
         foot_yaw_rad=jnp.asarray(0.0, dtype),
