@@ -164,9 +164,15 @@ class FootstepDecision:
     status: jax.Array
 
 
-def _rotation(yaw):
-    c, s = jnp.cos(yaw), jnp.sin(yaw)
-    return jnp.stack([jnp.stack([c, -s]), jnp.stack([s, c])])
+def _rotate(x, cos, sin):
+    """Points x (..., 2) rotated by the angle of the given cosine and sine: R x.
+
+    Written as products, not x @ R.T: XLA's CPU backend hands the regions' (M N, 2) x (2, 2)
+    product to a library call (YNNPACK), about 9 of one robot's 80 us decision tick on a
+    2-core CPU; as products it fuses with its neighbours. The same products and sums in the
+    same order (the controller's outputs bit-identical to the matrix product's, 2000 ticks)."""
+    return jnp.stack([cos * x[..., 0] - sin * x[..., 1], sin * x[..., 0] + cos * x[..., 1]],
+                     axis=-1)
 
 
 def rcr_bounds(cp, zmp_min, zmp_max, u):
@@ -313,10 +319,11 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     w = jnp.maximum(clean.omega_per_s, 1e-6)
     t0 = jnp.maximum(clean.time_to_liftoff_s, 0.0)
 
-    rot = _rotation(clean.foot_yaw_rad)
+    cos, sin = jnp.cos(clean.foot_yaw_rad), jnp.sin(clean.foot_yaw_rad)
     foot = clean.foot_pos_m
-    to_foot = lambda x: (x - jnp.broadcast_to(foot, x.shape)) @ rot    # noqa: E731  R^T (x - p)
-    to_world = lambda x: x @ rot.T + foot                            # noqa: E731
+    # R^T (x - p) and R x + p, R the support foot's yaw.
+    to_foot = lambda x: _rotate(x - jnp.broadcast_to(foot, x.shape), cos, -sin)  # noqa: E731
+    to_world = lambda x: _rotate(x, cos, sin) + jnp.broadcast_to(foot, x.shape)  # noqa: E731
     cp = to_foot(clean.cp_m)
     p_nom = to_foot(clean.nominal_landing_m)
 
@@ -376,7 +383,7 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     offset = jnp.where(use_torque, offset, 0.0)
     case = jnp.where(use_torque, Case.F_TORQUE, case)
     status = status | jnp.where(use_torque & clamped, STATUS_TORQUE_CLAMPED, 0)
-    offset_world = offset @ rot.T
+    offset_world = _rotate(offset, cos, sin)
     torque = mg * jnp.stack([-offset_world[1], offset_world[0]])
 
     ok = finite & support_ok

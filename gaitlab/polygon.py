@@ -185,6 +185,12 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
+def dot(a, b):
+    """2-D dot product a . b over the last axis, as products: batched, a two-term sum or a
+    vector product would be a library call (a reduction or a dot) on XLA's CPU backend."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
 def _as_jax(poly: Polygon) -> Polygon:
     """The polygon with JAX arrays (host constructors give NumPy ones)."""
     return Polygon(vertices_m=jnp.asarray(poly.vertices_m), count=jnp.asarray(poly.count))
@@ -240,10 +246,10 @@ def edge_line(poly: Polygon, i):
     poly = _as_jax(poly)
     a, b = vertex(poly, i), vertex(poly, i + 1)
     e = b - a
-    length = jnp.sqrt(jnp.sum(e * e))
+    length = jnp.sqrt(dot(e, e))
     n = jnp.stack([e[1], -e[0]]) / jnp.maximum(length, 1e-30)
     n = jnp.where(length > 0, n, 0.0)
-    return n, jnp.dot(n, a)
+    return n, dot(n, a)
 
 
 def unrolled_loops() -> bool:
@@ -274,7 +280,7 @@ def wedge_edge(poly: Polygon, p):
     q = p - pc
 
     def angle(x):  # CCW angle from r0 in [0, 2 pi)
-        a = jnp.arctan2(_cross(r0, x), jnp.dot(r0, x))
+        a = jnp.arctan2(_cross(r0, x), dot(r0, x))
         return jnp.where(a < 0, a + 2 * jnp.pi, a)
 
     aq = angle(q)
@@ -306,8 +312,8 @@ def _edge_param(poly: Polygon, i, p):
     """d of Eq. 17 for edge (v_R, v_L) = (v_i, v_{i+1}); NaN-free (0.5 for a zero-length edge)."""
     a, b = vertex(poly, i), vertex(poly, i + 1)
     e = b - a
-    ee = jnp.sum(e * e)
-    return jnp.where(ee > 0, jnp.dot(e, p - a) / jnp.where(ee > 0, ee, 1.0), 0.5), ee > 0
+    ee = dot(e, e)
+    return jnp.where(ee > 0, dot(e, p - a) / jnp.where(ee > 0, ee, 1.0), 0.5), ee > 0
 
 
 def project(poly: Polygon, p) -> Projection:
@@ -353,11 +359,11 @@ def project(poly: Polygon, p) -> Projection:
     n_i, c_i = edge_line(poly, i)
     n_o, c_o = edge_line(poly, other)
     at_vertex = (d <= 0.0) | (d >= 1.0)
-    use_other = at_vertex & (jnp.dot(n_o, p) - c_o > jnp.dot(n_i, p) - c_i)
+    use_other = at_vertex & (dot(n_o, p) - c_o > dot(n_i, p) - c_i)
     edge = jnp.mod(jnp.where(use_other, other, i), _safe_count(poly))
 
     point = jnp.where(inside | ~valid, p, proj)
-    dist = jnp.where(inside, 0.0, jnp.sqrt(jnp.sum((proj - p) ** 2)))
+    dist = jnp.where(inside, 0.0, jnp.sqrt(dot(proj - p, proj - p)))
     dist = jnp.where(valid, dist, jnp.inf)
     edge = jnp.where(inside | ~valid, start, edge).astype(jnp.int32)
     return Projection(point_m=point, inside=inside, edge=edge, distance_m=dist, valid=valid)
@@ -374,9 +380,10 @@ def distance(poly: Polygon, p):
     a = poly.vertices_m
     ab = a[jnp.mod(idx + 1, _safe_count(poly))] - a
     ap = p[None, :] - a
-    ee = jnp.sum(ab * ab, axis=-1)
-    t = jnp.clip(jnp.sum(ap * ab, axis=-1) / jnp.where(ee > 0, ee, 1.0), 0.0, 1.0)
-    gap = jnp.sqrt(jnp.sum((ap - t[:, None] * ab) ** 2, axis=-1))
+    ee = dot(ab, ab)
+    t = jnp.clip(dot(ap, ab) / jnp.where(ee > 0, ee, 1.0), 0.0, 1.0)
+    off = ap - t[:, None] * ab
+    gap = jnp.sqrt(dot(off, off))
     rows = _valid_rows(poly)
     inside = jnp.all(jnp.where(rows, _cross(ab, ap) >= 0.0, True))
     dist = jnp.where(inside, 0.0, jnp.min(jnp.where(rows, gap, jnp.inf)))
@@ -384,10 +391,18 @@ def distance(poly: Polygon, p):
 
 
 def _compact(points, keep, capacity: int):
-    """Move the kept rows of points (K, 2) to the front of a (capacity, 2) array; pad with the last."""
-    pos = jnp.cumsum(keep) - 1
-    idx = jnp.where(keep, pos, capacity)
-    out = jnp.zeros((capacity, 2), points.dtype).at[idx].set(points, mode="drop")
+    """Move the kept rows of points (K, 2) to the front of a (capacity, 2) array; pad with the last.
+
+    Row r is points[j_r], j_r the index of the r-th kept row: the number of rows whose running
+    count of kept rows is <= r. Both counts are masked sums over (K, K) and (capacity, K)
+    comparisons, so the rows are one gather: no cumsum (a reduce-window on XLA's CPU backend)
+    and no scatter, 5x faster than those batched on a CPU, and exact (a gather copies).
+    """
+    k = points.shape[0]
+    lower = jnp.arange(k)[None, :] <= jnp.arange(k)[:, None]                  # (K, K): j <= i
+    running = jnp.sum(lower & keep[None, :], axis=1)                           # (K,) cumsum(keep)
+    row = jnp.sum(running[None, :] <= jnp.arange(capacity)[:, None], axis=1)   # (capacity,) j_r
+    out = points[jnp.minimum(row, k - 1)]
     count = jnp.minimum(jnp.sum(keep), capacity).astype(jnp.int32)
     last = out[jnp.maximum(count - 1, 0)]
     out = jnp.where((jnp.arange(capacity) < count)[:, None], out, last)
@@ -398,8 +413,10 @@ def _dedupe(verts, count):
     """Drop vertices within MERGE_EPS_M of their predecessor (cyclic)."""
     capacity = verts.shape[0]
     idx = jnp.arange(capacity)
-    prev = verts[jnp.mod(idx - 1, jnp.maximum(count, 1))]
-    far = jnp.sum((verts - prev) ** 2, axis=-1) > MERGE_EPS_M**2
+    # verts[(i - 1) mod count] for the rows i < count (the others are dropped): a shift.
+    prev = jnp.where((idx == 0)[:, None], verts[jnp.maximum(count - 1, 0)],
+                     jnp.roll(verts, 1, axis=0))
+    far = dot(verts - prev, verts - prev) > MERGE_EPS_M**2
     keep = (idx < count) & (far | (count == 1))
     return _compact(verts, keep, capacity)
 
@@ -409,9 +426,10 @@ def _clip_halfplane(verts, count, normal, offset):
     capacity = verts.shape[0]
     idx = jnp.arange(capacity)
     cur = verts
-    nxt = verts[jnp.mod(idx + 1, jnp.maximum(count, 1))]
-    s_cur = cur @ normal - offset
-    s_nxt = nxt @ normal - offset
+    # verts[(i + 1) mod count] for the rows i < count (the others are dropped): a shift.
+    nxt = jnp.where((idx == count - 1)[:, None], verts[0], jnp.roll(verts, -1, axis=0))
+    s_cur = dot(cur, normal) - offset
+    s_nxt = dot(nxt, normal) - offset
     in_cur, in_nxt = s_cur <= 0.0, s_nxt <= 0.0
     denom = s_cur - s_nxt
     t = jnp.where(denom != 0.0, s_cur / jnp.where(denom != 0.0, denom, 1.0), 0.0)
