@@ -185,10 +185,21 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def dot(a, b):
+def _dot(a, b):
     """2-D dot product a . b over the last axis, as products: batched, a two-term sum or a
     vector product would be a library call (a reduction or a dot) on XLA's CPU backend."""
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
+
+
+def _cyclic_neighbours(verts, count, step: int):
+    """Rows verts[(i + step) mod count] of a padded vertex array (capacity, 2), step +1 or -1.
+
+    A shift and one row, not a gather by computed index (batched, a separate kernel on a CPU).
+    Rows i >= count hold other vertices: every caller masks them.
+    """
+    idx = jnp.arange(verts.shape[0])
+    wrap_row, wrap_to = (count - 1, 0) if step == 1 else (0, jnp.maximum(count - 1, 0))
+    return jnp.where((idx == wrap_row)[:, None], verts[wrap_to], jnp.roll(verts, -step, axis=0))
 
 
 def _as_jax(poly: Polygon) -> Polygon:
@@ -213,9 +224,8 @@ def _valid_rows(poly: Polygon):
 def area(poly: Polygon):
     """Signed area [m^2] by the shoelace formula; positive for a CCW polygon, 0 when empty."""
     poly = _as_jax(poly)
-    idx = jnp.arange(poly.n_max)
     v = poly.vertices_m
-    nxt = v[jnp.mod(idx + 1, _safe_count(poly))]
+    nxt = _cyclic_neighbours(v, poly.count, 1)
     terms = jnp.where(_valid_rows(poly), _cross(v, nxt), 0.0)
     return 0.5 * jnp.sum(terms)
 
@@ -246,10 +256,10 @@ def edge_line(poly: Polygon, i):
     poly = _as_jax(poly)
     a, b = vertex(poly, i), vertex(poly, i + 1)
     e = b - a
-    length = jnp.sqrt(dot(e, e))
+    length = jnp.sqrt(_dot(e, e))
     n = jnp.stack([e[1], -e[0]]) / jnp.maximum(length, 1e-30)
     n = jnp.where(length > 0, n, 0.0)
-    return n, dot(n, a)
+    return n, _dot(n, a)
 
 
 def unrolled_loops() -> bool:
@@ -280,7 +290,7 @@ def wedge_edge(poly: Polygon, p):
     q = p - pc
 
     def angle(x):  # CCW angle from r0 in [0, 2 pi)
-        a = jnp.arctan2(_cross(r0, x), dot(r0, x))
+        a = jnp.arctan2(_cross(r0, x), _dot(r0, x))
         return jnp.where(a < 0, a + 2 * jnp.pi, a)
 
     aq = angle(q)
@@ -312,8 +322,8 @@ def _edge_param(poly: Polygon, i, p):
     """d of Eq. 17 for edge (v_R, v_L) = (v_i, v_{i+1}); NaN-free (0.5 for a zero-length edge)."""
     a, b = vertex(poly, i), vertex(poly, i + 1)
     e = b - a
-    ee = dot(e, e)
-    return jnp.where(ee > 0, dot(e, p - a) / jnp.where(ee > 0, ee, 1.0), 0.5), ee > 0
+    ee = _dot(e, e)
+    return jnp.where(ee > 0, _dot(e, p - a) / jnp.where(ee > 0, ee, 1.0), 0.5), ee > 0
 
 
 def project(poly: Polygon, p) -> Projection:
@@ -359,11 +369,11 @@ def project(poly: Polygon, p) -> Projection:
     n_i, c_i = edge_line(poly, i)
     n_o, c_o = edge_line(poly, other)
     at_vertex = (d <= 0.0) | (d >= 1.0)
-    use_other = at_vertex & (dot(n_o, p) - c_o > dot(n_i, p) - c_i)
+    use_other = at_vertex & (_dot(n_o, p) - c_o > _dot(n_i, p) - c_i)
     edge = jnp.mod(jnp.where(use_other, other, i), _safe_count(poly))
 
     point = jnp.where(inside | ~valid, p, proj)
-    dist = jnp.where(inside, 0.0, jnp.sqrt(dot(proj - p, proj - p)))
+    dist = jnp.where(inside, 0.0, jnp.sqrt(_dot(proj - p, proj - p)))
     dist = jnp.where(valid, dist, jnp.inf)
     edge = jnp.where(inside | ~valid, start, edge).astype(jnp.int32)
     return Projection(point_m=point, inside=inside, edge=edge, distance_m=dist, valid=valid)
@@ -376,14 +386,13 @@ def distance(poly: Polygon, p):
     bookkeeping that runs every tick and needs neither the nearest point nor the edge.
     """
     poly = _as_jax(poly)
-    idx = jnp.arange(poly.n_max)
     a = poly.vertices_m
-    ab = a[jnp.mod(idx + 1, _safe_count(poly))] - a
+    ab = _cyclic_neighbours(a, poly.count, 1) - a
     ap = p[None, :] - a
-    ee = dot(ab, ab)
-    t = jnp.clip(dot(ap, ab) / jnp.where(ee > 0, ee, 1.0), 0.0, 1.0)
+    ee = _dot(ab, ab)
+    t = jnp.clip(_dot(ap, ab) / jnp.where(ee > 0, ee, 1.0), 0.0, 1.0)
     off = ap - t[:, None] * ab
-    gap = jnp.sqrt(dot(off, off))
+    gap = jnp.sqrt(_dot(off, off))
     rows = _valid_rows(poly)
     inside = jnp.all(jnp.where(rows, _cross(ab, ap) >= 0.0, True))
     dist = jnp.where(inside, 0.0, jnp.min(jnp.where(rows, gap, jnp.inf)))
@@ -396,7 +405,7 @@ def _compact(points, keep, capacity: int):
     Row r is points[j_r], j_r the index of the r-th kept row: the number of rows whose running
     count of kept rows is <= r. Both counts are masked sums over (K, K) and (capacity, K)
     comparisons, so the rows are one gather: no cumsum (a reduce-window on XLA's CPU backend)
-    and no scatter, 5x faster than those batched on a CPU, and exact (a gather copies).
+    and no scatter (5x faster than those for 2048 polygons on a 2-core CPU), and exact.
     """
     k = points.shape[0]
     lower = jnp.arange(k)[None, :] <= jnp.arange(k)[:, None]                  # (K, K): j <= i
@@ -413,10 +422,8 @@ def _dedupe(verts, count):
     """Drop vertices within MERGE_EPS_M of their predecessor (cyclic)."""
     capacity = verts.shape[0]
     idx = jnp.arange(capacity)
-    # verts[(i - 1) mod count] for the rows i < count (the others are dropped): a shift.
-    prev = jnp.where((idx == 0)[:, None], verts[jnp.maximum(count - 1, 0)],
-                     jnp.roll(verts, 1, axis=0))
-    far = dot(verts - prev, verts - prev) > MERGE_EPS_M**2
+    prev = _cyclic_neighbours(verts, count, -1)
+    far = _dot(verts - prev, verts - prev) > MERGE_EPS_M**2
     keep = (idx < count) & (far | (count == 1))
     return _compact(verts, keep, capacity)
 
@@ -426,10 +433,9 @@ def _clip_halfplane(verts, count, normal, offset):
     capacity = verts.shape[0]
     idx = jnp.arange(capacity)
     cur = verts
-    # verts[(i + 1) mod count] for the rows i < count (the others are dropped): a shift.
-    nxt = jnp.where((idx == count - 1)[:, None], verts[0], jnp.roll(verts, -1, axis=0))
-    s_cur = dot(cur, normal) - offset
-    s_nxt = dot(nxt, normal) - offset
+    nxt = _cyclic_neighbours(verts, count, 1)
+    s_cur = _dot(cur, normal) - offset
+    s_nxt = _dot(nxt, normal) - offset
     in_cur, in_nxt = s_cur <= 0.0, s_nxt <= 0.0
     denom = s_cur - s_nxt
     t = jnp.where(denom != 0.0, s_cur / jnp.where(denom != 0.0, denom, 1.0), 0.0)
