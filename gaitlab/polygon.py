@@ -197,6 +197,8 @@ def _cyclic_neighbours(verts, count, step: int):
     A shift and one row, not a gather by computed index (batched, a separate kernel on a CPU).
     Rows i >= count hold other vertices: every caller masks them.
     """
+    if step not in (1, -1):
+        raise ValueError(f"_cyclic_neighbours: step must be +1 or -1, got {step!r}")
     idx = jnp.arange(verts.shape[0])
     wrap_row, wrap_to = (count - 1, 0) if step == 1 else (0, jnp.maximum(count - 1, 0))
     return jnp.where((idx == wrap_row)[:, None], verts[wrap_to], jnp.roll(verts, -step, axis=0))

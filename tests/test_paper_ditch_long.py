@@ -4,7 +4,8 @@ in double support for its CP (controller.hold_liftoff), brings the rear foot acr
 up. Pushed early in the swing it lands across at the nominal time; pushed late, the step time is
 lengthened so that the swing foot can get across (the reach limit of footstep.StepState) and come
 down vertically onto the far side (ControllerParams.landing_tail_s). One
-MJX batch of the two (one compile, two 5 s episodes): 2-4 min on a 2-core CPU."""
+MJX batch of the two (one compile, two 5 s episodes): 133 and 251 s in two runs on a
+2-core CPU."""
 
 import numpy as np
 
