@@ -2,7 +2,8 @@
 
     <run>/spec.toml        the resolved spec (loadable by `gaitlab sweep`)
     <run>/chunks/          rollouts-<start>-<stop>.npz: backend results of rollout ids [start, stop)
-    <run>/sessions.json    one record per sweep session that wrote chunks: device, commit, ranges
+    <run>/sessions.json    one record per sweep session whose chunks are here: device, commit,
+                           ranges
     <run>/rollouts.csv     one row per rollout (or rollouts.csv.gz, a committed compressed copy)
     <run>/grid.csv         one row per cell (replicates aggregated)
     <run>/manifest.json    versions, devices, commit, times
@@ -188,6 +189,27 @@ def record_session(run_dir, session: dict) -> list[dict]:
     sessions = [s for s in read_sessions(run_dir) if s["id"] != session["id"]] + [session]
     write_json(pathlib.Path(run_dir) / SESSIONS_FILE, sessions)
     return sessions
+
+
+def drop_missing_chunks(run_dir, finished) -> list[str]:
+    """Clip each record's rollout_ranges to the chunk files present (finished, as from
+    finished_ranges), drop the records left with none, and rewrite sessions.json if that changed
+    it. A folder committed or copied without its chunks/ runs those rollouts again, and they must
+    not be counted for two sessions. Returns one line per record that lost rollouts."""
+    sessions, lines = read_sessions(run_dir), []
+    kept = []
+    for s in sessions:
+        present = [[max(a, c), min(b, d)] for a, b in s["rollout_ranges"] for c, d in finished
+                   if max(a, c) < min(b, d)]
+        lost = sum(b - a for a, b in s["rollout_ranges"]) - sum(b - a for a, b in present)
+        if lost:
+            lines.append(f"{lost} rollouts of the session at commit {str(s['git']['commit'])[:7]} "
+                         f"have no chunk file in {CHUNKS_DIR}/")
+        if present:
+            kept.append({**s, "rollout_ranges": present})
+    if lines:
+        write_json(pathlib.Path(run_dir) / SESSIONS_FILE, kept)
+    return lines
 
 
 def other_commits(sessions: list[dict], git: dict) -> list[str]:

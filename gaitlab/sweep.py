@@ -8,8 +8,9 @@ started again with the same folder runs only the chunks that are missing. When e
 in, the chunks are joined into rollouts.csv and grid.csv and the manifest is written; the
 manifest describes the session that ran the last rollouts, and lists under "sessions" each
 session that wrote chunks (device, commit, rollout ranges; kept in sessions.json as chunks land),
-so a map finished over several machines says where each part ran. A finished folder is left as
-it is.
+so a map finished over several machines says where each part ran; chunks missing from a folder
+(one committed without chunks/) run again, and their old records are dropped. A finished folder
+is left as it is.
 """
 
 import dataclasses
@@ -76,6 +77,10 @@ def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
     manifest_path = run_dir / run_folder.MANIFEST_FILE
     if not todo and manifest_path.exists():       # finished earlier: nothing to run or rewrite
         return json.loads(manifest_path.read_text())
+    lost = run_folder.drop_missing_chunks(run_dir, finished)
+    if lost:
+        warnings.warn(f"out: {run_dir}: {'; '.join(lost)} (a folder kept without its chunks): "
+                      "they run again, and sessions.json no longer counts them", stacklevel=2)
     timing = Timing()
     session = _start_session(run_dir, started)
     with tqdm(total=spec.n_rollouts, initial=n_before, unit="rollout", disable=not progress,

@@ -186,6 +186,29 @@ def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path
     assert manifest["rollouts_resumed"] == 16
 
 
+def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier_sessions(
+        reference, tmp_path, monkeypatch):
+    """A results folder committed without chunks/ (or a chunk deleted): the rollouts run again,
+    and sessions.json counts each rollout for one session only."""
+    out, _ = reference
+    monkeypatch.setattr(run_folder, "git_state", lambda: {"commit": "a" * 40, "dirty": False})
+    interrupt_sweep(tmp_path, monkeypatch, after_calls=2)
+    (tmp_path / run_folder.CHUNKS_DIR / "rollouts-000000000-000000016.npz").unlink()
+    toy_backend.calls.clear()
+    with pytest.warns(UserWarning, match=re.escape(
+            f"out: {tmp_path}: 16 rollouts of the session at commit aaaaaaa have no chunk file in "
+            f"{run_folder.CHUNKS_DIR}/")):
+        manifest = sweep.run(tiny(), tmp_path, progress=False)
+    assert np.concatenate(toy_backend.calls).tolist() == list(range(0, 16)) + list(range(32, 72))
+    first, second = manifest["sessions"]
+    assert first["rollout_ranges"] == [[16, 32]]
+    assert second["rollout_ranges"] == [[0, 16], [32, 48], [48, 64], [64, 72]]
+    assert manifest["rollouts_resumed"] == 16
+    assert rollouts_csv(tmp_path) == rollouts_csv(out)
+    assert "chunks from 2 sessions: 16 rollouts on 1 x cpu at aaaaaaa; 56 rollouts" in (
+        sweep.describe(manifest, "run"))
+
+
 @pytest.mark.parametrize("text, why", [
     ('[{"id": "x"', "not JSON"),
     ('{"id": "x"}', "expected a list of session records, got dict"),
