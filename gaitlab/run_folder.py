@@ -196,9 +196,8 @@ def drop_missing_chunks(run_dir, finished) -> list[str]:
     finished_ranges), drop the records left with none, and rewrite sessions.json if that changed
     it. A folder committed or copied without its chunks/ runs those rollouts again, and they must
     not be counted for two sessions. Returns one line per record that lost rollouts."""
-    sessions, lines = read_sessions(run_dir), []
-    kept = []
-    for s in sessions:
+    kept, lines = [], []
+    for s in read_sessions(run_dir):
         present = [[max(a, c), min(b, d)] for a, b in s["rollout_ranges"] for c, d in finished
                    if max(a, c) < min(b, d)]
         lost = sum(b - a for a, b in s["rollout_ranges"]) - sum(b - a for a, b in present)
