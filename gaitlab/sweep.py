@@ -79,8 +79,9 @@ def run(spec: SweepSpec, out_dir, *, progress: bool = True) -> dict:
         return json.loads(manifest_path.read_text())
     lost = run_folder.drop_missing_chunks(run_dir, finished)
     if lost:
-        warnings.warn(f"out: {run_dir}: {'; '.join(lost)} (a folder kept without its chunks): "
-                      "they run again, and sessions.json no longer counts them", stacklevel=2)
+        warnings.warn(f"out: {run_dir}: {'; '.join(lost)} (a folder committed or copied "
+                      "without them, or a chunk deleted): they run again, and sessions.json "
+                      "no longer counts them", stacklevel=2)
     timing = Timing()
     session = _start_session(run_dir, started)
     with tqdm(total=spec.n_rollouts, initial=n_before, unit="rollout", disable=not progress,
