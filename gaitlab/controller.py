@@ -28,7 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 from flax import struct
 
-from gaitlab import estimate as est_mod
+from gaitlab import batch_cond, estimate as est_mod
 from gaitlab import footstep, gait, lipm, polygon, regions, robot, wholebody, zmp
 
 SUPPORT_N_MAX = 8  # vertices of the support polygon (hull of two rectangles)
@@ -299,13 +299,15 @@ def convex_hull(points_m: jnp.ndarray, n_max: int = SUPPORT_N_MAX) -> polygon.Po
 
 def support_polygon(g: gait.GaitState) -> polygon.Polygon:
     """Support polygon for the ZMP projection: the stance safe sole in single support, the
-    hull of both safe soles otherwise (a select under vmap; for one robot on a CPU the hull's
-    gift wrapping is skipped in single support)."""
-    def hull():
-        return convex_hull(jnp.concatenate([sole_polygon(g.foot_pos_m[0]),
-                                            sole_polygon(g.foot_pos_m[1])]))
+    hull of both safe soles otherwise (the hull's gift wrapping is skipped in single support,
+    under vmap when no env of the batch is in double support: batch_cond)."""
+    return batch_cond.when(g.phase != gait.PHASE_SINGLE, _double_support_hull,
+                           stance_polygon(g), g)
 
-    return jax.lax.cond(g.phase == gait.PHASE_SINGLE, lambda: stance_polygon(g), hull)
+
+def _double_support_hull(g: gait.GaitState) -> polygon.Polygon:
+    return convex_hull(jnp.concatenate([sole_polygon(g.foot_pos_m[0]),
+                                        sole_polygon(g.foot_pos_m[1])]))
 
 
 def stance_polygon(g: gait.GaitState) -> polygon.Polygon:
@@ -431,10 +433,9 @@ def hold_liftoff(g: gait.GaitState, cp_m: jnp.ndarray, params: ControllerParams,
     due = (g.phase == gait.PHASE_DOUBLE) & (g.phase_time_s + dt_s >= g.phase_duration_s)
     room = g.phase_duration_s < params.gait.double_support_s + params.liftoff_hold_max_s
     candidate = due & behind & room & (g.steps_done > 0)
-    # The support polygon (a convex hull) only when it can matter: a select under vmap, a
-    # skipped branch for one robot on a CPU.
-    inside = jax.lax.cond(candidate, lambda: polygon.contains(support_polygon(g), cp_m),
-                          lambda: jnp.asarray(False))
+    # The support polygon (a convex hull) only when it can matter (under vmap: for some env).
+    inside = batch_cond.when(candidate, lambda g, cp: polygon.contains(support_polygon(g), cp),
+                             jnp.asarray(False), g, cp_m)
     hold = candidate & inside
     # advance() lifts off once phase_time + dt >= duration; two ticks ahead keeps the phase.
     return g.replace(phase_duration_s=jnp.where(hold, g.phase_time_s + 2 * dt_s,
@@ -508,16 +509,16 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     lifted = (g.phase == gait.PHASE_SINGLE) & (state.gait.phase != gait.PHASE_SINGLE)
     nominal_landing = jnp.where(lifted, g.landing_m, state.nominal_landing_m)
     nominal_duration = jnp.where(lifted, g.phase_duration_s, state.nominal_duration_s)
-    reachable = jax.lax.cond(lifted, lambda: reachable_regions(g, footholds, params),
-                             lambda: state.reachable)
+    # Fig. 4's clip once per lift-off (under vmap: on ticks where some env lifts off).
+    reachable = batch_cond.when(lifted, reachable_regions, state.reachable, g, footholds, params)
     state = state.replace(nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration,
                           reachable=reachable)
 
-    # Footstep decision (Sec. V), every tick of single support (a select under vmap, a skipped
-    # branch outside single support for one robot on a CPU).
-    g, cog_torque, case = jax.lax.cond(
-        decision_open(g, params), lambda: _decide(state, g, e, omega, footholds, params),
-        lambda: (g, jnp.zeros(2, dtype), jnp.asarray(-1, jnp.int32)))
+    # Footstep decision (Sec. V), every tick of single support (skipped outside it; under
+    # vmap, skipped on ticks where no env of the batch decides).
+    g, cog_torque, case = batch_cond.when(
+        decision_open(g, params), _decide, (g, jnp.zeros(2, dtype), jnp.asarray(-1, jnp.int32)),
+        state, g, e, omega, footholds, params)
 
     # ZMP of Eq. 10 from the measured CP, projected onto the support polygon (Sec. III-B).
     pat = gait.zmp_pattern(g, command, params.gait)

@@ -1,0 +1,55 @@
+"""A branch that still skips its work under `vmap` when no env of the batch takes it.
+
+Under `vmap`, `lax.cond` with a batched predicate becomes a select: both branches run for
+every env, every tick. Some of the controller's branches are rare (the reachable regions of
+Fig. 4 are clipped once per lift-off, the footstep decision runs only in single support), so
+`when` runs its branch only on ticks where at least one env of the batch takes it:
+`lax.cond(any(pred), where(pred, fn(...), otherwise), otherwise)`.
+
+The other branch is a value, not a function: an env that does not take the branch gets
+`otherwise` as it came in, so its result cannot depend on whether another env of the batch
+took it (batch size, chunking and sharding leave every env's result bit for bit the same).
+"""
+
+import jax
+import jax.numpy as jnp
+from jax.custom_batching import custom_vmap
+
+
+def when(pred, fn, otherwise, *operands):
+    """fn(*operands) where pred holds, else `otherwise` (a pytree shaped like fn's output).
+
+    One env: `lax.cond`. Under vmap with a batched pred: fn runs for the whole batch on ticks
+    where some env's pred holds, not at all on the others. fn must be a function of its
+    operands alone (batched values closed over are not allowed by `custom_vmap`).
+    """
+    @custom_vmap
+    def branch(p, other, *ops):
+        return jax.lax.cond(p, lambda: fn(*ops), lambda: other)
+
+    @branch.def_vmap
+    def rule(axis_size, in_batched, p, other, *ops):
+        p_batched, other_batched, *ops_batched = in_batched
+        other = jax.tree.map(lambda x, b: x if b else _broadcast(x, axis_size), other, other_batched)
+        axes = jax.tree.map(lambda b: 0 if b else None, tuple(ops_batched))
+
+        def taken():
+            out = jax.vmap(fn, in_axes=axes, axis_size=axis_size)(*ops)
+            if not p_batched:
+                return out
+            return jax.tree.map(lambda a, b: jnp.where(_expand(p, a), a, b), out, other)
+
+        out = jax.lax.cond(jnp.any(p), taken, lambda: other)
+        return out, jax.tree.map(lambda _: True, out)
+
+    return branch(pred, otherwise, *operands)
+
+
+def _broadcast(x, n):
+    """x (a value not batched, perhaps a Python scalar) with a leading batch axis of size n."""
+    return jnp.broadcast_to(x, (n,) + jnp.shape(x))
+
+
+def _expand(p, a):
+    """p (B,) reshaped to broadcast against a (B, ...)."""
+    return p.reshape(p.shape + (1,) * (a.ndim - 1))
