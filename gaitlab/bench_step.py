@@ -28,6 +28,12 @@ from mujoco import mjx
 from gaitlab import controller, footstep, mjx_sim, robot, stones, terrain
 
 BASE_BATCH, BASE_STONES = 16384, 16
+# Each function is timed from the state a rollout reached WARMUP_S into the episode, just
+# before its first lift-off (0.5 s), over one gait cycle by default (N_STEPS: the lift-off, the
+# push at PUSH_ONSET_S, the footstep decisions of single support, the landing, the next lift-off),
+# the envs pushed as a sweep's are: the controller's rare branches (the reachable regions at a
+# lift-off, the double support's hull; batch_cond) run on the ticks where some env takes them.
+WARMUP_S, N_STEPS, PUSH_ONSET_S, PUSH_MAX_N = 0.45, 400, 0.6, 900.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,9 +60,22 @@ def _layouts(k_stones: int, batch: int):
     return lay, terrain.stack_layouts([lay] * batch)
 
 
+def _env_inputs(lay, cfg: mjx_sim.MjxConfig, batch: int) -> mjx_sim.EnvInputs:
+    """One rollout per env, as in a sweep's batch: strategy full, a forward push at
+    PUSH_ONSET_S of a force spread over [0, PUSH_MAX_N) across the batch, seed = env index."""
+    shared = mjx_sim.layout_inputs(lay, cfg)
+    forces = np.linspace(0.0, PUSH_MAX_N, batch, endpoint=False)
+    return mjx_sim.stack_inputs([mjx_sim.rollout_inputs(
+        shared, cfg, int(footstep.Strategy.FULL), float(f), 0.1, 0.0, PUSH_ONSET_S, seed=i)
+        for i, f in enumerate(forces)])
+
+
 def _functions(c: Config, n_steps: int):
-    """{name: (jitted fn, args)} of (a) raw, (b) tick and (c) pipeline for one configuration."""
-    cfg = mjx_sim.MjxConfig(k_stones=c.stones, episode_s=n_steps * robot.TIMESTEP_S,
+    """{name: (jitted fn, args)} of (a) raw, (b) tick and (c) pipeline for one configuration,
+    each timed over n_steps from the state the pipeline reached after WARMUP_S."""
+    warmup_ticks = round(WARMUP_S / robot.TIMESTEP_S)
+    episode_s = (warmup_ticks + n_steps) * robot.TIMESTEP_S
+    cfg = mjx_sim.MjxConfig(k_stones=c.stones, episode_s=episode_s,
                             max_contact_points=c.contact_cap, max_geom_pairs=c.contact_cap,
                             solver_iterations=c.solver_iterations)
     params = controller.ControllerParams.make("full")
@@ -64,36 +83,39 @@ def _functions(c: Config, n_steps: int):
     m = mjx.put_model(mc)
     lay, layouts = _layouts(c.stones, c.batch)
     bm, in_axes = stones.randomize(m, layouts)
-    env = mjx_sim.stack_inputs([mjx_sim.env_inputs(
-        lay, cfg, int(footstep.Strategy.FULL), 300.0, 0.1, 0.0, 0.1, seed=0)] * c.batch)
+    env = _env_inputs(lay, cfg, c.batch)
     d_template = mjx.put_data(mc, mujoco.MjData(mc))
-    q0 = jnp.asarray(env.qpos0)
+    zero = jnp.zeros(robot.NU, d_template.ctrl.dtype)
 
-    def raw_one(m_env, q0):
-        d = mjx.forward(m_env, d_template.replace(
-            qpos=q0, ctrl=q0[jnp.asarray(robot.ACT_QPOS_ADR)]))
+    def steps(m_env, e, carry, n):
+        return jax.lax.scan(lambda cr, _: (mjx_sim.step(cfg, m_env, e, params, cr, zero)[0], None),
+                            carry, None, length=n)[0]
+
+    def warm_one(m_env, e):
+        return steps(m_env, e, mjx_sim.init(cfg, m_env, d_template, e, params), warmup_ticks)
+
+    warm = jax.jit(jax.vmap(warm_one, in_axes=(in_axes, 0)))(bm, env)
+    command = cfg.command()
+
+    def raw_one(m_env, d):      # the controls of the warm state held
         d, _ = jax.lax.scan(lambda d, _: (mjx.step(m_env, d), None), d, None, length=n_steps)
         return d.qpos
 
-    sens = jax.jit(jax.vmap(lambda m_env, q: mjx.forward(m_env, d_template.replace(
-        qpos=q)).sensordata, in_axes=(in_axes, 0)))(bm, q0)
-    command = cfg.command()
-
-    def tick_one(s, foot):
-        st = controller.init_state(s, params, foot)
+    def tick_one(carry, e):     # on the warm state's sensors, held
+        p = params.replace(strategy=e.strategy)
 
         def body(st, _):
-            _, st, _ = controller.tick(st, s, command, foot, params)
+            _, st, _ = controller.tick(st, carry.d.sensordata, command, e.footholds, p)
             return st, None
-        st, _ = jax.lax.scan(body, st, None, length=n_steps)
+        st, _ = jax.lax.scan(body, carry.st, None, length=n_steps)
         return st.com_ref_m
 
-    def pipe_one(m_env, e):
-        return mjx_sim.rollout(cfg, m_env, d_template, e, params)[0]["outcome"]
+    def pipe_one(m_env, e, carry):
+        return steps(m_env, e, carry, n_steps).outcome
 
-    return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0))), (bm, q0)),
-            "tick": (jax.jit(jax.vmap(tick_one)), (sens, env.footholds)),
-            "pipe": (jax.jit(jax.vmap(pipe_one, in_axes=(in_axes, 0))), (bm, env))}
+    return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0))), (bm, warm.d)),
+            "tick": (jax.jit(jax.vmap(tick_one)), (warm, env)),
+            "pipe": (jax.jit(jax.vmap(pipe_one, in_axes=(in_axes, 0, 0))), (bm, env, warm))}
 
 
 def _compile(fns):
@@ -136,7 +158,7 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
         peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3])
 
 
-def run(cfgs, n_steps=100, repeats=3, workers=8, log=print, on_rows=None):
+def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
     """One row per configuration; throughputs in env-steps/s. The first compiles and runs
     alone, then the others compile concurrently and, once all have, run one by one.
     on_rows(rows so far) is called after each row (e.g. to save them before a time limit)."""

@@ -101,8 +101,8 @@ def cmd_bench(args):
         base = args.base_batch or (batches[-1] if cpu else bench_step.BASE_BATCH)
         cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base)
         out = args.out or pathlib.Path("results/bench") / f"step-{jax.default_backend()}.json"
-        rows = bench_step.run(cfgs, args.steps, repeats=min(args.repeats, 3),
-                              on_rows=lambda rows: bench_math.write(rows, out, "step"))
+        rows = bench_step.run(cfgs, args.steps or bench_step.N_STEPS,
+                              repeats=min(args.repeats, 3), on_rows=lambda rows: bench_math.write(rows, out, "step"))
         table = bench_step.format_rows(rows)
     print(f"device: {bench_math.device_name()}")
     print(table)
@@ -333,7 +333,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--base-batch", type=int, default=None,
                    help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "
                         "last --batch)")
-    p.add_argument("--steps", type=int, default=100, help="step: steps per timed call (100)")
+    p.add_argument("--steps", type=int, default=None,
+                   help="step: steps per timed call, from 0.45 s into the episode (400: one gait "
+                        "cycle, its lift-off, push, decisions and landing)")
     p.add_argument("--out", type=pathlib.Path, default=None,
                    help="JSON output (default: results/bench/WHAT-<backend>.json)")
     p.set_defaults(func=cmd_bench)

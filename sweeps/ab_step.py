@@ -5,7 +5,9 @@ step`'s raw, pipeline and controller functions at one batch at once; once all N 
 (a compile shares the host that drives the GPU), each times its own in turn (ORDER 0, 1, ...;
 a file TURNS-done-K marks K timed), so neither compiles nor other timings overlap a timing.
 Writes OUT/ab-NAME.json (env-steps/s of raw MJX, the pipeline and the controller alone; raw
-MJX is the same code in every tree, so its spread across trees is the timing noise).
+MJX is the same code in every tree, so its spread across trees is the timing noise). Each
+tree times its own gaitlab/bench_step.py's workload: copy this tree's into the others so that
+all time the same one (its warm-up, window and pushes).
 
   for each tree i: (cd TREE_i && PYTHONPATH=$PWD python3 sweeps/ab_step.py NAME_i i N OUT 16384 &)
   (sweeps/gpu.sh's `ab` part does this.)
@@ -23,7 +25,7 @@ from gaitlab import bench_step
 TURNS = "/tmp/ab-turn"
 
 
-def main(name: str, order: int, n_trees: int, out: str, batch: int, n_steps: int = 100,
+def main(name: str, order: int, n_trees: int, out: str, batch: int, n_steps: int = 400,
          repeats: int = 5):
     fns = bench_step._functions(bench_step.Config(batch=batch), n_steps)
     t0 = time.perf_counter()
