@@ -30,7 +30,7 @@ from gaitlab import controller, footstep, mjx_sim, robot, stones, terrain
 BASE_BATCH, BASE_STONES = 16384, 16
 # Each function is timed from the state a rollout reached WARMUP_S into the episode, just
 # before its first lift-off (0.5 s), over one gait cycle by default (N_STEPS: the lift-off, the
-# push at PUSH_ONSET_S, the footstep decisions of single support, the landing, the next lift-off),
+# push at PUSH_ONSET_S, the footstep decisions of single support, the landing, double support),
 # the envs pushed as a sweep's are: the controller's rare branches (the reachable regions at a
 # lift-off, the double support's hull; batch_cond) run on the ticks where some env takes them.
 WARMUP_S, N_STEPS, PUSH_ONSET_S, PUSH_MAX_N = 0.45, 400, 0.6, 900.0
