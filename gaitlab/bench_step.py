@@ -97,7 +97,9 @@ def _functions(c: Config, n_steps: int):
     warm = jax.jit(jax.vmap(warm_one, in_axes=(in_axes, 0)))(bm, env)
     command = cfg.command()
 
-    def raw_one(m_env, d):      # the controls of the warm state held
+    # The controls of the warm state held: not yet the pipeline's physics (uncontrolled, the
+    # robot falls and the solver iterates more; README, Performance), to be replayed instead.
+    def raw_one(m_env, d):
         d, _ = jax.lax.scan(lambda d, _: (mjx.step(m_env, d), None), d, None, length=n_steps)
         return d.qpos
 
