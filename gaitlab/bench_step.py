@@ -2,7 +2,8 @@
 
 For each configuration (batch size, stone count K, Newton iterations, contact cap), in one
 process: (a) raw `mjx.step` of the same scene (robot, pit floor, K stones per env, same contact
-caps and solver) with fixed controls; (b) the controller tick alone on fixed sensor data; (c)
+caps and solver) along the pipeline's trajectory (its controls and push replayed, failed
+rollouts frozen as it freezes them); (b) the controller tick alone on fixed sensor data; (c)
 the full rollout step of `mjx_sim` (controller, physics, push, outcome tracking, statistics).
 Throughput in env-steps/s, compile time, device memory of each compiled function.
 
@@ -25,7 +26,7 @@ import mujoco
 import numpy as np
 from mujoco import mjx
 
-from gaitlab import controller, footstep, mjx_sim, robot, stones, terrain
+from gaitlab import controller, footstep, mjx_sim, outcomes, robot, stones, terrain
 
 BASE_BATCH, BASE_STONES = 16384, 16
 # Each function is timed from the state a rollout reached WARMUP_S into the episode, just
@@ -87,20 +88,35 @@ def _functions(c: Config, n_steps: int):
     d_template = mjx.put_data(mc, mujoco.MjData(mc))
     zero = jnp.zeros(robot.NU, d_template.ctrl.dtype)
 
+    torso = mjx_sim._ids(c.stones).torso
+
     def steps(m_env, e, carry, n):
         return jax.lax.scan(lambda cr, _: (mjx_sim.step(cfg, m_env, e, params, cr, zero)[0], None),
                             carry, None, length=n)[0]
 
     def warm_one(m_env, e):
-        return steps(m_env, e, mjx_sim.init(cfg, m_env, d_template, e, params), warmup_ticks)
+        """The state after WARMUP_S, and what the window's n_steps then feed mjx.step: the
+        controls, the torso's push force, and whether the rollout still runs (else frozen)."""
+        carry = steps(m_env, e, mjx_sim.init(cfg, m_env, d_template, e, params), warmup_ticks)
 
-    warm = jax.jit(jax.vmap(warm_one, in_axes=(in_axes, 0)))(bm, env)
+        def record(cr, _):
+            cr = mjx_sim.step(cfg, m_env, e, params, cr, zero)[0]
+            return cr, (cr.d.ctrl, cr.d.xfrc_applied[torso, :3], cr.outcome == outcomes.RUNNING)
+        return carry, jax.lax.scan(record, carry, None, length=n_steps)[1]
+
+    warm, replay = jax.jit(jax.vmap(warm_one, in_axes=(in_axes, 0)))(bm, env)
     command = cfg.command()
 
-    # The controls of the warm state held: not yet the pipeline's physics (uncontrolled, the
-    # robot falls and the solver iterates more; README, Performance), to be replayed instead.
-    def raw_one(m_env, d):
-        d, _ = jax.lax.scan(lambda d, _: (mjx.step(m_env, d), None), d, None, length=n_steps)
+    def raw_one(m_env, d, replay):
+        """mjx.step along the pipeline's own trajectory: its controls and push replayed, a
+        failed rollout frozen as the pipeline freezes it (mjx_sim._STATE_FIELDS)."""
+        def body(d, x):
+            ctrl, force, running = x
+            new = mjx.step(m_env, d.replace(
+                ctrl=ctrl, xfrc_applied=jnp.zeros_like(d.xfrc_applied).at[torso, :3].set(force)))
+            return new.replace(**{f: jnp.where(running, getattr(new, f), getattr(d, f))
+                                  for f in mjx_sim._STATE_FIELDS}), None
+        d, _ = jax.lax.scan(body, d, replay)
         return d.qpos
 
     def tick_one(carry, e):     # on the warm state's sensors, held
@@ -115,7 +131,7 @@ def _functions(c: Config, n_steps: int):
     def pipe_one(m_env, e, carry):
         return steps(m_env, e, carry, n_steps).outcome
 
-    return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0))), (bm, warm.d)),
+    return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0, 0))), (bm, warm.d, replay)),
             "tick": (jax.jit(jax.vmap(tick_one)), (warm, env)),
             "pipe": (jax.jit(jax.vmap(pipe_one, in_axes=(in_axes, 0, 0))), (bm, env, warm))}
 
