@@ -102,7 +102,8 @@ def cmd_bench(args):
         cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base)
         out = args.out or pathlib.Path("results/bench") / f"step-{jax.default_backend()}.json"
         rows = bench_step.run(cfgs, args.steps or bench_step.N_STEPS,
-                              repeats=min(args.repeats, 3), on_rows=lambda rows: bench_math.write(rows, out, "step"))
+                              repeats=min(args.repeats, 3),
+                              on_rows=lambda rows: bench_math.write(rows, out, "step"))
         table = bench_step.format_rows(rows)
     print(f"device: {bench_math.device_name()}")
     print(table)

@@ -25,8 +25,8 @@ from gaitlab import bench_step
 TURNS = "/tmp/ab-turn"
 
 
-def main(name: str, order: int, n_trees: int, out: str, batch: int, n_steps: int = 400,
-         repeats: int = 5):
+def main(name: str, order: int, n_trees: int, out: str, batch: int,
+         n_steps: int = bench_step.N_STEPS, repeats: int = 5):
     fns = bench_step._functions(bench_step.Config(batch=batch), n_steps)
     t0 = time.perf_counter()
     compiled = {k: fns[k][0].lower(*fns[k][1]).compile() for k in ("raw", "pipe", "tick")}
