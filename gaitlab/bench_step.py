@@ -109,13 +109,12 @@ def _functions(c: Config, n_steps: int):
 
     def raw_one(m_env, d, replay):
         """mjx.step along the pipeline's own trajectory: its controls and push replayed, a
-        failed rollout frozen as the pipeline freezes it (mjx_sim._STATE_FIELDS)."""
+        failed rollout frozen as the pipeline freezes it."""
         def body(d, x):
             ctrl, force, running = x
-            new = mjx.step(m_env, d.replace(
-                ctrl=ctrl, xfrc_applied=jnp.zeros_like(d.xfrc_applied).at[torso, :3].set(force)))
-            return new.replace(**{f: jnp.where(running, getattr(new, f), getattr(d, f))
-                                  for f in mjx_sim._STATE_FIELDS}), None
+            new = mjx.step(m_env, d.replace(ctrl=ctrl,
+                                            xfrc_applied=mjx_sim.torso_push(d, c.stones, force)))
+            return mjx_sim.freeze_failed(running, new, d), None
         d, _ = jax.lax.scan(body, d, replay)
         return d.qpos
 
@@ -128,8 +127,8 @@ def _functions(c: Config, n_steps: int):
         st, _ = jax.lax.scan(body, carry.st, None, length=n_steps)
         return st.com_ref_m
 
-    def pipe_one(m_env, e, carry):
-        return steps(m_env, e, carry, n_steps).outcome
+    def pipe_one(m_env, e, carry):      # the final qpos, as raw_one's (tests/test_bench_step.py)
+        return steps(m_env, e, carry, n_steps).d.qpos
 
     return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0, 0))), (bm, warm.d, replay)),
             "tick": (jax.jit(jax.vmap(tick_one)), (warm, env)),

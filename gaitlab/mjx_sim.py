@@ -391,6 +391,22 @@ class Carry:
     stats: _Stats
 
 
+def torso_push(d: mjx.Data, k_stones: int, force_n: jax.Array) -> jax.Array:
+    """xfrc_applied (nbody, 6): the force force_n (3,) [N] on the torso, nothing else."""
+    return jnp.zeros_like(d.xfrc_applied).at[_ids(k_stones).torso, :3].set(force_n)
+
+
+def freeze_failed(running: jax.Array, d_new: mjx.Data, d: mjx.Data) -> mjx.Data:
+    """d_new, or where not `running` (a bool scalar) the state mjx.step reads kept at d.
+
+    Only _STATE_FIELDS are frozen: the rest of d_new is derived from them anew each step, and
+    a failed rollout's derived fields are never read (a where over every field of mjx.Data
+    would move the whole Data through memory each step).
+    """
+    return d_new.replace(**{f: jnp.where(running, getattr(d_new, f), getattr(d, f))
+                            for f in _STATE_FIELDS})
+
+
 def init(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
          params: controller.ControllerParams) -> Carry:
     """The rollout's state before its first tick (env's initial state, forward kinematics)."""
@@ -426,8 +442,8 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
                            jnp.zeros((), dtype)])
     force = push_fraction(t, dt, env.push_onset_s, env.push_duration_s) * (
         env.push_force_n * direction)
-    xfrc = jnp.zeros_like(d.xfrc_applied).at[ids.torso, :3].set(force)
-    d_new = mjx.step(m, d.replace(ctrl=ctrl + action, xfrc_applied=xfrc))
+    d_new = mjx.step(m, d.replace(ctrl=ctrl + action,
+                                  xfrc_applied=torso_push(d, cfg.k_stones, force)))
 
     alive = out == outcomes.RUNNING
     new_out, new_fail = out, fail_t
@@ -473,14 +489,9 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
         contacts_dropped=stats.contacts_dropped + jnp.where(alive, dropped, 0))
 
     keep = new_out == outcomes.RUNNING
-    freeze = lambda a, b: jax.tree_util.tree_map(  # noqa: E731
-        lambda x, y: jnp.where(keep, x, y), a, b)
-    # Only the state that mjx.step reads is frozen: the rest of d_new is derived from it anew
-    # each step, and a failed rollout's derived fields are never read (a where over every
-    # field of mjx.Data would move the whole Data through memory each step).
-    d_kept = d_new.replace(**freeze({f: getattr(d_new, f) for f in _STATE_FIELDS},
-                                    {f: getattr(d, f) for f in _STATE_FIELDS}))
-    carry = Carry(d=d_kept, st=freeze(st_new, st), cmd=cmd, outcome=new_out,
+    d_kept = freeze_failed(keep, d_new, d)
+    st_kept = jax.tree_util.tree_map(lambda x, y: jnp.where(keep, x, y), st_new, st)
+    carry = Carry(d=d_kept, st=st_kept, cmd=cmd, outcome=new_out,
                   failure_time_s=new_fail, stats=stats)
     return carry, tel, d_kept.qpos
 
