@@ -35,6 +35,9 @@ BASE_BATCH, BASE_STONES = 16384, 16
 # the envs pushed as a sweep's are: the controller's rare branches (the reachable regions at a
 # lift-off, the double support's hull; batch_cond) run on the ticks where some env takes them.
 WARMUP_S, N_STEPS, PUSH_ONSET_S, PUSH_MAX_N = 0.45, 400, 0.6, 900.0
+# (a) replays (c)'s trajectory: their final qpos should agree (exactly, on a CPU); the bench
+# warns above this [m, rad] (each row holds the largest difference, replay_qpos_error).
+REPLAY_TOLERANCE = 1e-3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,7 +130,7 @@ def _functions(c: Config, n_steps: int):
         st, _ = jax.lax.scan(body, carry.st, None, length=n_steps)
         return st.com_ref_m
 
-    def pipe_one(m_env, e, carry):      # the final qpos, as raw_one's (tests/test_bench_step.py)
+    def pipe_one(m_env, e, carry):      # the final qpos, to check raw_one's replay against
         return steps(m_env, e, carry, n_steps).d.qpos
 
     return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0, 0))), (bm, warm.d, replay)),
@@ -150,18 +153,20 @@ def _compile(fns):
 
 
 def _time(compiled, args, repeats):
-    jax.block_until_ready(compiled(*args))
+    """(median seconds of `repeats` calls after a first untimed one, the last output)."""
+    out = jax.block_until_ready(compiled(*args))
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        jax.block_until_ready(compiled(*args))
+        out = jax.block_until_ready(compiled(*args))
         times.append(time.perf_counter() - t0)
-    return float(np.median(times))
+    return float(np.median(times)), out
 
 
 def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
-    seconds = {name: _time(compiled, args, repeats)
-               for name, (compiled, args, _, _) in fns.items()}
+    timed = {name: _time(compiled, args, repeats) for name, (compiled, args, _, _) in fns.items()}
+    seconds = {name: t for name, (t, _) in timed.items()}
+    replay_error = float(np.max(np.abs(np.asarray(timed["raw"][1]) - np.asarray(timed["pipe"][1]))))
     steps = c.batch * n_steps
     return dict(
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
@@ -172,7 +177,7 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
         controller_share=seconds["tick"] / seconds["pipe"],
         compile_s=fns["pipe"][2], raw_compile_s=fns["raw"][2],
         controller_compile_s=fns["tick"][2], compile_concurrent=concurrent,
-        peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3])
+        peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3], replay_qpos_error=replay_error)
 
 
 def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
@@ -184,6 +189,9 @@ def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
     def add(row):
         rows.append(row)
         log(format_rows([row], header=len(rows) == 1))
+        if not row["replay_qpos_error"] <= REPLAY_TOLERANCE:
+            log(f"warning: raw MJX's replay ended {row['replay_qpos_error']:.2e} from the "
+                "pipeline's qpos: (a) did not step the same trajectory as (c)")
         if on_rows is not None:
             on_rows(rows)
 

@@ -7,7 +7,10 @@ a file TURNS-done-K marks K timed), so neither compiles nor other timings overla
 Writes OUT/ab-NAME.json (env-steps/s of raw MJX, the pipeline and the controller alone; raw
 MJX is the same code in every tree, so its spread across trees is the timing noise). Each
 tree times its own gaitlab/bench_step.py's workload: copy this tree's into the others so that
-all time the same one (its warm-up, window and pushes).
+all time the same one (its warm-up, window and pushes). Trees before commit 8dc6a0a lack the
+two helpers it calls, `mjx_sim.torso_push` and `mjx_sim.freeze_failed` (and trees before the
+eleventh session `mjx_sim._STATE_FIELDS`): append them to the tree's mjx_sim.py, which leaves its
+own step unchanged.
 
   for each tree i: (cd TREE_i && PYTHONPATH=$PWD python3 sweeps/ab_step.py NAME_i i N OUT 16384 &)
   (sweeps/gpu.sh's `ab` part does this.)
@@ -37,7 +40,7 @@ def main(name: str, order: int, n_trees: int, out: str, batch: int,
             order and not os.path.exists(f"{TURNS}-done-{order - 1}")):
         time.sleep(0.5)
     for k, f in compiled.items():
-        row[f"{k}_steps_per_s"] = batch * n_steps / bench_step._time(f, fns[k][1], repeats)
+        row[f"{k}_steps_per_s"] = batch * n_steps / bench_step._time(f, fns[k][1], repeats)[0]
     with open(f"{out}/ab-{name}.json", "w") as f:
         json.dump(row, f)
     open(f"{TURNS}-done-{order}", "w").close()
