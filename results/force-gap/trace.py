@@ -1,0 +1,40 @@
+"""Phase changes and Fig. 5 cases of some force-gap rollouts, re-simulated on this machine.
+
+Run from the repository root: `MUJOCO_GL=disable python results/force-gap/trace.py ID [ID ...]`
+(one batch of the given rollout ids, every 2 ms tick recorded). For each rollout it prints
+each phase change of the gait (1 double support, 2 single support) with the swing target,
+the measured CP and the COM [m], then per step the ticks with a footstep decision in each
+case (a)-(f) and the peak COG torque [N m]. `trace.txt` holds its output for 58176 62976 67776
+62977 62656 62912 (README.md, the 650 N band).
+"""
+
+import sys
+
+import jax
+import numpy as np
+
+from gaitlab import footstep, grid, mjx_sweep, outcomes
+from gaitlab import spec as spec_mod
+
+DT_S = 0.002
+
+spec = spec_mod.load("results/force-gap/spec.toml")
+ids = np.array([int(a) for a in sys.argv[1:]])
+cells = grid.cells(spec, ids)
+results, (tel, _) = jax.device_get(mjx_sweep.simulate(spec, cells, 1))
+np.set_printoptions(precision=3, suppress=True, linewidth=160)
+strategy_name = {int(code): name for name, code in footstep.STRATEGY_NAMES.items()}
+for i, rid in enumerate(ids):
+    print(f"\n=== rollout {rid}: {strategy_name[int(cells['strategy'][i])]}, "
+          f"{cells['push_force_n'][i]} N over {cells['gap_width_m'][i]} m: "
+          f"{outcomes.name(int(results['outcome'][i]))}, failure at "
+          f"{results['failure_time_s'][i]:.3f} s")
+    phase, steps, case = tel.phase[i], tel.steps_done[i], tel.case[i]
+    for t in np.flatnonzero(np.diff(phase) != 0) + 1:
+        print(f"t={t * DT_S:.3f} s phase {phase[t - 1]}->{phase[t]} steps {steps[t]} "
+              f"target {tel.landing_m[i][t - 1]} cp {tel.cp_m[i][t]} com {tel.com_m[i][t][:2]}")
+    for s in np.unique(steps):
+        m = steps == s
+        counts = np.bincount(case[m][case[m] >= 0], minlength=6)     # -1: no decision
+        print(f" step {s}: ticks {m.sum()} cases a-f {counts} "
+              f"peak |tau| {np.abs(tel.cog_torque_nm[i][m]).max():.0f}")
