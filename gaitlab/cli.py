@@ -27,6 +27,16 @@ def _ints(text):
         raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
 
 
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
 # --------------------------------------------------------------------------- info
 
 
@@ -316,9 +326,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", choices=["math", "lipm", "step", "tick"], help="what to benchmark")
     p.add_argument("--batch", type=_ints, default=None,
                    help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
-    p.add_argument("--regions", type=int, default=16, help="regions per robot, M (16)")
-    p.add_argument("--vertices", type=int, default=8, help="vertices per region, N (8)")
-    p.add_argument("--repeats", type=int, default=20, help="timed calls per batch size (20)")
+    p.add_argument("--regions", type=_positive_int, default=16, help="regions per robot, M (16)")
+    p.add_argument("--vertices", type=_positive_int, default=8, help="vertices per region, N (8)")
+    p.add_argument("--repeats", type=_positive_int, default=20, help="timed calls per batch size (20)")
     p.add_argument("--strategy", default="full", help="math: strategy to time (full)")
     p.add_argument("--arm-momentum-drive", action="store_true",
                    help="tick: also time `full` with the arms' momentum drive "
@@ -331,10 +341,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "(base: 4)")
     p.add_argument("--caps", type=_ints, default=[],
                    help="step: other MJX contact caps at the base batch, -1 for none (base: 16)")
-    p.add_argument("--base-batch", type=int, default=None,
+    p.add_argument("--base-batch", type=_positive_int, default=None,
                    help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "
                         "last --batch)")
-    p.add_argument("--steps", type=int, default=None,
+    p.add_argument("--steps", type=_positive_int, default=None,
                    help="step: steps per timed call, from 0.45 s into the episode (400: one gait "
                         "cycle, its lift-off, push, decisions and landing)")
     p.add_argument("--out", type=pathlib.Path, default=None,

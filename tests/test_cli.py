@@ -23,6 +23,14 @@ def test_strategies_rejects_an_unknown_scenario_and_negative_forces(capsys):
         assert message in capsys.readouterr().err
 
 
+def test_bench_rejects_a_window_of_no_steps(capsys):
+    for argv in (["bench", "step", "--steps", "0"], ["bench", "step", "--repeats", "x"]):
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main(argv)
+        assert exit_info.value.code == 2
+        assert "expected a positive integer" in capsys.readouterr().err
+
+
 def test_bad_strategy_is_a_clear_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main(["decide", "--strategies", "fast"])
