@@ -3,7 +3,8 @@
 For each configuration (batch size, stone count K, Newton iterations, contact cap), in one
 process: (a) raw `mjx.step` of the same scene (robot, pit floor, K stones per env, same contact
 caps and solver) along the pipeline's trajectory (its controls and push replayed, failed
-rollouts frozen as it freezes them); (b) the controller tick alone on fixed sensor data; (c)
+rollouts frozen as it freezes them); (b) the controller tick alone on the sensor data of that
+trajectory; (c)
 the full rollout step of `mjx_sim` (controller, physics, push, outcome tracking, statistics).
 Throughput in env-steps/s, compile time, device memory of each compiled function.
 
@@ -35,8 +36,9 @@ BASE_BATCH, BASE_STONES = 16384, 16
 # the envs pushed as a sweep's are: the controller's rare branches (the reachable regions at a
 # lift-off, the double support's hull; batch_cond) run on the ticks where some env takes them.
 WARMUP_S, N_STEPS, PUSH_ONSET_S, PUSH_MAX_N = 0.45, 400, 0.6, 900.0
-# (a) replays (c)'s trajectory: their final qpos should agree (exactly, on a CPU); the bench
-# warns above this [m, rad] (each row holds the largest difference, replay_qpos_error).
+# (a) and (b) replay (c)'s trajectory: their final qpos and COM reference should agree with its
+# (exactly, on a CPU); the bench warns above this [m, rad] (each row holds the largest
+# differences, replay_qpos_error and replay_com_ref_error).
 REPLAY_TOLERANCE = 1e-3
 
 
@@ -98,16 +100,19 @@ def _functions(c: Config, n_steps: int):
                             carry, None, length=n)[0]
 
     def warm_one(m_env, e):
-        """The state after WARMUP_S, and what the window's n_steps then feed mjx.step: the
-        controls, the torso's push force, and whether the rollout still runs (else frozen)."""
+        """The state after WARMUP_S, what the window's n_steps then feed mjx.step (the
+        controls, the torso's push force, whether the rollout still runs, else frozen) and the
+        sensor data the controller reads at each of them."""
         carry = steps(m_env, e, mjx_sim.init(cfg, m_env, d_template, e, params), warmup_ticks)
 
         def record(cr, _):
+            sensors = cr.d.sensordata
             cr = mjx_sim.step(cfg, m_env, e, params, cr, zero)[0]
-            return cr, (cr.d.ctrl, cr.d.xfrc_applied[torso, :3], cr.outcome == outcomes.RUNNING)
+            return cr, ((cr.d.ctrl, cr.d.xfrc_applied[torso, :3],
+                         cr.outcome == outcomes.RUNNING), sensors)
         return carry, jax.lax.scan(record, carry, None, length=n_steps)[1]
 
-    warm, replay = jax.jit(jax.vmap(warm_one, in_axes=(in_axes, 0)))(bm, env)
+    warm, (replay, sensors) = jax.jit(jax.vmap(warm_one, in_axes=(in_axes, 0)))(bm, env)
     command = cfg.command()
 
     def raw_one(m_env, d, replay):
@@ -121,20 +126,25 @@ def _functions(c: Config, n_steps: int):
         d, _ = jax.lax.scan(body, d, replay)
         return d.qpos
 
-    def tick_one(carry, e):     # on the warm state's sensors, held
+    def tick_one(st, e, sensors):
+        """The controller along the pipeline's sensor data (held sensors would let XLA hoist
+        what depends on them alone out of the loop and time less than the pipeline runs)."""
         p = params.replace(strategy=e.strategy)
 
-        def body(st, _):
-            _, st, _ = controller.tick(st, carry.d.sensordata, command, e.footholds, p)
+        def body(st, s):
+            _, st, _ = controller.tick(st, s, command, e.footholds, p)
             return st, None
-        st, _ = jax.lax.scan(body, carry.st, None, length=n_steps)
+        st, _ = jax.lax.scan(body, st, sensors)
         return st.com_ref_m
 
-    def pipe_one(m_env, e, carry):      # the final qpos, to check raw_one's replay against
-        return steps(m_env, e, carry, n_steps).d.qpos
+    def pipe_one(m_env, e, carry):
+        """The final qpos, controller reference and whether still running, to check the
+        replays of (a) and (b) against."""
+        end = steps(m_env, e, carry, n_steps)
+        return end.d.qpos, end.st.com_ref_m, end.outcome == outcomes.RUNNING
 
     return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0, 0))), (bm, warm.d, replay)),
-            "tick": (jax.jit(jax.vmap(tick_one)), (warm, env)),
+            "tick": (jax.jit(jax.vmap(tick_one)), (warm.st, env, sensors)),
             "pipe": (jax.jit(jax.vmap(pipe_one, in_axes=(in_axes, 0, 0))), (bm, env, warm))}
 
 
@@ -166,7 +176,12 @@ def _time(compiled, args, repeats):
 def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
     timed = {name: _time(compiled, args, repeats) for name, (compiled, args, _, _) in fns.items()}
     seconds = {name: t for name, (t, _) in timed.items()}
-    replay_error = float(np.max(np.abs(np.asarray(timed["raw"][1]) - np.asarray(timed["pipe"][1]))))
+    qpos, com_ref, running = (np.asarray(x) for x in timed["pipe"][1])
+    replay_error = float(np.max(np.abs(np.asarray(timed["raw"][1]) - qpos)))
+    # The controller replays the pipeline's ticks only while a rollout runs (the pipeline then
+    # freezes its state): compared on the rollouts still running at the window's end.
+    tick_error = float(np.max(np.abs(np.asarray(timed["tick"][1]) - com_ref)[running],
+                              initial=0.0))
     steps = c.batch * n_steps
     return dict(
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
@@ -177,7 +192,8 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
         controller_share=seconds["tick"] / seconds["pipe"],
         compile_s=fns["pipe"][2], raw_compile_s=fns["raw"][2],
         controller_compile_s=fns["tick"][2], compile_concurrent=concurrent,
-        peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3], replay_qpos_error=replay_error)
+        peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3], replay_qpos_error=replay_error,
+        replay_com_ref_error=tick_error, running_at_end=int(running.sum()))
 
 
 def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
@@ -192,6 +208,9 @@ def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
         if not row["replay_qpos_error"] <= REPLAY_TOLERANCE:
             log(f"warning: raw MJX's replay ended {row['replay_qpos_error']:.2e} from the "
                 "pipeline's qpos: (a) did not step the same trajectory as (c)")
+        if not row["replay_com_ref_error"] <= REPLAY_TOLERANCE:
+            log(f"warning: the controller's replay ended {row['replay_com_ref_error']:.2e} m "
+                "from the pipeline's COM reference: (b) did not tick as (c) did")
         if on_rows is not None:
             on_rows(rows)
 

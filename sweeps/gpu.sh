@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S [D]]
-# (for `rest`: bash sweeps/gpu.sh OUT_DIR rest [D])
+# (for `rest` and `fidelity`: bash sweeps/gpu.sh OUT_DIR PART [D])
 #   map    the force-gap map alone, at most S s (default 400); its chunks come back in a tarball,
 #          so a later call (or a fresh machine given the folder back) resumes where it stopped
 #   rest   the targets' bench rows, then the fidelity pair if time is left, all within D s
 #          (default 570) of the start
 #   all    map (S s), then rest (ending within D s): one call when device time is short
 #   maps   the map (S s), then the 64-replicate fidelity pair and its comparison
+#   fidelity  the fidelity pair and its comparison alone, within D s (bash sweeps/gpu.sh OUT_DIR
+#          fidelity [D]); its chunks come back too, so a later call resumes an unfinished pair
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
 #   ab     bash sweeps/gpu.sh OUT_DIR ab S NAME:DIR[:VAR=VALUE]...: sweeps/ab_step.py's A/B of
 #          this tree against other code trees (each with gaitlab/, envs/, sweeps/ab_step.py) or
@@ -49,14 +51,28 @@ run_map() {
 run_rest() {   # the targets' rows first: the base batch alone, 8 and 32 stones, uncapped, batches
   timeout $((end_s - 10 - SECONDS)) python3 -m gaitlab.cli bench step --batch 16384,4096,32768,1024 \
     --stones 8,32 --iterations 1,2 --caps -1 --repeats 2 --out "$out/step-gpu.json" 2>&1 | quiet
-  left=$((end_s - SECONDS))
-  if [ "$left" -gt 60 ]; then
-    timeout "$left" bash -c 'python3 -m gaitlab.cli sweep sweeps/fidelity.toml --out results/fidelity \
-      && python3 -m gaitlab.cli sweep sweeps/fidelity-reference.toml --out results/fidelity-reference \
-      && python3 -m gaitlab.cli plot results/fidelity --compare results/fidelity-reference' 2>&1 \
-      | quiet | tail -n 12
-    tar czf "$out/fidelity.tgz" --exclude=chunks results/fidelity*
+  [ $((end_s - SECONDS)) -gt 60 ] && run_fidelity
+}
+
+run_fidelity() {   # the 64-replicate fidelity pair within end_s of the start, its comparison
+  for spec in fidelity fidelity-reference; do
+    left=$((end_s - 20 - SECONDS))
+    [ "$left" -gt 30 ] || break
+    timeout "$left" python3 -m gaitlab.cli sweep "sweeps/$spec.toml" --out "results/$spec" 2>&1 \
+      | quiet | tail -n 6
+  done
+  if [ -f results/fidelity-reference/rollouts.csv ]; then
+    g plot results/fidelity --compare results/fidelity-reference
+    python3 - <<'EOF' | tee results/fidelity/contacts.txt
+from gaitlab import run_folder
+r = run_folder.read_csv("results/fidelity-reference/rollouts.csv")
+t, d = r["contact_ticks"].sum(), r["contacts_dropped_at_cap"].sum()
+print(f"reference run: {t} penetrating contact-ticks, {d} of them dropped by the caps "
+      f"(fraction {d / max(t, 1):.2e})")
+EOF
   fi
+  # With their chunks: a pair cut off by the time limit resumes from them on a later machine.
+  tar czf "$out/fidelity.tgz" results/fidelity results/fidelity-reference
 }
 
 run_ab() {   # this tree is variant "head"; the others are NAME:DIR[:VAR=VALUE]
@@ -76,24 +92,13 @@ case "$part" in
   map) run_map ;;
   rest) end_s=${3:-570}; run_rest ;;
   all) run_map; run_rest ;;
-  maps)
-    run_map
-    g sweep sweeps/fidelity.toml --out results/fidelity
-    g sweep sweeps/fidelity-reference.toml --out results/fidelity-reference
-    g plot results/fidelity --compare results/fidelity-reference
-    python3 - <<'EOF' | tee results/fidelity/contacts.txt
-from gaitlab import run_folder
-r = run_folder.read_csv("results/fidelity-reference/rollouts.csv")
-t, d = r["contact_ticks"].sum(), r["contacts_dropped_at_cap"].sum()
-print(f"reference run: {t} penetrating contact-ticks, {d} of them dropped by the caps "
-      f"(fraction {d / max(t, 1):.2e})")
-EOF
-    tar czf "$out/fidelity.tgz" --exclude=chunks results/fidelity results/fidelity-reference ;;
+  maps) run_map; run_fidelity ;;
+  fidelity) end_s=${3:-570}; run_fidelity ;;
   ab) shift 3; run_ab "$@" ;;
   bench)
     g info
     timeout 540 python3 -m gaitlab.cli bench step --stones 8,16,32 --iterations 1,2,8 --caps -1 \
       --out "$out/step-gpu.json" 2>&1 | quiet ;;
-  *) echo "unknown part $part; expected map, rest, all, maps or bench" >&2; exit 2 ;;
+  *) echo "unknown part $part; expected map, rest, all, maps, fidelity, ab or bench" >&2; exit 2 ;;
 esac
 ls -la "$out"
