@@ -36,9 +36,9 @@ BASE_BATCH, BASE_STONES = 16384, 16
 # the envs pushed as a sweep's are: the controller's rare branches (the reachable regions at a
 # lift-off, the double support's hull; batch_cond) run on the ticks where some env takes them.
 WARMUP_S, N_STEPS, PUSH_ONSET_S, PUSH_MAX_N = 0.45, 400, 0.6, 900.0
-# (a) and (b) replay (c)'s trajectory: their final qpos and COM reference should agree with its
-# (exactly, on a CPU); the bench warns above this [m, rad] (each row holds the largest
-# differences, replay_qpos_error and replay_com_ref_error).
+# (a) and (b) replay (c)'s trajectory: their final qpos and controls should agree with its. An
+# env's replay ended apart above this [m, rad]; the bench warns when most did (each row holds
+# the largest and median differences and the count apart, replay_qpos_* and replay_ctrl_*).
 REPLAY_TOLERANCE = 1e-3
 
 
@@ -128,20 +128,21 @@ def _functions(c: Config, n_steps: int):
 
     def tick_one(st, e, sensors):
         """The controller along the pipeline's sensor data (held sensors would let XLA hoist
-        what depends on them alone out of the loop and time less than the pipeline runs)."""
+        what depends on them alone out of the loop); the last tick's controls are returned, so
+        that none of the tick's work is dropped as unused."""
         p = params.replace(strategy=e.strategy)
 
-        def body(st, s):
-            _, st, _ = controller.tick(st, s, command, e.footholds, p)
-            return st, None
-        st, _ = jax.lax.scan(body, st, sensors)
-        return st.com_ref_m
+        def body(carry, s):
+            ctrl, st, _ = controller.tick(carry[1], s, command, e.footholds, p)
+            return (ctrl, st), None
+        (ctrl, _), _ = jax.lax.scan(body, (jnp.zeros_like(zero), st), sensors)
+        return ctrl
 
     def pipe_one(m_env, e, carry):
-        """The final qpos, controller reference and whether still running, to check the
-        replays of (a) and (b) against."""
+        """The final qpos and controls and whether still running, to check the replays of (a)
+        and (b) against."""
         end = steps(m_env, e, carry, n_steps)
-        return end.d.qpos, end.st.com_ref_m, end.outcome == outcomes.RUNNING
+        return end.d.qpos, end.d.ctrl, end.outcome == outcomes.RUNNING
 
     return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0, 0))), (bm, warm.d, replay)),
             "tick": (jax.jit(jax.vmap(tick_one)), (warm.st, env, sensors)),
@@ -176,12 +177,11 @@ def _time(compiled, args, repeats):
 def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
     timed = {name: _time(compiled, args, repeats) for name, (compiled, args, _, _) in fns.items()}
     seconds = {name: t for name, (t, _) in timed.items()}
-    qpos, com_ref, running = (np.asarray(x) for x in timed["pipe"][1])
-    replay_error = float(np.max(np.abs(np.asarray(timed["raw"][1]) - qpos)))
+    qpos, ctrl, running = (np.asarray(x) for x in timed["pipe"][1])
+    qpos_error = np.max(np.abs(np.asarray(timed["raw"][1]) - qpos), axis=-1)
     # The controller replays the pipeline's ticks only while a rollout runs (the pipeline then
     # freezes its state): compared on the rollouts still running at the window's end.
-    tick_error = float(np.max(np.abs(np.asarray(timed["tick"][1]) - com_ref)[running],
-                              initial=0.0))
+    ctrl_error = np.max(np.abs(np.asarray(timed["tick"][1]) - ctrl), axis=-1)[running]
     steps = c.batch * n_steps
     return dict(
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
@@ -192,8 +192,35 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
         controller_share=seconds["tick"] / seconds["pipe"],
         compile_s=fns["pipe"][2], raw_compile_s=fns["raw"][2],
         controller_compile_s=fns["tick"][2], compile_concurrent=concurrent,
-        peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3], replay_qpos_error=replay_error,
-        replay_com_ref_error=tick_error, running_at_end=int(running.sum()))
+        peak_bytes=fns["pipe"][3], raw_bytes=fns["raw"][3], running_at_end=int(running.sum()),
+        **_replay_columns("qpos", qpos_error), **_replay_columns("ctrl", ctrl_error))
+
+
+def _replay_columns(name: str, error) -> dict:
+    """The largest and median per-env difference [m, rad] of a replay's end from the
+    pipeline's, and how many envs ended apart (above REPLAY_TOLERANCE)."""
+    return {f"replay_{name}_error": float(np.max(error, initial=0.0)),
+            f"replay_{name}_error_median": float(np.median(error)) if error.size else 0.0,
+            f"replay_{name}_apart": int(np.sum(error > REPLAY_TOLERANCE))}
+
+
+def _replay_warnings(row) -> list[str]:
+    """Warnings for a row whose replays did not follow the pipeline. Separately compiled
+    programs may round differently (on a GPU they do), and the pushed robot's recovery, with
+    its discrete footstep decisions, amplifies that in some envs; a wrong replay moves most."""
+    out = []
+    for name, what, n in (("qpos", "raw MJX's replay (a)", row["batch"]),
+                          ("ctrl", "the controller's replay (b)", row["running_at_end"])):
+        apart = row[f"replay_{name}_apart"]
+        if apart > n / 2:
+            out.append(f"warning: {what} ended apart from the pipeline in {apart} of {n} envs "
+                       f"(median {row[f'replay_{name}_error_median']:.2e}): it did not replay "
+                       "the pipeline's trajectory")
+        elif apart:
+            out.append(f"note: {what} ended apart from the pipeline in {apart} of {n} envs (up to "
+                       f"{row[f'replay_{name}_error']:.2e}; median "
+                       f"{row[f'replay_{name}_error_median']:.2e}): rounding, amplified")
+    return out
 
 
 def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
@@ -205,12 +232,8 @@ def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
     def add(row):
         rows.append(row)
         log(format_rows([row], header=len(rows) == 1))
-        if not row["replay_qpos_error"] <= REPLAY_TOLERANCE:
-            log(f"warning: raw MJX's replay ended {row['replay_qpos_error']:.2e} from the "
-                "pipeline's qpos: (a) did not step the same trajectory as (c)")
-        if not row["replay_com_ref_error"] <= REPLAY_TOLERANCE:
-            log(f"warning: the controller's replay ended {row['replay_com_ref_error']:.2e} m "
-                "from the pipeline's COM reference: (b) did not tick as (c) did")
+        for line in _replay_warnings(row):
+            log(line)
         if on_rows is not None:
             on_rows(rows)
 
