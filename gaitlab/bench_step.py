@@ -10,15 +10,20 @@ Throughput in env-steps/s, compile time, device memory of each compiled function
 
 The configurations: every batch size at the base (K, iterations, cap), then each other K,
 iteration count and cap at the base batch. The base configuration compiles alone, so its
-compile times are clean; the others compile concurrently in threads (XLA releases the GIL),
-which saves device time but inflates their compile times (`compile_concurrent` in the row).
-Nothing is timed while a compile runs: the host that compiles is the one that drives the
-device's loops (on a CPU, the one that computes), so the others are timed one by one once
-all have compiled.
+compile times are clean; the others compile concurrently, each in a process of its own (their
+tracing is Python: threads would take turns at it), which saves device time but inflates
+their compile times (`compile_concurrent` in the row). Nothing is timed while a compile runs:
+the host that compiles is the one that drives the device's loops (on a CPU, the one that
+computes), so the processes time their rows one by one once all have compiled.
 """
 
-from concurrent.futures import ThreadPoolExecutor
 import dataclasses
+import json
+import os
+import pathlib
+import subprocess
+import sys
+import tempfile
 import time
 
 import jax
@@ -225,8 +230,10 @@ def _replay_warnings(row) -> list[str]:
 
 def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
     """One row per configuration; throughputs in env-steps/s. The first compiles and runs
-    alone, then the others compile concurrently and, once all have, run one by one.
-    on_rows(rows so far) is called after each row (e.g. to save them before a time limit)."""
+    alone in this process; the others compile `workers` at a time in processes of their own
+    (tracing is Python, which threads would share) and, once all of a group have, each times
+    its row in turn (_time_in_turn). on_rows(rows so far) is called after each row (e.g. to
+    save them before a time limit)."""
     rows = []
 
     def add(row):
@@ -240,13 +247,52 @@ def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
     if not cfgs:
         return rows
     add(_row(cfgs[0], _compile(_functions(cfgs[0], n_steps)), n_steps, repeats, False))
-    if len(cfgs) > 1:
-        log(f"compiling {len(cfgs) - 1} more configurations in {workers} threads")
-        with ThreadPoolExecutor(workers) as pool:
-            built = list(pool.map(lambda c: _compile(_functions(c, n_steps)), cfgs[1:]))
-        for c, fns in zip(cfgs[1:], built):
-            add(_row(c, fns, n_steps, repeats, True))
+    rest = cfgs[1:]
+    if rest:
+        log(f"compiling {len(rest)} more configurations, {workers} processes at a time")
+    for start in range(0, len(rest), workers):
+        for row in _group(rest[start:start + workers], n_steps, repeats, log):
+            add(row)
     return rows
+
+
+def _group(cfgs, n_steps, repeats, log):
+    """Rows of cfgs, each compiled and timed by a process of its own (`python -m
+    gaitlab.bench_step`), all compiling at once, then timing one after another. A process
+    that fails is logged and its row left out; the others go on."""
+    with tempfile.TemporaryDirectory(prefix="gaitlab-bench-") as turns:
+        # Several processes share one GPU: each allocates what it uses, not 75 % of it.
+        env = {**os.environ, "XLA_PYTHON_CLIENT_PREALLOCATE": "false"}
+        procs = [subprocess.Popen(
+            [sys.executable, "-m", "gaitlab.bench_step", json.dumps(dataclasses.asdict(c)),
+             str(n_steps), str(repeats), turns, str(k), str(len(cfgs))],
+            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+            for k, c in enumerate(cfgs)]
+        for k, (c, proc) in enumerate(zip(cfgs, procs)):
+            err = proc.communicate()[1]
+            path = pathlib.Path(turns, f"row-{k}.json")
+            if proc.returncode == 0 and path.exists():
+                yield json.loads(path.read_text())
+                continue
+            log(f"error: configuration {c} failed (exit {proc.returncode}):\n"
+                + "\n".join(err.strip().splitlines()[-8:]))
+            for mark in ("compiled", "done"):        # let the others go on
+                pathlib.Path(turns, f"{mark}-{k}").touch()
+
+
+def _time_in_turn(c: Config, n_steps, repeats, turns, order, n_procs):
+    """One process's row of _group: compile, wait until all n_procs have compiled and the one
+    before it has timed (markers in the folder `turns`), time, write row-ORDER.json."""
+    fns = _compile(_functions(c, n_steps))
+    pathlib.Path(turns, f"compiled-{order}").touch()
+    while not all(pathlib.Path(turns, f"compiled-{k}").exists() for k in range(n_procs)) or (
+            order and not pathlib.Path(turns, f"done-{order - 1}").exists()):
+        time.sleep(0.2)
+    try:
+        row = _row(c, fns, n_steps, repeats, True)
+        pathlib.Path(turns, f"row-{order}.json").write_text(json.dumps(row))
+    finally:
+        pathlib.Path(turns, f"done-{order}").touch()
 
 
 def format_rows(rows, header=True) -> str:
@@ -261,3 +307,8 @@ def format_rows(rows, header=True) -> str:
                      f"{r['compile_s']:>8.1f}{'*' if r['compile_concurrent'] else ' '} "
                      f"{r['peak_bytes'] / 1e9:>7.2f}")
     return "\n".join(lines)
+
+
+if __name__ == "__main__":      # one configuration of run(), in a process of its own (_group)
+    cfg, n, reps, turn_dir, k, n_group = sys.argv[1:]
+    _time_in_turn(Config(**json.loads(cfg)), int(n), int(reps), turn_dir, int(k), int(n_group))

@@ -83,6 +83,8 @@ def cmd_terrain(args):
 
 
 def cmd_bench(args):
+    if args.what == "step":     # its configurations run in processes of their own, one device
+        os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
     import jax
 
     from gaitlab import bench_math
@@ -112,7 +114,7 @@ def cmd_bench(args):
         cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base)
         out = args.out or pathlib.Path("results/bench") / f"step-{jax.default_backend()}.json"
         rows = bench_step.run(cfgs, args.steps or bench_step.N_STEPS,
-                              repeats=min(args.repeats, 3),
+                              repeats=min(args.repeats, 3), workers=2 if cpu else 8,
                               on_rows=lambda rows: bench_math.write(rows, out, "step"))
         table = bench_step.format_rows(rows)
     print(f"device: {bench_math.device_name()}")
@@ -210,7 +212,13 @@ def cmd_plot(args):
     from gaitlab import plots, summary
 
     if args.compare:
+        from gaitlab import paired
+
         written = plots.plot_compare(args.run, args.compare)
+        text = paired.write(args.run, args.compare)
+        if text is not None:
+            print(text.read_text(), end="")
+            written.append(text)
     else:
         written = [*plots.plot_run(args.run), summary.write(args.run)]
     for path in written:

@@ -61,22 +61,15 @@ run_fidelity() {   # the 64-replicate fidelity pair within end_s of the start, i
     timeout "$left" python3 -m gaitlab.cli sweep "sweeps/$spec.toml" --out "results/$spec" 2>&1 \
       | quiet | tail -n 6
   done
-  if [ -f results/fidelity-reference/rollouts.csv ]; then
-    g plot results/fidelity --compare results/fidelity-reference
-    python3 - <<'EOF' | tee results/fidelity/contacts.txt
-from gaitlab import run_folder
-r = run_folder.read_csv("results/fidelity-reference/rollouts.csv")
-t, d = r["contact_ticks"].sum(), r["contacts_dropped_at_cap"].sum()
-print(f"reference run: {t} penetrating contact-ticks, {d} of them dropped by the caps "
-      f"(fraction {d / max(t, 1):.2e})")
-EOF
-  fi
+  # The cell table and figure, and the rollouts' agreement (figures/compare-fidelity-reference.txt).
+  [ -f results/fidelity-reference/rollouts.csv ] \
+    && g plot results/fidelity --compare results/fidelity-reference
   # With their chunks: a pair cut off by the time limit resumes from them on a later machine.
   tar czf "$out/fidelity.tgz" results/fidelity results/fidelity-reference
 }
 
 run_ab() {   # this tree is variant "head"; the others are NAME:DIR[:VAR=VALUE]
-  i=0; n=$(($# + 1)); rm -f /tmp/ab-turn-*
+  i=0; n=$(($# + 1)); rm -rf /tmp/ab-turns; mkdir -p /tmp/ab-turns
   for variant in head:. "$@"; do
     IFS=: read -r name tree setting <<< "$variant"
     # Several processes share the GPU: allocate on demand, not JAX's 75 % each.
