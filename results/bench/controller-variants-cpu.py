@@ -1,7 +1,9 @@
 """(b) of `gaitlab bench step` as timed before (held sensors, controls unused), in the H200 rows
 (recorded sensors, controls unused) and now (controls returned): one process, batch 64, this
 CPU, the three interleaved over 3 rounds. Output: controller-variants-cpu.txt."""
-import time, jax, jax.numpy as jnp, numpy as np
+import jax
+import numpy as np
+
 from gaitlab import bench_step, controller, mjx_sim
 B, N = 64, 400
 fns = bench_step._functions(bench_step.Config(batch=B), N)
