@@ -263,21 +263,35 @@ def _group(cfgs, n_steps, repeats, log):
     with tempfile.TemporaryDirectory(prefix="gaitlab-bench-") as turns:
         # Several processes share one GPU: each allocates what it uses, not 75 % of it.
         env = {**os.environ, "XLA_PYTHON_CLIENT_PREALLOCATE": "false"}
-        procs = [subprocess.Popen(
-            [sys.executable, "-m", "gaitlab.bench_step", json.dumps(dataclasses.asdict(c)),
-             str(n_steps), str(repeats), turns, str(k), str(len(cfgs))],
-            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-            for k, c in enumerate(cfgs)]
-        for k, (c, proc) in enumerate(zip(cfgs, procs)):
-            err = proc.communicate()[1]
-            path = pathlib.Path(turns, f"row-{k}.json")
-            if proc.returncode == 0 and path.exists():
-                yield json.loads(path.read_text())
-                continue
-            log(f"error: configuration {c} failed (exit {proc.returncode}):\n"
-                + "\n".join(err.strip().splitlines()[-8:]))
-            for mark in ("compiled", "done"):        # let the others go on
-                pathlib.Path(turns, f"{mark}-{k}").touch()
+        procs = []
+        for k, c in enumerate(cfgs):
+            # Each one's messages to a file: a pipe that fills would stop it mid-compile.
+            with open(pathlib.Path(turns, f"log-{k}.txt"), "w") as messages:
+                procs.append(subprocess.Popen(
+                    [sys.executable, "-m", "gaitlab.bench_step",
+                     json.dumps(dataclasses.asdict(c)), str(n_steps), str(repeats), turns,
+                     str(k), str(len(cfgs))],
+                    env=env, stdout=messages, stderr=subprocess.STDOUT))
+        ended, next_k = {}, 0          # ended: k -> its row, or None where it failed
+        while next_k < len(procs):
+            for k, proc in enumerate(procs):
+                if k in ended or proc.poll() is None:
+                    continue
+                path = pathlib.Path(turns, f"row-{k}.json")
+                ended[k] = json.loads(path.read_text()) if (
+                    proc.returncode == 0 and path.exists()) else None
+                if ended[k] is None:
+                    messages = pathlib.Path(turns, f"log-{k}.txt").read_text().splitlines()
+                    log(f"error: configuration {cfgs[k]} failed (exit {proc.returncode}):\n"
+                        + "\n".join(messages[-8:]))
+                    for mark in ("compiled", "done"):    # the others wait for these: go on
+                        pathlib.Path(turns, f"{mark}-{k}").touch()
+            while next_k in ended:         # rows in order, each once those before it ended
+                row = ended[next_k]
+                next_k += 1
+                if row is not None:
+                    yield row
+            time.sleep(0.5)
 
 
 def _time_in_turn(c: Config, n_steps, repeats, turns, order, n_procs):

@@ -27,6 +27,22 @@ def _ints(text):
         raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
 
 
+def _positive_ints(text):
+    values = _ints(text)
+    if any(v < 1 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated positive integers, got {text!r}")
+    return values
+
+
+def _caps(text):
+    values = _ints(text)
+    if any(v < 1 and v != -1 for v in values):
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated contact caps, each positive or -1 (none), got {text!r}")
+    return values
+
+
 def _positive_int(text):
     try:
         value = int(text)
@@ -332,7 +348,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "step; tick: one robot's controller tick after jit (us). "
                                    "All on the default JAX device.")
     p.add_argument("what", choices=["math", "lipm", "step", "tick"], help="what to benchmark")
-    p.add_argument("--batch", type=_ints, default=None,
+    p.add_argument("--batch", type=_positive_ints, default=None,
                    help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
     p.add_argument("--regions", type=_positive_int, default=16, help="regions per robot, M (16)")
     p.add_argument("--vertices", type=_positive_int, default=8, help="vertices per region, N (8)")
@@ -342,12 +358,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="tick: also time `full` with the arms' momentum drive "
                         "(ControllerParams.arm_momentum_drive = 1), row full+arm, and with the "
                         "arms and waist (= 2), row full+waist")
-    p.add_argument("--stones", type=_ints, default=[],
+    p.add_argument("--stones", type=_positive_ints, default=[],
                    help="step: other stone pool sizes at the base batch, e.g. 8,32 (base: 16)")
-    p.add_argument("--iterations", type=_ints, default=[],
+    p.add_argument("--iterations", type=_positive_ints, default=[],
                    help="step: other Newton iteration counts at the base batch, e.g. 1,2,8 "
                         "(base: 4)")
-    p.add_argument("--caps", type=_ints, default=[],
+    p.add_argument("--caps", type=_caps, default=[],
                    help="step: other MJX contact caps at the base batch, -1 for none (base: 16)")
     p.add_argument("--base-batch", type=_positive_int, default=None,
                    help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "

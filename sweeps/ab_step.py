@@ -13,7 +13,8 @@ the others so that all time the same one (its warm-up, window and pushes). Trees
 trees before the eleventh session `mjx_sim._STATE_FIELDS`): append them to the tree's
 mjx_sim.py, which leaves its own step unchanged.
 
-  mkdir TURNS; for each tree i: (cd TREE_i && PYTHONPATH=$PWD python3 sweeps/ab_step.py NAME_i i N OUT 16384 &)
+  mkdir TURNS; for each tree i:
+    (cd TREE_i && PYTHONPATH=$PWD python3 sweeps/ab_step.py NAME_i i N OUT 16384 &)
   (sweeps/gpu.sh's `ab` part does this.)
 """
 

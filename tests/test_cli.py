@@ -31,6 +31,17 @@ def test_bench_rejects_a_window_of_no_steps(capsys):
         assert "expected a positive integer" in capsys.readouterr().err
 
 
+def test_bench_rejects_counts_below_one_and_caps_other_than_minus_one(capsys):
+    for argv, message in ((["bench", "step", "--stones", "8,-3"], "positive integers"),
+                          (["bench", "step", "--batch", "0"], "positive integers"),
+                          (["bench", "step", "--iterations", "x"], "comma-separated integers"),
+                          (["bench", "step", "--caps", "0"], "each positive or -1")):
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main(argv)
+        assert exit_info.value.code == 2
+        assert message in capsys.readouterr().err
+
+
 def test_bad_strategy_is_a_clear_error(capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main(["decide", "--strategies", "fast"])
