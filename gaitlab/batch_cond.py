@@ -42,7 +42,12 @@ def when(pred, fn, otherwise, *operands):
         out = jax.lax.cond(jnp.any(p), taken, lambda: other)
         return out, jax.tree.map(lambda _: True, out)
 
-    return branch(pred, otherwise, *operands)
+    try:
+        return branch(pred, otherwise, *operands)
+    except AssertionError as e:      # custom_vmap's own check, which says no more than this
+        raise TypeError(
+            "batch_cond.when: custom_vmap refused fn, most often because fn closes over a value "
+            "that vmap batches; pass such values to fn as operands") from e
 
 
 def _broadcast(x, n):

@@ -1,7 +1,7 @@
 """batch_cond.when against lax.cond: the same values for one env, under vmap (some envs taking
 the branch, none, all, a predicate shared by the batch) and under two vmaps; an env that does
 not take the branch gets `otherwise` whatever the others do; the branch skipped when no env
-takes it."""
+takes it; a batched value closed over is a clear error."""
 
 import jax
 import jax.numpy as jnp
@@ -88,3 +88,15 @@ def test_branch_skipped_when_no_env_takes_it():
     calls.clear()
     jax.block_until_ready(f(jnp.zeros(4, bool), X))
     assert not calls
+
+
+def test_a_batched_value_closed_over_is_a_clear_error():
+    def f(x, y):
+        return batch_cond.when(x > 0, lambda a: a + y, x, x)     # y batched, closed over
+
+    with pytest.raises(TypeError, match="closes over a value that vmap batches"):
+        jax.vmap(f)(jnp.arange(3.0), jnp.ones(3))
+    # Passed as an operand it works.
+    out = jax.vmap(lambda x, y: batch_cond.when(x > 0, lambda a, b: a + b, x, x, y))(
+        jnp.arange(3.0), jnp.ones(3))
+    np.testing.assert_array_equal(out, [0.0, 2.0, 3.0])
