@@ -291,13 +291,17 @@ PACKAGES = ("gaitlab", "jax", "jaxlib", "numpy", "mujoco", "mujoco-mjx", "brax",
 
 
 def package_versions(names=PACKAGES) -> dict:
-    """{name: installed version, or None where it is not installed}, for manifests."""
+    """{name: installed version, or None where it is not installed}, for manifests; gaitlab
+    run from a source tree on PYTHONPATH (not installed, as on the GPU machine) reports its
+    own __version__."""
+    from gaitlab import __version__
+
     out = {}
     for name in names:
         try:
             out[name] = importlib.metadata.version(name)
         except importlib.metadata.PackageNotFoundError:
-            out[name] = None
+            out[name] = __version__ if name == "gaitlab" else None
     return out
 
 

@@ -364,3 +364,16 @@ def test_git_state_marks_code_changes_dirty_and_not_results(tmp_path):
     subprocess.run(git + ["checkout", "-q", "gaitlab/a.py"], check=True)
     (tmp_path / "gaitlab/b.py").write_text("new\n")
     assert state()["dirty"] is True
+
+
+def test_package_versions_of_a_source_tree_not_installed(monkeypatch):
+    import gaitlab
+
+    def version(name):
+        if name in ("gaitlab", "brax"):
+            raise run_folder.importlib.metadata.PackageNotFoundError(name)
+        return "1.0"
+
+    monkeypatch.setattr(run_folder.importlib.metadata, "version", version)
+    got = run_folder.package_versions(("gaitlab", "brax", "jax"))
+    assert got == {"gaitlab": gaitlab.__version__, "brax": None, "jax": "1.0"}
