@@ -140,7 +140,7 @@ def _functions(c: Config, n_steps: int):
         def body(carry, s):
             ctrl, st, _ = controller.tick(carry[1], s, command, e.footholds, p)
             return (ctrl, st), None
-        (ctrl, _), _ = jax.lax.scan(body, (jnp.zeros_like(zero), st), sensors)
+        (ctrl, _), _ = jax.lax.scan(body, (zero, st), sensors)
         return ctrl
 
     def pipe_one(m_env, e, carry):

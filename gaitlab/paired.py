@@ -11,22 +11,10 @@ import pathlib
 
 import numpy as np
 
-from gaitlab import run_folder
+from gaitlab import run_folder, stats
 from gaitlab.sweep import GRID_KEYS
 
 PAIR_KEYS = GRID_KEYS + ("replicate", "rollout_id")
-
-
-def pair(a, b) -> tuple[np.ndarray, np.ndarray]:
-    """Row indices (ia, ib) of the rollouts both tables hold, in a's order."""
-    def keys(table):
-        return [tuple(table[k][i] for k in PAIR_KEYS) for i in range(len(table["outcome"]))]
-
-    where_b = {key: i for i, key in enumerate(keys(b))}
-    ia = [i for i, key in enumerate(keys(a)) if key in where_b]
-    keys_a = keys(a)
-    return (np.asarray(ia, dtype=np.int64),
-            np.asarray([where_b[keys_a[i]] for i in ia], dtype=np.int64))
 
 
 def _spread(values) -> dict:
@@ -41,8 +29,9 @@ def agreement(a, b) -> dict:
     same success, |failure time difference| [s] over those failed in both, |first landing
     difference| [m] (x, y) over those landed in both, and each run's penetrating
     contact-ticks and those its caps would drop (over all its rollouts)."""
-    ia, ib = pair(a, b)
+    ia, ib = stats.match_rows(a, b, PAIR_KEYS)
     outcome_a, outcome_b = np.asarray(a["outcome"])[ia], np.asarray(b["outcome"])[ib]
+    differ = np.nonzero(outcome_a != outcome_b)[0]
     fail_a = np.asarray(a["failure_time_s"], np.float64)[ia]
     fail_b = np.asarray(b["failure_time_s"], np.float64)[ib]
     both_failed = np.isfinite(fail_a) & np.isfinite(fail_b)
@@ -51,16 +40,16 @@ def agreement(a, b) -> dict:
     both_landed = np.all(np.isfinite(land[0]) & np.isfinite(land[1]), axis=-1)
     return {
         "paired": int(ia.size),
-        "same_outcome": int(np.sum(outcome_a == outcome_b)),
+        "same_outcome": int(ia.size - differ.size),
         "same_success": int(np.sum(np.asarray(a["success"])[ia] == np.asarray(b["success"])[ib])),
         "failed_in_both": int(both_failed.sum()),
         "failure_time_difference_s": _spread(np.abs(fail_a - fail_b)[both_failed]),
         "landed_in_both": int(both_landed.sum()),
         "first_landing_difference_m": _spread(
             np.linalg.norm(land[0] - land[1], axis=-1)[both_landed]),
-        "differing": [{k: a[k][i].item() for k in PAIR_KEYS} | {
-            "outcome_a": str(a["outcome"][i]), "outcome_b": str(b["outcome"][j])}
-            for i, j in zip(ia, ib) if a["outcome"][i] != b["outcome"][j]],
+        "differing": [{k: a[k][ia[i]].item() for k in PAIR_KEYS}
+                      | {"outcome_a": str(outcome_a[i]), "outcome_b": str(outcome_b[i])}
+                      for i in differ],
         "contact_ticks": [int(np.sum(t["contact_ticks"])) for t in (a, b)],
         "contacts_dropped_at_cap": [int(np.sum(t["contacts_dropped_at_cap"])) for t in (a, b)],
     }
@@ -100,5 +89,6 @@ def write(run_a, run_b) -> pathlib.Path | None:
     if agree["paired"] == 0:
         return None
     path = run_a / "figures" / f"compare-{run_b.name}.txt"
+    path.parent.mkdir(exist_ok=True)
     path.write_text(describe(agree, run_a.name, run_b.name))
     return path

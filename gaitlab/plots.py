@@ -283,16 +283,11 @@ def aligned_to_strategy(cells, rows, strategy) -> np.ndarray:
 
 def _shared_cells(a, b, run_a, run_b):
     """The rows of grid tables a and b for the cells both hold, in a's order; ValueError if none."""
-    def keys(table):
-        return [tuple(table[k][i] for k in GRID_KEYS) for i in range(len(table["n"]))]
-
-    keys_a = keys(a)
-    where_b = {key: i for i, key in enumerate(keys(b))}
-    rows_a = np.array([i for i, key in enumerate(keys_a) if key in where_b], dtype=np.int64)
+    rows_a, rows_b = stats.match_rows(a, b, GRID_KEYS)
     if rows_a.size == 0:
+        first = {name: a[name][0] for name in GRID_KEYS}
         raise ValueError(f"compare: {run_a} and {run_b} share no cell (e.g. {run_a} has "
-                         f"{dict(zip(GRID_KEYS, keys_a[0]))}, which {run_b} lacks)")
-    rows_b = np.array([where_b[keys_a[i]] for i in rows_a], dtype=np.int64)
+                         f"{first}, which {run_b} lacks)")
     return ({name: values[rows_a] for name, values in a.items()},
             {name: values[rows_b] for name, values in b.items()})
 

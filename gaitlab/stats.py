@@ -62,6 +62,19 @@ def group_index(table: Mapping[str, np.ndarray], by: Sequence[str]):
     return keys, rank[inverse.ravel()]
 
 
+def match_rows(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray],
+               by: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """Row indices (ia, ib) of the rows of table a whose `by` columns equal those of a row of
+    table b, in a's order (each key taken to be unique in b)."""
+    def keys(table):
+        return list(zip(*(np.asarray(table[name]).tolist() for name in by)))
+
+    where_b = {key: i for i, key in enumerate(keys(b))}
+    pairs = [(i, where_b[key]) for i, key in enumerate(keys(a)) if key in where_b]
+    ia, ib = zip(*pairs) if pairs else ((), ())
+    return np.asarray(ia, dtype=np.int64), np.asarray(ib, dtype=np.int64)
+
+
 def nan_mean(values: np.ndarray, inverse: np.ndarray, n_groups: int) -> np.ndarray:
     """Mean of the finite values of each group; NaN for a group without any."""
     values = np.asarray(values, dtype=np.float64)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from gaitlab import paired
+from gaitlab import paired, stats
 from gaitlab.sweep import GRID_KEYS
 
 
@@ -24,7 +24,7 @@ def test_agreement_pairs_by_rollout_and_measures_the_differences():
     # b lacks rollout 3 and holds one a lacks (7); its rows in another order.
     b = _table([2, 7, 1, 0], ["fell_into_gap", "success", "tipped", "success"],
                [2.5, np.nan, 2.25, np.nan], [0.4, 0.1, 0.5, 0.6])
-    ia, ib = paired.pair(a, b)
+    ia, ib = stats.match_rows(a, b, paired.PAIR_KEYS)
     assert ia.tolist() == [0, 1, 2] and ib.tolist() == [3, 2, 0]
     agree = paired.agreement(a, b)
     assert agree["paired"] == 3 and agree["same_outcome"] == 2 and agree["same_success"] == 3
