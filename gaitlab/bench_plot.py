@@ -1,5 +1,5 @@
-"""Figure of a `gaitlab bench step` JSON: throughput against batch size, stone count and Newton
-iterations, raw MJX beside the full pipeline (`plot_step(doc, path)`; the CLI writes it next to
+"""Figure of a `gaitlab bench step` JSON: throughput against batch size, stone count, Newton
+iterations and contact cap, raw MJX beside the full pipeline (`plot_step(doc, path)`; the CLI writes it next to
 the JSON)."""
 
 import collections
@@ -8,7 +8,8 @@ import pathlib
 from matplotlib.figure import Figure
 
 AXES = (("batch", "batch size (envs)", True), ("stones", "stones per env", False),
-        ("solver_iterations", "Newton iterations", False))
+        ("solver_iterations", "Newton iterations", False),
+        ("contact_cap", "contact cap per geom pair", False))
 SERIES = (("raw_steps_per_s", "(a) raw mjx.step", "tab:gray", "o--"),
           ("pipeline_steps_per_s", "(c) full rollout step", "tab:blue", "s-"))
 
@@ -21,11 +22,16 @@ def _base(rows):
     return {k: base.get(k) for k in ("batch", "stones", "solver_iterations", "contact_cap")}
 
 
+def _order(key, value):
+    """Sort key of an axis value: no contact cap (-1) is the largest cap."""
+    return float("inf") if key == "contact_cap" and value == -1 else value
+
+
 def _along(rows, key):
     """Rows equal to the base configuration except in `key`, sorted by it."""
     base = _base(rows)
     same = [r for r in rows if all(r.get(k) == v for k, v in base.items() if k != key)]
-    return sorted({r[key]: r for r in same}.values(), key=lambda r: r[key])
+    return sorted({r[key]: r for r in same}.values(), key=lambda r: _order(key, r[key]))
 
 
 def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
@@ -42,16 +48,18 @@ def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
     for i, (key, label, log) in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), i + 1)
         sel = _along(rows, key)
-        x = [r[key] for r in sel]
+        values = [r[key] for r in sel]
+        # Caps are categories (16, none); the other axes are numbers.
+        x = list(range(len(sel))) if key == "contact_cap" else values
         for field, name, color, style in SERIES:
             ax.plot(x, [r[field] for r in sel], style, color=color, label=name)
-        for r in sel:
-            ax.annotate(f"{r['pipeline_over_raw']:.2f}", (r[key], r["pipeline_steps_per_s"]),
+        for xi, r in zip(x, sel):
+            ax.annotate(f"{r['pipeline_over_raw']:.2f}", (xi, r["pipeline_steps_per_s"]),
                         textcoords="offset points", xytext=(0, -12), ha="center", fontsize=7,
                         color="tab:blue")
         if log:
             ax.set_xscale("log", base=2)
-        ax.set_xticks(x, [str(v) for v in x])
+        ax.set_xticks(x, ["none" if key == "contact_cap" and v == -1 else str(v) for v in values])
         ax.set_xlabel(label)
         ax.set_ylabel("env-steps/s")
         ax.set_ylim(bottom=0)

@@ -9,7 +9,8 @@ the full rollout step of `mjx_sim` (controller, physics, push, outcome tracking,
 Throughput in env-steps/s, compile time, device memory of each compiled function.
 
 The configurations: every batch size at the base (K, iterations, cap), then each other K,
-iteration count and cap at the base batch. The base configuration compiles alone, so its
+iteration count and cap at the base batch; every env runs one footstep strategy (full by
+default: `--strategy none` times the pipeline without the step modification's math). The base configuration compiles alone, so its
 compile times are clean; the others compile concurrently, each in a process of its own (their
 tracing is Python: threads would take turns at it), which saves device time but inflates
 their compile times (`compile_concurrent` in the row). Nothing is timed while a compile runs:
@@ -53,11 +54,14 @@ class Config:
     stones: int = BASE_STONES
     solver_iterations: int = mjx_sim.SOLVER_ITERATIONS
     contact_cap: int = mjx_sim.CONTACT_CAP     # max_contact_points = max_geom_pairs; -1: none
+    strategy: str = "full"                     # footstep.STRATEGY_NAMES, the same in every env
 
 
-def configs(batches, stone_counts=(), iterations=(), caps=(), base_batch=BASE_BATCH):
+def configs(batches, stone_counts=(), iterations=(), caps=(), base_batch=BASE_BATCH,
+            strategy="full"):
     """The benchmark's configurations: the batch sweep at the base, then one axis at a time."""
-    base = Config(base_batch)
+    footstep.strategy_from_name(strategy)          # ValueError naming the valid ones
+    base = Config(base_batch, strategy=strategy)
     out = [dataclasses.replace(base, batch=b) for b in batches]
     out += [dataclasses.replace(base, stones=k) for k in stone_counts]
     out += [dataclasses.replace(base, solver_iterations=i) for i in iterations]
@@ -71,13 +75,14 @@ def _layouts(k_stones: int, batch: int):
     return lay, terrain.stack_layouts([lay] * batch)
 
 
-def _env_inputs(lay, cfg: mjx_sim.MjxConfig, batch: int) -> mjx_sim.EnvInputs:
-    """One rollout per env, as in a sweep's batch: strategy full, a forward push at
+def _env_inputs(lay, cfg: mjx_sim.MjxConfig, batch: int, strategy: str) -> mjx_sim.EnvInputs:
+    """One rollout per env, as in a sweep's batch: one strategy, a forward push at
     PUSH_ONSET_S of a force spread over [0, PUSH_MAX_N) across the batch, seed = env index."""
     shared = mjx_sim.layout_inputs(lay, cfg)
     forces = np.linspace(0.0, PUSH_MAX_N, batch, endpoint=False)
     return mjx_sim.stack_inputs([mjx_sim.rollout_inputs(
-        shared, cfg, int(footstep.Strategy.FULL), float(f), 0.1, 0.0, PUSH_ONSET_S, seed=i)
+        shared, cfg, int(footstep.strategy_from_name(strategy)), float(f), 0.1, 0.0,
+        PUSH_ONSET_S, seed=i)
         for i, f in enumerate(forces)])
 
 
@@ -89,12 +94,12 @@ def _functions(c: Config, n_steps: int):
     cfg = mjx_sim.MjxConfig(k_stones=c.stones, episode_s=episode_s,
                             max_contact_points=c.contact_cap, max_geom_pairs=c.contact_cap,
                             solver_iterations=c.solver_iterations)
-    params = controller.ControllerParams.make("full")
+    params = controller.ControllerParams.make(c.strategy)
     mc = cfg.model()
     m = mjx.put_model(mc)
     lay, layouts = _layouts(c.stones, c.batch)
     bm, in_axes = stones.randomize(m, layouts)
-    env = _env_inputs(lay, cfg, c.batch)
+    env = _env_inputs(lay, cfg, c.batch, c.strategy)
     d_template = mjx.put_data(mc, mujoco.MjData(mc))
     zero = jnp.zeros(robot.NU, d_template.ctrl.dtype)
 
@@ -190,7 +195,8 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
     steps = c.batch * n_steps
     return dict(
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
-        ls_iterations=mjx_sim.LS_ITERATIONS, contact_cap=c.contact_cap, n_steps=n_steps,
+        ls_iterations=mjx_sim.LS_ITERATIONS, contact_cap=c.contact_cap, strategy=c.strategy,
+        n_steps=n_steps,
         raw_steps_per_s=steps / seconds["raw"], controller_steps_per_s=steps / seconds["tick"],
         pipeline_steps_per_s=steps / seconds["pipe"],
         pipeline_over_raw=seconds["raw"] / seconds["pipe"],
@@ -312,14 +318,14 @@ def _time_in_turn(c: Config, n_steps, repeats, turns, order, n_procs):
 def format_rows(rows, header=True) -> str:
     lines = [f"{'batch':>6} {'K':>3} {'it':>3} {'cap':>4} {'raw st/s':>10} {'ctrl st/s':>10} "
              f"{'pipe st/s':>10} {'(c)/(a)':>7} {'(b)/(c)':>7} {'compile s':>9} "
-             f"{'pipe GB':>7}"] if header else []
+             f"{'pipe GB':>7} strategy"] if header else []
     for r in rows:
         lines.append(f"{r['batch']:>6} {r['stones']:>3} {r['solver_iterations']:>3} "
                      f"{r['contact_cap']:>4} {r['raw_steps_per_s']:>10.3e} "
                      f"{r['controller_steps_per_s']:>10.3e} {r['pipeline_steps_per_s']:>10.3e} "
                      f"{r['pipeline_over_raw']:>7.2f} {r['controller_share']:>7.2f} "
                      f"{r['compile_s']:>8.1f}{'*' if r['compile_concurrent'] else ' '} "
-                     f"{r['peak_bytes'] / 1e9:>7.2f}")
+                     f"{r['peak_bytes'] / 1e9:>7.2f} {r.get('strategy', 'full')}")
     return "\n".join(lines)
 
 

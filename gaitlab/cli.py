@@ -127,7 +127,8 @@ def cmd_bench(args):
 
         batches = args.batch or ([4] if cpu else [1024, 4096, 16384, 32768])
         base = args.base_batch or (batches[-1] if cpu else bench_step.BASE_BATCH)
-        cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base)
+        cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base,
+                                  args.strategy)
         out = args.out or pathlib.Path("results/bench") / f"step-{jax.default_backend()}.json"
         rows = bench_step.run(cfgs, args.steps or bench_step.N_STEPS,
                               repeats=min(args.repeats, 3), workers=2 if cpu else 8,
@@ -231,10 +232,10 @@ def cmd_plot(args):
         from gaitlab import paired
 
         written = plots.plot_compare(args.run, args.compare)
-        text = paired.write(args.run, args.compare)
-        if text is not None:
-            print(text.read_text(), end="")
-            written.append(text)
+        path, text = paired.write(args.run, args.compare)
+        print(text, end="")
+        if path is not None:
+            written.append(path)
     else:
         written = [*plots.plot_run(args.run), summary.write(args.run)]
     for path in written:
@@ -353,7 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--regions", type=_positive_int, default=16, help="regions per robot, M (16)")
     p.add_argument("--vertices", type=_positive_int, default=8, help="vertices per region, N (8)")
     p.add_argument("--repeats", type=_positive_int, default=20, help="timed calls per batch size (20)")
-    p.add_argument("--strategy", default="full", help="math: strategy to time (full)")
+    p.add_argument("--strategy", default="full",
+                   help="math, step: the strategy every robot runs (full; step with none: the "
+                        "pipeline without the step modification)")
     p.add_argument("--arm-momentum-drive", action="store_true",
                    help="tick: also time `full` with the arms' momentum drive "
                         "(ControllerParams.arm_momentum_drive = 1), row full+arm, and with the "

@@ -77,18 +77,22 @@ def describe(agree: dict, name_a: str, name_b: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write(run_a, run_b) -> pathlib.Path | None:
-    """A/figures/compare-<B>.txt with `describe`'s text, or None where the runs' seeds differ
-    or they share no rollout (their cells may still compare)."""
+def write(run_a, run_b) -> tuple[pathlib.Path | None, str]:
+    """(A/figures/compare-<B>.txt, its text) with `describe`'s text, or (None, why) where the
+    runs' seeds differ or they share no rollout (their cells may still compare)."""
     run_a, run_b = pathlib.Path(run_a), pathlib.Path(run_b)
-    if run_folder.read_spec(run_a).seed != run_folder.read_spec(run_b).seed:
-        return None
+    seeds = run_folder.read_spec(run_a).seed, run_folder.read_spec(run_b).seed
+    if seeds[0] != seeds[1]:
+        return None, (f"no rollout-by-rollout agreement: {run_a.name} ran seed {seeds[0]}, "
+                      f"{run_b.name} seed {seeds[1]} (their rollouts are not the same ones)\n")
     a = run_folder.read_csv(run_folder.rollouts_path(run_a))
     b = run_folder.read_csv(run_folder.rollouts_path(run_b))
     agree = agreement(a, b)
     if agree["paired"] == 0:
-        return None
+        return None, (f"no rollout-by-rollout agreement: {run_a.name} and {run_b.name} share no "
+                      "rollout (same cell, replicate and rollout id)\n")
     path = run_a / "figures" / f"compare-{run_b.name}.txt"
     path.parent.mkdir(exist_ok=True)
-    path.write_text(describe(agree, run_a.name, run_b.name))
-    return path
+    text = describe(agree, run_a.name, run_b.name)
+    path.write_text(text)
+    return path, text

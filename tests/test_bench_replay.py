@@ -1,6 +1,8 @@
-"""bench step's replay check: a few envs apart is rounding; most apart is a wrong replay."""
+"""bench step: its configurations; its replay check (a few envs apart is rounding, most apart
+is a wrong replay)."""
 
 import numpy as np
+import pytest
 
 from gaitlab import bench_step
 
@@ -27,3 +29,13 @@ def test_few_envs_apart_is_a_note_and_most_a_warning():
 def test_no_running_env_leaves_the_controller_unchecked():
     row = _row([0.0, 0.0], [])
     assert row["replay_ctrl_apart"] == 0 and bench_step._replay_warnings(row) == []
+
+
+def test_configurations_vary_one_axis_at_a_time_under_one_strategy():
+    cfgs = bench_step.configs([1024, 16384], stone_counts=[8], caps=[-1], base_batch=16384,
+                              strategy="none")
+    assert [(c.batch, c.stones, c.contact_cap) for c in cfgs] == [
+        (1024, 16, 16), (16384, 16, 16), (16384, 8, 16), (16384, 16, -1)]
+    assert {c.strategy for c in cfgs} == {"none"}
+    with pytest.raises(ValueError, match="strategy: unknown 'fastest'"):
+        bench_step.configs([4], strategy="fastest")

@@ -70,6 +70,7 @@ def test_compare_two_runs_cell_by_cell(runs, capsys):
     printed = capsys.readouterr().out
     csv_path = runs["a"] / run_folder.FIGURES_DIR / f"compare-{runs['b'].name}.csv"
     assert f"wrote {csv_path}" in printed
+    assert "no rollout-by-rollout agreement: " in printed and "seed 0, " in printed
     table = run_folder.read_csv(csv_path)
     a = run_folder.read_csv(runs["a"] / run_folder.GRID_FILE)
     b = run_folder.read_csv(runs["b"] / run_folder.GRID_FILE)
@@ -119,10 +120,12 @@ def test_bench_step_figure_takes_each_axis_at_the_base_configuration(tmp_path):
     base = dict(batch=16384, stones=16, solver_iterations=4, contact_cap=16,
                 raw_steps_per_s=2e6, pipeline_steps_per_s=1.8e6, pipeline_over_raw=0.9)
     rows = [base] + [dict(base, batch=b) for b in (1024, 4096)] + [
-        dict(base, stones=k) for k in (8, 32)] + [dict(base, contact_cap=-1, batch=1024)]
+        dict(base, stones=k) for k in (8, 32)] + [dict(base, contact_cap=-1, batch=1024),
+                                                  dict(base, contact_cap=-1)]
     assert [r["batch"] for r in bench_plot._along(rows, "batch")] == [1024, 4096, 16384]
     assert [r["stones"] for r in bench_plot._along(rows, "stones")] == [8, 16, 32]
     assert len(bench_plot._along(rows, "solver_iterations")) == 1      # no panel
+    assert [r["contact_cap"] for r in bench_plot._along(rows, "contact_cap")] == [16, -1]
     cpu = [dict(base, batch=b) for b in (16, 64, 256)] + [dict(base, batch=256, stones=8)]
     assert [r["stones"] for r in bench_plot._along(cpu, "stones")] == [8, 16]  # base: last batch
     path = bench_plot.plot_step(dict(device="test", rows=rows), tmp_path / "step.png")
