@@ -101,6 +101,10 @@ def cmd_terrain(args):
 def cmd_bench(args):
     if args.what == "step":     # its configurations run in processes of their own, one device
         os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
+    if args.what == "profile":  # XLA's CPU backend traces its kernels only when asked to
+        flag = "--xla_cpu_enable_xprof_traceme=true"
+        if flag not in os.environ.get("XLA_FLAGS", ""):
+            os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {flag}".strip()
     import jax
 
     from gaitlab import bench_math
@@ -122,6 +126,15 @@ def cmd_bench(args):
         rows = bench_tick.run(repeats=min(args.repeats, 5),
                               arm_momentum_drive=args.arm_momentum_drive)
         table = bench_tick.format_rows(rows)
+    elif args.what == "profile":
+        from gaitlab import bench_step, profile_step
+
+        batches = args.batch or ([64] if cpu else [bench_step.BASE_BATCH])
+        rows = [profile_step.profile(c, args.steps or bench_step.N_STEPS,
+                                     repeats=min(args.repeats, 3))
+                for c in bench_step.configs(batches, base_batch=batches[-1],
+                                            strategy=args.strategy)]
+        table = "\n".join(profile_step.format_row(r) for r in rows)
     else:
         from gaitlab import bench_step
 
@@ -346,16 +359,19 @@ def build_parser() -> argparse.ArgumentParser:
                        description="math: batched step modification, B robots x M regions x "
                                    "N vertices; lipm: pendulum-backend rollouts per second; "
                                    "step: raw mjx.step vs controller tick vs full MJX rollout "
-                                   "step; tick: one robot's controller tick after jit (us). "
-                                   "All on the default JAX device.")
-    p.add_argument("what", choices=["math", "lipm", "step", "tick"], help="what to benchmark")
+                                   "step; tick: one robot's controller tick after jit (us); "
+                                   "profile: where the full rollout step's time goes, kernel "
+                                   "time per part (controller, push, physics, failure, "
+                                   "statistics, freeze). All on the default JAX device.")
+    p.add_argument("what", choices=["math", "lipm", "step", "tick", "profile"],
+                   help="what to benchmark")
     p.add_argument("--batch", type=_positive_ints, default=None,
                    help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
     p.add_argument("--regions", type=_positive_int, default=16, help="regions per robot, M (16)")
     p.add_argument("--vertices", type=_positive_int, default=8, help="vertices per region, N (8)")
     p.add_argument("--repeats", type=_positive_int, default=20, help="timed calls per batch size (20)")
     p.add_argument("--strategy", default="full",
-                   help="math, step: the strategy every robot runs (full; step with none: the "
+                   help="math, step, profile: the strategy every robot runs (full; step with none: the "
                         "pipeline without the step modification)")
     p.add_argument("--arm-momentum-drive", action="store_true",
                    help="tick: also time `full` with the arms' momentum drive "
@@ -372,7 +388,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "
                         "last --batch)")
     p.add_argument("--steps", type=_positive_int, default=None,
-                   help="step: steps per timed call, from 0.45 s into the episode (400: one gait "
+                   help="step, profile: steps per timed call, from 0.45 s into the episode (400: one gait "
                         "cycle, its lift-off, push, decisions and landing)")
     p.add_argument("--out", type=pathlib.Path, default=None,
                    help="JSON output (default: results/bench/WHAT-<backend>.json)")

@@ -420,6 +420,10 @@ def init(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: EnvInputs,
                  failure_time_s=jnp.asarray(jnp.nan, dtype), stats=_Stats.zeros(dtype))
 
 
+# The parts of `step`, each under a jax.named_scope of this name, in order.
+STEP_SCOPES = ("controller", "push", "physics", "failure", "statistics", "freeze")
+
+
 def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.ControllerParams,
          carry: Carry, action: jax.Array):
     """One control tick and MJX step: returns (carry, controller telemetry, qpos).
@@ -434,23 +438,41 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
     params = params.replace(strategy=env.strategy)
     dt = robot.TIMESTEP_S
     t = d.time
-    if cfg.stand:
-        e = estimate.estimate(d.sensordata, lipm.omega(params.com_height_m))
-        cmd = balance_command(cmd, st, e.cp_m, e.com_vel_mps)
-    ctrl, st_new, tel = controller.tick(st, d.sensordata, cmd, env.footholds, params, dt)
-    direction = jnp.stack([jnp.cos(env.push_direction_rad), jnp.sin(env.push_direction_rad),
-                           jnp.zeros((), dtype)])
-    force = push_fraction(t, dt, env.push_onset_s, env.push_duration_s) * (
-        env.push_force_n * direction)
-    d_new = mjx.step(m, d.replace(ctrl=ctrl + action,
-                                  xfrc_applied=torso_push(d, cfg.k_stones, force)))
+    # Each part under its named scope (STEP_SCOPES: gaitlab bench profile sums kernels by them).
+    with jax.named_scope("controller"):
+        if cfg.stand:
+            e = estimate.estimate(d.sensordata, lipm.omega(params.com_height_m))
+            cmd = balance_command(cmd, st, e.cp_m, e.com_vel_mps)
+        ctrl, st_new, tel = controller.tick(st, d.sensordata, cmd, env.footholds, params, dt)
+    with jax.named_scope("push"):
+        direction = jnp.stack([jnp.cos(env.push_direction_rad), jnp.sin(env.push_direction_rad),
+                               jnp.zeros((), dtype)])
+        force = push_fraction(t, dt, env.push_onset_s, env.push_duration_s) * (
+            env.push_force_n * direction)
+        d_in = d.replace(ctrl=ctrl + action, xfrc_applied=torso_push(d, cfg.k_stones, force))
+    with jax.named_scope("physics"):
+        d_new = mjx.step(m, d_in)
 
     alive = out == outcomes.RUNNING
-    new_out, new_fail = out, fail_t
-    for code, event in _failure(env, d_new, ids):
-        new_out, new_fail = outcomes.latch(new_out, new_fail, code, event, d_new.time)
+    with jax.named_scope("failure"):
+        new_out, new_fail = out, fail_t
+        for code, event in _failure(env, d_new, ids):
+            new_out, new_fail = outcomes.latch(new_out, new_fail, code, event, d_new.time)
+    with jax.named_scope("statistics"):
+        stats = _update_stats(m, env, ids, st, tel, stats, d_new, alive, t, dt)
+    with jax.named_scope("freeze"):
+        keep = new_out == outcomes.RUNNING
+        d_kept = freeze_failed(keep, d_new, d)
+        st_kept = jax.tree_util.tree_map(lambda x, y: jnp.where(keep, x, y), st_new, st)
+    carry = Carry(d=d_kept, st=st_kept, cmd=cmd, outcome=new_out,
+                  failure_time_s=new_fail, stats=stats)
+    return carry, tel, d_kept.qpos
 
-    # Capture statistics at each landing (steps_done goes up).
+
+def _update_stats(m, env, ids, st, tel, stats, d_new, alive, t, dt) -> _Stats:
+    """The capture statistics after a step of mjx_sim.step: landings (steps_done goes up), the
+    step changes, COG torque, the controller's cases and the contacts the caps would drop."""
+    dtype = d_new.qpos.dtype
     landed = tel.steps_done > st.gait.steps_done
     side = 1 - st.gait.stance_side                       # the foot that was swinging
     ankle = d_new.site_xpos[jnp.asarray(ids.ankle_sites)][side]
@@ -466,7 +488,7 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
     time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
     torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
     touching, dropped = contacts_dropped(m, d_new)
-    stats = _Stats(
+    return _Stats(
         landings=stats.landings + (landed & alive),
         landings_before_push=stats.landings_before_push + (landed & alive & ~after),
         landings_in_region=stats.landings_in_region + (landed & alive & in_region),
@@ -487,13 +509,6 @@ def step(cfg: MjxConfig, m: mjx.Model, env: EnvInputs, params: controller.Contro
             count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0),
         contact_ticks=stats.contact_ticks + jnp.where(alive, touching, 0),
         contacts_dropped=stats.contacts_dropped + jnp.where(alive, dropped, 0))
-
-    keep = new_out == outcomes.RUNNING
-    d_kept = freeze_failed(keep, d_new, d)
-    st_kept = jax.tree_util.tree_map(lambda x, y: jnp.where(keep, x, y), st_new, st)
-    carry = Carry(d=d_kept, st=st_kept, cmd=cmd, outcome=new_out,
-                  failure_time_s=new_fail, stats=stats)
-    return carry, tel, d_kept.qpos
 
 
 def results(cfg: MjxConfig, env: EnvInputs, carry: Carry) -> dict:

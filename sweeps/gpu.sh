@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs on the GPU machine (see README, Performance). Usage: bash sweeps/gpu.sh OUT_DIR PART [S [D]]
-# (for `rest` and `fidelity`: bash sweeps/gpu.sh OUT_DIR PART [D])
+# (for `rest` and `fidelity`: bash sweeps/gpu.sh OUT_DIR PART [D]; `profile`: within S s)
 #   map    the force-gap map alone, at most S s (default 400); its chunks come back in a tarball,
 #          so a later call (or a fresh machine given the folder back) resumes where it stopped
 #   rest   the targets' bench rows, then the fidelity pair if time is left, all within D s
@@ -10,6 +10,8 @@
 #   fidelity  the fidelity pair and its comparison alone, within D s (bash sweeps/gpu.sh OUT_DIR
 #          fidelity [D]); its chunks come back too, so a later call resumes an unfinished pair
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
+#   profile  gaitlab bench profile at batch 16384 (kernel time per part of the rollout step),
+#          strategy full, then none (the same compiled program: from the persistent cache)
 #   ab     bash sweeps/gpu.sh OUT_DIR ab S NAME:DIR[:VAR=VALUE]...: sweeps/ab_step.py's A/B of
 #          this tree against other code trees (each with gaitlab/, envs/, sweeps/ab_step.py) or
 #          this one with an environment setting (unrolled:.:GAITLAB_UNROLL_LOOPS=1), at most S s
@@ -92,6 +94,12 @@ case "$part" in
     g info
     timeout 540 python3 -m gaitlab.cli bench step --stones 8,16,32 --iterations 1,2,8 --caps -1 \
       --out "$out/step-gpu.json" 2>&1 | quiet ;;
-  *) echo "unknown part $part; expected map, rest, all, maps, fidelity, ab or bench" >&2; exit 2 ;;
+  profile)
+    for strategy in full none; do
+      timeout $((map_s - SECONDS)) python3 -m gaitlab.cli bench profile --strategy $strategy \
+        --out "$out/profile-gpu-$strategy.json" 2>&1 | quiet
+    done ;;
+  *) echo "unknown part $part; expected map, rest, all, maps, fidelity, ab, bench or profile" >&2
+     exit 2 ;;
 esac
 ls -la "$out"

@@ -1,0 +1,98 @@
+"""bench profile: kernel time by the named scope it comes from."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from gaitlab import profile_step
+
+HLO = """HloModule jit_f, is_scheduled=true
+
+%fused_computation (param_0: f32[4,4], param_1: f32[4,4]) -> f32[4,4] {
+  %param_0 = f32[4,4]{1,0} parameter(0)
+  %param_1 = f32[4,4]{1,0} parameter(1)
+  %mul.1 = f32[4,4]{1,0} multiply(%param_0, %param_1), metadata={op_name="jit(f)/while/body/physics/mul"}
+  ROOT %add.2 = f32[4,4]{1,0} add(%mul.1, %param_1), metadata={op_name="jit(f)/while/body/physics/add"}
+}
+
+ENTRY %main.1 (x.1: f32[4,4]) -> f32[4,4] {
+  %x.1 = f32[4,4]{1,0} parameter(0), metadata={op_name="x"}
+  %sin.0 = f32[4,4]{1,0} sine(%x.1), metadata={op_name="jit(f)/controller/vmap()/sin"}
+  %loop_fusion = f32[4,4]{1,0} fusion(%sin.0, %x.1), kind=kLoop, calls=%fused_computation
+  ROOT %while.3 = (f32[4,4]{1,0}, s32[]) while((f32[4,4]{1,0}, s32[]) %t), condition=%c, body=%b
+}
+"""
+
+
+def test_instructions_carry_their_op_name_or_their_fusion_s():
+    ins = profile_step.hlo_instructions(HLO)
+    assert ins["sin.0"] == ("sine", ("jit(f)/controller/vmap()/sin",))
+    assert ins["loop_fusion"] == ("fusion", ("jit(f)/while/body/physics/mul",
+                                             "jit(f)/while/body/physics/add"))
+    assert ins["while.3"][0] == "while" and ins["x.1"] == ("parameter", ("x",))
+    assert profile_step.scope_of(ins["loop_fusion"][1]) == "physics"
+    assert profile_step.scope_of(ins["sin.0"][1]) == "controller"
+    assert profile_step.scope_of(()) == profile_step.OTHER
+    assert profile_step.scope_of(("a/freeze/x", "a/push/y", "a/push/z")) == "push"
+
+
+def test_kernels_are_the_leaf_kernels_of_one_process():
+    ins = profile_step.hlo_instructions(HLO)
+    event = lambda op, dur, pid=1: {"ph": "X", "pid": pid, "dur": dur,  # noqa: E731
+                                    "args": {"hlo_op": op}}
+    events = [event("sin.0", 30.0), event("loop_fusion", 50.0), event("while.3", 500.0),
+              event("unknown", 7.0), {"ph": "M", "pid": 1, "name": "process_name"},
+              event("sin.0", 10.0, pid=2)]          # a second process with less kernel time
+    seconds = profile_step.by_scope(profile_step.kernels(events, ins))
+    assert seconds == pytest.approx({"controller": 30e-6, "physics": 50e-6})
+    assert [k["op"] for k in profile_step.kernels(events, ins)] == ["loop_fusion", "sin.0"]
+    # A device's process is taken over the host's, even with less time; kernels named by name.
+    gpu = [{"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "/device:GPU:0"}},
+           {"ph": "X", "pid": 2, "dur": 5.0, "name": "loop_fusion"}]
+    assert profile_step.by_scope(profile_step.kernels(events + gpu, ins)) == pytest.approx(
+        {"controller": 10e-6, "physics": 5e-6})
+    assert profile_step.kernels([], ins) == []
+
+
+def test_a_traced_call_splits_its_kernel_time_by_scope():
+    # XLA's CPU backend traces kernels only with the flag set before JAX starts: a process of
+    # its own.
+    code = """
+import os, json
+os.environ["XLA_FLAGS"] = "--xla_cpu_enable_xprof_traceme=true"
+import jax, jax.numpy as jnp
+from gaitlab import profile_step
+
+def body(x, _):
+    with jax.named_scope("controller"):
+        x = jnp.sin(x) * 1.5
+    with jax.named_scope("physics"):
+        x = jnp.tanh(x @ x.T) * 0.01
+    return x, None
+
+x = jnp.ones((256, 256))
+fn = jax.jit(lambda x: jax.lax.scan(body, x, None, length=20)[0])
+compiled = fn.lower(x).compile()
+compiled(x).block_until_ready()
+found, wall_s = profile_step.traced_kernels(compiled, (x,))
+print(json.dumps([profile_step.by_scope(found), wall_s]))
+"""
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    seconds, wall_s = json.loads(out.strip().splitlines()[-1])
+    assert seconds["controller"] > 0 and seconds["physics"] > 0 and wall_s > 0
+    assert set(seconds) <= {"controller", "physics", profile_step.OTHER}
+
+
+def test_a_row_prints_its_scopes_and_top_kernels():
+    row = dict(batch=4, stones=16, solver_iterations=4, contact_cap=16, strategy="full",
+               n_steps=10, wall_s=1.0, wall_per_env_step_s=0.025, traced_s=2.0, kernel_s=1.5,
+               scopes={"physics": {"seconds": 1.0, "share": 2 / 3},
+                       "controller": {"seconds": 0.5, "share": 1 / 3}},
+               top_kernels=[{"op": "loop_fusion", "scope": "physics", "seconds": 1.0,
+                             "calls": 3}])
+    text = profile_step.format_row(row)
+    assert "2.500e-02 s per env-step" in text and "controller  0.333     0.500" in text
+    assert text.endswith("loop_fusion (physics, 1.000 s)")
