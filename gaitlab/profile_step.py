@@ -28,6 +28,7 @@ import jax
 from gaitlab import bench_step, mjx_sim
 
 OTHER = "other"
+UNATTRIBUTED = "unattributed"   # a device's kernel that no HLO instruction of the module names
 TOP_KERNELS = 40        # the row keeps the kernels with the most time
 # Instructions whose trace events enclose other kernels' (on a CPU) or are none (a GPU's loops).
 CONTAINERS = frozenset({"while", "conditional", "call", "tuple", "get-tuple-element",
@@ -61,8 +62,12 @@ def hlo_instructions(hlo_text: str) -> dict[str, tuple[str, tuple[str, ...]]]:
             calls[m.group(1)] = called.group(1)
         if op_name and computation is not None:
             members[computation].append(op_name.group(1))
-    return {name: (opcode, (op_name,) if op_name else tuple(members.get(calls.get(name), ())))
-            for name, (opcode, op_name) in own.items()}
+    out = {name: (opcode, (op_name,) if op_name else tuple(members.get(calls.get(name), ())))
+           for name, (opcode, op_name) in own.items()}
+    # A GPU kernel may be named after its fusion's computation, or with "." and "-" as "_".
+    aliases = {computation: name for name, computation in calls.items()}
+    aliases.update({re.sub(r"[.\-]", "_", name): name for name in own})
+    return {**{a: out[name] for a, name in aliases.items() if a not in out}, **out}
 
 
 def scope_of(op_names, scopes=mjx_sim.STEP_SCOPES) -> str:
@@ -78,25 +83,36 @@ def kernels(trace_events, instructions, scopes=mjx_sim.STEP_SCOPES) -> list[dict
     """[{op, scope, seconds, calls}] of the trace's kernel events (complete events naming an
     HLO op of `instructions` in their args, else by their own name; containers left out),
     most time first. From a device's process where the trace has one (a GPU's kernels, not the
-    host's launches), else from the process with the most kernel time."""
-    names = {e.get("pid"): (e.get("args") or {}).get("name", "") for e in trace_events
+    host's launches; there a kernel no instruction names, e.g. one of a command buffer, counts
+    as UNATTRIBUTED under its own name), else from the process with the most kernel time."""
+    names = {e.get("pid"): str((e.get("args") or {}).get("name", "")) for e in trace_events
              if e.get("ph") == "M" and e.get("name") == "process_name"}
+    devices = {pid for pid, name in names.items() if "gpu" in name.lower()}
     per_process = collections.defaultdict(collections.Counter)
     calls = collections.defaultdict(collections.Counter)
+    scope = {}
     for e in trace_events:
         if e.get("ph") != "X":
             continue
+        pid = e.get("pid")
         op = (e.get("args") or {}).get("hlo_op", e.get("name"))
-        if op not in instructions or instructions[op][0] in CONTAINERS:
+        if op in instructions:
+            if instructions[op][0] in CONTAINERS:
+                continue
+            scope[op] = scope_of(instructions[op][1], scopes)
+        elif pid in devices:
+            op = str(e.get("name"))
+            scope.setdefault(op, UNATTRIBUTED)
+        else:
             continue
-        per_process[e.get("pid")][op] += float(e["dur"]) * 1e-6
-        calls[e.get("pid")][op] += 1
+        per_process[pid][op] += float(e["dur"]) * 1e-6
+        calls[pid][op] += 1
     if not per_process:
         return []
-    devices = [pid for pid in per_process if "gpu" in str(names.get(pid, "")).lower()]
-    pid = max(devices or per_process, key=lambda k: sum(per_process[k].values()))
-    return [{"op": op, "scope": scope_of(instructions[op][1], scopes), "seconds": seconds,
-             "calls": calls[pid][op]} for op, seconds in per_process[pid].most_common()]
+    pid = max(devices & per_process.keys() or per_process,
+              key=lambda k: sum(per_process[k].values()))
+    return [{"op": op, "scope": scope[op], "seconds": seconds, "calls": calls[pid][op]}
+            for op, seconds in per_process[pid].most_common()]
 
 
 def by_scope(found) -> collections.Counter:

@@ -11,7 +11,8 @@
 #          fidelity [D]); its chunks come back too, so a later call resumes an unfinished pair
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
 #   profile  gaitlab bench profile at batch 16384 (kernel time per part of the rollout step),
-#          strategy full, then none (the same compiled program: from the persistent cache)
+#          within S s: strategy full; full without command buffers (whose kernels a trace may
+#          not attribute to their HLO ops); none (the same program as full: from the cache)
 #   ab     bash sweeps/gpu.sh OUT_DIR ab S NAME:DIR[:VAR=VALUE]...: sweeps/ab_step.py's A/B of
 #          this tree against other code trees (each with gaitlab/, envs/, sweeps/ab_step.py) or
 #          this one with an environment setting (unrolled:.:GAITLAB_UNROLL_LOOPS=1), at most S s
@@ -95,9 +96,11 @@ case "$part" in
     timeout 540 python3 -m gaitlab.cli bench step --stones 8,16,32 --iterations 1,2,8 --caps -1 \
       --out "$out/step-gpu.json" 2>&1 | quiet ;;
   profile)
-    for strategy in full none; do
-      timeout $((map_s - SECONDS)) python3 -m gaitlab.cli bench profile --strategy $strategy \
-        --out "$out/profile-gpu-$strategy.json" 2>&1 | quiet
+    for run in full:full: full-nocb:full:--xla_gpu_enable_command_buffer= none:none:; do
+      IFS=: read -r tag strategy flags <<< "$run"
+      [ $((map_s - SECONDS)) -gt 30 ] || break
+      XLA_FLAGS="$flags" timeout $((map_s - SECONDS)) python3 -m gaitlab.cli bench profile \
+        --strategy "$strategy" --out "$out/profile-gpu-$tag.json" 2>&1 | quiet
     done ;;
   *) echo "unknown part $part; expected map, rest, all, maps, fidelity, ab, bench or profile" >&2
      exit 2 ;;

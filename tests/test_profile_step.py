@@ -50,9 +50,12 @@ def test_kernels_are_the_leaf_kernels_of_one_process():
     assert [k["op"] for k in profile_step.kernels(events, ins)] == ["loop_fusion", "sin.0"]
     # A device's process is taken over the host's, even with less time; kernels named by name.
     gpu = [{"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "/device:GPU:0"}},
-           {"ph": "X", "pid": 2, "dur": 5.0, "name": "loop_fusion"}]
+           {"ph": "X", "pid": 2, "dur": 5.0, "name": "loop_fusion"},
+           {"ph": "X", "pid": 2, "dur": 4.0, "name": "fused_computation"},   # its computation
+           {"ph": "X", "pid": 2, "dur": 2.0, "name": "sin_0"},               # "." as "_"
+           {"ph": "X", "pid": 2, "dur": 3.0, "name": "cudaGraphKernel"}]
     assert profile_step.by_scope(profile_step.kernels(events + gpu, ins)) == pytest.approx(
-        {"controller": 10e-6, "physics": 5e-6})
+        {"controller": 12e-6, "physics": 9e-6, profile_step.UNATTRIBUTED: 3e-6})
     assert profile_step.kernels([], ins) == []
 
 
