@@ -1,6 +1,6 @@
 """Figure of a `gaitlab bench step` JSON: throughput against batch size, stone count, Newton
-iterations and contact cap, raw MJX beside the full pipeline (`plot_step(doc, path)`; the CLI writes it next to
-the JSON)."""
+iterations and contact cap, raw MJX beside the full pipeline (`plot_step(doc, path)`; the CLI
+writes it next to the JSON)."""
 
 import collections
 import pathlib

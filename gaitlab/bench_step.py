@@ -10,12 +10,13 @@ Throughput in env-steps/s, compile time, device memory of each compiled function
 
 The configurations: every batch size at the base (K, iterations, cap), then each other K,
 iteration count and cap at the base batch; every env runs one footstep strategy (full by
-default: `--strategy none` times the pipeline without the step modification's math). The base configuration compiles alone, so its
-compile times are clean; the others compile concurrently, each in a process of its own (their
-tracing is Python: threads would take turns at it), which saves device time but inflates
-their compile times (`compile_concurrent` in the row). Nothing is timed while a compile runs:
-the host that compiles is the one that drives the device's loops (on a CPU, the one that
-computes), so the processes time their rows one by one once all have compiled.
+default: `--strategy none` times the pipeline without the step modification's math). The
+base configuration compiles alone, so its compile times are clean; the others compile
+concurrently, each in a process of its own (their tracing is Python: threads would take turns
+at it), which saves device time but inflates their compile times (`compile_concurrent` in the
+row). Nothing is timed while a compile runs: the host that compiles is the one that drives the
+device's loops (on a CPU, the one that computes), so the processes time their rows one by one
+once all have compiled.
 """
 
 import dataclasses
@@ -86,7 +87,7 @@ def _env_inputs(lay, cfg: mjx_sim.MjxConfig, batch: int, strategy: str) -> mjx_s
         for i, f in enumerate(forces)])
 
 
-def _functions(c: Config, n_steps: int):
+def functions(c: Config, n_steps: int):
     """{name: (jitted fn, args)} of (a) raw, (b) tick and (c) pipeline for one configuration,
     each timed over n_steps from the state the pipeline reached after WARMUP_S."""
     warmup_ticks = round(WARMUP_S / robot.TIMESTEP_S)
@@ -160,7 +161,7 @@ def _functions(c: Config, n_steps: int):
 
 
 def _compile(fns):
-    """{name: (compiled, args, compile_s, device bytes)} of _functions' output."""
+    """{name: (compiled, args, compile_s, device bytes)} of functions' output."""
     out = {}
     for name, (fn, args) in fns.items():
         t0 = time.perf_counter()
@@ -173,7 +174,7 @@ def _compile(fns):
     return out
 
 
-def _time(compiled, args, repeats):
+def time_compiled(compiled, args, repeats):
     """(median seconds of `repeats` calls after a first untimed one, the last output)."""
     out = jax.block_until_ready(compiled(*args))
     times = []
@@ -185,7 +186,8 @@ def _time(compiled, args, repeats):
 
 
 def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
-    timed = {name: _time(compiled, args, repeats) for name, (compiled, args, _, _) in fns.items()}
+    timed = {name: time_compiled(compiled, args, repeats)
+             for name, (compiled, args, _, _) in fns.items()}
     seconds = {name: t for name, (t, _) in timed.items()}
     qpos, ctrl, running = (np.asarray(x) for x in timed["pipe"][1])
     qpos_error = np.max(np.abs(np.asarray(timed["raw"][1]) - qpos), axis=-1)
@@ -238,7 +240,7 @@ def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
     """One row per configuration; throughputs in env-steps/s. The first compiles and runs
     alone in this process; the others compile `workers` at a time in processes of their own
     (tracing is Python, which threads would share) and, once all of a group have, each times
-    its row in turn (_time_in_turn). on_rows(rows so far) is called after each row (e.g. to
+    its row in turn (time_in_turn). on_rows(rows so far) is called after each row (e.g. to
     save them before a time limit)."""
     rows = []
 
@@ -252,7 +254,7 @@ def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
 
     if not cfgs:
         return rows
-    add(_row(cfgs[0], _compile(_functions(cfgs[0], n_steps)), n_steps, repeats, False))
+    add(_row(cfgs[0], _compile(functions(cfgs[0], n_steps)), n_steps, repeats, False))
     rest = cfgs[1:]
     if rest:
         log(f"compiling {len(rest)} more configurations, {workers} processes at a time")
@@ -300,10 +302,10 @@ def _group(cfgs, n_steps, repeats, log):
             time.sleep(0.5)
 
 
-def _time_in_turn(c: Config, n_steps, repeats, turns, order, n_procs):
+def time_in_turn(c: Config, n_steps, repeats, turns, order, n_procs):
     """One process's row of _group: compile, wait until all n_procs have compiled and the one
     before it has timed (markers in the folder `turns`), time, write row-ORDER.json."""
-    fns = _compile(_functions(c, n_steps))
+    fns = _compile(functions(c, n_steps))
     pathlib.Path(turns, f"compiled-{order}").touch()
     while not all(pathlib.Path(turns, f"compiled-{k}").exists() for k in range(n_procs)) or (
             order and not pathlib.Path(turns, f"done-{order - 1}").exists()):
@@ -331,4 +333,4 @@ def format_rows(rows, header=True) -> str:
 
 if __name__ == "__main__":      # one configuration of run(), in a process of its own (_group)
     cfg, n, reps, turn_dir, k, n_group = sys.argv[1:]
-    _time_in_turn(Config(**json.loads(cfg)), int(n), int(reps), turn_dir, int(k), int(n_group))
+    time_in_turn(Config(**json.loads(cfg)), int(n), int(reps), turn_dir, int(k), int(n_group))

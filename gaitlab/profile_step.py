@@ -157,9 +157,9 @@ def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: in
     kernel seconds and share per scope. Tracing slows the call (on a CPU several fold, each
     kernel paying a fixed cost, so small kernels weigh more); the shares are of the traced
     kernel time."""
-    fn, args = bench_step._functions(c, n_steps)["pipe"]
+    fn, args = bench_step.functions(c, n_steps)["pipe"]
     compiled = fn.lower(*args).compile()
-    wall_s, _ = bench_step._time(compiled, args, repeats)
+    wall_s, _ = bench_step.time_compiled(compiled, args, repeats)
     found, traced_s = traced_kernels(compiled, args)
     seconds = by_scope(found)
     kernel_s = sum(seconds.values())

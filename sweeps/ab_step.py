@@ -3,7 +3,7 @@
 Each tree runs this file as its own process (PYTHONPATH = the tree): all compile `gaitlab bench
 step`'s raw, pipeline and controller functions at one batch at once; once all N have compiled
 (a compile shares the host that drives the GPU), each times its own in turn (ORDER 0, 1, ...),
-as `bench step` times its configurations (bench_step._time_in_turn, markers in TURNS), so
+as `bench step` times its configurations (bench_step.time_in_turn, markers in TURNS), so
 neither compiles nor other timings overlap a timing. Writes OUT/ab-NAME.json: the bench's row
 (env-steps/s of raw MJX, the controller alone and the pipeline, the replay checks) with the
 variant's name; raw MJX is the same code in every tree, so its spread across trees is the
@@ -31,7 +31,7 @@ TURNS = "/tmp/ab-turns"
 
 def main(name: str, order: int, n_trees: int, out: str, batch: int,
          n_steps: int = bench_step.N_STEPS, repeats: int = 5):
-    bench_step._time_in_turn(bench_step.Config(batch=batch), n_steps, repeats, TURNS, order,
+    bench_step.time_in_turn(bench_step.Config(batch=batch), n_steps, repeats, TURNS, order,
                              n_trees)
     row = {"variant": name, "device": jax.devices()[0].device_kind,
            **json.loads(pathlib.Path(TURNS, f"row-{order}.json").read_text())}

@@ -6,7 +6,7 @@ import numpy as np
 
 from gaitlab import bench_step, controller, mjx_sim
 B, N = 64, 400
-fns = bench_step._functions(bench_step.Config(batch=B), N)
+fns = bench_step.functions(bench_step.Config(batch=B), N)
 tick_fn, (st, env, sensors) = fns["tick"]
 cfg = mjx_sim.MjxConfig(k_stones=16); command = cfg.command()
 params = controller.ControllerParams.make("full")
@@ -30,6 +30,6 @@ compiled = {k: f.lower(*a).compile() for k, (f, a) in variants.items()}
 res = {k: [] for k in variants}
 for _ in range(3):
     for k, (f, a) in variants.items():
-        res[k].append(bench_step._time(compiled[k], a, 3)[0])
+        res[k].append(bench_step.time_compiled(compiled[k], a, 3)[0])
 for k, t in res.items():
     print(f"{k}: {B * N / np.median(t):.3e} env-steps/s (median of 3 rounds)")
