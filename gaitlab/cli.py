@@ -366,7 +366,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", choices=["math", "lipm", "step", "tick", "profile"],
                    help="what to benchmark")
     p.add_argument("--batch", type=_positive_ints, default=None,
-                   help="batch sizes, comma-separated (CPU: 256,1024,4096; GPU: up to 65536)")
+                   help="batch sizes, comma-separated (default on a CPU / GPU: math 256,1024,"
+                        "4096 / 1024-65536; lipm 64,256 / 1024-16384; step 4 / 1024-32768; "
+                        "profile 64 / 16384)")
     p.add_argument("--regions", type=_positive_int, default=16, help="regions per robot, M (16)")
     p.add_argument("--vertices", type=_positive_int, default=8, help="vertices per region, N (8)")
     p.add_argument("--repeats", type=_positive_int, default=20, help="timed calls per batch size (20)")
