@@ -151,9 +151,11 @@ def functions(c: Config, n_steps: int):
 
     def pipe_one(m_env, e, carry):
         """The final qpos and controls and whether still running, to check the replays of (a)
-        and (b) against."""
+        and (b) against, and the rollout's result columns, as a sweep's rollout returns them
+        (without them XLA drops the capture statistics, which no other output reads)."""
         end = steps(m_env, e, carry, n_steps)
-        return end.d.qpos, end.d.ctrl, end.outcome == outcomes.RUNNING
+        return (end.d.qpos, end.d.ctrl, end.outcome == outcomes.RUNNING,
+                mjx_sim.results(cfg, e, end))
 
     return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0, 0))), (bm, warm.d, replay)),
             "tick": (jax.jit(jax.vmap(tick_one)), (warm.st, env, sensors)),
@@ -189,7 +191,7 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
     timed = {name: time_compiled(compiled, args, repeats)
              for name, (compiled, args, _, _) in fns.items()}
     seconds = {name: t for name, (t, _) in timed.items()}
-    qpos, ctrl, running = (np.asarray(x) for x in timed["pipe"][1])
+    qpos, ctrl, running = (np.asarray(x) for x in timed["pipe"][1][:3])
     qpos_error = np.max(np.abs(np.asarray(timed["raw"][1]) - qpos), axis=-1)
     # The controller replays the pipeline's ticks only while a rollout runs (the pipeline then
     # freezes its state): compared on the rollouts still running at the window's end.
