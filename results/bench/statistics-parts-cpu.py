@@ -1,7 +1,6 @@
 """Which part of the capture statistics costs: (c) of bench step with the statistics whole, with one
 part each replaced by a constant, and without them, one process, batch 64, this CPU, interleaved
-over 3 rounds (twenty-seventh session, machine otherwise idle). Output: statistics-parts-cpu.txt.
-with one part each replaced by a constant, one process, batch 64, interleaved."""
+over 3 rounds (twenty-seventh session, machine otherwise idle). Output: statistics-parts-cpu.txt."""
 import jax, jax.numpy as jnp, numpy as np
 from gaitlab import bench_step, mjx_sim
 B, N = 64, 400
