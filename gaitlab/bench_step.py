@@ -80,10 +80,10 @@ def _env_inputs(lay, cfg: mjx_sim.MjxConfig, batch: int, strategy: str) -> mjx_s
     """One rollout per env, as in a sweep's batch: one strategy, a forward push at
     PUSH_ONSET_S of a force spread over [0, PUSH_MAX_N) across the batch, seed = env index."""
     shared = mjx_sim.layout_inputs(lay, cfg)
+    code = int(footstep.strategy_from_name(strategy))
     forces = np.linspace(0.0, PUSH_MAX_N, batch, endpoint=False)
     return mjx_sim.stack_inputs([mjx_sim.rollout_inputs(
-        shared, cfg, int(footstep.strategy_from_name(strategy)), float(f), 0.1, 0.0,
-        PUSH_ONSET_S, seed=i)
+        shared, cfg, code, float(f), 0.1, 0.0, PUSH_ONSET_S, seed=i)
         for i, f in enumerate(forces)])
 
 

@@ -373,8 +373,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--vertices", type=_positive_int, default=8, help="vertices per region, N (8)")
     p.add_argument("--repeats", type=_positive_int, default=20, help="timed calls per batch size (20)")
     p.add_argument("--strategy", default="full",
-                   help="math, step, profile: the strategy every robot runs (full; step with none: the "
-                        "pipeline without the step modification)")
+                   help="math, step, profile: the strategy every robot runs (full; step with "
+                        "none: the pipeline without the step modification)")
     p.add_argument("--arm-momentum-drive", action="store_true",
                    help="tick: also time `full` with the arms' momentum drive "
                         "(ControllerParams.arm_momentum_drive = 1), row full+arm, and with the "
@@ -390,8 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "
                         "last --batch)")
     p.add_argument("--steps", type=_positive_int, default=None,
-                   help="step, profile: steps per timed call, from 0.45 s into the episode (400: one gait "
-                        "cycle, its lift-off, push, decisions and landing)")
+                   help="step, profile: steps per timed call, from 0.45 s into the episode "
+                        "(400: one gait cycle, its lift-off, push, decisions and landing)")
     p.add_argument("--out", type=pathlib.Path, default=None,
                    help="JSON output (default: results/bench/WHAT-<backend>.json)")
     p.set_defaults(func=cmd_bench)
