@@ -123,6 +123,14 @@ def by_scope(found) -> collections.Counter:
     return out
 
 
+def calls_by_scope(found) -> collections.Counter:
+    """{scope: kernel launches} summed over a `kernels` list."""
+    out = collections.Counter()
+    for k in found:
+        out[k["scope"]] += k["calls"]
+    return out
+
+
 def _trace_events(log_dir: pathlib.Path) -> list:
     paths = sorted(log_dir.glob("plugins/profile/*/*.trace.json.gz"))
     if not paths:
@@ -151,34 +159,58 @@ def traced_kernels(compiled, args, scopes=mjx_sim.STEP_SCOPES) -> tuple[list[dic
     return found, wall_s
 
 
-def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: int = 3) -> dict:
-    """One row: the pipeline function of `bench step` for configuration c, timed as there
-    (median of `repeats` calls, wall_s [s]; wall_per_env_step_s) and traced once (traced_s):
-    kernel seconds and share per scope. Tracing slows the call (on a CPU several fold, each
-    kernel paying a fixed cost, so small kernels weigh more); the shares are of the traced
-    kernel time."""
-    fn, args = bench_step.functions(c, n_steps)["pipe"]
+def _timed_and_traced(fn, args, repeats):
+    """(kernels, wall_s, traced_s) of jitted fn(*args): the median wall time of `repeats` calls,
+    then one call traced."""
     compiled = fn.lower(*args).compile()
     wall_s, _ = bench_step.time_compiled(compiled, args, repeats)
     found, traced_s = traced_kernels(compiled, args)
-    seconds = by_scope(found)
+    return found, wall_s, traced_s
+
+
+def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: int = 3) -> dict:
+    """One row: the pipeline function (c) of `bench step` for configuration c, timed as there
+    (median of `repeats` calls, wall_s [s]; wall_per_env_step_s) and traced once (traced_s):
+    kernel seconds, share and launches per scope. Raw MJX (a) along the same trajectory is
+    timed and traced too (`raw`: its kernel seconds and launches against the pipeline's
+    physics scope say whether physics itself costs more inside the pipeline, and the launches
+    per step what the pipeline's extra kernels cost between them). Tracing slows the call (on
+    a CPU several fold, each kernel paying a fixed cost, so small kernels weigh more); the
+    shares are of the traced kernel time."""
+    fns = bench_step.functions(c, n_steps)
+    found, wall_s, traced_s = _timed_and_traced(*fns["pipe"], repeats)
+    raw, raw_wall_s, raw_traced_s = _timed_and_traced(*fns["raw"], repeats)
+    seconds, calls = by_scope(found), calls_by_scope(found)
     kernel_s = sum(seconds.values())
+    env_steps = c.batch * n_steps
     return dict(
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
         contact_cap=c.contact_cap, strategy=c.strategy, n_steps=n_steps, wall_s=wall_s,
-        wall_per_env_step_s=wall_s / (c.batch * n_steps), traced_s=traced_s, kernel_s=kernel_s,
-        scopes={name: {"seconds": s, "share": s / kernel_s} for name, s in seconds.most_common()},
+        wall_per_env_step_s=wall_s / env_steps, traced_s=traced_s, kernel_s=kernel_s,
+        kernels_per_step=sum(calls.values()) / n_steps,
+        scopes={name: {"seconds": s, "share": s / kernel_s,
+                       "kernels_per_step": calls[name] / n_steps}
+                for name, s in seconds.most_common()},
+        raw=dict(wall_s=raw_wall_s, wall_per_env_step_s=raw_wall_s / env_steps,
+                 traced_s=raw_traced_s, kernel_s=sum(k["seconds"] for k in raw),
+                 kernels_per_step=sum(k["calls"] for k in raw) / n_steps),
         top_kernels=found[:TOP_KERNELS])
 
 
 def format_row(row) -> str:
+    raw = row["raw"]
     lines = [f"batch {row['batch']}, {row['stones']} stones, Newton {row['solver_iterations']}, "
              f"cap {row['contact_cap']}, {row['strategy']}, {row['n_steps']} steps: call "
              f"{row['wall_s']:.3f} s ({row['traced_s']:.3f} s traced), kernels "
-             f"{row['kernel_s']:.3f} s; {row['wall_per_env_step_s']:.3e} s per env-step",
-             f"{'scope':>11} {'share':>6} {'kernel s':>9}"]
+             f"{row['kernel_s']:.3f} s; {row['wall_per_env_step_s']:.3e} s per env-step, "
+             f"{row['kernels_per_step']:.0f} kernels per step",
+             f"raw MJX: call {raw['wall_s']:.3f} s ({raw['traced_s']:.3f} s traced), kernels "
+             f"{raw['kernel_s']:.3f} s; {raw['wall_per_env_step_s']:.3e} s per env-step, "
+             f"{raw['kernels_per_step']:.0f} kernels per step",
+             f"{'scope':>11} {'share':>6} {'kernel s':>9} {'kernels/step':>12}"]
     for name, s in row["scopes"].items():
-        lines.append(f"{name:>11} {s['share']:>6.3f} {s['seconds']:>9.3f}")
+        lines.append(f"{name:>11} {s['share']:>6.3f} {s['seconds']:>9.3f} "
+                     f"{s['kernels_per_step']:>12.1f}")
     lines.append("kernels with the most time: " + ", ".join(
         f"{k['op']} ({k['scope']}, {k['seconds']:.3f} s)" for k in row["top_kernels"][:5]))
     return "\n".join(lines)

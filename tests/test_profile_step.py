@@ -47,6 +47,8 @@ def test_kernels_are_the_leaf_kernels_of_one_process():
               event("sin.0", 10.0, pid=2)]          # a second process with less kernel time
     seconds = profile_step.by_scope(profile_step.kernels(events, ins))
     assert seconds == pytest.approx({"controller": 30e-6, "physics": 50e-6})
+    assert profile_step.calls_by_scope(profile_step.kernels(events, ins)) == {
+        "controller": 1, "physics": 1}
     assert [k["op"] for k in profile_step.kernels(events, ins)] == ["loop_fusion", "sin.0"]
     # A device's process is taken over the host's, even with less time; kernels named by name.
     gpu = [{"ph": "M", "pid": 2, "name": "process_name", "args": {"name": "/device:GPU:0"}},
@@ -92,10 +94,15 @@ print(json.dumps([profile_step.by_scope(found), wall_s]))
 def test_a_row_prints_its_scopes_and_top_kernels():
     row = dict(batch=4, stones=16, solver_iterations=4, contact_cap=16, strategy="full",
                n_steps=10, wall_s=1.0, wall_per_env_step_s=0.025, traced_s=2.0, kernel_s=1.5,
-               scopes={"physics": {"seconds": 1.0, "share": 2 / 3},
-                       "controller": {"seconds": 0.5, "share": 1 / 3}},
+               kernels_per_step=7.0,
+               scopes={"physics": {"seconds": 1.0, "share": 2 / 3, "kernels_per_step": 5.0},
+                       "controller": {"seconds": 0.5, "share": 1 / 3, "kernels_per_step": 2.0}},
+               raw=dict(wall_s=0.8, wall_per_env_step_s=0.02, traced_s=1.5, kernel_s=0.9,
+                        kernels_per_step=4.0),
                top_kernels=[{"op": "loop_fusion", "scope": "physics", "seconds": 1.0,
                              "calls": 3}])
     text = profile_step.format_row(row)
-    assert "2.500e-02 s per env-step" in text and "controller  0.333     0.500" in text
+    assert "2.500e-02 s per env-step, 7 kernels per step" in text
+    assert "raw MJX: call 0.800 s (1.500 s traced), kernels 0.900 s; 2.000e-02" in text
+    assert "controller  0.333     0.500          2.0" in text
     assert text.endswith("loop_fusion (physics, 1.000 s)")
