@@ -11,6 +11,7 @@ AXES = (("batch", "batch size (envs)", True), ("stones", "stones per env", False
         ("solver_iterations", "Newton iterations", False),
         ("contact_cap", "contact cap per geom pair", False))
 SERIES = (("raw_steps_per_s", "(a) raw mjx.step", "tab:gray", "o--"),
+          ("raw_state_only_steps_per_s", "(a0) raw, sensors dropped", "silver", "^:"),
           ("pipeline_steps_per_s", "(c) full rollout step", "tab:blue", "s-"))
 
 
@@ -52,7 +53,8 @@ def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
         # Caps are categories (16, none); the other axes are numbers.
         x = list(range(len(sel))) if key == "contact_cap" else values
         for field, name, color, style in SERIES:
-            ax.plot(x, [r[field] for r in sel], style, color=color, label=name)
+            if all(field in r for r in sel):     # rows before (a0) was timed lack it
+                ax.plot(x, [r[field] for r in sel], style, color=color, label=name)
         for xi, r in zip(x, sel):
             ax.annotate(f"{r['pipeline_over_raw']:.2f}", (xi, r["pipeline_steps_per_s"]),
                         textcoords="offset points", xytext=(0, -12), ha="center", fontsize=7,

@@ -3,10 +3,12 @@
 For each configuration (batch size, stone count K, Newton iterations, contact cap), in one
 process: (a) raw `mjx.step` of the same scene (robot, pit floor, K stones per env, same contact
 caps and solver) along the pipeline's trajectory (its controls and push replayed, failed
-rollouts frozen as it freezes them); (b) the controller tick alone on the sensor data of that
-trajectory; (c)
-the full rollout step of `mjx_sim` (controller, physics, push, outcome tracking, statistics).
-Throughput in env-steps/s, compile time, device memory of each compiled function.
+rollouts frozen as it freezes them), returning the state and the model's sensor data; (a0) the
+same returning the state only, so that XLA drops the sensors, which nothing reads then (every
+row before the twenty-eighth session timed this as (a)); (b) the controller tick alone on the
+sensor data of that trajectory; (c) the full rollout step of `mjx_sim` (controller, physics,
+push, outcome tracking, statistics). Throughput in env-steps/s, compile time, device memory of
+each compiled function.
 
 The configurations: every batch size at the base (K, iterations, cap), then each other K,
 iteration count and cap at the base batch; every env runs one footstep strategy (full by
@@ -88,8 +90,8 @@ def _env_inputs(lay, cfg: mjx_sim.MjxConfig, batch: int, strategy: str) -> mjx_s
 
 
 def functions(c: Config, n_steps: int):
-    """{name: (jitted fn, args)} of (a) raw, (b) tick and (c) pipeline for one configuration,
-    each timed over n_steps from the state the pipeline reached after WARMUP_S."""
+    """{name: (jitted fn, args)} of (a) raw, (a0) raw_state, (b) tick and (c) pipe for one
+    configuration, each timed over n_steps from the state the pipeline reached after WARMUP_S."""
     warmup_ticks = round(WARMUP_S / robot.TIMESTEP_S)
     episode_s = (warmup_ticks + n_steps) * robot.TIMESTEP_S
     cfg = mjx_sim.MjxConfig(k_stones=c.stones, episode_s=episode_s,
@@ -126,16 +128,27 @@ def functions(c: Config, n_steps: int):
     warm, (replay, sensors) = jax.jit(jax.vmap(warm_one, in_axes=(in_axes, 0)))(bm, env)
     command = cfg.command()
 
-    def raw_one(m_env, d, replay):
+    def raw_end(m_env, d, replay):
         """mjx.step along the pipeline's own trajectory: its controls and push replayed, a
-        failed rollout frozen as the pipeline freezes it."""
+        failed rollout frozen as the pipeline freezes it; the final Data."""
         def body(d, x):
             ctrl, force, running = x
             new = mjx.step(m_env, d.replace(ctrl=ctrl,
                                             xfrc_applied=mjx_sim.torso_push(d, c.stones, force)))
             return mjx_sim.freeze_failed(running, new, d), None
-        d, _ = jax.lax.scan(body, d, replay)
-        return d.qpos
+        return jax.lax.scan(body, d, replay)[0]
+
+    def raw_one(m_env, d, replay):
+        """(a): the final qpos and sensor data. The sensors (the model's subtree COM, velocity
+        and momentum, ankle forces and torques, frames, gyro: what a controller reads) are
+        part of mjx.step's work; nothing in the step's own state depends on them, so with qpos
+        alone returned XLA drops their computation from every step."""
+        end = raw_end(m_env, d, replay)
+        return end.qpos, end.sensordata
+
+    def raw_state_one(m_env, d, replay):
+        """(a0): the final qpos alone: mjx.step without the sensors (see raw_one)."""
+        return raw_end(m_env, d, replay).qpos
 
     def tick_one(st, e, sensors):
         """The controller along the pipeline's sensor data (held sensors would let XLA hoist
@@ -158,6 +171,8 @@ def functions(c: Config, n_steps: int):
                 mjx_sim.results(cfg, e, end))
 
     return {"raw": (jax.jit(jax.vmap(raw_one, in_axes=(in_axes, 0, 0))), (bm, warm.d, replay)),
+            "raw_state": (jax.jit(jax.vmap(raw_state_one, in_axes=(in_axes, 0, 0))),
+                          (bm, warm.d, replay)),
             "tick": (jax.jit(jax.vmap(tick_one)), (warm.st, env, sensors)),
             "pipe": (jax.jit(jax.vmap(pipe_one, in_axes=(in_axes, 0, 0))), (bm, env, warm))}
 
@@ -192,7 +207,7 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
              for name, (compiled, args, _, _) in fns.items()}
     seconds = {name: t for name, (t, _) in timed.items()}
     qpos, ctrl, running = (np.asarray(x) for x in timed["pipe"][1][:3])
-    qpos_error = np.max(np.abs(np.asarray(timed["raw"][1]) - qpos), axis=-1)
+    qpos_error = np.max(np.abs(np.asarray(timed["raw"][1][0]) - qpos), axis=-1)
     # The controller replays the pipeline's ticks only while a rollout runs (the pipeline then
     # freezes its state): compared on the rollouts still running at the window's end.
     ctrl_error = np.max(np.abs(np.asarray(timed["tick"][1]) - ctrl), axis=-1)[running]
@@ -201,9 +216,12 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
         ls_iterations=mjx_sim.LS_ITERATIONS, contact_cap=c.contact_cap, strategy=c.strategy,
         n_steps=n_steps,
-        raw_steps_per_s=steps / seconds["raw"], controller_steps_per_s=steps / seconds["tick"],
+        raw_steps_per_s=steps / seconds["raw"],
+        raw_state_only_steps_per_s=steps / seconds["raw_state"],
+        controller_steps_per_s=steps / seconds["tick"],
         pipeline_steps_per_s=steps / seconds["pipe"],
         pipeline_over_raw=seconds["raw"] / seconds["pipe"],
+        pipeline_over_raw_state_only=seconds["raw_state"] / seconds["pipe"],
         controller_share=seconds["tick"] / seconds["pipe"],
         compile_s=fns["pipe"][2], raw_compile_s=fns["raw"][2],
         controller_compile_s=fns["tick"][2], compile_concurrent=concurrent,
@@ -320,14 +338,16 @@ def time_in_turn(c: Config, n_steps, repeats, turns, order, n_procs):
 
 
 def format_rows(rows, header=True) -> str:
-    lines = [f"{'batch':>6} {'K':>3} {'it':>3} {'cap':>4} {'raw st/s':>10} {'ctrl st/s':>10} "
-             f"{'pipe st/s':>10} {'(c)/(a)':>7} {'(b)/(c)':>7} {'compile s':>9} "
-             f"{'pipe GB':>7} strategy"] if header else []
+    lines = [f"{'batch':>6} {'K':>3} {'it':>3} {'cap':>4} {'raw st/s':>10} {'(a0) st/s':>10} "
+             f"{'ctrl st/s':>10} {'pipe st/s':>10} {'(c)/(a)':>7} {'(c)/(a0)':>8} {'(b)/(c)':>7} "
+             f"{'compile s':>9} {'pipe GB':>7} strategy"] if header else []
     for r in rows:
         lines.append(f"{r['batch']:>6} {r['stones']:>3} {r['solver_iterations']:>3} "
                      f"{r['contact_cap']:>4} {r['raw_steps_per_s']:>10.3e} "
+                     f"{r['raw_state_only_steps_per_s']:>10.3e} "
                      f"{r['controller_steps_per_s']:>10.3e} {r['pipeline_steps_per_s']:>10.3e} "
-                     f"{r['pipeline_over_raw']:>7.2f} {r['controller_share']:>7.2f} "
+                     f"{r['pipeline_over_raw']:>7.2f} {r['pipeline_over_raw_state_only']:>8.2f} "
+                     f"{r['controller_share']:>7.2f} "
                      f"{r['compile_s']:>8.1f}{'*' if r['compile_concurrent'] else ' '} "
                      f"{r['peak_bytes'] / 1e9:>7.2f} {r.get('strategy', 'full')}")
     return "\n".join(lines)

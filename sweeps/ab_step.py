@@ -36,7 +36,8 @@ def main(name: str, order: int, n_trees: int, out: str, batch: int,
     row = {"variant": name, "device": jax.devices()[0].device_kind,
            **json.loads(pathlib.Path(TURNS, f"row-{order}.json").read_text())}
     pathlib.Path(out, f"ab-{name}.json").write_text(json.dumps(row))
-    print({k: row[k] for k in ("variant", "raw_steps_per_s", "controller_steps_per_s",
+    print({k: row[k] for k in ("variant", "raw_steps_per_s", "raw_state_only_steps_per_s",
+                               "controller_steps_per_s",
                                "pipeline_steps_per_s", "pipeline_over_raw", "compile_s")},
           flush=True)
 
