@@ -358,11 +358,13 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("bench", help="benchmarks that print a table and write JSON",
                        description="math: batched step modification, B robots x M regions x "
                                    "N vertices; lipm: pendulum-backend rollouts per second; "
-                                   "step: raw mjx.step vs controller tick vs full MJX rollout "
+                                   "step: raw mjx.step (a, its sensors computed; a0, XLA "
+                                   "left to drop them) vs controller tick vs full MJX rollout "
                                    "step; tick: one robot's controller tick after jit (us); "
                                    "profile: where the full rollout step's time goes, kernel "
-                                   "time per part (controller, push, physics, failure, "
-                                   "statistics, freeze). All on the default JAX device.")
+                                   "time and launches per part (controller, push, physics, "
+                                   "failure, statistics, freeze). All on the default JAX "
+                                   "device.")
     p.add_argument("what", choices=["math", "lipm", "step", "tick", "profile"],
                    help="what to benchmark")
     p.add_argument("--batch", type=_positive_ints, default=None,
