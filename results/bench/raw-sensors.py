@@ -1,4 +1,4 @@
-"""What raw MJX (a) costs with its sensors computed (twenty-eighth session; this CPU).
+"""What raw MJX (a) costs with its sensors computed (twenty-eighth session).
 
 `bench step`'s raw MJX returned the final qpos alone, so XLA dropped from every step what only
 the sensor data needs (nothing in mjx.step's own state reads it). Here the same raw function
@@ -6,7 +6,9 @@ returns qpos only (raw_qpos, the old (a), now (a0)), qpos and sensor data (raw_s
 (a)) or the whole Data (raw_data), beside the pipeline (c): the compiled modules' instruction
 counts, then the four timed in interleaved rounds, and the qpos of the first two compared.
 
-  .venv/bin/python results/bench/raw-sensors-cpu.py BATCH STEPS ROUNDS   (the .txt: 64 200 7)
+  .venv/bin/python results/bench/raw-sensors.py BATCH STEPS ROUNDS [VARIANT,...]
+  (VARIANT: some of raw_qpos, raw_sensors, raw_data, pipe; default all. raw-sensors-cpu.txt:
+  64 200 7 on this CPU.)
 """
 import sys, time, re
 import jax, jax.numpy as jnp, numpy as np, mujoco
@@ -36,8 +38,10 @@ variants = {"raw_qpos": (make(lambda d: d.qpos), (bm, d0, replay)),
             "raw_sensors": (make(lambda d: (d.qpos, d.sensordata)), (bm, d0, replay)),
             "raw_data": (make(lambda d: d), (bm, d0, replay)),
             "pipe": fns["pipe"]}
+chosen = sys.argv[4].split(",") if len(sys.argv) > 4 else list(variants)
+print("device:", jax.devices()[0].device_kind, flush=True)
 comp = {}
-for k, (fn, args) in variants.items():
+for k, (fn, args) in ((k, variants[k]) for k in chosen):
     t0 = time.perf_counter(); cc = fn.lower(*args).compile(); dt = time.perf_counter() - t0
     txt = cc.as_text()
     comp[k] = (cc, args)
@@ -49,5 +53,7 @@ for r in range(int(sys.argv[3])):
         t0 = time.perf_counter(); jax.block_until_ready(cc(*args)); times[k].append(time.perf_counter() - t0)
 for k, t in times.items():
     print(f"{k:12s} median {np.median(t):.3f} s  {batch*n/np.median(t):.4g} env-steps/s  all {np.round(t, 3)}")
-q = np.asarray(comp["raw_qpos"][0](*comp["raw_qpos"][1])); q2 = np.asarray(comp["raw_sensors"][0](*comp["raw_sensors"][1])[0])
-print("qpos equal across raw variants:", np.max(np.abs(q - q2)))
+if {"raw_qpos", "raw_sensors"} <= set(comp):
+    q = np.asarray(comp["raw_qpos"][0](*comp["raw_qpos"][1]))
+    q2 = np.asarray(comp["raw_sensors"][0](*comp["raw_sensors"][1])[0])
+    print("qpos equal across raw variants:", np.max(np.abs(q - q2)))
