@@ -13,6 +13,11 @@ counted instead (on a CPU the trace also holds an event for the whole loop). Tim
 trace's kernel durations (device kernels on a GPU, the runtime's thunks on a CPU), summed over
 the call; `kernel_s` below `wall_s` is time between kernels (launches, the host; on a CPU
 independent kernels may also run at once, on two threads, and sum to more than the wall time).
+
+Within the scopes, `sources` sums kernels by where in gaitlab (or MJX) they come from: the
+outermost two frames of the call path in the module's stack frame tables, e.g. the controller's
+"controller.py:tick:528 > polygon.py:project" (Eq. 10's ZMP projected onto the support
+polygon). Kernels XLA made itself (copies, loop bookkeeping) have no source ("").
 """
 
 import collections
@@ -38,6 +43,17 @@ _INSTRUCTION = re.compile(r"^\s*(?:ROOT\s+)?%?([\w.\-]+)\s*=\s*(.*)$")
 _OPCODE = re.compile(r"(?:^|[\s}\]])([a-z][a-z0-9\-]*)\(")
 _OP_NAME = re.compile(r'op_name="([^"]*)"')
 _CALLS = re.compile(r"calls=%?([\w.\-]+)")
+_FRAME = re.compile(r"stack_frame_id=(\d+)")
+_FIELDS = re.compile(r"(\w+)=(\d+)")
+# A kernel's source path runs from the benchmarked function's body in ROOT_FILE (its callers
+# left out) to the kernel's line; frames in PASS_FILES, decorators' and the rollout step's,
+# whose parts the scopes already name (unless the path ends there), are left out of it.
+ROOT_FILE = "bench_step.py"
+PASS_FILES = frozenset({"batch_cond.py"})
+DECORATOR = ".<locals>.wrapper"       # a decorator's wrapper (MJX's named_scope): left out too
+STEP_FRAME = ("mjx_sim.py", "step")
+SOURCE_DEPTH = 2            # a kernel's source: the outermost frames of its path, this many
+TOP_SOURCES = 40
 
 
 def hlo_instructions(hlo_text: str) -> dict[str, tuple[str, tuple[str, ...]]]:
@@ -64,10 +80,103 @@ def hlo_instructions(hlo_text: str) -> dict[str, tuple[str, tuple[str, ...]]]:
             members[computation].append(op_name.group(1))
     out = {name: (opcode, (op_name,) if op_name else tuple(members.get(calls.get(name), ())))
            for name, (opcode, op_name) in own.items()}
-    # A GPU kernel may be named after its fusion's computation, or with "." and "-" as "_".
+    return _with_aliases(out, calls)
+
+
+def _with_aliases(out: dict, calls: dict) -> dict:
+    """out ({instruction: value}) with each value also under the names a GPU kernel may carry:
+    its fusion's computation's, or the instruction's with "." and "-" as "_"."""
     aliases = {computation: name for name, computation in calls.items()}
-    aliases.update({re.sub(r"[.\-]", "_", name): name for name in own})
+    aliases.update({re.sub(r"[.\-]", "_", name): name for name in out})
     return {**{a: out[name] for a, name in aliases.items() if a not in out}, **out}
+
+
+def _frame_tables(hlo_text: str):
+    """({location id: (file, function, line)}, {frame id: (location id, parent frame id)}) of
+    the module text's FileNames / FunctionNames / FileLocations / StackFrames tables. The text
+    prints a frame's parent_frame_id one above the parent's id (1: none), so parents here are
+    ids, 0 for none (read off the module's paths, each running up to the caller's module)."""
+    tables, section = collections.defaultdict(dict), None
+    for line in hlo_text.splitlines():
+        if line in ("FileNames", "FunctionNames", "FileLocations", "StackFrames"):
+            section = line
+        elif not line.strip() or section is None or not line[0].isdigit():
+            section = None
+        else:
+            key, rest = line.split(" ", 1)
+            tables[section][int(key)] = rest.strip()
+    if not tables["StackFrames"]:
+        return {}, {}
+    files = {k: pathlib.PurePath(v.strip('"')).name for k, v in tables["FileNames"].items()}
+    functions = {k: v.strip('"') for k, v in tables["FunctionNames"].items()}
+    locations = {}
+    for k, v in tables["FileLocations"].items():
+        f = dict(_FIELDS.findall(v))
+        locations[k] = (files[int(f["file_name_id"])], functions[int(f["function_name_id"])],
+                        int(f["line"]))
+    frames = {}
+    for k, v in tables["StackFrames"].items():
+        f = dict(_FIELDS.findall(v))
+        frames[k] = (int(f["file_location_id"]), int(f.get("parent_frame_id", 0)) - 1)
+    return locations, frames
+
+
+def _source_path(frame, locations, frames) -> tuple[str, ...]:
+    """The call path ("file.py:function:line", outermost first) of a stack frame, inside the
+    benchmarked function (the frames from the innermost one in ROOT_FILE out left out), without
+    PASS_FILES' frames, decorators' and mjx_sim.step's (unless the path ends there)."""
+    path, seen = [], set()
+    while frame > 0 and frame in frames and frame not in seen:
+        seen.add(frame)
+        location, frame = frames[frame]
+        file, function, line = locations[location]
+        if file == ROOT_FILE:
+            break
+        if (file not in PASS_FILES and not function.endswith(DECORATOR)
+                and ((file, function) != STEP_FRAME or not path)):
+            path.append(f"{file}:{function}:{line}")
+    return tuple(reversed(path))
+
+
+def hlo_sources(hlo_text: str) -> dict[str, tuple[str, ...]]:
+    """{instruction name: its source path} (`_source_path`) from the module's stack frames:
+    an instruction's own, or where that is empty (it names only the benchmark's body), the most
+    common path of the computation it calls (a fusion's instructions). Empty when the text
+    has no stack frame tables."""
+    locations, frames = _frame_tables(hlo_text)
+    if not frames:
+        return {}
+    own, calls, members, computation = {}, {}, collections.defaultdict(list), None
+    for line in hlo_text.splitlines():
+        header = _COMPUTATION.match(line)
+        if header and " = " not in line:
+            computation = header.group(1)
+            continue
+        m = _INSTRUCTION.match(line)
+        if not m:
+            continue
+        frame, called = _FRAME.search(m.group(2)), _CALLS.search(m.group(2))
+        path = _source_path(int(frame.group(1)), locations, frames) if frame else ()
+        own[m.group(1)] = path
+        if called:
+            calls[m.group(1)] = called.group(1)
+        if path and computation is not None:
+            members[computation].append(path)
+    out = {}
+    for name, path in own.items():
+        fused = members.get(calls.get(name))
+        out[name] = path or (collections.Counter(fused).most_common(1)[0][0] if fused else ())
+    return _with_aliases(out, calls)
+
+
+def source_key(path: tuple[str, ...], depth: int = SOURCE_DEPTH) -> str:
+    """A kernel's source for the breakdown: its path's outermost `depth` frames, the last as
+    file.py:function (where in it the kernel lies is the next frame's business), e.g.
+    "controller.py:tick:519 > footstep.py:decide_footstep"; "" for none."""
+    head = list(path[:depth])
+    if len(path) > 1 and head:
+        head[-1] = head[-1].rsplit(":", 1)[0]
+    return " > ".join(head)
 
 
 def scope_of(op_names, scopes=mjx_sim.STEP_SCOPES) -> str:
@@ -79,9 +188,10 @@ def scope_of(op_names, scopes=mjx_sim.STEP_SCOPES) -> str:
     return votes.most_common(1)[0][0] if votes else OTHER
 
 
-def kernels(trace_events, instructions, scopes=mjx_sim.STEP_SCOPES) -> list[dict]:
-    """[{op, scope, seconds, calls}] of the trace's kernel events (complete events naming an
-    HLO op of `instructions` in their args, else by their own name; containers left out),
+def kernels(trace_events, instructions, scopes=mjx_sim.STEP_SCOPES, sources=None) -> list[dict]:
+    """[{op, scope, source, seconds, calls}] of the trace's kernel events (complete events
+    naming an HLO op of `instructions` in their args, else by their own name; containers left
+    out; source: `source_key` of the op's path in `sources`, hlo_sources' map, "" for none),
     most time first. From a device's process where the trace has one (a GPU's kernels, not the
     host's launches; there a kernel no instruction names, e.g. one of a command buffer, counts
     as UNATTRIBUTED under its own name), else from the process with the most kernel time."""
@@ -111,7 +221,9 @@ def kernels(trace_events, instructions, scopes=mjx_sim.STEP_SCOPES) -> list[dict
         return []
     pid = max(devices & per_process.keys() or per_process,
               key=lambda k: sum(per_process[k].values()))
-    return [{"op": op, "scope": scope[op], "seconds": seconds, "calls": calls[pid][op]}
+    sources = sources or {}
+    return [{"op": op, "scope": scope[op], "source": source_key(sources.get(op, ())),
+             "seconds": seconds, "calls": calls[pid][op]}
             for op, seconds in per_process[pid].most_common()]
 
 
@@ -131,6 +243,18 @@ def calls_by_scope(found) -> collections.Counter:
     return out
 
 
+def by_source(found, n_steps: int, kernel_s: float) -> list[dict]:
+    """[{scope, source, seconds, share, kernels_per_step}] of a `kernels` list summed by scope
+    and source, most time first (share of kernel_s)."""
+    seconds, calls = collections.Counter(), collections.Counter()
+    for k in found:
+        seconds[k["scope"], k["source"]] += k["seconds"]
+        calls[k["scope"], k["source"]] += k["calls"]
+    return [{"scope": scope, "source": source, "seconds": s, "share": s / kernel_s,
+             "kernels_per_step": calls[scope, source] / n_steps}
+            for (scope, source), s in seconds.most_common()]
+
+
 def _trace_events(log_dir: pathlib.Path) -> list:
     paths = sorted(log_dir.glob("plugins/profile/*/*.trace.json.gz"))
     if not paths:
@@ -142,7 +266,8 @@ def _trace_events(log_dir: pathlib.Path) -> list:
 
 def traced_kernels(compiled, args, scopes=mjx_sim.STEP_SCOPES) -> tuple[list[dict], float]:
     """(`kernels` of one call compiled(*args), traced; its wall seconds)."""
-    instructions = hlo_instructions(compiled.as_text())
+    text = compiled.as_text()
+    instructions, sources = hlo_instructions(text), hlo_sources(text)
     with tempfile.TemporaryDirectory(prefix="gaitlab-profile-") as log_dir:
         jax.profiler.start_trace(log_dir, create_perfetto_trace=True)
         try:
@@ -151,7 +276,7 @@ def traced_kernels(compiled, args, scopes=mjx_sim.STEP_SCOPES) -> tuple[list[dic
             wall_s = time.perf_counter() - t0
         finally:
             jax.profiler.stop_trace()
-        found = kernels(_trace_events(pathlib.Path(log_dir)), instructions, scopes)
+        found = kernels(_trace_events(pathlib.Path(log_dir)), instructions, scopes, sources)
     if not found:
         raise RuntimeError("bench profile: the trace holds no kernel event of the compiled "
                            "module (on a CPU, XLA_FLAGS needs --xla_cpu_enable_xprof_traceme"
@@ -194,6 +319,7 @@ def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: in
         raw=dict(wall_s=raw_wall_s, wall_per_env_step_s=raw_wall_s / env_steps,
                  traced_s=raw_traced_s, kernel_s=sum(k["seconds"] for k in raw),
                  kernels_per_step=sum(k["calls"] for k in raw) / n_steps),
+        sources=by_source(found, n_steps, kernel_s)[:TOP_SOURCES],
         top_kernels=found[:TOP_KERNELS])
 
 
@@ -211,6 +337,11 @@ def format_row(row) -> str:
     for name, s in row["scopes"].items():
         lines.append(f"{name:>11} {s['share']:>6.3f} {s['seconds']:>9.3f} "
                      f"{s['kernels_per_step']:>12.1f}")
+    controller = [k for k in row.get("sources", ()) if k["scope"] == "controller"][:5]
+    if controller:
+        lines.append("the controller's sources with the most time: " + ", ".join(
+            f"{k['source'] or '?'} ({k['share']:.3f}, {k['kernels_per_step']:.1f}/step)"
+            for k in controller))
     lines.append("kernels with the most time: " + ", ".join(
         f"{k['op']} ({k['scope']}, {k['seconds']:.3f} s)" for k in row["top_kernels"][:5]))
     return "\n".join(lines)

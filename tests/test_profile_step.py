@@ -38,6 +38,77 @@ def test_instructions_carry_their_op_name_or_their_fusion_s():
     assert profile_step.scope_of(("a/freeze/x", "a/push/y", "a/push/z")) == "push"
 
 
+FRAMES = """HloModule jit_g, is_scheduled=true
+
+FileNames
+1 "/src/gaitlab/bench_step.py"
+2 "/src/gaitlab/mjx_sim.py"
+3 "/src/gaitlab/controller.py"
+4 "/src/gaitlab/polygon.py"
+
+FunctionNames
+1 "functions.<locals>.pipe_one"
+2 "step"
+3 "tick"
+4 "project"
+
+FileLocations
+1 {file_name_id=1 function_name_id=1 line=170 end_line=170 column=1 end_column=9}
+2 {file_name_id=2 function_name_id=2 line=444 end_line=444 column=1 end_column=9}
+3 {file_name_id=3 function_name_id=3 line=519 end_line=519 column=1 end_column=9}
+4 {file_name_id=4 function_name_id=4 line=219 end_line=219 column=1 end_column=9}
+5 {file_name_id=2 function_name_id=2 line=466 end_line=466 column=1 end_column=9}
+
+StackFrames
+1 {file_location_id=1 parent_frame_id=1}
+2 {file_location_id=2 parent_frame_id=2}
+3 {file_location_id=3 parent_frame_id=3}
+4 {file_location_id=4 parent_frame_id=4}
+5 {file_location_id=5 parent_frame_id=2}
+6 {file_location_id=1 parent_frame_id=4}
+7 {file_location_id=4 parent_frame_id=7}
+
+%fused_computation (param_0: f32[4]) -> f32[4] {
+  %param_0 = f32[4]{0} parameter(0)
+  ROOT %neg.1 = f32[4]{0} negate(%param_0), metadata={op_name="jit(g)/controller/neg" stack_frame_id=3}
+}
+
+ENTRY %main.2 (x.1: f32[4]) -> f32[4] {
+  %x.1 = f32[4]{0} parameter(0), metadata={stack_frame_id=1}
+  %sin.0 = f32[4]{0} sine(%x.1), metadata={op_name="jit(g)/controller/sin" stack_frame_id=4}
+  %cos.0 = f32[4]{0} cosine(%sin.0), metadata={op_name="jit(g)/freeze/cos" stack_frame_id=5}
+  %tan.0 = f32[4]{0} tan(%cos.0), metadata={op_name="jit(g)/controller/tan" stack_frame_id=7}
+  ROOT %loop_fusion = f32[4]{0} fusion(%tan.0), kind=kLoop, calls=%fused_computation, metadata={stack_frame_id=1}
+}
+"""
+
+
+def test_kernels_carry_their_source_in_the_code():
+    src = profile_step.hlo_sources(FRAMES)
+    # mjx_sim.step is left out of a path that goes on past it, and so is the benchmark.
+    assert src["sin.0"] == ("controller.py:tick:519", "polygon.py:project:219")
+    assert profile_step.source_key(src["sin.0"]) == "controller.py:tick:519 > polygon.py:project"
+    assert src["cos.0"] == ("mjx_sim.py:step:466",)           # ends in mjx_sim.step: kept
+    # The path starts inside the benchmarked function (bench_step.py): callers left out.
+    assert src["tan.0"] == ("polygon.py:project:219",)
+    # A fusion naming only the wrapper takes its fused instructions' path, under either name.
+    assert src["loop_fusion"] == src["fused_computation"] == ("controller.py:tick:519",)
+    assert profile_step.source_key(src["loop_fusion"]) == "controller.py:tick:519"
+    assert src["x.1"] == () and profile_step.source_key(()) == ""
+    assert profile_step.hlo_sources(HLO) == {}                 # no stack frame tables
+    ins = profile_step.hlo_instructions(FRAMES)
+    events = [{"ph": "X", "pid": 1, "dur": d, "args": {"hlo_op": op}}
+              for op, d in (("sin.0", 30.0), ("sin.0", 10.0), ("loop_fusion", 20.0))]
+    found = profile_step.kernels(events, ins, sources=src)
+    assert profile_step.by_source(found, n_steps=2, kernel_s=60e-6) == [
+        {"scope": "controller", "source": "controller.py:tick:519 > polygon.py:project",
+         "seconds": pytest.approx(40e-6), "share": pytest.approx(2 / 3),
+         "kernels_per_step": 1.0},
+        {"scope": "controller", "source": "controller.py:tick:519",
+         "seconds": pytest.approx(20e-6), "share": pytest.approx(1 / 3),
+         "kernels_per_step": 0.5}]
+
+
 def test_kernels_are_the_leaf_kernels_of_one_process():
     ins = profile_step.hlo_instructions(HLO)
     event = lambda op, dur, pid=1: {"ph": "X", "pid": pid, "dur": dur,  # noqa: E731
@@ -99,10 +170,16 @@ def test_a_row_prints_its_scopes_and_top_kernels():
                        "controller": {"seconds": 0.5, "share": 1 / 3, "kernels_per_step": 2.0}},
                raw=dict(wall_s=0.8, wall_per_env_step_s=0.02, traced_s=1.5, kernel_s=0.9,
                         kernels_per_step=4.0),
+               sources=[{"scope": "physics", "source": "forward.py:step:10", "seconds": 1.0,
+                         "share": 2 / 3, "kernels_per_step": 5.0},
+                        {"scope": "controller", "source": "controller.py:tick:519 > gait.py:advance",
+                         "seconds": 0.5, "share": 1 / 3, "kernels_per_step": 2.0}],
                top_kernels=[{"op": "loop_fusion", "scope": "physics", "seconds": 1.0,
                              "calls": 3}])
     text = profile_step.format_row(row)
     assert "2.500e-02 s per env-step, 7 kernels per step" in text
     assert "raw MJX: call 0.800 s (1.500 s traced), kernels 0.900 s; 2.000e-02" in text
     assert "controller  0.333     0.500          2.0" in text
+    assert ("the controller's sources with the most time: controller.py:tick:519 > "
+            "gait.py:advance (0.333, 2.0/step)") in text
     assert text.endswith("loop_fusion (physics, 1.000 s)")
