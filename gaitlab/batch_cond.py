@@ -11,9 +11,16 @@ The other branch is a value, not a function: an env that does not take the branc
 took it (batch size, chunking and sharding leave every env's result bit for bit the same).
 """
 
+import contextlib
+
 import jax
 import jax.numpy as jnp
 from jax.custom_batching import custom_vmap
+
+try:    # private, for the compiled module's source lines only (see _live_source)
+    from jax._src import source_info_util as _source_info
+except ImportError:       # a JAX without it: the branch's operations name `when`'s call instead
+    _source_info = None
 
 
 def when(pred, fn, otherwise, *operands):
@@ -34,7 +41,8 @@ def when(pred, fn, otherwise, *operands):
         axes = jax.tree.map(lambda b: 0 if b else None, tuple(ops_batched))
 
         def taken():
-            out = jax.vmap(fn, in_axes=axes, axis_size=axis_size)(*ops)
+            with _live_source():
+                out = jax.vmap(fn, in_axes=axes, axis_size=axis_size)(*ops)
             if not p_batched:
                 return out
             return jax.tree.map(lambda a, b: jnp.where(_expand(p, a), a, b), out, other)
@@ -48,6 +56,25 @@ def when(pred, fn, otherwise, *operands):
         raise TypeError(
             "batch_cond.when: custom_vmap refused fn, most often because fn closes over a value "
             "that vmap batches; pass such values to fn as operands") from e
+
+
+@contextlib.contextmanager
+def _live_source():
+    """A context in which new operations record the Python stack as their source, the name
+    stack (the named scopes) kept. A rule run while JAX batches a traced body (a scan's under
+    vmap) otherwise records `when`'s call for every operation of fn, and `gaitlab bench
+    profile` could not tell the branch's parts apart. Metadata only: the program is the same.
+    (JAX's user_context cannot clear a traceback, hence its context set directly.)"""
+    state = getattr(_source_info, "_source_info_context", None)
+    if state is None or not hasattr(_source_info, "SourceInfo"):
+        yield
+        return
+    prev = state.context
+    state.context = _source_info.SourceInfo(None, prev.name_stack)
+    try:
+        yield
+    finally:
+        state.context = prev
 
 
 def _broadcast(x, n):
