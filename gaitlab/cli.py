@@ -131,7 +131,8 @@ def cmd_bench(args):
 
         batches = args.batch or ([64] if cpu else [bench_step.BASE_BATCH])
         rows = [profile_step.profile(c, args.steps or bench_step.N_STEPS,
-                                     repeats=min(args.repeats, 3))
+                                     repeats=min(args.repeats, 3),
+                                     source_depth=args.source_depth or profile_step.SOURCE_DEPTH)
                 for c in bench_step.configs(batches, base_batch=batches[-1],
                                             strategy=args.strategy)]
         table = "\n".join(profile_step.format_row(r) for r in rows)
@@ -394,6 +395,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--steps", type=_positive_int, default=None,
                    help="step, profile: steps per timed call, from 0.45 s into the episode "
                         "(400: one gait cycle, its lift-off, push, decisions and landing)")
+    p.add_argument("--source-depth", type=_positive_int, default=None,
+                   help="profile: frames of each kernel's call path its source names, from the "
+                        "rollout step's part in (default 2: e.g. controller.py:tick:519 > "
+                        "controller.py:_decide; 5 goes inside the decision)")
     p.add_argument("--out", type=pathlib.Path, default=None,
                    help="JSON output (default: results/bench/WHAT-<backend>.json)")
     p.set_defaults(func=cmd_bench)

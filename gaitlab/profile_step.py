@@ -171,10 +171,10 @@ def hlo_sources(hlo_text: str) -> dict[str, tuple[str, ...]]:
 
 def source_key(path: tuple[str, ...], depth: int = SOURCE_DEPTH) -> str:
     """A kernel's source for the breakdown: its path's outermost `depth` frames, the last as
-    file.py:function (where in it the kernel lies is the next frame's business), e.g.
-    "controller.py:tick:519 > footstep.py:decide_footstep"; "" for none."""
+    file.py:function (the kernel lies somewhere in it), the others with the line that calls
+    the next, e.g. "controller.py:tick:519 > controller.py:_decide"; "" for none."""
     head = list(path[:depth])
-    if len(path) > 1 and head:
+    if head:
         head[-1] = head[-1].rsplit(":", 1)[0]
     return " > ".join(head)
 
@@ -189,9 +189,9 @@ def scope_of(op_names, scopes=mjx_sim.STEP_SCOPES) -> str:
 
 
 def kernels(trace_events, instructions, scopes=mjx_sim.STEP_SCOPES, sources=None) -> list[dict]:
-    """[{op, scope, source, seconds, calls}] of the trace's kernel events (complete events
+    """[{op, scope, path, seconds, calls}] of the trace's kernel events (complete events
     naming an HLO op of `instructions` in their args, else by their own name; containers left
-    out; source: `source_key` of the op's path in `sources`, hlo_sources' map, "" for none),
+    out; path: the op's source path in `sources`, hlo_sources' map, () for none),
     most time first. From a device's process where the trace has one (a GPU's kernels, not the
     host's launches; there a kernel no instruction names, e.g. one of a command buffer, counts
     as UNATTRIBUTED under its own name), else from the process with the most kernel time."""
@@ -222,7 +222,7 @@ def kernels(trace_events, instructions, scopes=mjx_sim.STEP_SCOPES, sources=None
     pid = max(devices & per_process.keys() or per_process,
               key=lambda k: sum(per_process[k].values()))
     sources = sources or {}
-    return [{"op": op, "scope": scope[op], "source": source_key(sources.get(op, ())),
+    return [{"op": op, "scope": scope[op], "path": sources.get(op, ()),
              "seconds": seconds, "calls": calls[pid][op]}
             for op, seconds in per_process[pid].most_common()]
 
@@ -243,13 +243,15 @@ def calls_by_scope(found) -> collections.Counter:
     return out
 
 
-def by_source(found, n_steps: int, kernel_s: float) -> list[dict]:
+def by_source(found, n_steps: int, kernel_s: float, depth: int = SOURCE_DEPTH) -> list[dict]:
     """[{scope, source, seconds, share, kernels_per_step}] of a `kernels` list summed by scope
-    and source, most time first (share of kernel_s)."""
+    and source (`source_key` of the path, `depth` frames), most time first (share of
+    kernel_s)."""
     seconds, calls = collections.Counter(), collections.Counter()
     for k in found:
-        seconds[k["scope"], k["source"]] += k["seconds"]
-        calls[k["scope"], k["source"]] += k["calls"]
+        key = k["scope"], source_key(k["path"], depth)
+        seconds[key] += k["seconds"]
+        calls[key] += k["calls"]
     return [{"scope": scope, "source": source, "seconds": s, "share": s / kernel_s,
              "kernels_per_step": calls[scope, source] / n_steps}
             for (scope, source), s in seconds.most_common()]
@@ -293,15 +295,17 @@ def _timed_and_traced(fn, args, repeats):
     return found, wall_s, traced_s
 
 
-def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: int = 3) -> dict:
+def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: int = 3,
+            source_depth: int = SOURCE_DEPTH) -> dict:
     """One row: the pipeline function (c) of `bench step` for configuration c, timed as there
     (median of `repeats` calls, wall_s [s]; wall_per_env_step_s) and traced once (traced_s):
-    kernel seconds, share and launches per scope. Raw MJX (a) along the same trajectory is
-    timed and traced too (`raw`: its kernel seconds and launches against the pipeline's
-    physics scope say whether physics itself costs more inside the pipeline, and the launches
-    per step what the pipeline's extra kernels cost between them). Tracing slows the call (on
-    a CPU several fold, each kernel paying a fixed cost, so small kernels weigh more); the
-    shares are of the traced kernel time."""
+    kernel seconds, share and launches per scope, and per source (`by_source`, paths
+    `source_depth` frames deep; the TOP_SOURCES with the most time). Raw MJX (a) along the
+    same trajectory is timed and traced too (`raw`: its kernel seconds and launches against
+    the pipeline's physics scope say whether physics itself costs more inside the pipeline,
+    and the launches per step what the pipeline's extra kernels cost between them). Tracing
+    slows the call (on a CPU several fold, each kernel paying a fixed cost, so small kernels
+    weigh more); the shares are of the traced kernel time."""
     fns = bench_step.functions(c, n_steps)
     found, wall_s, traced_s = _timed_and_traced(*fns["pipe"], repeats)
     raw, raw_wall_s, raw_traced_s = _timed_and_traced(*fns["raw"], repeats)
@@ -319,7 +323,8 @@ def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: in
         raw=dict(wall_s=raw_wall_s, wall_per_env_step_s=raw_wall_s / env_steps,
                  traced_s=raw_traced_s, kernel_s=sum(k["seconds"] for k in raw),
                  kernels_per_step=sum(k["calls"] for k in raw) / n_steps),
-        sources=by_source(found, n_steps, kernel_s)[:TOP_SOURCES],
+        source_depth=source_depth,
+        sources=by_source(found, n_steps, kernel_s, source_depth)[:TOP_SOURCES],
         top_kernels=found[:TOP_KERNELS])
 
 

@@ -93,18 +93,21 @@ def test_kernels_carry_their_source_in_the_code():
     assert src["tan.0"] == ("polygon.py:project:219",)
     # A fusion naming only the wrapper takes its fused instructions' path, under either name.
     assert src["loop_fusion"] == src["fused_computation"] == ("controller.py:tick:519",)
-    assert profile_step.source_key(src["loop_fusion"]) == "controller.py:tick:519"
+    assert profile_step.source_key(src["loop_fusion"]) == "controller.py:tick"
     assert src["x.1"] == () and profile_step.source_key(()) == ""
     assert profile_step.hlo_sources(HLO) == {}                 # no stack frame tables
     ins = profile_step.hlo_instructions(FRAMES)
     events = [{"ph": "X", "pid": 1, "dur": d, "args": {"hlo_op": op}}
               for op, d in (("sin.0", 30.0), ("sin.0", 10.0), ("loop_fusion", 20.0))]
     found = profile_step.kernels(events, ins, sources=src)
+    assert found[0]["path"] == ("controller.py:tick:519", "polygon.py:project:219")
+    assert [k["source"] for k in profile_step.by_source(found, 2, 60e-6, depth=1)] == [
+        "controller.py:tick"]
     assert profile_step.by_source(found, n_steps=2, kernel_s=60e-6) == [
         {"scope": "controller", "source": "controller.py:tick:519 > polygon.py:project",
          "seconds": pytest.approx(40e-6), "share": pytest.approx(2 / 3),
          "kernels_per_step": 1.0},
-        {"scope": "controller", "source": "controller.py:tick:519",
+        {"scope": "controller", "source": "controller.py:tick",
          "seconds": pytest.approx(20e-6), "share": pytest.approx(1 / 3),
          "kernels_per_step": 0.5}]
 
@@ -170,7 +173,7 @@ def test_a_row_prints_its_scopes_and_top_kernels():
                        "controller": {"seconds": 0.5, "share": 1 / 3, "kernels_per_step": 2.0}},
                raw=dict(wall_s=0.8, wall_per_env_step_s=0.02, traced_s=1.5, kernel_s=0.9,
                         kernels_per_step=4.0),
-               sources=[{"scope": "physics", "source": "forward.py:step:10", "seconds": 1.0,
+               sources=[{"scope": "physics", "source": "forward.py:step", "seconds": 1.0,
                          "share": 2 / 3, "kernels_per_step": 5.0},
                         {"scope": "controller", "source": "controller.py:tick:519 > gait.py:advance",
                          "seconds": 0.5, "share": 1 / 3, "kernels_per_step": 2.0}],

@@ -7,7 +7,8 @@ functions: raw_state (qpos only: the old (a), now (a0)), raw (qpos and sensor da
 interleaved rounds, and the qpos of the two raw ones compared.
 
   .venv/bin/python results/bench/raw-sensors.py BATCH STEPS ROUNDS [NAME,...]
-  (NAME: some of raw_state, raw, pipe; default all. raw-sensors-cpu.txt: 64 200 7 on this CPU.)
+  (NAME: some of raw_state, raw, pipe; default all. raw-sensors-cpu.txt: 64 200 7 on this CPU;
+  raw-sensors-h100.txt: 16384 400 4 raw,pipe on one H100, twenty-ninth session.)
 """
 import re
 import sys
