@@ -15,7 +15,8 @@ the call; `kernel_s` below `wall_s` is time between kernels (launches, the host;
 independent kernels may also run at once, on two threads, and sum to more than the wall time).
 
 Within the scopes, `sources` sums kernels by where in gaitlab (or MJX) they come from: the
-outermost two frames of the call path in the module's stack frame tables, e.g. the controller's
+outermost two frames (`--source-depth`) of the call path in the module's stack frame tables
+below the benchmarked function, e.g. the controller's
 "controller.py:tick:528 > polygon.py:project" (Eq. 10's ZMP projected onto the support
 polygon). Kernels XLA made itself (copies, loop bookkeeping) have no source ("").
 """
