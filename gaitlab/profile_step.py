@@ -57,11 +57,10 @@ SOURCE_DEPTH = 2            # a kernel's source: the outermost frames of its pat
 TOP_SOURCES = 40
 
 
-def hlo_instructions(hlo_text: str) -> dict[str, tuple[str, tuple[str, ...]]]:
-    """{instruction name: (opcode, op_names)} of an HLO module's text, every computation's
-    instructions (names are unique in a module): op_names is the instruction's own op_name,
-    or where it has none those of the computation it calls (a fusion's instructions)."""
-    own, calls, members, computation = {}, {}, collections.defaultdict(list), None
+def _instructions(hlo_text: str):
+    """(computation, instruction name, the rest of its line) of every instruction of an HLO
+    module's text, in order (computation None before the first)."""
+    computation = None
     for line in hlo_text.splitlines():
         if line.lstrip().startswith(("HloModule", "//")):
             continue
@@ -70,13 +69,20 @@ def hlo_instructions(hlo_text: str) -> dict[str, tuple[str, tuple[str, ...]]]:
             computation = header.group(1)
             continue
         m = _INSTRUCTION.match(line)
-        if not m:
-            continue
-        rest = m.group(2)
+        if m:
+            yield computation, m.group(1), m.group(2)
+
+
+def hlo_instructions(hlo_text: str) -> dict[str, tuple[str, tuple[str, ...]]]:
+    """{instruction name: (opcode, op_names)} of an HLO module's text, every computation's
+    instructions (names are unique in a module): op_names is the instruction's own op_name,
+    or where it has none those of the computation it calls (a fusion's instructions)."""
+    own, calls, members = {}, {}, collections.defaultdict(list)
+    for computation, name, rest in _instructions(hlo_text):
         opcode, op_name, called = _OPCODE.search(rest), _OP_NAME.search(rest), _CALLS.search(rest)
-        own[m.group(1)] = (opcode.group(1) if opcode else "", op_name.group(1) if op_name else "")
+        own[name] = (opcode.group(1) if opcode else "", op_name.group(1) if op_name else "")
         if called:
-            calls[m.group(1)] = called.group(1)
+            calls[name] = called.group(1)
         if op_name and computation is not None:
             members[computation].append(op_name.group(1))
     out = {name: (opcode, (op_name,) if op_name else tuple(members.get(calls.get(name), ())))
@@ -147,20 +153,13 @@ def hlo_sources(hlo_text: str) -> dict[str, tuple[str, ...]]:
     locations, frames = _frame_tables(hlo_text)
     if not frames:
         return {}
-    own, calls, members, computation = {}, {}, collections.defaultdict(list), None
-    for line in hlo_text.splitlines():
-        header = _COMPUTATION.match(line)
-        if header and " = " not in line:
-            computation = header.group(1)
-            continue
-        m = _INSTRUCTION.match(line)
-        if not m:
-            continue
-        frame, called = _FRAME.search(m.group(2)), _CALLS.search(m.group(2))
+    own, calls, members = {}, {}, collections.defaultdict(list)
+    for computation, name, rest in _instructions(hlo_text):
+        frame, called = _FRAME.search(rest), _CALLS.search(rest)
         path = _source_path(int(frame.group(1)), locations, frames) if frame else ()
-        own[m.group(1)] = path
+        own[name] = path
         if called:
-            calls[m.group(1)] = called.group(1)
+            calls[name] = called.group(1)
         if path and computation is not None:
             members[computation].append(path)
     out = {}
