@@ -405,13 +405,13 @@ def _compact(points, keep, capacity: int):
     """Move the kept rows of points (K, 2) to the front of a (capacity, 2) array; pad with the last.
 
     Row r is points[j_r], j_r the index of the r-th kept row: the number of rows whose running
-    count of kept rows is <= r. Both counts are masked sums over (K, K) and (capacity, K)
-    comparisons, so the rows are one gather: no cumsum (a reduce-window on XLA's CPU backend)
-    and no scatter (5x faster than those for 2048 polygons on a 2-core CPU), and exact.
+    count of kept rows is <= r, a masked sum over (capacity, K) comparisons, so the rows are
+    one gather (no scatter) and exact. The running count is a cumsum: as a masked sum over
+    (K, K) comparisons it made regions.reachable_regions 3.1x slower at batch 16384 on an H200
+    (results/bench/compact-variants-h200.txt) and was no faster on a 2-core CPU.
     """
     k = points.shape[0]
-    lower = jnp.arange(k)[None, :] <= jnp.arange(k)[:, None]                  # (K, K): j <= i
-    running = jnp.sum(lower & keep[None, :], axis=1)                           # (K,) cumsum(keep)
+    running = jnp.cumsum(keep.astype(jnp.int32))                                # (K,)
     row = jnp.sum(running[None, :] <= jnp.arange(capacity)[:, None], axis=1)   # (capacity,) j_r
     out = points[jnp.minimum(row, k - 1)]
     count = jnp.minimum(jnp.sum(keep), capacity).astype(jnp.int32)
