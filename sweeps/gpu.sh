@@ -10,8 +10,9 @@
 #   fidelity  the fidelity pair and its comparison alone, within D s (bash sweeps/gpu.sh OUT_DIR
 #          fidelity [D]); its chunks come back too, so a later call resumes an unfinished pair
 #   bench  gaitlab bench step over batch sizes, stone counts, Newton iterations and contact caps
-#   base   within S s: the bench's base row (batch 16384) and its 8 and 32 stones, then the
-#          profile of strategy full (its compiles from the persistent cache of the rows)
+#   base   within S s: the bench's base row (batch 16384), then the profile of strategy full
+#          without command buffers (whose kernels a trace may not attribute), its compiles
+#          from the persistent cache of the row
 #   profile  gaitlab bench profile at batch 16384 (kernel time per part of the rollout step),
 #          within S s: strategy full; full without command buffers (whose kernels a trace may
 #          not attribute to their HLO ops); none (the same program as full: from the cache)
@@ -98,10 +99,13 @@ case "$part" in
     timeout 540 python3 -m gaitlab.cli bench step --stones 8,16,32 --iterations 1,2,8 --caps -1 \
       --out "$out/step-gpu.json" 2>&1 | quiet ;;
   base)
-    timeout $((map_s - 150)) python3 -m gaitlab.cli bench step --batch 16384 --stones 8,32 \
+    # The row took 220 s on a fresh H100 and the profile 340 s after it (thirtieth session):
+    # S = 590 fits both. The 8 and 32 stones rows (the `bench` part) do not fit beside them.
+    timeout $((map_s - 200)) python3 -m gaitlab.cli bench step --batch 16384 \
       --repeats 2 --out "$out/step-gpu.json" 2>&1 | quiet
-    timeout $((map_s - SECONDS)) python3 -m gaitlab.cli bench profile --repeats 2 \
-      --out "$out/profile-gpu-full.json" 2>&1 | quiet ;;
+    XLA_FLAGS=--xla_gpu_enable_command_buffer= timeout $((map_s - SECONDS)) \
+      python3 -m gaitlab.cli bench profile --repeats 2 --out "$out/profile-gpu-full-nocb.json" \
+      2>&1 | quiet ;;
   profile)
     for run in full:full: full-nocb:full:--xla_gpu_enable_command_buffer= none:none:; do
       IFS=: read -r tag strategy flags <<< "$run"
