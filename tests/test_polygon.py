@@ -83,6 +83,22 @@ def test_wedge_search_matches_brute_force(points, q):
     assert int(wedge(poly, jnp.asarray(q))) == expected
 
 
+compact = jax.jit(P._compact, static_argnums=2)
+
+
+@given(st.lists(st.booleans(), min_size=2 * N_MAX, max_size=2 * N_MAX))
+def test_compact_keeps_the_kept_rows_in_order(keep):
+    """The clip's compaction against NumPy's boolean indexing: the kept rows first, in order,
+    at most N_MAX of them, padded with the last kept one; count = how many were kept."""
+    points = np.arange(4 * N_MAX, dtype=np.float64).reshape(2 * N_MAX, 2)
+    out, count = compact(jnp.asarray(points), jnp.asarray(keep), N_MAX)
+    kept = points[np.asarray(keep)][:N_MAX]
+    assert int(count) == len(kept)
+    if len(kept):
+        expected = np.concatenate([kept, np.repeat(kept[-1:], N_MAX - len(kept), axis=0)])
+        np.testing.assert_array_equal(np.asarray(out), expected)
+
+
 @given(cloud_st, cloud_st)
 def test_intersection_area_matches_shapely(a_points, b_points):
     a, b = convex(a_points), convex(b_points)
