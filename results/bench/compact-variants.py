@@ -1,11 +1,14 @@
-"""polygon._compact variants inside regions.reachable_regions, the controller's costliest part
-on the H100 (profile-gpu-full-nocb.json: one fusion of polygon._compact, 0.233 s of 5.06 s of
-kernel time at batch 16384; compact-variants-h200.txt). Each variant moves the same rows (checked equal to the masked
-one); timed at batch B over the env's own regions and a support foot moving along x.
+"""Variants of the clip's compaction inside regions.reachable_regions, the controller's costliest
+part on the H100 (profile-h100.json: one fusion of polygon._compact, 0.233 s of 5.06 s of
+kernel time at batch 16384). Each variant replaces polygon._compact, or _clip_halfplane, and
+gives the same polygons (checked equal to the masked one); timed at batch B over the env's own
+regions and a support foot moving along x. compact-variants-h200.txt is the thirtieth
+session's run (`both 16384`, before "fused clip" was added).
   python3 results/bench/compact-variants.py B [CALLS]    the variants, one line each
-  python3 results/bench/compact-variants.py pipeline B VARIANT    raw MJX and the pipeline with
-      the masked _compact and with VARIANT, interleaved (bench step's workload)
-  python3 results/bench/compact-variants.py both B    the variants, then pipeline B FASTEST"""
+  python3 results/bench/compact-variants.py pipeline B VARIANT [BASE]    raw MJX and the
+      pipeline with BASE (default masked) and with VARIANT, interleaved (bench step's workload)
+  python3 results/bench/compact-variants.py both B    the variants, then pipeline B FASTEST
+      against masked"""
 import sys
 import time
 
@@ -15,7 +18,7 @@ import numpy as np
 
 from gaitlab import bench_step, mjx_sim, polygon, regions
 
-current = polygon._compact      # since this file's run: the cumsum variant
+CURRENT = {"_compact": polygon._compact, "_clip_halfplane": polygon._clip_halfplane}
 
 def masked(points, keep, capacity):
     """polygon._compact before this file's run: the running count as a masked (K, K) sum."""
@@ -50,7 +53,42 @@ def argsort(points, keep, capacity):
     return _pad(points, rows, keep, capacity)
 
 
-VARIANTS = {"masked": masked, "cumsum": cumsum, "searchsorted": searchsorted, "argsort": argsort}
+def fused_clip(verts, count, normal, offset):
+    """polygon._clip_halfplane with its dedupe folded into its compaction: a kept candidate is
+    dropped where it lies within MERGE_EPS_M of the kept candidate before it (cyclic), which
+    is the dedupe's predecessor as long as the clip keeps at most capacity rows (a convex
+    polygon clipped by b.n_max half-planes in a.n_max + b.n_max rows does)."""
+    capacity = verts.shape[0]
+    idx = jnp.arange(capacity)
+    nxt = polygon._cyclic_neighbours(verts, count, 1)
+    s_cur = polygon._dot(verts, normal) - offset
+    s_nxt = polygon._dot(nxt, normal) - offset
+    in_cur, in_nxt = s_cur <= 0.0, s_nxt <= 0.0
+    denom = s_cur - s_nxt
+    t = jnp.where(denom != 0.0, s_cur / jnp.where(denom != 0.0, denom, 1.0), 0.0)
+    crossing = verts + t[:, None] * (nxt - verts)
+    valid = idx < count
+    cand = jnp.stack([verts, crossing], axis=1).reshape(2 * capacity, 2)
+    keep = jnp.stack([valid & in_cur, valid & (in_cur != in_nxt)], axis=1).reshape(-1)
+    k = jnp.arange(2 * capacity)
+    last_upto = jax.lax.cummax(jnp.where(keep, k, -1))                 # last kept at or before
+    before = jnp.concatenate([jnp.array([-1]), last_upto[:-1]])
+    prev = jnp.where(before >= 0, before, last_upto[-1])
+    gap = cand - cand[jnp.maximum(prev, 0)]
+    n = jnp.sum(keep)
+    keep = keep & ((polygon._dot(gap, gap) > polygon.MERGE_EPS_M**2) | (n == 1))
+    return polygon._compact(cand, keep, capacity)
+
+
+VARIANTS = {"masked": {"_compact": masked}, "cumsum": {"_compact": cumsum},
+            "searchsorted": {"_compact": searchsorted}, "argsort": {"_compact": argsort},
+            "fused clip": {"_compact": cumsum, "_clip_halfplane": fused_clip}}
+
+
+def patch(variant=None):
+    """polygon's functions as variant has them (the others, or all for None, as this tree)."""
+    for name, fn in {**CURRENT, **VARIANTS.get(variant, {})}.items():
+        setattr(polygon, name, fn)
 
 
 def inputs(batch):
@@ -64,7 +102,7 @@ def inputs(batch):
 
 
 def build(variant):
-    polygon._compact = VARIANTS[variant]
+    patch(variant)
     fn = jax.jit(jax.vmap(lambda r, xy, left: regions.reachable_regions(r, xy, 0.0, left)))
     return fn
 
@@ -90,25 +128,25 @@ def main(batch, calls=200):
         results[name] = np.median(times)
         print(f"{name:13s} batch {batch}: {np.median(times) * 1e3:.4f} ms per call "
               f"(min {min(times) * 1e3:.4f}), equal to masked: {same}", flush=True)
-    polygon._compact = current
+    patch()
     return results
 
 
-def pipeline(batch, variant, rounds=3):
-    """bench step's raw MJX (a) and pipeline (c) with the masked _compact and with variant,
-    timed in interleaved rounds; the two pipelines' outputs compared."""
+def pipeline(batch, variant, base="masked", rounds=3):
+    """bench step's raw MJX (a) and pipeline (c) with base and with variant, timed in
+    interleaved rounds; the two pipelines' outputs compared."""
     fns = bench_step.functions(bench_step.Config(batch=batch), bench_step.N_STEPS)
     comp = {}
-    for name, key, compact in (("raw", "raw", masked), ("pipe masked", "pipe", masked),
-                               (f"pipe {variant}", "pipe", VARIANTS[variant])):
-        polygon._compact = compact
+    for name, key, variant_of in (("raw", "raw", base), (f"pipe {base}", "pipe", base),
+                                  (f"pipe {variant}", "pipe", variant)):
+        patch(variant_of)
         jax.clear_caches()
         fn, args = fns[key]
         t0 = time.perf_counter()
         compiled = jax.jit(fn.__wrapped__).lower(*args).compile()
         print(f"{name} compile {time.perf_counter() - t0:.1f} s", flush=True)
         comp[name] = (compiled, args, jax.block_until_ready(compiled(*args)))
-    polygon._compact = current
+    patch()
     times = {k: [] for k in comp}
     for _ in range(rounds):
         for k, (compiled, args, _) in comp.items():
@@ -119,9 +157,9 @@ def pipeline(batch, variant, rounds=3):
     for k, t in times.items():
         print(f"{k:20s} median {np.median(t):.3f} s  {steps / np.median(t):.4g} env-steps/s  "
               f"all {np.round(t, 3)}", flush=True)
-    print("(c)/(a) masked", np.median(times["raw"]) / np.median(times["pipe masked"]),
+    print(f"(c)/(a) {base}", np.median(times["raw"]) / np.median(times[f"pipe {base}"]),
           f"{variant}", np.median(times["raw"]) / np.median(times[f"pipe {variant}"]))
-    a, b = comp["pipe masked"][2], comp[f"pipe {variant}"][2]
+    a, b = comp[f"pipe {base}"][2], comp[f"pipe {variant}"][2]
     print("pipelines' outputs: max |qpos difference|", float(jnp.max(jnp.abs(a[0] - b[0]))),
           "envs apart", int(jnp.sum(jnp.any(a[0] != b[0], axis=1))), "of", batch,
           "; running at the end", int(jnp.sum(a[2])), int(jnp.sum(b[2])))
@@ -129,7 +167,7 @@ def pipeline(batch, variant, rounds=3):
 
 if __name__ == "__main__":
     if sys.argv[1] == "pipeline":
-        pipeline(int(sys.argv[2]), sys.argv[3])
+        pipeline(int(sys.argv[2]), *sys.argv[3:5])
     elif sys.argv[1] == "both":     # the variants, then the pipeline with the fastest other one
         seconds = main(int(sys.argv[2]))
         pipeline(int(sys.argv[2]), min((k for k in seconds if k != "masked"), key=seconds.get))
