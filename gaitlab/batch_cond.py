@@ -9,6 +9,11 @@ Fig. 4 are clipped once per lift-off, the footstep decision runs only in single 
 The other branch is a value, not a function: an env that does not take the branch gets
 `otherwise` as it came in, so its result cannot depend on whether another env of the batch
 took it (batch size, chunking and sharding leave every env's result bit for bit the same).
+
+A branch that few envs take on any one tick, though many ticks have one (the clip: with 16384
+envs some env lifts off on 364 of the bench's 400 ticks, 2 per 1024 at the 99th percentile),
+can be `sparse`: on ticks where at most 1/SPARSE_SHARE of the batch takes it, fn runs on those
+envs alone, gathered into batch // SPARSE_SHARE lanes and scattered back.
 """
 
 import contextlib
@@ -23,12 +28,17 @@ except ImportError:       # a JAX without it: the branch's operations name `when
     _source_info = None
 
 
-def when(pred, fn, otherwise, *operands):
+SPARSE_SHARE = 16
+
+
+def when(pred, fn, otherwise, *operands, sparse: bool = False):
     """fn(*operands) where pred holds, else `otherwise` (a pytree shaped like fn's output).
 
     One env: `lax.cond`. Under vmap with a batched pred: fn runs for the whole batch on ticks
-    where some env's pred holds, not at all on the others. fn must be a function of its
-    operands alone (batched values closed over are not allowed by `custom_vmap`).
+    where some env's pred holds, not at all on the others; with sparse, on ticks where at most
+    batch // SPARSE_SHARE envs take it, for those envs only (batches of SPARSE_SHARE or more).
+    fn must be a function of its operands alone (batched values closed over are not allowed by
+    `custom_vmap`).
     """
     @custom_vmap
     def branch(p, other, *ops):
@@ -47,7 +57,24 @@ def when(pred, fn, otherwise, *operands):
                 return out
             return jax.tree.map(lambda a, b: jnp.where(_expand(p, a), a, b), out, other)
 
-        out = jax.lax.cond(jnp.any(p), taken, lambda: other)
+        slots = axis_size // SPARSE_SHARE
+        if not (sparse and p_batched and slots > 0):
+            out = jax.lax.cond(jnp.any(p), taken, lambda: other)
+            return out, jax.tree.map(lambda _: True, out)
+
+        def taken_sparse():
+            """fn on the envs taking the branch, gathered into `slots` lanes (an unused lane
+            repeats the last env and is dropped on the way back)."""
+            lanes = jnp.nonzero(p, size=slots, fill_value=axis_size)[0]
+            gathered = jax.tree.map(lambda x, b: jnp.take(x, lanes, axis=0, mode="clip") if b
+                                    else x, tuple(ops), tuple(ops_batched))
+            with _live_source():
+                out = jax.vmap(fn, in_axes=axes, axis_size=slots)(*gathered)
+            return jax.tree.map(lambda o, g: o.at[lanes].set(g, mode="drop"), other, out)
+
+        n = jnp.sum(p)
+        case = jnp.where(n == 0, 0, jnp.where(n <= slots, 1, 2))
+        out = jax.lax.switch(case, [lambda: other, taken_sparse, taken])
         return out, jax.tree.map(lambda _: True, out)
 
     try:

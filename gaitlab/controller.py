@@ -509,8 +509,10 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     lifted = (g.phase == gait.PHASE_SINGLE) & (state.gait.phase != gait.PHASE_SINGLE)
     nominal_landing = jnp.where(lifted, g.landing_m, state.nominal_landing_m)
     nominal_duration = jnp.where(lifted, g.phase_duration_s, state.nominal_duration_s)
-    # Fig. 4's clip once per lift-off (under vmap: on ticks where some env lifts off).
-    reachable = batch_cond.when(lifted, reachable_regions, state.reachable, g, footholds, params)
+    # Fig. 4's clip once per lift-off (under vmap: on ticks where some env lifts off, for
+    # those envs alone where they are few).
+    reachable = batch_cond.when(lifted, reachable_regions, state.reachable, g, footholds, params,
+                                sparse=True)
     state = state.replace(nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration,
                           reachable=reachable)
 

@@ -66,6 +66,23 @@ def test_shared_predicate_unbatched_otherwise_and_two_vmaps():
           jax.vmap(jax.vmap(_ref, in_axes=(0, 0, None)), in_axes=(0, 0, None))(p, xs, Y))
 
 
+def _ours_sparse(p, x, y):
+    return batch_cond.when(p, _fn, _otherwise(x), x, y, sparse=True)
+
+
+@pytest.mark.parametrize("taking", [[], [5], [0, 63], [3, 17, 40, 62], [1, 2, 3, 4, 5], "all"])
+def test_sparse_branch_matches_lax_cond(taking):
+    """Batch 64, 4 lanes for the sparse path: none, 1, 2 and 4 envs take it there (the edges
+    included), 5 and all take the dense path."""
+    b = 64
+    x = jnp.arange(2.0 * b, dtype=jnp.float32).reshape(b, 2) / 7.0
+    p = jnp.ones(b, bool) if taking == "all" else jnp.zeros(b, bool).at[jnp.asarray(
+        taking, jnp.int32)].set(True)
+    assert b // batch_cond.SPARSE_SHARE == 4
+    ours = jax.jit(jax.vmap(_ours_sparse, in_axes=(0, 0, None)))(p, x, Y)
+    _same(ours, jax.vmap(_ref, in_axes=(0, 0, None))(p, x, Y))
+
+
 def test_an_env_not_taking_the_branch_gets_otherwise_whatever_the_others_do():
     f = jax.jit(jax.vmap(_ours, in_axes=(0, 0, None)))
     alone = f(jnp.asarray([False, False, False, False]), X, Y)
