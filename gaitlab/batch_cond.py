@@ -10,9 +10,9 @@ The other branch is a value, not a function: an env that does not take the branc
 `otherwise` as it came in, so its result cannot depend on whether another env of the batch
 took it (batch size, chunking and sharding leave every env's result bit for bit the same).
 
-A branch that few envs take on any one tick, though many ticks have one (the clip: with 16384
-envs some env lifts off on 364 of the bench's 400 ticks, 2 per 1024 at the 99th percentile),
-can be `sparse`: on ticks where at most 1/SPARSE_SHARE of the batch takes it, fn runs on those
+A branch that few envs take on most ticks, though many ticks have one (the clip: with 16384
+envs some env lifts off on 364 of the bench's 400 ticks; at batch 1024, 24 of its 27 ticks with
+a lift-off had 1-13), can be `sparse`: on ticks where at most 1/SPARSE_SHARE of the batch takes it, fn runs on those
 envs alone, gathered into batch // SPARSE_SHARE lanes and scattered back.
 """
 
