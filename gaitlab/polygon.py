@@ -432,6 +432,14 @@ def _dedupe(verts, count):
 
 def _clip_halfplane(verts, count, normal, offset):
     """Sutherland-Hodgman: keep the part of a convex polygon with normal . x <= offset."""
+    cand, keep = _clip_candidates(verts, count, normal, offset)
+    out, n = _compact(cand, keep, verts.shape[0])
+    return _dedupe(out, n)
+
+
+def _clip_candidates(verts, count, normal, offset):
+    """The clip's candidate rows (2 * capacity, 2), each vertex then its edge's crossing of the
+    line, and which of them the clipped polygon keeps (2 * capacity,), in order."""
     capacity = verts.shape[0]
     idx = jnp.arange(capacity)
     cur = verts
@@ -445,8 +453,7 @@ def _clip_halfplane(verts, count, normal, offset):
     valid = idx < count
     cand = jnp.stack([cur, crossing], axis=1).reshape(2 * capacity, 2)
     keep = jnp.stack([valid & in_cur, valid & (in_cur != in_nxt)], axis=1).reshape(-1)
-    out, n = _compact(cand, keep, capacity)
-    return _dedupe(out, n)
+    return cand, keep
 
 
 def _finish(verts, count) -> Polygon:

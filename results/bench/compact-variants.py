@@ -59,17 +59,7 @@ def fused_clip(verts, count, normal, offset):
     is the dedupe's predecessor as long as the clip keeps at most capacity rows (a convex
     polygon clipped by b.n_max half-planes in a.n_max + b.n_max rows does)."""
     capacity = verts.shape[0]
-    idx = jnp.arange(capacity)
-    nxt = polygon._cyclic_neighbours(verts, count, 1)
-    s_cur = polygon._dot(verts, normal) - offset
-    s_nxt = polygon._dot(nxt, normal) - offset
-    in_cur, in_nxt = s_cur <= 0.0, s_nxt <= 0.0
-    denom = s_cur - s_nxt
-    t = jnp.where(denom != 0.0, s_cur / jnp.where(denom != 0.0, denom, 1.0), 0.0)
-    crossing = verts + t[:, None] * (nxt - verts)
-    valid = idx < count
-    cand = jnp.stack([verts, crossing], axis=1).reshape(2 * capacity, 2)
-    keep = jnp.stack([valid & in_cur, valid & (in_cur != in_nxt)], axis=1).reshape(-1)
+    cand, keep = polygon._clip_candidates(verts, count, normal, offset)
     k = jnp.arange(2 * capacity)
     last_upto = jax.lax.cummax(jnp.where(keep, k, -1))                 # last kept at or before
     before = jnp.concatenate([jnp.array([-1]), last_upto[:-1]])
@@ -101,6 +91,18 @@ def inputs(batch):
     return env.footholds.regions, xy, left
 
 
+def time_calls(fn, args, calls, rounds=5):
+    """Seconds per call of fn(*args), one value per round of `calls` calls."""
+    times = []
+    for _ in range(rounds):
+        t0 = time.perf_counter()
+        for _ in range(calls):
+            out = fn(*args)
+        jax.block_until_ready(out)
+        times.append((time.perf_counter() - t0) / calls)
+    return times
+
+
 def build(variant):
     patch(variant)
     fn = jax.jit(jax.vmap(lambda r, xy, left: regions.reachable_regions(r, xy, 0.0, left)))
@@ -118,13 +120,7 @@ def main(batch, calls=200):
             ref = out
         same = all(bool(jnp.array_equal(a, b)) for a, b in zip(jax.tree.leaves(out),
                                                                jax.tree.leaves(ref)))
-        times = []
-        for _ in range(5):
-            t0 = time.perf_counter()
-            for _ in range(calls):
-                out = compiled(*args)
-            jax.block_until_ready(out)
-            times.append((time.perf_counter() - t0) / calls)
+        times = time_calls(compiled, args, calls)
         results[name] = np.median(times)
         print(f"{name:13s} batch {batch}: {np.median(times) * 1e3:.4f} ms per call "
               f"(min {min(times) * 1e3:.4f}), equal to masked: {same}", flush=True)

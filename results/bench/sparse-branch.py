@@ -5,7 +5,6 @@ the K envs gathered into B // SPARSE_SHARE lanes), one line per K; outputs check
 import importlib.util
 import pathlib
 import sys
-import time
 
 import jax
 import jax.numpy as jnp
@@ -42,14 +41,7 @@ def main(batch, takers, calls=50):
         res, outs = {}, {}
         for name, fn in fns.items():
             outs[name] = jax.block_until_ready(fn(*args))
-            times = []
-            for _ in range(5):
-                t0 = time.perf_counter()
-                for _ in range(calls):
-                    out = fn(*args)
-                jax.block_until_ready(out)
-                times.append((time.perf_counter() - t0) / calls)
-            res[name] = np.median(times)
+            res[name] = np.median(compact_variants.time_calls(fn, args, calls))
         same = all(bool(jnp.array_equal(a, b)) for a, b in zip(
             jax.tree.leaves(outs["dense"]), jax.tree.leaves(outs["sparse"])))
         print(f"batch {batch}, {k} taking: dense {res['dense'] * 1e3:.4f} ms, sparse "
