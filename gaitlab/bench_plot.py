@@ -1,6 +1,6 @@
 """Figure of a `gaitlab bench step` JSON: throughput against batch size, stone count, Newton
-iterations and contact cap, raw MJX beside the full pipeline (`plot_step(doc, path)`; the CLI
-writes it next to the JSON)."""
+iterations and contact cap, raw MJX beside the full pipeline, and where the base row's time per
+env-step goes (`plot_step(doc, path)`; the CLI writes it next to the JSON)."""
 
 import collections
 import pathlib
@@ -15,11 +15,16 @@ SERIES = (("raw_steps_per_s", "(a) raw mjx.step", "tab:gray", "o--"),
           ("pipeline_steps_per_s", "(c) full rollout step", "tab:blue", "s-"))
 
 
-def _base(rows):
-    """The configuration every other row varies one field of: that of the first row at the
-    batch most rows share (the stone, iteration and cap rows all run at the base batch)."""
+def _base_row(rows):
+    """The row every other row varies one field of: the first at the batch most rows share
+    (the stone, iteration and cap rows all run at the base batch)."""
     batch = collections.Counter(r["batch"] for r in rows).most_common(1)[0][0]
-    base = next(r for r in rows if r["batch"] == batch)
+    return next(r for r in rows if r["batch"] == batch)
+
+
+def _base(rows):
+    """The base row's configuration."""
+    base = _base_row(rows)
     return {k: base.get(k) for k in ("batch", "stones", "solver_iterations", "contact_cap")}
 
 
@@ -35,19 +40,62 @@ def _along(rows, key):
     return sorted({r[key]: r for r in same}.values(), key=lambda r: _order(key, r[key]))
 
 
+def breakdown_ns(row: dict) -> list[tuple[str, float]]:
+    """The row's nanoseconds per env-step, part by part: raw MJX (without its sensors where
+    (a0) was timed), the model's sensors ((a) - (a0)), the controller alone (b), and the rest of
+    the pipeline (c) - (a) - (b) (push, failure checks, statistics, freeze). A difference that
+    timing noise makes negative is 0."""
+    ns = {k: 1e9 / row[k] for k in ("raw_steps_per_s", "raw_state_only_steps_per_s",
+                                    "controller_steps_per_s", "pipeline_steps_per_s") if k in row}
+    raw = ns["raw_steps_per_s"]
+    parts = ([("raw mjx.step, sensors dropped (a0)", ns["raw_state_only_steps_per_s"]),
+              ("the model's sensors (a) - (a0)", max(raw - ns["raw_state_only_steps_per_s"], 0.0))]
+             if "raw_state_only_steps_per_s" in ns else [("raw mjx.step", raw)])
+    ctrl = ns.get("controller_steps_per_s", 0.0)
+    if ctrl:
+        parts.append(("controller alone (b)", ctrl))
+    parts.append(("rest of the step: push, failure checks, statistics, freeze",
+                  max(ns["pipeline_steps_per_s"] - raw - ctrl, 0.0)))
+    return parts
+
+
+def _color(part: str) -> str:
+    """A part's colour, the same in every figure."""
+    return ("tab:gray" if part.startswith("raw") else "silver" if "sensors" in part
+            else "tab:orange" if part.startswith("controller") else "tab:blue")
+
+
+def _plot_breakdown(ax, row):
+    """One stacked bar of the base row's time per env-step, with the (c)/(a) = 0.9 line."""
+    left = 0.0
+    for name, ns in breakdown_ns(row):
+        ax.barh(0, ns, height=0.5, left=left, color=_color(name), label=f"{name}: {ns:.0f}")
+        left += ns
+    ax.axvline(1e9 / row["raw_steps_per_s"] / 0.9, color="k", ls="--", lw=1,
+               label="(c)/(a) = 0.9")
+    ax.set_yticks([])
+    ax.set_ylim(-0.4, 1.5)                        # room for the legend above the bar
+    ax.set_xlim(0, 1.35 * left)
+    ax.set_xlabel("ns per env-step")
+    ax.set_title(f"base row: (c)/(a) {row['pipeline_over_raw']:.2f}", fontsize=8)
+    ax.legend(fontsize=6, loc="upper left")
+
+
 def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
-    """One panel per axis that has at least two measurements; throughput in env-steps/s."""
+    """One panel per axis that has at least two measurements (throughput in env-steps/s), then
+    the base row's time per env-step by part."""
     rows = doc["rows"]
     panels = [(key, label, log) for key, label, log in AXES if len(_along(rows, key)) >= 2]
-    fig = Figure(figsize=(4.2 * max(len(panels), 1), 3.6), layout="constrained")
+    fig = Figure(figsize=(4.2 * len(panels) + 5.0, 3.6), layout="constrained")
     base = _base(rows)
     cap = {None: "contact cap not recorded", -1: "no contact cap"}.get(
         base["contact_cap"], f"contact cap {base['contact_cap']}")
-    fig.suptitle(f"gaitlab bench step on {doc['device']}: base batch {base['batch']}, "
+    fig.suptitle(f"gaitlab bench step on {doc['device']}:\nbase batch {base['batch']}, "
                  f"{base['stones']} stones, {base['solver_iterations']} Newton iterations, {cap}",
                  fontsize=9)
+    grid = fig.add_gridspec(1, len(panels) + 1, width_ratios=[4.2] * len(panels) + [5.0])
     for i, (key, label, log) in enumerate(panels):
-        ax = fig.add_subplot(1, len(panels), i + 1)
+        ax = fig.add_subplot(grid[0, i])
         sel = _along(rows, key)
         values = [r[key] for r in sel]
         # Caps are categories (16, none); the other axes are numbers.
@@ -68,5 +116,6 @@ def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
         ax.grid(alpha=0.3)
         if i == 0:
             ax.legend(fontsize=7, title="numbers: (c)/(a)", title_fontsize=7)
+    _plot_breakdown(fig.add_subplot(grid[0, -1]), _base_row(rows))
     fig.savefig(path, dpi=120)
     return path

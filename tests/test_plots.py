@@ -132,6 +132,31 @@ def test_bench_step_figure_takes_each_axis_at_the_base_configuration(tmp_path):
     assert path.stat().st_size > 10_000
 
 
+def test_bench_step_breakdown_adds_up_to_the_pipeline_step():
+    from gaitlab import bench_plot
+
+    row = dict(raw_steps_per_s=1e6, raw_state_only_steps_per_s=1.25e6,
+               controller_steps_per_s=2e7, pipeline_steps_per_s=1e9 / 1100)
+    parts = bench_plot.breakdown_ns(row)
+    assert [name for name, _ in parts] == [
+        "raw mjx.step, sensors dropped (a0)", "the model's sensors (a) - (a0)",
+        "controller alone (b)", "rest of the step: push, failure checks, statistics, freeze"]
+    assert [ns for _, ns in parts] == pytest.approx([800.0, 200.0, 50.0, 50.0])
+    # Rows before (a0) was timed; a pipeline timed faster than its parts: nothing negative.
+    old = dict(raw_steps_per_s=1e6, controller_steps_per_s=2e7, pipeline_steps_per_s=1.01e6)
+    assert [ns for _, ns in bench_plot.breakdown_ns(old)] == pytest.approx([1000.0, 50.0, 0.0])
+
+
+def test_bench_step_figure_of_one_row_shows_its_breakdown(tmp_path):
+    from gaitlab import bench_plot
+
+    row = dict(batch=16384, stones=16, solver_iterations=4, contact_cap=16,
+               raw_steps_per_s=1.46e6, raw_state_only_steps_per_s=1.57e6,
+               controller_steps_per_s=2.6e7, pipeline_steps_per_s=1.35e6, pipeline_over_raw=0.92)
+    path = bench_plot.plot_step(dict(device="test", rows=[row]), tmp_path / "one.png")
+    assert path.stat().st_size > 10_000
+
+
 def test_summary_counts_each_strategy_per_push(runs, capsys):
     cli.main(["plot", str(runs["a"])])
     assert f"wrote {runs['a'] / summary.FILE}" in capsys.readouterr().out
