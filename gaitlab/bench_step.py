@@ -58,13 +58,40 @@ class Config:
     solver_iterations: int = mjx_sim.SOLVER_ITERATIONS
     contact_cap: int = mjx_sim.CONTACT_CAP     # max_contact_points = max_geom_pairs; -1: none
     strategy: str = "full"                     # footstep.STRATEGY_NAMES, the same in every env
+    ls_iterations: int = mjx_sim.LS_ITERATIONS
+    # A sweep spec's [controller] table, (field, value) pairs replacing ControllerParams'
+    # defaults (e.g. the force-gap map's lift-off hold and reach limit); (): the defaults.
+    controller: tuple[tuple[str, float], ...] = ()
+
+
+def base_from_spec(path) -> dict:
+    """The Config fields a sweep spec sets ([mjx]: stones, caps, Newton and line-search
+    iterations; [controller]), to time the pipeline as that sweep runs it. ValueError, naming
+    the field, for a spec bench step cannot time."""
+    from gaitlab import mjx_sweep, spec
+
+    s = spec.load(path)
+    if s.sim != "mjx":
+        raise ValueError(f"{path}: sim = {s.sim!r}; bench step times the MJX pipeline (sim = "
+                         "\"mjx\")")
+    mjx_sweep.check_spec(s)
+    cfg = mjx_sweep.config_for(s)
+    if cfg.max_contact_points != cfg.max_geom_pairs:
+        raise ValueError(f"{path}: mjx.max_contact_points ({cfg.max_contact_points}) and "
+                         f"mjx.max_geom_pairs ({cfg.max_geom_pairs}) differ; bench step's "
+                         "contact cap sets both")
+    return dict(stones=cfg.k_stones, solver_iterations=cfg.solver_iterations,
+                ls_iterations=cfg.ls_iterations, contact_cap=cfg.max_contact_points,
+                controller=s.controller)
 
 
 def configs(batches, stone_counts=(), iterations=(), caps=(), base_batch=BASE_BATCH,
-            strategy="full"):
-    """The benchmark's configurations: the batch sweep at the base, then one axis at a time."""
+            strategy="full", **base_fields):
+    """The benchmark's configurations: the batch sweep at the base, then one axis at a time.
+    base_fields: other Config fields of the base (e.g. base_from_spec's)."""
     footstep.strategy_from_name(strategy)          # ValueError naming the valid ones
-    base = Config(base_batch, strategy=strategy)
+    controller.ControllerParams.make(strategy, **dict(base_fields.get("controller", ())))
+    base = Config(base_batch, strategy=strategy, **base_fields)
     out = [dataclasses.replace(base, batch=b) for b in batches]
     out += [dataclasses.replace(base, stones=k) for k in stone_counts]
     out += [dataclasses.replace(base, solver_iterations=i) for i in iterations]
@@ -96,8 +123,8 @@ def functions(c: Config, n_steps: int):
     episode_s = (warmup_ticks + n_steps) * robot.TIMESTEP_S
     cfg = mjx_sim.MjxConfig(k_stones=c.stones, episode_s=episode_s,
                             max_contact_points=c.contact_cap, max_geom_pairs=c.contact_cap,
-                            solver_iterations=c.solver_iterations)
-    params = controller.ControllerParams.make(c.strategy)
+                            solver_iterations=c.solver_iterations, ls_iterations=c.ls_iterations)
+    params = controller.ControllerParams.make(c.strategy, **dict(c.controller))
     mc = cfg.model()
     m = mjx.put_model(mc)
     lay, layouts = _layouts(c.stones, c.batch)
@@ -214,8 +241,8 @@ def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
     steps = c.batch * n_steps
     return dict(
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
-        ls_iterations=mjx_sim.LS_ITERATIONS, contact_cap=c.contact_cap, strategy=c.strategy,
-        n_steps=n_steps,
+        ls_iterations=c.ls_iterations, contact_cap=c.contact_cap, strategy=c.strategy,
+        controller=dict(c.controller), n_steps=n_steps,
         raw_steps_per_s=steps / seconds["raw"],
         raw_state_only_steps_per_s=steps / seconds["raw_state"],
         controller_steps_per_s=steps / seconds["tick"],
@@ -337,6 +364,13 @@ def time_in_turn(c: Config, n_steps, repeats, turns, order, n_procs):
         pathlib.Path(turns, f"done-{order}").touch()
 
 
+def config_from_json(text: str) -> Config:
+    """The Config that `json.dumps(dataclasses.asdict(c))` wrote (its pairs made lists)."""
+    fields = json.loads(text)
+    fields["controller"] = tuple(map(tuple, fields["controller"]))
+    return Config(**fields)
+
+
 def format_rows(rows, header=True) -> str:
     lines = [f"{'batch':>6} {'K':>3} {'it':>3} {'cap':>4} {'raw st/s':>10} {'(a0) st/s':>10} "
              f"{'ctrl st/s':>10} {'pipe st/s':>10} {'(c)/(a)':>7} {'(c)/(a0)':>8} {'(b)/(c)':>7} "
@@ -349,10 +383,11 @@ def format_rows(rows, header=True) -> str:
                      f"{r['pipeline_over_raw']:>7.2f} {r['pipeline_over_raw_state_only']:>8.2f} "
                      f"{r['controller_share']:>7.2f} "
                      f"{r['compile_s']:>8.1f}{'*' if r['compile_concurrent'] else ' '} "
-                     f"{r['peak_bytes'] / 1e9:>7.2f} {r.get('strategy', 'full')}")
+                     f"{r['peak_bytes'] / 1e9:>7.2f} {r.get('strategy', 'full')}"
+                     + (f" + {r['controller']}" if r.get("controller") else ""))
     return "\n".join(lines)
 
 
 if __name__ == "__main__":      # one configuration of run(), in a process of its own (_group)
     cfg, n, reps, turn_dir, k, n_group = sys.argv[1:]
-    time_in_turn(Config(**json.loads(cfg)), int(n), int(reps), turn_dir, int(k), int(n_group))
+    time_in_turn(config_from_json(cfg), int(n), int(reps), turn_dir, int(k), int(n_group))

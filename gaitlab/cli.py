@@ -98,6 +98,15 @@ def cmd_terrain(args):
 # --------------------------------------------------------------------------- bench
 
 
+def _bench_base(args) -> dict:
+    """bench step's and profile's base configuration fields from --spec (none without it)."""
+    if args.spec is None:
+        return {}
+    from gaitlab import bench_step
+
+    return bench_step.base_from_spec(args.spec)
+
+
 def cmd_bench(args):
     if args.what == "step":     # its configurations run in processes of their own, one device
         os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
@@ -134,7 +143,7 @@ def cmd_bench(args):
                                      repeats=min(args.repeats, 3),
                                      source_depth=args.source_depth or profile_step.SOURCE_DEPTH)
                 for c in bench_step.configs(batches, base_batch=batches[-1],
-                                            strategy=args.strategy)]
+                                            strategy=args.strategy, **_bench_base(args))]
         table = "\n".join(profile_step.format_row(r) for r in rows)
     else:
         from gaitlab import bench_step
@@ -142,7 +151,7 @@ def cmd_bench(args):
         batches = args.batch or ([4] if cpu else [1024, 4096, 16384, 32768])
         base = args.base_batch or (batches[-1] if cpu else bench_step.BASE_BATCH)
         cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base,
-                                  args.strategy)
+                                  args.strategy, **_bench_base(args))
         out = args.out or pathlib.Path("results/bench") / f"step-{jax.default_backend()}.json"
         rows = bench_step.run(cfgs, args.steps or bench_step.N_STEPS,
                               repeats=min(args.repeats, 3), workers=2 if cpu else 8,
@@ -389,6 +398,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "(base: 4)")
     p.add_argument("--caps", type=_caps, default=[],
                    help="step: other MJX contact caps at the base batch, -1 for none (base: 16)")
+    p.add_argument("--spec", type=pathlib.Path, default=None,
+                   help="step, profile: the base configuration as a sweep runs it, from its "
+                        "spec: the [controller] table and the [mjx] scene and solver (stones, "
+                        "caps, iterations), e.g. sweeps/force-gap.toml (default: the defaults "
+                        "of ControllerParams and MjxConfig)")
     p.add_argument("--base-batch", type=_positive_int, default=None,
                    help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "
                         "last --batch)")

@@ -314,7 +314,8 @@ def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: in
     env_steps = c.batch * n_steps
     return dict(
         batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
-        contact_cap=c.contact_cap, strategy=c.strategy, n_steps=n_steps, wall_s=wall_s,
+        ls_iterations=c.ls_iterations, contact_cap=c.contact_cap, strategy=c.strategy,
+        controller=dict(c.controller), n_steps=n_steps, wall_s=wall_s,
         wall_per_env_step_s=wall_s / env_steps, traced_s=traced_s, kernel_s=kernel_s,
         kernels_per_step=sum(calls.values()) / n_steps,
         scopes={name: {"seconds": s, "share": s / kernel_s,
@@ -331,7 +332,9 @@ def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: in
 def format_row(row) -> str:
     raw = row["raw"]
     lines = [f"batch {row['batch']}, {row['stones']} stones, Newton {row['solver_iterations']}, "
-             f"cap {row['contact_cap']}, {row['strategy']}, {row['n_steps']} steps: call "
+             f"cap {row['contact_cap']}, {row['strategy']}"
+             f"{' + ' + str(row['controller']) if row.get('controller') else ''}, "
+             f"{row['n_steps']} steps: call "
              f"{row['wall_s']:.3f} s ({row['traced_s']:.3f} s traced), kernels "
              f"{row['kernel_s']:.3f} s; {row['wall_per_env_step_s']:.3e} s per env-step, "
              f"{row['kernels_per_step']:.0f} kernels per step",

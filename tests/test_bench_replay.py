@@ -1,10 +1,13 @@
-"""bench step: its configurations; its replay check (a few envs apart is rounding, most apart
-is a wrong replay)."""
+"""bench step: its configurations (from a sweep spec too); its replay check (a few envs apart
+is rounding, most apart is a wrong replay)."""
+
+import dataclasses
+import json
 
 import numpy as np
 import pytest
 
-from gaitlab import bench_step
+from gaitlab import bench_step, controller
 
 
 def _row(qpos_error, ctrl_error):
@@ -39,3 +42,43 @@ def test_configurations_vary_one_axis_at_a_time_under_one_strategy():
     assert {c.strategy for c in cfgs} == {"none"}
     with pytest.raises(ValueError, match="strategy: unknown 'fastest'"):
         bench_step.configs([4], strategy="fastest")
+
+
+def test_a_sweep_spec_sets_the_base_as_that_sweep_runs_it():
+    base = bench_step.base_from_spec("sweeps/force-gap.toml")
+    assert base == dict(stones=16, solver_iterations=4, ls_iterations=8, contact_cap=16,
+                        controller=(("liftoff_hold_max_s", 1.0), ("swing_speed_max_mps", 1.5),
+                                    ("landing_tail_s", 0.08), ("swing_pelvis_feedback", 1.0)))
+    cfgs = bench_step.configs([1024], stone_counts=[8], base_batch=1024, **base)
+    assert [c.stones for c in cfgs] == [16, 8]
+    assert {c.controller for c in cfgs} == {base["controller"]}
+    # As a configuration travels to its own process and back.
+    assert all(bench_step.config_from_json(json.dumps(dataclasses.asdict(c))) == c for c in cfgs)
+
+
+def test_the_controller_of_a_configuration_is_the_one_timed(monkeypatch):
+    seen = {}
+
+    def make(strategy, **overrides):
+        seen.update(overrides, strategy=strategy)
+        raise StopIteration     # before any model or compile
+
+    monkeypatch.setattr(controller.ControllerParams, "make", make)
+    with pytest.raises(StopIteration):
+        bench_step.functions(bench_step.Config(4, controller=(("liftoff_hold_max_s", 1.0),)), 2)
+    assert seen == dict(strategy="full", liftoff_hold_max_s=1.0)
+
+
+def test_a_spec_bench_step_cannot_time_is_refused(tmp_path):
+    with pytest.raises(ValueError, match="sim = 'lipm'; bench step times the MJX pipeline"):
+        bench_step.base_from_spec("sweeps/default.toml")
+    text = open("sweeps/force-gap.toml").read()
+    caps = tmp_path / "caps.toml"
+    caps.write_text(text + "\n[mjx]\nmax_contact_points = 8\nmax_geom_pairs = 16\n")
+    with pytest.raises(ValueError, match=r"max_contact_points \(8\) and mjx.max_geom_pairs "
+                                         r"\(16\) differ"):
+        bench_step.base_from_spec(caps)
+    times = tmp_path / "times.toml"
+    times.write_text(text.replace("[controller]\n", "[controller]\nmin_step_time_s = 0.05\n"))
+    with pytest.raises(ValueError, match="controller.min_step_time_s: must be > "):
+        bench_step.base_from_spec(times)
