@@ -229,6 +229,19 @@ def time_compiled(compiled, args, repeats):
     return float(np.median(times)), out
 
 
+def time_interleaved(calls: dict, rounds: int) -> dict:
+    """{name: seconds of each round} of compiled(*args) for each (compiled, args, ...) in
+    `calls`, one call of each per round in turn, so that the host's drift over the rounds
+    falls on all alike (A/Bs in one process, results/bench/*.py)."""
+    times = {k: [] for k in calls}
+    for _ in range(rounds):
+        for k, (compiled, args, *_) in calls.items():
+            t0 = time.perf_counter()
+            jax.block_until_ready(compiled(*args))
+            times[k].append(time.perf_counter() - t0)
+    return times
+
+
 def _row(c: Config, fns, n_steps, repeats, concurrent) -> dict:
     timed = {name: time_compiled(compiled, args, repeats)
              for name, (compiled, args, _, _) in fns.items()}

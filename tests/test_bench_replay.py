@@ -82,3 +82,12 @@ def test_a_spec_bench_step_cannot_time_is_refused(tmp_path):
     times.write_text(text.replace("[controller]\n", "[controller]\nmin_step_time_s = 0.05\n"))
     with pytest.raises(ValueError, match="controller.min_step_time_s: must be > "):
         bench_step.base_from_spec(times)
+
+
+def test_interleaved_rounds_call_each_function_once_per_round_in_turn():
+    order = []
+    calls = {name: (lambda *a, name=name: order.append((name, a)), (name,), "extra")
+             for name in ("a", "b")}
+    times = bench_step.time_interleaved(calls, rounds=3)
+    assert order == [("a", ("a",)), ("b", ("b",))] * 3
+    assert {k: len(t) for k, t in times.items()} == {"a": 3, "b": 3}

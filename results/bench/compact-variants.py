@@ -143,12 +143,7 @@ def pipeline(batch, variant, base="masked", rounds=3):
         print(f"{name} compile {time.perf_counter() - t0:.1f} s", flush=True)
         comp[name] = (compiled, args, jax.block_until_ready(compiled(*args)))
     patch()
-    times = {k: [] for k in comp}
-    for _ in range(rounds):
-        for k, (compiled, args, _) in comp.items():
-            t0 = time.perf_counter()
-            jax.block_until_ready(compiled(*args))
-            times[k].append(time.perf_counter() - t0)
+    times = bench_step.time_interleaved(comp, rounds)
     steps = batch * bench_step.N_STEPS
     for k, t in times.items():
         print(f"{k:20s} median {np.median(t):.3f} s  {steps / np.median(t):.4g} env-steps/s  "

@@ -33,12 +33,7 @@ for k in chosen:
     print(f"{k} compile {seconds:.1f} s; instructions {count}", flush=True)
     comp[k] = (compiled, args)
     jax.block_until_ready(compiled(*args))
-times = {k: [] for k in comp}
-for _ in range(rounds):
-    for k, (compiled, args) in comp.items():
-        t0 = time.perf_counter()
-        jax.block_until_ready(compiled(*args))
-        times[k].append(time.perf_counter() - t0)
+times = bench_step.time_interleaved(comp, rounds)
 for k, t in times.items():
     print(f"{k:10s} median {np.median(t):.3f} s  {batch * n / np.median(t):.4g} env-steps/s  "
           f"all {np.round(t, 3)}")

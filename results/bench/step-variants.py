@@ -6,9 +6,9 @@ timed in interleaved rounds (thirty-first session).
 VARIANT: `sparse`, the code as it is (the reachable-region clip's `batch_cond.when(...,
 sparse=True)`); `dense`, the same with the sparse path off (`batch_cond.SPARSE_SHARE` above
 the batch while tracing, so no lane is free for it: the branch as before the thirtieth
-session); `map`, the code as it is with the force-gap map's controller (`bench_step.
-base_from_spec("sweeps/force-gap.toml")`: its lift-off hold, reach limit, vertical landing and
-swing-pelvis feedback; the default bench runs ControllerParams' defaults). Each variant's
+session); `map`, the code as it is with the force-gap map's controller
+(`bench_step.base_from_spec("sweeps/force-gap.toml")`: its lift-off hold, reach limit, vertical
+landing and swing-pelvis feedback; the default bench runs ControllerParams' defaults). Each variant's
 controller alone (b) and full rollout step (c) are compiled and timed, and raw MJX (a) once per
 configuration (`dense` shares `sparse`'s: same trajectory). SPARSE_SHARE is read while
 tracing, so each compile traces afresh (`jax.clear_caches`); variants of one configuration
@@ -64,12 +64,7 @@ def main(batch, n, rounds, names):
             comp[f"raw {name}"] = compile_(f"raw {name}", *fns[cfg]["raw"], share)
         for part in ("tick", "pipe"):
             comp[f"{part} {name}"] = compile_(f"{part} {name}", *fns[cfg][part], share)
-    times = {k: [] for k in comp}
-    for _ in range(rounds):
-        for k, (compiled, args, _) in comp.items():
-            t0 = time.perf_counter()
-            jax.block_until_ready(compiled(*args))
-            times[k].append(time.perf_counter() - t0)
+    times = bench_step.time_interleaved(comp, rounds)
     median = {k: float(np.median(t)) for k, t in times.items()}
     for k, t in times.items():
         print(f"{k:12s} median {median[k]:.3f} s  {batch * n / median[k]:.4g} env-steps/s  "
