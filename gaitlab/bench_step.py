@@ -397,8 +397,14 @@ def format_rows(rows, header=True) -> str:
                      f"{r['controller_share']:>7.2f} "
                      f"{r['compile_s']:>8.1f}{'*' if r['compile_concurrent'] else ' '} "
                      f"{r['peak_bytes'] / 1e9:>7.2f} {r.get('strategy', 'full')}"
-                     + (f" + {r['controller']}" if r.get("controller") else ""))
+                     f"{controller_label(r)}")
     return "\n".join(lines)
+
+
+def controller_label(row) -> str:
+    """' + field=value, ...' of a row's [controller] fields ('' for the defaults)."""
+    fields = row.get("controller") or {}
+    return f" + {', '.join(f'{k}={v:g}' for k, v in fields.items())}" if fields else ""
 
 
 if __name__ == "__main__":      # one configuration of run(), in a process of its own (_group)

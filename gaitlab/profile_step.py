@@ -332,8 +332,7 @@ def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: in
 def format_row(row) -> str:
     raw = row["raw"]
     lines = [f"batch {row['batch']}, {row['stones']} stones, Newton {row['solver_iterations']}, "
-             f"cap {row['contact_cap']}, {row['strategy']}"
-             f"{' + ' + str(row['controller']) if row.get('controller') else ''}, "
+             f"cap {row['contact_cap']}, {row['strategy']}{bench_step.controller_label(row)}, "
              f"{row['n_steps']} steps: call "
              f"{row['wall_s']:.3f} s ({row['traced_s']:.3f} s traced), kernels "
              f"{row['kernel_s']:.3f} s; {row['wall_per_env_step_s']:.3e} s per env-step, "

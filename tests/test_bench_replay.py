@@ -54,6 +54,11 @@ def test_a_sweep_spec_sets_the_base_as_that_sweep_runs_it():
     assert {c.controller for c in cfgs} == {base["controller"]}
     # As a configuration travels to its own process and back.
     assert all(bench_step.config_from_json(json.dumps(dataclasses.asdict(c))) == c for c in cfgs)
+    # Its rows say which controller they timed.
+    assert bench_step.controller_label({"controller": dict(base["controller"])}) == (
+        " + liftoff_hold_max_s=1, swing_speed_max_mps=1.5, landing_tail_s=0.08, "
+        "swing_pelvis_feedback=1")
+    assert bench_step.controller_label({"controller": {}}) == ""
 
 
 def test_the_controller_of_a_configuration_is_the_one_timed(monkeypatch):
