@@ -7,6 +7,8 @@ import pathlib
 
 from matplotlib.figure import Figure
 
+from gaitlab import bench_step
+
 AXES = (("batch", "batch size (envs)", True), ("stones", "stones per env", False),
         ("solver_iterations", "Newton iterations", False),
         ("contact_cap", "contact cap per geom pair", False))
@@ -40,25 +42,6 @@ def _along(rows, key):
     return sorted({r[key]: r for r in same}.values(), key=lambda r: _order(key, r[key]))
 
 
-def breakdown_ns(row: dict) -> list[tuple[str, float]]:
-    """The row's nanoseconds per env-step, part by part: raw MJX (without its sensors where
-    (a0) was timed), the model's sensors ((a) - (a0)), the controller alone (b), and the rest of
-    the pipeline (c) - (a) - (b) (push, failure checks, statistics, freeze). A difference that
-    timing noise makes negative is 0."""
-    ns = {k: 1e9 / row[k] for k in ("raw_steps_per_s", "raw_state_only_steps_per_s",
-                                    "controller_steps_per_s", "pipeline_steps_per_s") if k in row}
-    raw = ns["raw_steps_per_s"]
-    parts = ([("raw mjx.step, sensors dropped (a0)", ns["raw_state_only_steps_per_s"]),
-              ("the model's sensors (a) - (a0)", max(raw - ns["raw_state_only_steps_per_s"], 0.0))]
-             if "raw_state_only_steps_per_s" in ns else [("raw mjx.step", raw)])
-    ctrl = ns.get("controller_steps_per_s", 0.0)
-    if ctrl:
-        parts.append(("controller alone (b)", ctrl))
-    parts.append(("rest of the step: push, failure checks, statistics, freeze",
-                  max(ns["pipeline_steps_per_s"] - raw - ctrl, 0.0)))
-    return parts
-
-
 def _color(part: str) -> str:
     """A part's colour, the same in every figure."""
     return ("tab:gray" if part.startswith("raw") else "silver" if "sensors" in part
@@ -68,7 +51,7 @@ def _color(part: str) -> str:
 def _plot_breakdown(ax, row):
     """One stacked bar of the base row's time per env-step, with the (c)/(a) = 0.9 line."""
     left = 0.0
-    for name, ns in breakdown_ns(row):
+    for name, ns in bench_step.breakdown_ns(row):
         ax.barh(0, ns, height=0.5, left=left, color=_color(name), label=f"{name}: {ns:.0f}")
         left += ns
     ax.axvline(1e9 / row["raw_steps_per_s"] / 0.9, color="k", ls="--", lw=1,

@@ -401,6 +401,42 @@ def format_rows(rows, header=True) -> str:
     return "\n".join(lines)
 
 
+def breakdown_ns(row: dict) -> list[tuple[str, float]]:
+    """The row's nanoseconds per env-step, part by part: raw MJX (without its sensors where
+    (a0) was timed), the model's sensors ((a) - (a0)), the controller alone (b), and the rest of
+    the pipeline (c) - (a) - (b) (push, failure checks, statistics, freeze). A difference that
+    timing noise makes negative is 0."""
+    ns = {k: 1e9 / row[k] for k in ("raw_steps_per_s", "raw_state_only_steps_per_s",
+                                    "controller_steps_per_s", "pipeline_steps_per_s") if k in row}
+    raw = ns["raw_steps_per_s"]
+    parts = ([("raw mjx.step, sensors dropped (a0)", ns["raw_state_only_steps_per_s"]),
+              ("the model's sensors (a) - (a0)", max(raw - ns["raw_state_only_steps_per_s"], 0.0))]
+             if "raw_state_only_steps_per_s" in ns else [("raw mjx.step", raw)])
+    ctrl = ns.get("controller_steps_per_s", 0.0)
+    if ctrl:
+        parts.append(("controller alone (b)", ctrl))
+    parts.append(("rest of the step: push, failure checks, statistics, freeze",
+                  max(ns["pipeline_steps_per_s"] - raw - ctrl, 0.0)))
+    return parts
+
+
+def format_breakdown(rows) -> str:
+    """Each row's nanoseconds per env-step by part (breakdown_ns), as a table ('-' for a part
+    a row did not time)."""
+    columns = (("raw (a0)", ("raw mjx.step, sensors dropped (a0)", "raw mjx.step")),
+               ("sensors", ("the model's sensors (a) - (a0)",)), ("ctrl (b)", ("controller alone (b)",)),
+               ("rest", ("rest of the step: push, failure checks, statistics, freeze",)))
+    lines = [f"ns per env-step: {'batch':>6} {'K':>3} {'it':>3} {'cap':>4} "
+             + " ".join(f"{name:>9}" for name, _ in columns) + f" {'(c)':>9}"]
+    for r in rows:
+        parts = dict(breakdown_ns(r))
+        cells = [next((f"{parts[k]:.0f}" for k in keys if k in parts), "-") for _, keys in columns]
+        lines.append(f"{'':16} {r['batch']:>6} {r['stones']:>3} {r['solver_iterations']:>3} "
+                     f"{r['contact_cap']:>4} " + " ".join(f"{c:>9}" for c in cells)
+                     + f" {1e9 / r['pipeline_steps_per_s']:>9.0f}")
+    return "\n".join(lines)
+
+
 def controller_label(row) -> str:
     """' + field=value, ...' of a row's [controller] fields ('' for the defaults)."""
     fields = row.get("controller") or {}

@@ -156,7 +156,7 @@ def cmd_bench(args):
         rows = bench_step.run(cfgs, args.steps or bench_step.N_STEPS,
                               repeats=min(args.repeats, 3), workers=2 if cpu else 8,
                               on_rows=lambda rows: bench_math.write(rows, out, "step"))
-        table = bench_step.format_rows(rows)
+        table = bench_step.format_rows(rows) + "\n" + bench_step.format_breakdown(rows)
     print(f"device: {bench_math.device_name()}")
     print(table)
     out = args.out or pathlib.Path("results/bench") / f"{args.what}-{jax.default_backend()}.json"

@@ -96,3 +96,14 @@ def test_interleaved_rounds_call_each_function_once_per_round_in_turn():
     times = bench_step.time_interleaved(calls, rounds=3)
     assert order == [("a", ("a",)), ("b", ("b",))] * 3
     assert {k: len(t) for k, t in times.items()} == {"a": 3, "b": 3}
+
+
+def test_the_breakdown_table_gives_each_part_its_column():
+    row = dict(batch=16384, stones=16, solver_iterations=4, contact_cap=16,
+               raw_steps_per_s=1e6, raw_state_only_steps_per_s=1.25e6,
+               controller_steps_per_s=2e7, pipeline_steps_per_s=1e9 / 1100)
+    old = {k: v for k, v in row.items() if k != "raw_state_only_steps_per_s"}
+    header, new_line, old_line = bench_step.format_breakdown([row, old]).splitlines()
+    assert header.split()[-6:] == ["(a0)", "sensors", "ctrl", "(b)", "rest", "(c)"]
+    assert new_line.split()[-5:] == ["800", "200", "50", "50", "1100"]
+    assert old_line.split()[-5:] == ["1000", "-", "50", "50", "1100"]

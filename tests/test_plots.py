@@ -133,18 +133,18 @@ def test_bench_step_figure_takes_each_axis_at_the_base_configuration(tmp_path):
 
 
 def test_bench_step_breakdown_adds_up_to_the_pipeline_step():
-    from gaitlab import bench_plot
+    from gaitlab import bench_step
 
     row = dict(raw_steps_per_s=1e6, raw_state_only_steps_per_s=1.25e6,
                controller_steps_per_s=2e7, pipeline_steps_per_s=1e9 / 1100)
-    parts = bench_plot.breakdown_ns(row)
+    parts = bench_step.breakdown_ns(row)
     assert [name for name, _ in parts] == [
         "raw mjx.step, sensors dropped (a0)", "the model's sensors (a) - (a0)",
         "controller alone (b)", "rest of the step: push, failure checks, statistics, freeze"]
     assert [ns for _, ns in parts] == pytest.approx([800.0, 200.0, 50.0, 50.0])
     # Rows before (a0) was timed; a pipeline timed faster than its parts: nothing negative.
     old = dict(raw_steps_per_s=1e6, controller_steps_per_s=2e7, pipeline_steps_per_s=1.01e6)
-    assert [ns for _, ns in bench_plot.breakdown_ns(old)] == pytest.approx([1000.0, 50.0, 0.0])
+    assert [ns for _, ns in bench_step.breakdown_ns(old)] == pytest.approx([1000.0, 50.0, 0.0])
 
 
 def test_bench_step_figure_of_one_row_shows_its_breakdown(tmp_path):
