@@ -12,8 +12,8 @@ took it (batch size, chunking and sharding leave every env's result bit for bit 
 
 A branch that few envs take on most ticks, though many ticks have one (the clip: with 16384
 envs some env lifts off on 364 of the bench's 400 ticks; at batch 1024, 24 of its 27 ticks with
-a lift-off had 1-13), can be `sparse`: on ticks where at most 1/SPARSE_SHARE of the batch takes it, fn runs on those
-envs alone, gathered into batch // SPARSE_SHARE lanes and scattered back.
+a lift-off had 1-13), can be `sparse`: on ticks where at most 1/SPARSE_SHARE of the batch takes
+it, fn runs on those envs alone, gathered into batch // SPARSE_SHARE lanes and scattered back.
 """
 
 import contextlib

@@ -89,7 +89,7 @@ def configs(batches, stone_counts=(), iterations=(), caps=(), base_batch=BASE_BA
             strategy="full", **base_fields):
     """The benchmark's configurations: the batch sweep at the base, then one axis at a time.
     base_fields: other Config fields of the base (e.g. base_from_spec's)."""
-    footstep.strategy_from_name(strategy)          # ValueError naming the valid ones
+    # ValueError naming the field: an unknown strategy, controller values that do not fit.
     controller.ControllerParams.make(strategy, **dict(base_fields.get("controller", ())))
     base = Config(base_batch, strategy=strategy, **base_fields)
     out = [dataclasses.replace(base, batch=b) for b in batches]

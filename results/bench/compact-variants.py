@@ -36,12 +36,6 @@ def _pad(points, rows, keep, capacity):
     return jnp.where((jnp.arange(capacity) < count)[:, None], out, last), count
 
 
-def cumsum(points, keep, capacity):
-    running = jnp.cumsum(keep.astype(jnp.int32))
-    rows = jnp.sum(running[None, :] <= jnp.arange(capacity)[:, None], axis=1)
-    return _pad(points, jnp.minimum(rows, points.shape[0] - 1), keep, capacity)
-
-
 def searchsorted(points, keep, capacity):
     running = jnp.cumsum(keep.astype(jnp.int32))
     rows = jnp.searchsorted(running, jnp.arange(1, capacity + 1), side="left")
@@ -70,9 +64,10 @@ def fused_clip(verts, count, normal, offset):
     return polygon._compact(cand, keep, capacity)
 
 
-VARIANTS = {"masked": {"_compact": masked}, "cumsum": {"_compact": cumsum},
+# "cumsum" is polygon._compact as it is since this file's run.
+VARIANTS = {"masked": {"_compact": masked}, "cumsum": {"_compact": CURRENT["_compact"]},
             "searchsorted": {"_compact": searchsorted}, "argsort": {"_compact": argsort},
-            "fused clip": {"_compact": cumsum, "_clip_halfplane": fused_clip}}
+            "fused clip": {"_clip_halfplane": fused_clip}}
 
 
 def patch(variant=None):

@@ -55,7 +55,12 @@ def compile_(label, fn, args, share):
 
 
 def main(batch, n, rounds, names):
-    chosen = {k: variants(batch)[k] for k in names}
+    known = variants(batch)
+    unknown = [k for k in names if k not in known] or ([] if names else ["(none given)"])
+    if unknown:
+        raise SystemExit(f"variants: unknown {', '.join(unknown)}; expected some of "
+                         f"{', '.join(known)}")
+    chosen = {k: known[k] for k in names}
     print("device:", jax.devices()[0].device_kind, "batch", batch, "steps", n, flush=True)
     fns, comp = {}, {}
     for name, (cfg, share) in chosen.items():
