@@ -257,57 +257,17 @@ def sole_polygon(ankle_pos_m: jnp.ndarray, half_m=SAFE_SOLE_HALF_M) -> jnp.ndarr
     return c + jnp.asarray([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]], ankle_pos_m.dtype)
 
 
-def convex_hull(points_m: jnp.ndarray, n_max: int = SUPPORT_N_MAX) -> polygon.Polygon:
-    """Convex hull of K points (K, 2) as a padded CCW Polygon (gift wrapping, static bounds).
-
-    Used for the double-support polygon (hull of both soles). Collinear points are skipped.
-    K <= n_max is required (static).
-    """
-    k = points_m.shape[0]
-    if k > n_max:
-        raise ValueError(f"convex_hull: {k} points exceed n_max={n_max}")
-    start = jnp.argmin(points_m[:, 0] * 1e6 + points_m[:, 1])  # lowest x, then lowest y
-    diff = points_m[None, :, :] - points_m[:, None, :]  # diff[i, j] = p_j - p_i
-
-    def next_vertex(cur):
-        d = diff[cur]  # (K, 2): candidates j relative to cur
-        # cross[j, r] = (p_j - c) x (p_r - c); j is next if no r lies strictly right of c->j.
-        cross = d[:, None, 0] * d[None, :, 1] - d[:, None, 1] * d[None, :, 0]
-        dist2 = jnp.sum(d * d, axis=1)
-        # Collinear within a relative tolerance on sin(angle): rounding (and FMA under jit)
-        # makes exactly collinear cross products slightly negative.
-        tol = 1e-5 * jnp.sqrt(dist2[:, None] * dist2[None, :])
-        # Among collinear candidates take the farthest.
-        beyond = (jnp.abs(cross) <= tol) & (dist2[None, :] > dist2[:, None])
-        ok = jnp.all((cross >= -tol) & ~beyond, axis=1) & (dist2 > 1e-12)
-        return jnp.argmax(ok)
-
-    def body(i, carry):
-        verts, count, cur, done = carry
-        nxt = next_vertex(cur)
-        closes = nxt == start
-        verts = verts.at[i].set(jnp.where(done, verts[i - 1], points_m[cur]))
-        count = count + (~done).astype(jnp.int32)
-        return verts, count, nxt, done | closes
-
-    verts0 = jnp.zeros((n_max, 2), points_m.dtype)
-    verts, count, _, _ = jax.lax.fori_loop(0, n_max, body, (verts0, jnp.int32(0), start,
-                                                           jnp.array(False)),
-                                           unroll=polygon.unrolled_loops())
-    return polygon.Polygon(vertices_m=verts, count=count)
-
-
 def support_polygon(g: gait.GaitState) -> polygon.Polygon:
     """Support polygon for the ZMP projection: the stance safe sole in single support, the
-    hull of both safe soles otherwise (the hull's gift wrapping is skipped in single support,
-    under vmap when no env of the batch is in double support: batch_cond)."""
+    hull of both safe soles otherwise (skipped in single support, under vmap when no env of the
+    batch is in double support: batch_cond)."""
     return batch_cond.when(g.phase != gait.PHASE_SINGLE, _double_support_hull,
                            stance_polygon(g), g)
 
 
 def _double_support_hull(g: gait.GaitState) -> polygon.Polygon:
-    return convex_hull(jnp.concatenate([sole_polygon(g.foot_pos_m[0]),
-                                        sole_polygon(g.foot_pos_m[1])]))
+    return polygon.hull_of_translates(sole_polygon(g.foot_pos_m[0]), sole_polygon(g.foot_pos_m[1]),
+                                      SUPPORT_N_MAX)
 
 
 def stance_polygon(g: gait.GaitState) -> polygon.Polygon:

@@ -265,7 +265,7 @@ def edge_line(poly: Polygon, i):
 
 
 def unrolled_loops() -> bool:
-    """Whether this module's loops (and controller.convex_hull's) unroll; read at trace time.
+    """Whether this module's loops unroll; read at trace time.
 
     Off by default; GAITLAB_UNROLL_LOOPS=1 unrolls them into straight-line code and makes
     `project`'s edge walk take N_MAX masked steps (same results, bit for bit). On a GPU each
@@ -506,6 +506,43 @@ def shrink(poly: Polygon, margin_m) -> Polygon:
     verts, count = jax.lax.fori_loop(0, poly.n_max, body, (poly.vertices_m, count),
                                      unroll=unrolled_loops())
     return _finish(verts, count)
+
+
+def hull_of_translates(a_m, b_m, n_max: int) -> Polygon:
+    """Convex hull of a convex polygon and its translate, in closed form: a padded CCW Polygon.
+
+    a_m (N, 2): the polygon's vertices, CCW; b_m (N, 2): the same moved by d = b_m[0] - a_m[0]
+    (e.g. both safe soles of double support, the support polygon of Sec. III-B). The hull is
+    the Minkowski sum of a_m and the segment [0, d]: a_m's vertex i, between edges i-1 and i
+    (outward normals n_{i-1}, n_i), is a vertex of it where d . n < 0 for some n strictly
+    between the two normals, i.e. min(d . n_{i-1}, d . n_i) < 0, and b_m's vertex i where the
+    max is > 0; where both are, a_m's comes first if d . n_{i-1} <= 0 (the hull arrives along
+    a_m's edge). A d . n within 1e-5 |d| |n| of 0 counts as 0, so nearly collinear vertices are
+    dropped (and d ~ 0 gives a_m). No loop: on a GPU the gift wrapping this replaces ran a
+    rolled loop of n_max iterations per call. The vertices start where that gift wrapping's
+    did, at the lowest x * 1e6 + y, so that results stay as they were. 2 N <= n_max.
+    """
+    n = a_m.shape[0]
+    if 2 * n > n_max:
+        raise ValueError(f"hull_of_translates: 2 x {n} vertices exceed n_max={n_max}")
+    d = b_m[0] - a_m[0]
+    edge = jnp.roll(a_m, -1, axis=0) - a_m                       # edge i: a_i -> a_{i+1}
+    dot = d[0] * edge[:, 1] - d[1] * edge[:, 0]                   # d . (outward normal x |e|)
+    tol = 1e-5 * jnp.sqrt(_dot(d, d) * jnp.sum(edge * edge, axis=1))
+    dot = jnp.where(jnp.abs(dot) <= tol, 0.0, dot)
+    before = jnp.roll(dot, 1)                                      # d . n_{i-1}
+    lo, hi = jnp.minimum(before, dot), jnp.maximum(before, dot)
+    use_a = (lo < 0) | ((lo == 0) & (hi == 0))
+    use_b = hi > 0
+    a_first = (before <= 0)[:, None]
+    points = jnp.stack([jnp.where(a_first, a_m, b_m), jnp.where(a_first, b_m, a_m)], axis=1)
+    keep = jnp.stack([jnp.where(a_first[:, 0], use_a, use_b),
+                      jnp.where(a_first[:, 0], use_b, use_a)], axis=1)
+    verts, count = _compact(points.reshape(2 * n, 2), keep.reshape(2 * n), n_max)
+    idx = jnp.arange(n_max)
+    start = jnp.argmin(jnp.where(idx < count, verts[:, 0] * 1e6 + verts[:, 1], jnp.inf))
+    order = (start + jnp.minimum(idx, count - 1)) % count
+    return Polygon(vertices_m=verts[order], count=count)
 
 
 def transform(poly: Polygon, rotation, translation_m) -> Polygon:

@@ -14,19 +14,28 @@ from scipy.spatial import ConvexHull
 from gaitlab import controller, footstep, gait, mjx_sim, polygon, robot, scenarios, terrain
 
 
-def test_convex_hull_matches_scipy_on_random_foot_pairs():
+def test_double_support_polygon_is_the_hull_of_both_soles():
+    """support_polygon in double support against scipy's hull of the two safe soles, for random
+    foot pairs and for feet side by side (the same x) metres along a walk, where the gift
+    wrapping before hull_of_translates gave 1 or 8 vertices (its start, x * 1e6 + y, rounded
+    onto a point inside the rear edge)."""
     rng = np.random.default_rng(0)
-    hull = jax.jit(controller.convex_hull)
-    for _ in range(100):
-        feet = np.c_[rng.uniform(-0.3, 0.3, 2), [0.09, -0.09] + rng.uniform(-0.06, 0.06, 2), [0.1, 0.1]]
-        pts = jnp.concatenate([controller.sole_polygon(jnp.asarray(f, jnp.float32)) for f in feet])
-        h = hull(pts)
-        n = int(h.count)
-        v = np.asarray(h.vertices_m[:n], np.float64)
+    feet = np.stack([rng.uniform(-3, 3, (64, 2)),
+                     [0.09, -0.09] + rng.uniform(-0.06, 0.06, (64, 2)),
+                     np.full((64, 2), 0.1)], axis=-1)            # (64 pairs, 2 feet, xyz)
+    feet[32:, 1, 0] = feet[32:, 0, 0]                             # side by side
+    support = jax.jit(jax.vmap(lambda f: controller.support_polygon(gait.GaitState.standing(f))))(
+        jnp.asarray(feet, jnp.float32))
+    for k in range(64):
+        n = int(support.count[k])
+        v = np.asarray(support.vertices_m[k, :n], np.float64)
+        pts = np.concatenate([np.asarray(controller.sole_polygon(jnp.asarray(f, jnp.float32)))
+                              for f in feet[k]]).astype(np.float64)
         area = 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
-        assert area > 0  # counter-clockwise
-        assert area == pytest.approx(ConvexHull(np.asarray(pts, np.float64)).volume, rel=1e-5)
-        assert int(polygon.validity(h)) == polygon.POLY_OK
+        assert n == len(ConvexHull(pts).vertices), k
+        assert area == pytest.approx(ConvexHull(pts).volume, rel=1e-5)
+        assert int(polygon.validity(polygon.Polygon(support.vertices_m[k], support.count[k]))) \
+            == polygon.POLY_OK
 
 
 def test_quintic_swing_lands_at_rest_on_a_moving_target():

@@ -99,6 +99,48 @@ def test_compact_keeps_the_kept_rows_in_order(keep):
         np.testing.assert_array_equal(np.asarray(out), expected)
 
 
+hull_of_translates = jax.jit(P.hull_of_translates, static_argnums=2)
+# The translate's offset: one component of at least 1 cm, the other 0 (a tie: d . n = 0 for two
+# of a rectangle's edges), a micrometre at most (a near-tie), or anything; or no offset at all.
+main_st = st.floats(0.01, 0.6) | st.floats(-0.6, -0.01)
+other_st = st.just(0.0) | st.floats(-1e-6, 1e-6) | st.floats(-0.6, 0.6)
+offset_st = st.just((0.0, 0.0)) | st.tuples(main_st, other_st) | st.tuples(other_st, main_st)
+
+
+@given(st.lists(point_st, min_size=3, max_size=4), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0),
+       offset_st, st.booleans())
+def test_hull_of_translates_matches_scipy(points, x, y, offset, rectangle):
+    """The closed-form hull of a convex polygon (a sole's rectangle, or up to 4 random
+    vertices) and its translate against scipy's hull of all the points, in float32 as the
+    controller runs it and metres from the origin as a walk goes (the gift wrapping it replaced
+    lost such hulls where both soles had the same x): the same area and vertices (a near-tie
+    may drop nearly collinear ones that scipy keeps), valid, every vertex an input point,
+    strictly convex, starting at the lowest x (to float32's resolution of x * 1e6 + y), padded with the last vertex."""
+    if rectangle:
+        hx, hy = controller.SAFE_SOLE_HALF_M
+        a = np.asarray([[x - hx, y - hy], [x + hx, y - hy], [x + hx, y + hy], [x - hx, y + hy]])
+    else:
+        poly = convex(points, 4)
+        a = np.asarray(poly.vertices_m[:int(poly.count)]) + [x, y]
+    a = a.astype(np.float32)
+    b = a + np.asarray(offset, np.float32)
+    hull = hull_of_translates(jnp.asarray(a), jnp.asarray(b), N_MAX)
+    n = int(hull.count)
+    v = np.asarray(hull.vertices_m, np.float64)
+    points64 = np.concatenate([a, b]).astype(np.float64)
+    ref = ConvexHull(points64)
+    near_tie = 0 < min(abs(offset[0]), abs(offset[1])) < 1e-5
+    assert n == len(ref.vertices) or (near_tie and len(ref.vertices) - 2 <= n)
+    assert P._shoelace(v[:n]) == pytest.approx(ref.volume, rel=1e-4)
+    assert int(P.validity(hull)) == P.POLY_OK
+    assert all(np.any(np.all(points64 == p, axis=1)) for p in v)
+    np.testing.assert_array_equal(v[n:], np.repeat(v[n - 1:n], N_MAX - n, axis=0))
+    e = np.roll(v[:n], -1, axis=0) - v[:n]
+    f = np.roll(e, -1, axis=0)
+    assert np.all(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0] > 0)
+    assert v[0, 0] - np.min(v[:n, 0]) <= 1e-6 * (1 + np.max(np.abs(v[:n, 0])))
+
+
 @given(cloud_st, cloud_st)
 def test_intersection_area_matches_shapely(a_points, b_points):
     a, b = convex(a_points), convex(b_points)
@@ -311,13 +353,11 @@ def test_unrolled_loops_give_the_rolled_results(monkeypatch):
     batch = P.stack(polys, len(polys), N_MAX, np.float64)
     others = P.Polygon(batch.vertices_m[::-1] * 0.7 + 0.3, batch.count[::-1])
     qs = jnp.asarray(rng.uniform(-13, 13, (len(polys), 2)))
-    support = jnp.asarray(rng.uniform(-0.3, 0.3, (len(polys), 8, 2)))
 
     def run():
         return (jax.jit(jax.vmap(P.project))(batch, qs),
                 jax.jit(jax.vmap(P.intersect))(batch, others),
-                jax.jit(jax.vmap(P.shrink, in_axes=(0, None)))(batch, 0.2),
-                jax.jit(jax.vmap(controller.convex_hull))(support))
+                jax.jit(jax.vmap(P.shrink, in_axes=(0, None)))(batch, 0.2))
 
     def loops():
         return jax.jit(jax.vmap(P.project)).lower(batch, qs).as_text().count("stablehlo.while")

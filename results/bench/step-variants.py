@@ -6,49 +6,69 @@ timed in interleaved rounds (thirty-first session).
 VARIANT: `sparse`, the code as it is (the reachable-region clip's `batch_cond.when(...,
 sparse=True)`); `dense`, the same with the sparse path off (`batch_cond.SPARSE_SHARE` above
 the batch while tracing, so no lane is free for it: the branch as before the thirtieth
-session); `map`, the code as it is with the force-gap map's controller
-(`bench_step.base_from_spec("sweeps/force-gap.toml")`: its lift-off hold, reach limit, vertical
-landing and swing-pelvis feedback; the default bench runs ControllerParams' defaults). Each variant's
-controller alone (b) and full rollout step (c) are compiled and timed, and raw MJX (a) once per
-configuration (`dense` shares `sparse`'s: same trajectory). SPARSE_SHARE is read while
-tracing, so each compile traces afresh (`jax.clear_caches`); variants of one configuration
-must compile to different modules, and their controls and final qpos are compared.
+session); `gift`, the double-support hull by the gift wrapping it was before the thirty-second
+session (gift_wrap.py) instead of polygon.hull_of_translates; `unrolled`, the code as it is
+traced with GAITLAB_UNROLL_LOOPS=1 (polygon.unrolled_loops); `map`, the code as it is with the
+force-gap map's controller (`bench_step.base_from_spec("sweeps/force-gap.toml")`: its lift-off
+hold, reach limit, vertical landing and swing-pelvis feedback; the default bench runs
+ControllerParams' defaults). Each variant's controller alone (b) and full rollout step (c) are
+compiled and timed, and raw MJX (a) once per configuration (the variants of the code share
+`sparse`'s: same trajectory). What a variant changes holds while it is traced alone, so each
+compile traces afresh (`jax.clear_caches`); variants of one configuration must compile to
+different modules, and their controls and final qpos are compared.
+
+How long it takes: on an H100 at batch 16384 (thirty-second session) raw MJX compiled in 43 s,
+a pipeline in 53-56 s and a tick in 12 s, and bench_step.functions compiles and runs the
+warm-up and its recording first (about a minute, printed since); `sparse gift` did not reach
+its first round within 350 s of the call. Give a variant about 70 s, a configuration 110 s,
+and the rounds 20 s each per variant at this batch.
 
 sparse-ab-cpu.txt: `256 400 5 sparse dense` on this CPU (run as sparse-ab.py, this file's
 first version, which timed those two alone); step-variants-cpu.txt: `256 400 5 sparse map`.
 """
+import contextlib
+import os
+import pathlib
 import re
 import sys
 import time
+from unittest import mock
 
 import jax
 import numpy as np
 
-from gaitlab import batch_cond, bench_step
+from gaitlab import batch_cond, bench_step, controller
+
+sys.path.insert(0, str(pathlib.Path(__file__).parent))
+import gift_wrap  # noqa: E402  (this folder's baseline of the hull)
 
 
 def variants(batch):
-    """{name: (Config, SPARSE_SHARE while tracing)}."""
+    """{name: (Config, what holds while it is traced: a context manager factory, its label)}."""
     base = bench_step.Config(batch=batch)
-    return {"sparse": (base, batch_cond.SPARSE_SHARE), "dense": (base, batch + 1),
-            "map": (bench_step.Config(batch=batch,
-                                      **bench_step.base_from_spec("sweeps/force-gap.toml")),
-                    batch_cond.SPARSE_SHARE)}
+    as_is = (contextlib.nullcontext, "as is")
+    return {
+        "sparse": (base, *as_is),
+        "dense": (base, lambda: mock.patch.object(batch_cond, "SPARSE_SHARE", batch + 1),
+                  f"SPARSE_SHARE {batch + 1}"),
+        "gift": (base, lambda: mock.patch.object(controller, "_double_support_hull",
+                                                 gift_wrap.double_support_hull),
+                 "gift-wrapped hull"),
+        "unrolled": (base, lambda: mock.patch.dict(os.environ, GAITLAB_UNROLL_LOOPS="1"),
+                     "GAITLAB_UNROLL_LOOPS=1"),
+        "map": (bench_step.Config(batch=batch,
+                                  **bench_step.base_from_spec("sweeps/force-gap.toml")), *as_is)}
 
 
-def compile_(label, fn, args, share):
-    """fn compiled with batch_cond.SPARSE_SHARE = share while it is traced; (compiled, args,
-    module text)."""
+def compile_(label, fn, args, setting, setting_label):
+    """fn compiled with setting() in force while it is traced; (compiled, args, module text)."""
     jax.clear_caches()
-    default, batch_cond.SPARSE_SHARE = batch_cond.SPARSE_SHARE, share
-    try:
+    with setting():
         t0 = time.perf_counter()
         compiled = jax.jit(fn.__wrapped__).lower(*args).compile()
-    finally:
-        batch_cond.SPARSE_SHARE = default
     text = compiled.as_text()
     count = len(re.findall(r"^\s*(?:ROOT\s+)?%?[\w.\-]+\s*=", text, re.M))
-    print(f"{label} (SPARSE_SHARE {share}): compile {time.perf_counter() - t0:.1f} s, "
+    print(f"{label} ({setting_label}): compile {time.perf_counter() - t0:.1f} s, "
           f"{count} instructions", flush=True)
     jax.block_until_ready(compiled(*args))
     return compiled, args, text
@@ -63,19 +83,29 @@ def main(batch, n, rounds, names):
     chosen = {k: known[k] for k in names}
     print("device:", jax.devices()[0].device_kind, "batch", batch, "steps", n, flush=True)
     fns, comp = {}, {}
-    for name, (cfg, share) in chosen.items():
+    for name, (cfg, setting, setting_label) in chosen.items():
         if cfg not in fns:
+            t0 = time.perf_counter()
             fns[cfg] = bench_step.functions(cfg, n)
-            comp[f"raw {name}"] = compile_(f"raw {name}", *fns[cfg]["raw"], share)
+            print(f"{name}: warm-up and recording compiled and run in "
+                  f"{time.perf_counter() - t0:.1f} s", flush=True)
+            comp[f"raw {name}"] = compile_(f"raw {name}", *fns[cfg]["raw"], setting,
+                                           setting_label)
         for part in ("tick", "pipe"):
-            comp[f"{part} {name}"] = compile_(f"{part} {name}", *fns[cfg][part], share)
-    times = bench_step.time_interleaved(comp, rounds)
+            comp[f"{part} {name}"] = compile_(f"{part} {name}", *fns[cfg][part], setting,
+                                              setting_label)
+    times = {k: [] for k in comp}
+    for r in range(rounds):          # each round printed as it ends: a call cut off keeps them
+        for k, t in bench_step.time_interleaved(comp, 1).items():
+            times[k] += t
+        print(f"round {r + 1}:", ", ".join(f"{k} {t[-1]:.3f} s" for k, t in times.items()),
+              flush=True)
     median = {k: float(np.median(t)) for k, t in times.items()}
     for k, t in times.items():
         print(f"{k:12s} median {median[k]:.3f} s  {batch * n / median[k]:.4g} env-steps/s  "
               f"all {np.round(t, 3)}")
     raw_of = {}
-    for name, (cfg, _) in chosen.items():
+    for name, (cfg, *_) in chosen.items():
         raw_of.setdefault(cfg, f"raw {name}")
         print(f"{name}: controller share {median['tick ' + name] / median['pipe ' + name]:.4f}, "
               f"(c)/(a) {median[raw_of[cfg]] / median['pipe ' + name]:.4f}")
