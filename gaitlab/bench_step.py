@@ -204,13 +204,16 @@ def functions(c: Config, n_steps: int):
             "pipe": (jax.jit(jax.vmap(pipe_one, in_axes=(in_axes, 0, 0))), (bm, env, warm))}
 
 
-def _compile(fns):
-    """{name: (compiled, args, compile_s, device bytes)} of functions' output."""
+def _compile(fns, log=None):
+    """{name: (compiled, args, compile_s, device bytes)} of functions' output; log(line) after
+    each compile, if given."""
     out = {}
     for name, (fn, args) in fns.items():
         t0 = time.perf_counter()
         compiled = fn.lower(*args).compile()
         seconds = time.perf_counter() - t0
+        if log is not None:
+            log(f"  {name} compiled in {seconds:.1f} s")
         mem = compiled.memory_analysis()
         size = 0 if mem is None else int(mem.temp_size_in_bytes + mem.argument_size_in_bytes
                                          + mem.output_size_in_bytes)
@@ -314,7 +317,13 @@ def run(cfgs, n_steps=N_STEPS, repeats=3, workers=8, log=print, on_rows=None):
 
     if not cfgs:
         return rows
-    add(_row(cfgs[0], _compile(functions(cfgs[0], n_steps)), n_steps, repeats, False))
+    # The first row's progress, so that a call cut off by a time limit says how far it got.
+    c = cfgs[0]
+    t0 = time.perf_counter()
+    fns = functions(c, n_steps)
+    log(f"batch {c.batch}, {c.stones} stones, Newton {c.solver_iterations}, cap "
+        f"{c.contact_cap}: the warm-up state and its recording in {time.perf_counter() - t0:.1f} s")
+    add(_row(c, _compile(fns, log), n_steps, repeats, False))
     rest = cfgs[1:]
     if rest:
         log(f"compiling {len(rest)} more configurations, {workers} processes at a time")
