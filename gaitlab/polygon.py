@@ -520,7 +520,8 @@ def hull_of_translates(a_m, b_m, n_max: int) -> Polygon:
     a_m's edge). A d . n within 1e-5 |d| |n| of 0 counts as 0, so nearly collinear vertices are
     dropped (and d ~ 0 gives a_m). No loop: on a GPU the gift wrapping this replaces ran a
     rolled loop of n_max iterations per call. The vertices start where that gift wrapping's
-    did, at the lowest x * 1e6 + y, so that results stay as they were. 2 N <= n_max.
+    did, at the lowest x * 1e6 + y, so that where it was right results stay bit for bit (its
+    float32 key lost y metres from the origin: tests/test_controller.py). 2 N <= n_max.
     """
     n = a_m.shape[0]
     if 2 * n > n_max:
