@@ -410,6 +410,14 @@ def format_rows(rows, header=True) -> str:
     return "\n".join(lines)
 
 
+# breakdown_ns's parts, by name (the figure's legend; format_breakdown's columns).
+PART_RAW_A0 = "raw mjx.step, sensors dropped (a0)"
+PART_RAW = "raw mjx.step"
+PART_SENSORS = "the model's sensors (a) - (a0)"
+PART_CONTROLLER = "controller alone (b)"
+PART_REST = "rest of the step: push, failure checks, statistics, freeze"
+
+
 def breakdown_ns(row: dict) -> list[tuple[str, float]]:
     """The row's nanoseconds per env-step, part by part: raw MJX (without its sensors where
     (a0) was timed), the model's sensors ((a) - (a0)), the controller alone (b), and the rest of
@@ -418,23 +426,21 @@ def breakdown_ns(row: dict) -> list[tuple[str, float]]:
     ns = {k: 1e9 / row[k] for k in ("raw_steps_per_s", "raw_state_only_steps_per_s",
                                     "controller_steps_per_s", "pipeline_steps_per_s") if k in row}
     raw = ns["raw_steps_per_s"]
-    parts = ([("raw mjx.step, sensors dropped (a0)", ns["raw_state_only_steps_per_s"]),
-              ("the model's sensors (a) - (a0)", max(raw - ns["raw_state_only_steps_per_s"], 0.0))]
-             if "raw_state_only_steps_per_s" in ns else [("raw mjx.step", raw)])
+    parts = ([(PART_RAW_A0, ns["raw_state_only_steps_per_s"]),
+              (PART_SENSORS, max(raw - ns["raw_state_only_steps_per_s"], 0.0))]
+             if "raw_state_only_steps_per_s" in ns else [(PART_RAW, raw)])
     ctrl = ns.get("controller_steps_per_s", 0.0)
     if ctrl:
-        parts.append(("controller alone (b)", ctrl))
-    parts.append(("rest of the step: push, failure checks, statistics, freeze",
-                  max(ns["pipeline_steps_per_s"] - raw - ctrl, 0.0)))
+        parts.append((PART_CONTROLLER, ctrl))
+    parts.append((PART_REST, max(ns["pipeline_steps_per_s"] - raw - ctrl, 0.0)))
     return parts
 
 
 def format_breakdown(rows) -> str:
     """Each row's nanoseconds per env-step by part (breakdown_ns), as a table ('-' for a part
     a row did not time)."""
-    columns = (("raw (a0)", ("raw mjx.step, sensors dropped (a0)", "raw mjx.step")),
-               ("sensors", ("the model's sensors (a) - (a0)",)), ("ctrl (b)", ("controller alone (b)",)),
-               ("rest", ("rest of the step: push, failure checks, statistics, freeze",)))
+    columns = (("raw (a0)", (PART_RAW_A0, PART_RAW)), ("sensors", (PART_SENSORS,)),
+               ("ctrl (b)", (PART_CONTROLLER,)), ("rest", (PART_REST,)))
     lines = [f"ns per env-step: {'batch':>6} {'K':>3} {'it':>3} {'cap':>4} "
              + " ".join(f"{name:>9}" for name, _ in columns) + f" {'(c)':>9}"]
     for r in rows:

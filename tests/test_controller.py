@@ -33,6 +33,7 @@ def test_double_support_polygon_is_the_hull_of_both_soles():
                               for f in feet[k]]).astype(np.float64)
         area = 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
         assert n == len(ConvexHull(pts).vertices), k
+        assert area > 0  # counter-clockwise
         assert area == pytest.approx(ConvexHull(pts).volume, rel=1e-5)
         assert int(polygon.validity(polygon.Polygon(support.vertices_m[k], support.count[k]))) \
             == polygon.POLY_OK

@@ -19,9 +19,10 @@ different modules, and their controls and final qpos are compared.
 
 How long it takes: on an H100 at batch 16384 (thirty-second session) raw MJX compiled in 43 s,
 a pipeline in 53-56 s and a tick in 12 s, and bench_step.functions compiles and runs the
-warm-up and its recording first (about a minute, printed since); `sparse gift` did not reach
-its first round within 350 s of the call. Give a variant about 70 s, a configuration 110 s,
-and the rounds 20 s each per variant at this batch.
+warm-up and its recording first (not timed there, printed since; 78-97 s on a 2-core CPU at
+batch 16-256); `sparse gift` did not reach its first round within 350 s of the call. An
+estimate from those: about 70 s a variant, 110 s a configuration, 20 s a round per variant at
+this batch.
 
 sparse-ab-cpu.txt: `256 400 5 sparse dense` on this CPU (run as sparse-ab.py, this file's
 first version, which timed those two alone); step-variants-cpu.txt: `256 400 5 sparse map`.
