@@ -20,9 +20,10 @@ different modules, and their controls and final qpos are compared.
 How long it takes: on an H100 at batch 16384 (thirty-second session) raw MJX compiled in 43 s,
 a pipeline in 53-56 s and a tick in 12 s, and bench_step.functions compiles and runs the
 warm-up and its recording first (not timed there, printed since; 78-97 s on a 2-core CPU at
-batch 16-256); `sparse gift` did not reach its first round within 350 s of the call. An
-estimate from those: about 70 s a variant, 110 s a configuration, 20 s a round per variant at
-this batch.
+batch 16-256); `sparse gift` did not reach its first round within 350 s of the call. On the
+thirty-third session's H100 (faster compiles: recording 82 s, raw 29 s, pipelines 38-41 s,
+ticks 9-13 s) `sparse gift unrolled` took 381 s in all, 3 rounds included
+(step-variants-h100.txt).
 
 sparse-ab-cpu.txt: `256 400 5 sparse dense` on this CPU (run as sparse-ab.py, this file's
 first version, which timed those two alone); step-variants-cpu.txt: `256 400 5 sparse map`.
