@@ -112,14 +112,20 @@ def main(batch, n, rounds, names):
         print(f"{name}: controller share {median['tick ' + name] / median['pipe ' + name]:.4f}, "
               f"(c)/(a) {median[raw_of[cfg]] / median['pipe ' + name]:.4f}")
     names = list(chosen)
+    outputs = {}                      # each variant's (b) and (c) results, computed once
+
+    def output(k):
+        if k not in outputs:
+            outputs[k] = jax.device_get(comp[k][0](*comp[k][1]))
+        return outputs[k]
+
     for i, a in enumerate(names):
         for b in names[i + 1:]:
             if chosen[a][0] != chosen[b][0]:
                 continue
             for part in ("tick", "pipe"):
                 assert comp[f"{part} {a}"][2] != comp[f"{part} {b}"][2], f"{part}: one module"
-            out = {k: jax.device_get(comp[k][0](*comp[k][1]))
-                   for k in (f"tick {a}", f"tick {b}", f"pipe {a}", f"pipe {b}")}
+            out = {k: output(k) for k in (f"tick {a}", f"tick {b}", f"pipe {a}", f"pipe {b}")}
             print(f"controls of (b), {a} vs {b}, largest difference:",
                   float(np.max(np.abs(out[f"tick {a}"] - out[f"tick {b}"]))))
             print(f"final qpos of (c), {a} vs {b}, largest difference:",
