@@ -124,7 +124,7 @@ def step(cfg: MjxConfig, m: mjx.Model, env: MjxInputs, params: ControllerParams,
         for code, event in mjx_checks.failure_events(env, d_new, ids):
             new_out, new_fail = outcomes.latch(new_out, new_fail, code, event, d_new.time)
     with jax.named_scope("statistics"):
-        stats = mjx_stats.update(m, env, ids, st, tel, stats, d_new, alive, t, dt)
+        stats = mjx_stats.update(m, env, ids, st, tel, stats, d, d_new, alive, t, dt)
     with jax.named_scope("freeze"):
         keep = new_out == outcomes.RUNNING
         d_kept = freeze_failed(keep, d_new, d)
@@ -134,8 +134,22 @@ def step(cfg: MjxConfig, m: mjx.Model, env: MjxInputs, params: ControllerParams,
     return carry, tel, d_kept.qpos
 
 
+def _ratio(realized, commanded):
+    """realized / commanded, NaN where nothing was commanded (a statistic that does not apply;
+    the per-cell means skip it)."""
+    return jnp.where(commanded > 0, realized / jnp.where(commanded > 0, commanded, 1.0), jnp.nan)
+
+
 def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
-    """The result columns (dict of scalars) of a rollout that ended in `carry`."""
+    """The result columns (dict of scalars) of a rollout that ended in `carry`.
+
+    The angular impulse columns (statistics.CaptureStats): commanded_angular_impulse_nms, the
+    integral of the COG torque's size over the ticks it is commanded [N m s];
+    realized_angular_impulse_nms, the change of the robot's angular momentum about its COM
+    over those ticks, less the push's moment, projected on the commanded direction (sign
+    kept); angular_impulse_ratio, their ratio (NaN without a command);
+    drive_angular_impulse_nms and drive_impulse_ratio, the same for the part of the momentum
+    that the arm and waist joints' velocities carry."""
     s = carry.stats
     first = s.landing_xy_m[0]
     result = dict(
@@ -147,6 +161,11 @@ def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
         max_landing_cp_error_m=s.max_landing_cp_error_m, first_landing_x_m=first[0],
         first_landing_y_m=first[1], first_landing_time_s=s.landing_time_s[0],
         impulse_ns=env.push_force_n * env.push_duration_s,
+        commanded_angular_impulse_nms=s.commanded_impulse_nms,
+        realized_angular_impulse_nms=s.realized_impulse_nms,
+        angular_impulse_ratio=_ratio(s.realized_impulse_nms, s.commanded_impulse_nms),
+        drive_angular_impulse_nms=s.drive_impulse_nms,
+        drive_impulse_ratio=_ratio(s.drive_impulse_nms, s.commanded_impulse_nms),
         contact_ticks=s.contact_ticks, contacts_dropped_at_cap=s.contacts_dropped,
         env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
     for i, label in enumerate(footstep.CASE_LABELS):

@@ -1,9 +1,14 @@
 """Capture statistics of an MJX rollout, accumulated per tick inside jit: landings after the
-push (where, when, in a region), step changes, COG torque, the Fig. 5 cases and contacts."""
+push (where, when, in a region), step changes, COG torque, the Fig. 5 cases and contacts, and
+the centroidal angular impulse the COG torque commands against the one the body realizes."""
+
+import functools
 
 import flax.struct
 import jax
 import jax.numpy as jnp
+import mujoco
+import numpy as np
 
 from gaitlab.core import polygon
 from gaitlab.humanoid import robot
@@ -24,7 +29,17 @@ class CaptureStats:
     """Per-rollout capture statistics; landing_* hold the landings after the push onset;
     landings_in_region counts those with the sole centre within LANDING_TOLERANCE_M of a region.
     contact_ticks / contacts_dropped: penetrating contacts and those the default caps would
-    drop (`contacts_dropped`), summed over the ticks while running."""
+    drop (`contacts_dropped`), summed over the ticks while running.
+
+    Angular impulse over the ticks with a commanded COG torque (after the push onset, while
+    running; angular_impulse_update): commanded_impulse_nms, the integral of |tau| [N m s];
+    realized_impulse_nms, the change of the whole body's angular momentum about its COM
+    (the com_angmom sensor) less the push's moment about the COM, projected tick by tick on
+    the commanded direction (sign kept) [N m s]; drive_impulse_nms, the same for the part of
+    that momentum carried by the drive joints' velocities (DRIVE_JOINTS,
+    drive_angular_momentum). angmom_prev_nms (3,), drive_angmom_prev_nms (3,),
+    torque_prev_nm (2,), push_moment_prev_nm (3,): the previous tick's values, which the next
+    tick's change is attributed to."""
 
     landings: jax.Array
     landings_before_push: jax.Array
@@ -39,6 +54,13 @@ class CaptureStats:
     case_counts: jax.Array
     contact_ticks: jax.Array
     contacts_dropped: jax.Array
+    commanded_impulse_nms: jax.Array
+    realized_impulse_nms: jax.Array
+    drive_impulse_nms: jax.Array
+    angmom_prev_nms: jax.Array
+    drive_angmom_prev_nms: jax.Array
+    torque_prev_nm: jax.Array
+    push_moment_prev_nm: jax.Array
 
     @classmethod
     def zeros(cls, dtype):
@@ -48,12 +70,97 @@ class CaptureStats:
                    landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype), modified_steps=zi,
                    max_step_time_change_s=zf, max_torque_nm=zf, torque_integral_nms=zf,
                    max_landing_cp_error_m=zf, case_counts=jnp.zeros(6, jnp.int32),
-                   contact_ticks=zi, contacts_dropped=zi)
+                   contact_ticks=zi, contacts_dropped=zi, commanded_impulse_nms=zf,
+                   realized_impulse_nms=zf, drive_impulse_nms=zf,
+                   angmom_prev_nms=jnp.zeros(3, dtype), drive_angmom_prev_nms=jnp.zeros(3, dtype),
+                   torque_prev_nm=jnp.zeros(2, dtype), push_moment_prev_nm=jnp.zeros(3, dtype))
 
 
-def update(m, env, ids, st, tel, stats, d_new, alive, t, dt) -> CaptureStats:
+# The joints whose velocities make drive_impulse_nms: those an arm drive moves (the arms and the
+# waist pitch, humanoid.arm_drive).
+DRIVE_JOINTS = robot.ARM_JOINTS[0] + robot.ARM_JOINTS[1] + ("waist_p",)
+
+
+@functools.cache
+def drive_tables() -> dict:
+    """Host-side constants of drive_angular_momentum for the humanoid's MJCF (the MJX scene
+    adds only world geoms, so its body and dof ids are the robot's): dofs (J,) the drive
+    joints' dof addresses; moves (nbody, J) whether dof j moves body b (j acts on b or an
+    ancestor); mass_kg (nbody,); inertia (nbody, 3) principal inertias [kg m^2]."""
+    m = robot.load_model()
+    dofs = np.array([m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+                     for n in DRIVE_JOINTS])
+    moves = np.zeros((m.nbody, len(dofs)))
+    for b in range(m.nbody):
+        a = b
+        while a > 0:
+            moves[b] += m.dof_bodyid[dofs] == a
+            a = m.body_parentid[a]
+    return dict(dofs=dofs, moves=moves, mass_kg=np.array(m.body_mass),
+                inertia=np.array(m.body_inertia))
+
+
+def drive_angular_momentum(cdof, xipos, ximat, com_m, qvel) -> jax.Array:
+    """(3,) the whole body's angular momentum about its COM [kg m^2/s, world] carried by the
+    drive joints' velocities alone (every other velocity, the free joint's included, zero):
+    sum over bodies of I_b w_b + m_b (x_b - c) x (v_o + w_b x (x_b - c)), (w_b, v_o) the
+    bodies' com-based velocities from the drive dofs' motion axes (MuJoCo's cdof, about the
+    tree's COM c).
+
+    Args (one state, as mjx.Data holds it after its kinematics): cdof (nv, 6); xipos (nbody,
+    3) and ximat (nbody, 3, 3) the bodies' inertial frames; com_m (3,) the robot's COM; qvel
+    (nv,) the joint velocities of that state.
+    """
+    t = drive_tables()
+    dtype = qvel.dtype
+    dofs = jnp.asarray(t["dofs"])
+    axes = cdof[dofs] * qvel[dofs][:, None]                          # (J, 6)
+    vel = jnp.asarray(t["moves"], dtype) @ axes                      # (nbody, 6)
+    w, v_o = vel[:, :3], vel[:, 3:]
+    r = xipos - com_m[None]
+    inert = jnp.asarray(t["inertia"], dtype)
+    w_local = jnp.einsum("bji,bj->bi", ximat, w)                    # R^T w
+    spin = jnp.einsum("bij,bj->bi", ximat, inert * w_local)          # R diag(I) R^T w
+    orbit = jnp.asarray(t["mass_kg"], dtype)[:, None] * jnp.cross(r, v_o + jnp.cross(w, r))
+    return jnp.sum(spin + orbit, 0)
+
+
+def angular_impulse_update(stats: CaptureStats, angmom_nms, drive_angmom_nms, torque_nm,
+                           push_moment_nm, counting, dt) -> CaptureStats:
+    """The angular impulse statistics after one tick (CaptureStats' fields).
+
+    The change of the angular momenta since the previous tick, angmom_nms - angmom_prev_nms
+    (3,), is attributed to the previous tick's torque_prev_nm (its control acted over that
+    interval) less the push's moment then, dt * push_moment_prev_nm; its x-y part projected on
+    torque_prev_nm's direction adds to the realized impulses, |torque_prev_nm| dt to the
+    commanded one.  Then this tick's values become the previous ones: torque_nm (2,), zero
+    unless `counting`; push_moment_nm (3,) the push's moment about the COM [N m].
+    Integrated so (not from the torque's own samples), the realized impulse over an interval
+    is exactly the change of the momentum over it, whatever the integrator.
+    """
+    dtype = stats.realized_impulse_nms.dtype
+    tau = stats.torque_prev_nm
+    norm = jnp.sqrt(jnp.sum(tau * tau))
+    unit = jnp.where(norm > 0, tau / jnp.maximum(norm, 1e-30), 0.0)
+    change = angmom_nms - stats.angmom_prev_nms - dt * stats.push_moment_prev_nm
+    drive_change = drive_angmom_nms - stats.drive_angmom_prev_nms
+    return stats.replace(
+        commanded_impulse_nms=stats.commanded_impulse_nms + dt * norm,
+        realized_impulse_nms=stats.realized_impulse_nms + jnp.sum(change[:2] * unit),
+        drive_impulse_nms=stats.drive_impulse_nms + jnp.sum(drive_change[:2] * unit),
+        angmom_prev_nms=angmom_nms.astype(dtype), drive_angmom_prev_nms=drive_angmom_nms.astype(dtype),
+        torque_prev_nm=jnp.where(counting, torque_nm, 0.0).astype(dtype),
+        push_moment_prev_nm=push_moment_nm.astype(dtype))
+
+
+def update(m, env, ids, st, tel, stats, d, d_new, alive, t, dt) -> CaptureStats:
     """The capture statistics after a step of rollout.step: landings (steps_done goes up), the
-    step changes, COG torque, the controller's cases and the contacts the caps would drop."""
+    step changes, COG torque, the controller's cases, the contacts the caps would drop and the
+    angular impulses (angular_impulse_update).
+
+    d: the data the step started from (its qvel is the state whose kinematics and sensors
+    mjx.step computed into d_new); d_new: the step's result (its xfrc_applied the push this
+    step applied)."""
     dtype = d_new.qpos.dtype
     landed = tel.steps_done > st.gait.steps_done
     side = 1 - st.gait.stance_side                       # the foot that was swinging
@@ -70,7 +177,17 @@ def update(m, env, ids, st, tel, stats, d_new, alive, t, dt) -> CaptureStats:
     time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
     torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
     touching, dropped = mjx_checks.contacts_dropped(m, d_new)
-    return CaptureStats(
+    # Angular momenta of the state this step started from (its sensors and kinematics are in
+    # d_new), and the push's moment about the COM over the coming interval.
+    sensors = d_new.sensordata
+    angmom = sensors[slice(*robot.SENSOR_SLICES["com_angmom"])]
+    com = sensors[slice(*robot.SENSOR_SLICES["com_pos"])]
+    drive_angmom = drive_angular_momentum(d_new.cdof, d_new.xipos, d_new.ximat, com, d.qvel)
+    push_moment = jnp.cross(d_new.xipos[ids.torso] - com, d_new.xfrc_applied[ids.torso, :3])
+    impulse = angular_impulse_update(stats, angmom, drive_angmom, tel.cog_torque_nm,
+                                     push_moment, count, dt)
+    stats = jax.tree_util.tree_map(lambda new, old: jnp.where(alive, new, old), impulse, stats)
+    return stats.replace(
         landings=stats.landings + (landed & alive),
         landings_before_push=stats.landings_before_push + (landed & alive & ~after),
         landings_in_region=stats.landings_in_region + (landed & alive & in_region),

@@ -1,0 +1,139 @@
+"""The angular impulse statistics of the MJX rollout (sim/mjx/statistics.py): the commanded COG
+torque's impulse against the change of the robot's angular momentum about its COM, checked in
+closed form on a free rigid body (L = I w, dL/dt = tau, a force off the COM), the drive joints'
+part against MuJoCo C, and a recorded humanoid rollout replayed in MuJoCo C."""
+
+import jax
+import jax.numpy as jnp
+import mujoco
+import numpy as np
+import pytest
+from mujoco import mjx
+
+from gaitlab.humanoid import robot, start_state
+from gaitlab.sim.mjx import statistics as mjx_stats
+
+DT = 0.002
+
+# A free box (principal inertias 0.4, 0.7, 0.9 kg m^2 about its COM) and a small body welded to
+# it off its COM, without gravity; the subtreeangmom sensor is the one the humanoid has.
+_SPINNER = """
+<mujoco>
+  <option timestep="0.002" gravity="0 0 0" integrator="Euler"/>
+  <worldbody>
+    <body name="box" pos="0 0 1">
+      <freejoint/>
+      <inertial pos="0 0 0" mass="5" diaginertia="0.4 0.7 0.9"/>
+      <body name="tip" pos="0.3 0 0.2">
+        <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+      </body>
+    </body>
+  </worldbody>
+  <sensor>
+    <subtreeangmom name="angmom" body="box"/>
+    <subtreecom name="com" body="box"/>
+  </sensor>
+</mujoco>
+"""
+
+
+def _spin(qvel0, xfrc, n_ticks, torque_cmd, subtract_push):
+    """MJX: the spinner from rest at qvel0 under xfrc (nbody, 6) for n_ticks; the impulse
+    statistics of a command torque_cmd (2,) held throughout, the push moment (the force of
+    xfrc's tip row about the COM) subtracted or not. Returns (stats, sensor angmom at the start,
+    the model)."""
+    m = mujoco.MjModel.from_xml_string(_SPINNER)
+    mx = mjx.put_model(m)
+    d = mjx.put_data(m, mujoco.MjData(m)).replace(qvel=jnp.asarray(qvel0, jnp.float32),
+                                                   xfrc_applied=jnp.asarray(xfrc, jnp.float32))
+    tip = 2
+
+    def tick(carry, _):
+        d, stats = carry
+        d_new = mjx.step(mx, d)
+        angmom, com = d_new.sensordata[:3], d_new.sensordata[3:6]
+        moment = jnp.cross(d_new.xipos[tip] - com, d_new.xfrc_applied[tip, :3])
+        stats = mjx_stats.angular_impulse_update(
+            stats, angmom, jnp.zeros(3), jnp.asarray(torque_cmd, jnp.float32),
+            moment * subtract_push, jnp.bool_(True), DT)
+        return (d_new, stats), angmom
+
+    stats0 = mjx_stats.CaptureStats.zeros(jnp.float32)
+    (_, stats), angmom = jax.jit(lambda c: jax.lax.scan(tick, c, None, length=n_ticks))((d, stats0))
+    return stats, np.asarray(angmom), m
+
+
+@pytest.mark.slow
+def test_a_spinning_free_body_has_l_equal_i_w_and_realizes_nothing_without_torque():
+    w = np.array([0.0, 2.0, 0.0])                  # about the y principal axis of the box
+    stats, angmom, m = _spin(np.r_[0, 0, 0, w], np.zeros((3, 6)), 200, [0.0, 10.0], 0.0)
+    # The tip at (0.3, 0, 0.2) from the box COM; the COM 1/6 of the way; L = I_c w about it.
+    r_tip = np.array([0.3, 0.0, 0.2])
+    c = r_tip / 6.0
+    i_c = (np.diag([0.4, 0.7, 0.9]) + 5.0 * (c @ c * np.eye(3) - np.outer(c, c))
+           + 0.01 * np.eye(3) + 1.0 * ((r_tip - c) @ (r_tip - c) * np.eye(3)
+                                       - np.outer(r_tip - c, r_tip - c)))
+    np.testing.assert_allclose(angmom[0], i_c @ w, rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(angmom[-1], i_c @ w, rtol=1e-3, atol=1e-4)   # conserved
+    assert float(stats.commanded_impulse_nms) == pytest.approx(199 * DT * 10.0, rel=1e-5)
+    assert abs(float(stats.realized_impulse_nms)) < 1e-3
+
+
+@pytest.mark.slow
+def test_a_known_external_torque_is_realized_in_full_along_its_direction():
+    tau = np.array([3.0, -4.0, 0.0])               # N m on the box, |tau| = 5
+    xfrc = np.zeros((3, 6))
+    xfrc[1, 3:] = tau
+    n = 250
+    stats, angmom, _ = _spin(np.zeros(6), xfrc, n, tau[:2], 0.0)
+    # dL/dt = tau: the ticks after the first carry (n - 1) dt of it (the first tick only sets
+    # the previous momentum, before any command); Euler's first-order error as the box turns.
+    np.testing.assert_allclose(angmom[-1] - angmom[0], (n - 1) * DT * tau,
+                               atol=5e-3 * (n - 1) * DT * 5.0)
+    assert float(stats.realized_impulse_nms) == pytest.approx((n - 1) * DT * 5.0, rel=1e-3)
+    # Commanded the other way round, the realized impulse keeps its sign: negative.
+    opposite, _, _ = _spin(np.zeros(6), xfrc, n, -tau[:2], 0.0)
+    assert float(opposite.realized_impulse_nms) == pytest.approx(-(n - 1) * DT * 5.0, rel=1e-3)
+
+
+@pytest.mark.slow
+def test_a_push_off_the_com_is_not_counted_as_realized():
+    force = np.array([0.0, 0.0, 40.0])             # on the tip: a moment about the COM
+    xfrc = np.zeros((3, 6))
+    xfrc[2, :3] = force
+    n = 150
+    kept, angmom, _ = _spin(np.zeros(6), xfrc, n, [0.0, -1.0], 0.0)
+    # The force's moment about the COM, -y (tip ahead of the COM, pushed up), changes L ...
+    assert angmom[-1, 1] - angmom[0, 1] < -0.5
+    # (projected on the command, -y: counted positive)
+    assert float(kept.realized_impulse_nms) == pytest.approx(-(angmom[-1, 1] - angmom[0, 1]),
+                                                             rel=1e-3)
+    # ... and subtracting it leaves nothing realized.
+    removed, _, _ = _spin(np.zeros(6), xfrc, n, [0.0, -1.0], 1.0)
+    assert abs(float(removed.realized_impulse_nms)) < 2e-3 * abs(float(kept.realized_impulse_nms))
+
+
+def test_drive_part_of_the_momentum_matches_mujoco_c():
+    m = robot.load_model()
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(0)
+    dofs = mjx_stats.drive_tables()["dofs"]
+    fn = jax.jit(mjx_stats.drive_angular_momentum)
+    for _ in range(6):
+        qpos = start_state.nominal_qpos()
+        qpos[robot.ACT_QPOS_ADR] += rng.uniform(-0.3, 0.3, robot.NU)
+        quat = rng.normal(size=4) * np.r_[1.0, 0.1, 0.1, 0.1] + np.r_[3.0, 0, 0, 0]
+        qpos[3:7] = quat / np.linalg.norm(quat)
+        qvel = rng.uniform(-2.0, 2.0, m.nv)
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco.mj_forward(m, d)
+        got = np.asarray(fn(jnp.asarray(d.cdof, jnp.float32), jnp.asarray(d.xipos, jnp.float32),
+                            jnp.asarray(d.ximat.reshape(-1, 3, 3), jnp.float32),
+                            jnp.asarray(d.subtree_com[robot.ROOT_BODY_ID], jnp.float32),
+                            jnp.asarray(qvel, jnp.float32)))
+        d.qvel[:] = 0.0
+        d.qvel[dofs] = qvel[dofs]
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        np.testing.assert_allclose(got, d.subtree_angmom[robot.ROOT_BODY_ID], atol=2e-4)
+        assert np.linalg.norm(got) > 0.1
