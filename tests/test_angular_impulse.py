@@ -137,3 +137,83 @@ def test_drive_part_of_the_momentum_matches_mujoco_c():
         mujoco.mj_subtreeVel(m, d)
         np.testing.assert_allclose(got, d.subtree_angmom[robot.ROOT_BODY_ID], atol=2e-4)
         assert np.linalg.norm(got) > 0.1
+
+
+@pytest.mark.slow
+def test_a_recorded_rollout_replayed_in_mujoco_c_gives_the_same_impulses():
+    """paper-ditch, full, 378 N at 1.2 s, 1.7 s of it in MJX, every tick's state recorded; the
+    impulses recomputed from those states in MuJoCo C (float64): subtree_angmom of the root,
+    the push's moment about the COM, the drive joints' velocities alone."""
+    import dataclasses
+
+    from gaitlab import terrain
+    from gaitlab.core import footstep
+    from gaitlab.scenarios import push
+    from gaitlab.sim import outcomes
+    from gaitlab.sim.mjx import inputs as mjx_inputs
+    from gaitlab.sim.mjx import rollout as mjx_rollout
+    from gaitlab.sim.mjx import scene as mjx_scene
+    from gaitlab.sim.mjx import stones
+
+    sc = push.get("paper-ditch")
+    cfg = dataclasses.replace(sc.cfg, episode_s=1.7)
+    layout = sc.layout()
+    onset = 1.2
+    env = mjx_inputs.env_inputs(layout, cfg, int(footstep.Strategy.FULL), 378.0, 0.1, 0.0,
+                                onset, 0)
+    params = sc.params("full")
+    mc = cfg.model()
+    batched, in_axes = stones.randomize(mjx.put_model(mc), terrain.stack_layouts([layout]))
+    template = mjx.put_data(mc, mujoco.MjData(mc))
+    torso = mjx_scene.ids(cfg.k_stones).torso
+    zero = jnp.zeros(robot.NU, jnp.float32)
+
+    def one(m_env, env):
+        def tick(c, _):
+            before = (c.d.time, c.d.qpos, c.d.qvel, c.outcome)
+            c, tel, _ = mjx_rollout.step(cfg, m_env, env, params, c, zero)
+            return c, before + (tel.cog_torque_nm, c.d.xfrc_applied[torso, :3])
+
+        carry = mjx_rollout.init(cfg, m_env, template, env, params)
+        carry, rec = jax.lax.scan(tick, carry, None, length=cfg.n_ticks)
+        return mjx_rollout.results(cfg, env, carry), rec
+
+    res, rec = jax.device_get(jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))(
+        batched, mjx_inputs.stack_inputs([env])))
+    time_s, qpos, qvel, outcome, tau, force = (np.asarray(x[0], np.float64) for x in rec)
+    assert int(res["outcome"][0]) == outcomes.SUCCESS
+
+    m = robot.load_model()
+    d = mujoco.MjData(m)
+    dofs = mjx_stats.drive_tables()["dofs"]
+    body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.TORSO_BODY)
+    n = len(time_s)
+    angmom, drive, moment = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))
+    for k in range(n):
+        d.qpos[:], d.qvel[:] = qpos[k], qvel[k]
+        mujoco.mj_forward(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        com = d.subtree_com[robot.ROOT_BODY_ID].copy()
+        angmom[k] = d.subtree_angmom[robot.ROOT_BODY_ID]
+        moment[k] = np.cross(d.xipos[body] - com, force[k])
+        d.qvel[:] = 0.0
+        d.qvel[dofs] = qvel[k, dofs]
+        mujoco.mj_comVel(m, d)
+        mujoco.mj_subtreeVel(m, d)
+        drive[k] = d.subtree_angmom[robot.ROOT_BODY_ID]
+    counting = (outcome == outcomes.RUNNING) & (time_s >= onset)
+    tau = np.where(counting[:, None], tau, 0.0)
+    size = np.linalg.norm(tau, axis=1)
+    unit = np.where(size[:, None] > 0, tau / np.maximum(size, 1e-30)[:, None], 0.0)
+    # the change from tick k-1 to k is driven by tick k-1's torque
+    change = angmom[1:] - angmom[:-1] - DT * moment[:-1]
+    commanded = DT * size[:-1].sum()
+    realized = np.sum(change[:, :2] * unit[:-1])
+    drive_realized = np.sum((drive[1:] - drive[:-1])[:, :2] * unit[:-1])
+    assert commanded > 1.0                      # the push's torque was commanded
+    assert float(res["commanded_angular_impulse_nms"][0]) == pytest.approx(commanded, rel=1e-4)
+    scale = 0.01 * commanded
+    assert float(res["realized_angular_impulse_nms"][0]) == pytest.approx(realized, abs=scale)
+    assert float(res["drive_angular_impulse_nms"][0]) == pytest.approx(drive_realized, abs=scale)
+    assert float(res["angular_impulse_ratio"][0]) == pytest.approx(realized / commanded,
+                                                                   abs=0.01)

@@ -1,11 +1,10 @@
 """The arms' momentum drive for the COG torque (paper Sec. V-A(2), Eq. 35: "realized through
 whole-body IK with constraints on angular momentum [19]; the robot mainly swung its arms"):
-wholebody.arm_momentum_matrix against MuJoCo C, arm_step(momentum_drive=1) realizing the
+arm_drive.arm_momentum_matrix against MuJoCo C, arm_step(drive=ArmDrive.ARMS) realizing the
 commanded rate of the arms' centroidal angular momentum (measured in MuJoCo C) within the arm
-actuators' acceleration bounds and the joint ranges, the opt-in field, and the old drive
-unchanged when it is off; the arms-and-waist drive (momentum_drive=2): torso_momentum_matrix
-against MuJoCo C with the waist pitched, the 9-joint solve realizing the command within the
-waist's bound and range."""
+actuators' acceleration bounds and the joint ranges; the arms-and-waist drive
+(ArmDrive.ARMS_WAIST): torso_momentum_matrix against MuJoCo C with the waist pitched, the
+9-joint solve realizing the command within the waist's bound and range; the drive field."""
 
 import functools
 
@@ -52,7 +51,8 @@ def _c_matrix(q_arm, quat=(1.0, 0.0, 0.0, 0.0)):
 
 
 _matrix = jax.jit(arm_drive.arm_momentum_matrix)
-_step_new = jax.jit(lambda st, tau: arm_drive.arm_step(st, tau, PARAMS, DT, momentum_drive=1.0))
+ARMS, ARMS_WAIST = arm_drive.ArmDrive.ARMS, arm_drive.ArmDrive.ARMS_WAIST
+_step_arms = jax.jit(lambda st, tau: arm_drive.arm_step(st, tau, PARAMS, DT, drive=ARMS))
 _BOUND = PARAMS.force_fraction * arm_drive.arm_tables()["acc_max"]
 
 
@@ -94,15 +94,14 @@ def test_rotated_into_the_world_with_the_pelvis_orientation():
 
 def _rate(st, tau):
     """(next state, rate of the arms' momentum x, y [N m] over the tick, from MuJoCo C)."""
-    nxt = _step_new(st, jnp.asarray(tau, jnp.float32))
+    nxt = _step_arms(st, jnp.asarray(tau, jnp.float32))
     rate = (_c_momentum(nxt.q_rad, nxt.qd_rad_s) - _c_momentum(st.q_rad, st.qd_rad_s)) / DT
     return nxt, rate[:2]
 
 
 def _state(q, qd):
-    return arm_drive.ArmState(q_rad=jnp.asarray(q.reshape(2, 4), jnp.float32),
-                              qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32),
-                              waist_q_rad=jnp.float32(0.0), waist_qd_rad_s=jnp.float32(0.0))
+    return arm_drive.ArmState.nominal().replace(q_rad=jnp.asarray(q.reshape(2, 4), jnp.float32),
+                                                qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32))
 
 
 def test_unsaturated_command_is_realized_in_sign_and_size():
@@ -136,7 +135,7 @@ def test_a_sustained_command_keeps_the_joint_ranges_and_the_acceleration_bounds(
         st, qs, qdd = arm_drive.ArmState.nominal(), [], []
         for k in range(400):      # 0.5 s of torque, then 0.3 s of none
             cmd = tau if k < 250 else [0.0, 0.0]
-            nxt = _step_new(st, jnp.asarray(cmd, jnp.float32))
+            nxt = _step_arms(st, jnp.asarray(cmd, jnp.float32))
             qdd.append((np.asarray(nxt.qd_rad_s) - np.asarray(st.qd_rad_s)).ravel() / DT)
             qs.append(np.asarray(nxt.q_rad).ravel())
             st = nxt
@@ -145,51 +144,54 @@ def test_a_sustained_command_keeps_the_joint_ranges_and_the_acceleration_bounds(
         assert np.all(np.abs(qdd) <= _BOUND * (1 + 1e-4) + 1e-3)   # braked, never clipped hard
 
 
-def test_no_command_is_the_spring_alone_as_in_the_old_drive():
+def test_no_command_is_the_spring_alone():
     rng = np.random.default_rng(6)
     q = robot.NOMINAL_ARM_Q.ravel() + rng.uniform(-0.2, 0.2, 8)
     st = _state(q.astype(np.float32), rng.uniform(-0.5, 0.5, 8).astype(np.float32))
-    old = arm_drive.arm_step(st, jnp.zeros(2), PARAMS, DT)
-    new = _step_new(st, jnp.zeros(2, jnp.float32))
-    np.testing.assert_allclose(np.asarray(new.q_rad), np.asarray(old.q_rad), atol=1e-6)
-    np.testing.assert_allclose(np.asarray(new.qd_rad_s), np.asarray(old.qd_rad_s), atol=1e-4)
-
-
-def test_off_by_default_and_the_old_drive_is_unchanged():
-    assert ControllerParams.make("full").arm_momentum_drive == 0.0
-    rng = np.random.default_rng(7)
-    st = _state(rng.uniform(LO + 0.3, HI - 0.3).astype(np.float32),
-                rng.uniform(-1, 1, 8).astype(np.float32))
-    tau = jnp.asarray([120.0, -340.0], jnp.float32)
-    out = jax.jit(lambda s, t: arm_drive.arm_step(s, t, PARAMS, DT))(st, tau)
-    # The constant-inertia drive, written out (as committed before the momentum drive).
+    out = _step_arms(st, jnp.zeros(2, jnp.float32))
+    # The spring back to the idle posture, written out.
     wn = 2 * np.pi * PARAMS.return_freq_hz
-    drive = jnp.zeros((2, 4)).at[:, 0].set(tau[1] / 3.0).at[:, 1].set(tau[0] / 3.0)
-    qdd = drive - wn * wn * (st.q_rad - robot.NOMINAL_ARM_Q) - 2.0 * wn * st.qd_rad_s
-    qd = st.qd_rad_s + DT * qdd
-    np.testing.assert_allclose(np.asarray(out.qd_rad_s), np.asarray(qd), rtol=1e-6)
-    # A traced flag selects the same values as the static one.
-    traced = jax.jit(lambda s, t, f: arm_drive.arm_step(s, t, PARAMS, DT, momentum_drive=f))
-    for f in (0.0, 1.0):
-        a = traced(st, tau, jnp.float32(f))
-        b = arm_drive.arm_step(st, tau, PARAMS, DT, momentum_drive=f)
-        np.testing.assert_allclose(np.asarray(a.q_rad), np.asarray(b.q_rad), atol=1e-6)
+    qdd = -wn * wn * (np.asarray(st.q_rad) - robot.NOMINAL_ARM_Q) - 2.0 * wn * np.asarray(st.qd_rad_s)
+    np.testing.assert_allclose(np.asarray(out.qdd_rad_s2), qdd, rtol=1e-5, atol=1e-4)
+    np.testing.assert_allclose(np.asarray(out.qd_rad_s), np.asarray(st.qd_rad_s) + DT * qdd,
+                               atol=1e-5)
 
 
-@pytest.mark.parametrize("value", [0.5, 3.0, 1.5, -1.0])
+def test_the_drive_is_a_static_field_and_bad_values_are_refused():
+    p = ControllerParams.make("full")
+    assert p.arm_momentum_drive is ARMS_WAIST
+    # not a leaf (picked at trace time), but part of the tree's structure (jit keys on it)
+    assert len(jax.tree_util.tree_leaves(p.replace(arm_momentum_drive=ARMS))) == \
+        len(jax.tree_util.tree_leaves(p))
+    assert jax.tree_util.tree_structure(p.replace(arm_momentum_drive=ARMS)) != \
+        jax.tree_util.tree_structure(p)
+    assert ControllerParams.make("full", arm_momentum_drive=1.0).arm_momentum_drive is ARMS
+    assert ControllerParams.make("full", arm_momentum_drive="arms").arm_momentum_drive is ARMS
+
+
+@pytest.mark.parametrize("value", [0, 0.5, 3.0, 1.5, -1.0, "flywheel"])
 def test_bad_arm_momentum_drive_is_refused_naming_the_field(value):
     with pytest.raises(ValueError, match="arm_momentum_drive"):
         ControllerParams.make("full", arm_momentum_drive=value)
 
 
-# --- arms and waist (momentum_drive = 2) ---------------------------------------------------
+def test_the_decision_torque_is_bounded_by_what_the_drive_delivers():
+    for drive in arm_drive.ArmDrive:
+        p = ControllerParams.make("full", arm_momentum_drive=drive)
+        np.testing.assert_allclose(np.asarray(p.step.torque_max_nm),
+                                   arm_drive.DELIVERABLE[drive].torque_nm)
+    # far below the authors' 1000 N m clamp, which the arms of this robot never deliver
+    assert max(arm_drive.DELIVERABLE[ARMS_WAIST].torque_nm) < 300.0
+
+
+# --- arms and waist (ArmDrive.ARMS_WAIST) ---------------------------------------------------
 
 _WJ = robot.load_model().jnt_dofadr[mujoco.mj_name2id(robot.load_model(), mujoco.mjtObj.mjOBJ_JOINT,
                                                         "waist_p")]
 _WQ = robot.load_model().jnt_qposadr[mujoco.mj_name2id(robot.load_model(),
                                                          mujoco.mjtObj.mjOBJ_JOINT, "waist_p")]
 _torso = jax.jit(arm_drive.torso_momentum_matrix)
-_step2 = jax.jit(lambda st, tau: arm_drive.arm_step(st, tau, PARAMS, DT, momentum_drive=2.0))
+_step2 = jax.jit(lambda st, tau: arm_drive.arm_step(st, tau, PARAMS, DT, drive=ARMS_WAIST))
 _W = arm_drive.waist_tables()
 _BOUND9 = PARAMS.force_fraction * np.r_[arm_drive.arm_tables()["acc_max"], _W["acc_max"]]
 
@@ -266,15 +268,46 @@ def test_waist_keeps_its_range_and_returns_upright():
         assert abs(wq[-1]) < 0.02
 
 
-def test_drives_0_and_1_carry_the_waist_and_a_traced_flag_matches():
+def test_the_arms_drive_carries_the_waist_reference_unchanged():
     st = _state9(robot.NOMINAL_ARM_Q.ravel().astype(np.float32), np.zeros(8, np.float32), 0.1, 0.2)
-    tau = jnp.asarray([50.0, -300.0], jnp.float32)
-    traced = jax.jit(lambda s, t, f: arm_drive.arm_step(s, t, PARAMS, DT, momentum_drive=f))
-    for f in (0.0, 1.0, 2.0):
-        a = traced(st, tau, jnp.float32(f))
-        b = arm_drive.arm_step(st, tau, PARAMS, DT, momentum_drive=f)
-        np.testing.assert_allclose(np.asarray(a.q_rad), np.asarray(b.q_rad), atol=1e-6)
-        np.testing.assert_allclose(float(a.waist_q_rad), float(b.waist_q_rad), atol=1e-6)
-        if f < 2:
-            assert b.waist_q_rad == np.float32(0.1) and b.waist_qd_rad_s == np.float32(0.2)
-    assert ControllerParams.make("full", arm_momentum_drive=2.0).arm_momentum_drive == 2.0
+    out = _step_arms(st, jnp.asarray([50.0, -300.0], jnp.float32))
+    assert out.waist_q_rad == np.float32(0.1) and out.waist_qd_rad_s == np.float32(0.2)
+    moved = _step2(st, jnp.asarray([50.0, -300.0], jnp.float32))
+    assert moved.waist_q_rad != np.float32(0.1)
+
+
+# --- servo targets and what the drives deliver (MuJoCo C, standing) -------------------------
+
+def test_servo_targets_lead_the_reference_by_the_servo_terms():
+    st = _state9(np.zeros(8, np.float32), np.full(8, 2.0, np.float32), 0.1, 1.0).replace(
+        qdd_rad_s2=jnp.full((2, 4), 30.0, jnp.float32), waist_qdd_rad_s2=jnp.float32(-5.0))
+    arm, waist = arm_drive.servo_targets(st)
+    t = arm_drive.arm_tables()
+    want = (t["inertia_kgm2"] * 30.0 + (t["kv"] + t["damping"]) * 2.0) / t["kp"]
+    np.testing.assert_allclose(np.asarray(arm).ravel(), want, rtol=1e-5)
+    w = _W
+    assert float(waist) == pytest.approx(0.1 + (w["inertia_kgm2"] * -5.0 + w["kv"] + w["damping"])
+                                         / w["kp"], rel=1e-5)
+    assert t["kp"][0] == 1500.0 and t["kv"][0] == 40.0          # the MJCF's shoulder servo
+
+
+def test_with_the_lead_the_arms_realize_an_unsaturated_command_on_time():
+    # 20 N m held from idle, standing in MuJoCo C: the arm joints' momentum keeps >= 90 % of
+    # the commanded impulse for 0.1 s (with the reference as the servo target: about 70 %).
+    from gaitlab.sim import drive_capacity
+
+    impulse = drive_capacity.held_command(ARMS, [0.0, 20.0], duration_s=0.1)
+    assert impulse[-1] >= 0.9 * 20.0 * 0.1
+    assert impulse[-1] <= 1.1 * 20.0 * 0.1
+
+
+@pytest.mark.parametrize("drive", list(arm_drive.ArmDrive))
+def test_the_deliverable_bound_is_kept_for_the_hold_time_and_a_larger_one_is_not(drive):
+    from gaitlab.sim import drive_capacity
+
+    bound = arm_drive.DELIVERABLE[drive].torque_nm
+    for axis in range(2):
+        tau = np.zeros(2)
+        tau[axis] = bound[axis]
+        assert drive_capacity.kept_s(drive, tau, duration_s=0.15) >= drive_capacity.HOLD_S
+        assert drive_capacity.kept_s(drive, 1.5 * tau, duration_s=0.15) < drive_capacity.HOLD_S

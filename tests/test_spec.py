@@ -187,9 +187,11 @@ def test_controller_fields_are_the_scalar_parameters_of_the_controller():
     import dataclasses
 
 
+    from gaitlab.humanoid.arm_drive import ArmDrive
+
     params = ControllerParams.make("full")
-    scalars = [f.name for f in dataclasses.fields(params)
-               if isinstance(getattr(params, f.name), float)]
+    scalars = [f.name for f in dataclasses.fields(params)   # a spec gives the drive's number
+               if isinstance(getattr(params, f.name), (float, ArmDrive))]
     assert sorted(spec.CONTROLLER_FIELDS) == sorted(scalars)
     held = spec.from_dict({**base(), "sim": "mjx", "controller": {"liftoff_hold_max_s": 1.0}})
     assert backend_mjx.controller_params(held.controller).liftoff_hold_max_s == 1.0

@@ -5,7 +5,8 @@ Into RUN/figures/:
                               shows k/n and the Wilson 95% interval
     vs-full[-<push>].png      each strategy's rate minus that of `full`; * where the intervals
                               do not overlap
-    capture.png               capture statistics against push force, per strategy
+    capture.png               capture statistics against push force, per strategy, and
+                              the realized share of the commanded angular impulse
     landings.png              first landing points over the footholds, coloured by outcome
 `plot_compare(A, B)` writes A/figures/compare-<B>[-<push>].png and compare-<B>.csv: the
 cell-by-cell difference of two runs over the cells they share (e.g. the lipm and mjx backends
@@ -30,6 +31,10 @@ from gaitlab.sweep.spec import VALIDATION_POOL, SweepSpec
 
 PUSH_KEYS = ("push_direction_deg", "push_onset_s", "push_duration_s")
 BOOKKEEPING = ("env_steps",)    # result columns that are not capture statistics
+# The COG torque's angular impulse (sim/mjx/rollout.results): averaged over every rollout that
+# commanded one, recovered or not (what the body delivers does not depend on the outcome).
+IMPULSE_COLUMNS = ("commanded_angular_impulse_nms", "realized_angular_impulse_nms",
+                   "angular_impulse_ratio", "drive_angular_impulse_nms", "drive_impulse_ratio")
 OUTCOME_COLORS = {outcomes.SUCCESS: "tab:green", outcomes.FELL_INTO_GAP: "tab:red",
                   outcomes.TIPPED: "tab:orange", outcomes.NON_FOOT_CONTACT: "tab:purple",
                   outcomes.NAN: "tab:gray"}
@@ -161,8 +166,10 @@ def _capture_statistics(spec: SweepSpec, rollouts, path) -> pathlib.Path:
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     success = rollouts["success"]
     for ax, name in zip(axes, columns):
-        # Failure times describe failed rollouts, the statistics the recovered ones.
-        subset = ~success if name == "failure_time_s" else success
+        # Failure times describe failed rollouts, the angular impulses all that commanded a
+        # torque, the other statistics the recovered ones.
+        subset = (~success if name == "failure_time_s" else
+                  np.ones_like(success) if name in IMPULSE_COLUMNS else success)
         values = np.where(subset, rollouts[name].astype(np.float64), np.nan)
         keys, inverse = stats.group_index(rollouts, ("strategy", "push_force_n"))
         means = stats.nan_mean(values, inverse, len(keys["strategy"]))
@@ -170,9 +177,13 @@ def _capture_statistics(spec: SweepSpec, rollouts, path) -> pathlib.Path:
             line = keys["strategy"] == strategy
             ax.plot(keys["push_force_n"][line], means[line], marker="o", markersize=3,
                     label=strategy)
-        ax.set_title(f"{name} ({'failed' if name == 'failure_time_s' else 'recovered'})",
-                     fontsize=9)
+        which = ("failed" if name == "failure_time_s" else
+                 "all rollouts" if name in IMPULSE_COLUMNS else "recovered")
+        ax.set_title(f"{name} ({which})", fontsize=9)
         ax.set_xlabel("push force [N]")
+        if name.endswith("_ratio"):
+            ax.axhline(1.0, color="0.5", lw=0.8, ls=":")
+            ax.axhline(0.0, color="0.5", lw=0.8)
     if case_columns:
         _case_counts(axes[len(columns)], spec, rollouts, case_columns)
     for ax in axes[n_panels:]:

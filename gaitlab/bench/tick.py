@@ -6,10 +6,10 @@ paper's 0.35 m ditch (two stones, its regions), stepping in place; per strategy:
     decision_us  time per tick in single support with the footstep decision open (Sec. V),
                  the costliest tick: the same state each iteration, sensors nudged so that
                  nothing is hoisted out of the loop
-Best of `repeats` timed calls, in microseconds.  With arm_momentum_drive, a row "full+arm"
-times `full` with ControllerParams.arm_momentum_drive = 1 (arm_drive.arm_step's momentum drive;
-its solve runs every tick, torque or not) and a row "full+waist" with arm_momentum_drive = 2
-(the arms and the waist pitch).
+Best of `repeats` timed calls, in microseconds.  `full` runs the default drive of the COG
+torque (arm_drive.ArmDrive.ARMS_WAIST: the arms and the waist pitch; its solve runs every tick,
+torque or not); with arm_momentum_drive, a row "full+arms" times `full` with the arms alone
+(ArmDrive.ARMS).
 """
 
 import time
@@ -56,8 +56,7 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False
     rows = []
     cases = [(name, name, {}) for name in strategies]
     if arm_momentum_drive:
-        cases.append(("full+arm", "full", {"arm_momentum_drive": 1.0}))
-        cases.append(("full+waist", "full", {"arm_momentum_drive": 2.0}))
+        cases.append(("full+arms", "full", {"arm_momentum_drive": "arms"}))
     for label, name, overrides in cases:
         params = ControllerParams.make(name, **overrides)
         st0 = controller.init_state(sens, params, fh)

@@ -378,9 +378,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="math, step, profile: the strategy every robot runs (full; step with "
                         "none: the pipeline without the step modification)")
     p.add_argument("--arm-momentum-drive", action="store_true",
-                   help="tick: also time `full` with the arms' momentum drive "
-                        "(ControllerParams.arm_momentum_drive = 1), row full+arm, and with the "
-                        "arms and waist (= 2), row full+waist")
+                   help="tick: also time `full` with the COG torque driven by the arms alone "
+                        "(ControllerParams.arm_momentum_drive = arms; the default drives the "
+                        "arms and the waist), row full+arms")
     p.add_argument("--stones", type=_positive_ints, default=[],
                    help="step: other stone pool sizes at the base batch, e.g. 8,32 (base: 16)")
     p.add_argument("--iterations", type=_positive_ints, default=[],

@@ -22,6 +22,7 @@ import enum
 import flax.struct
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from gaitlab.core import paper, polygon
 from gaitlab.core.lipm import GRAVITY_MPS2
@@ -86,7 +87,8 @@ class StepParams:
 
     ccr_radius_m: r, the circular sole of the CCR (Fig. 6).
     mass_kg, gravity_mps2: M and g of Eq. 35.
-    torque_max_nm: clamp of each COG torque component (authors' code: 1000 N m).
+    torque_max_nm: clamp of each COG torque component, () or (2,) per axis (tau_x, tau_y) about
+      the support foot's axes (authors' code: 1000 N m).
     safety_weight: w_sf of Eq. 37 (0 gives Eq. 36).
     """
 
@@ -102,8 +104,11 @@ def step_params(ccr_radius_m=0.055, mass_kg=paper.JAXON_MASS_KG, torque_max_nm=p
     """StepParams with validation (host side). Defaults: JAXON's mass, the authors' clamp."""
     for name, value in [("ccr_radius_m", ccr_radius_m), ("mass_kg", mass_kg),
                         ("torque_max_nm", torque_max_nm), ("gravity_mps2", gravity_mps2)]:
-        if not (float(value) > 0.0):
+        if not (np.all(np.asarray(value, np.float64) > 0.0)):
             raise ValueError(f"{name}: must be > 0, got {value}")
+    if np.shape(torque_max_nm) not in ((), (2,)):
+        raise ValueError(f"torque_max_nm: must be a number or (tau_x, tau_y), got shape "
+                         f"{np.shape(torque_max_nm)}")
     if not (float(safety_weight) >= 0.0):
         raise ValueError(f"safety_weight: must be >= 0, got {safety_weight}")
     arr = lambda v: jnp.asarray(v, dtype)  # noqa: E731
@@ -376,7 +381,8 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     deficient = jnp.where(use_regions & use_time, jnp.clip(landing, lo_t, hi_t) - landing, 0.0)
     mg = params.mass_kg * params.gravity_mps2
     offset = deficient / jnp.maximum(u - 1.0, 1e-6)   # = -tau / (M g) with tau of Eq. 35
-    limit = params.torque_max_nm / mg
+    # tau = M g (-offset_y, offset_x): tau_y's bound limits offset x, tau_x's offset y.
+    limit = jnp.broadcast_to(params.torque_max_nm, (2,))[::-1] / mg
     clamped = jnp.any(jnp.abs(offset) > limit)
     offset = jnp.clip(offset, -limit, limit)
     use_torque = (strategy == Strategy.FULL) & jnp.any(jnp.abs(deficient) > 1e-9)

@@ -10,28 +10,28 @@ joint angles follow in closed form from the pose of the pelvis and the pose of t
 Arm motion (paper Sec. V-A(2), Eq. 35): the COG torque tau is realized by accelerating the arms.
 A torque tau about the COG is a rate of change of centroidal angular momentum.  The paper realizes
 it "through whole-body inverse kinematics (IK) with constraints on angular momentum [19]", and
-"the robot mainly swung its arms".  Two drives are implemented (arm_step):
+"the robot mainly swung its arms".  Two drives (ArmDrive, arm_step):
 
-* the constant-inertia drive (the default, kept so that committed results reproduce): both
-  shoulder pitch joints accelerate by tau_y / I and both roll joints by tau_x / I.  Measured in
-  MuJoCo C it has the wrong sign near the idle posture and is about 10x too large: the arms'
-  centroidal angular momentum per unit shoulder-pitch rate is -0.47 kg m^2 at idle (the arm mass
-  moving forward/back above the COM outweighs the arm's own rotation), not +3.
-* the momentum drive (opt-in, controller.ControllerParams.arm_momentum_drive = 1): the arms'
-  centroidal momentum matrix A(q) (arm_momentum_matrix: closed-form kinematics of the two arm
-  chains from the humanoid's MJCF) gives dL/dt = A qdd + dA/dt qd; the joint accelerations that
-  make the arms' momentum change at rate tau (x and y rows, all 8 arm joints) are solved by
-  damped least squares, weighted by the accelerations the actuators' force limits allow, with
-  joints braked to stop at their range limits and the whole drive scaled down (direction kept)
-  where an actuator's acceleration bound would be exceeded.
-* the arms-and-waist drive (arm_momentum_drive = 2): the same solve over the 8 arm joints and
-  the waist pitch (torso_momentum_matrix, 3 x 9: the arm chains turned with the torso about
-  the waist joint, plus the waist column), the waist within its 400 N m force limit and range,
-  with a spring back to upright; results/waist-drive.
+* ArmDrive.ARMS: the arms' centroidal momentum matrix A(q) (arm_momentum_matrix: closed-form
+  kinematics of the two arm chains from the humanoid's MJCF) gives dL/dt = A qdd + dA/dt qd;
+  the joint accelerations that make the arms' momentum change at rate tau (x and y rows, all 8
+  arm joints) are solved by damped least squares, weighted by the accelerations the actuators'
+  force limits allow, with joints braked to stop at their range limits and the whole drive
+  scaled down (direction kept) where an actuator's acceleration bound would be exceeded.
+* ArmDrive.ARMS_WAIST: the same solve over the 8 arm joints and the waist pitch
+  (torso_momentum_matrix, 3 x 9: the arm chains turned with the torso about the waist joint,
+  plus the waist column), the waist within its 400 N m force limit and range, with a spring
+  back to upright.
+
+Either drive's reference reaches the position servos through servo_targets, which lead it by
+the servo's velocity and acceleration terms, so that the joints follow the reference on time.
+What the body delivers, and the bound of the decision's torque from it: DELIVERABLE.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import enum
 import functools
 
 import jax
@@ -43,40 +43,77 @@ from flax import struct
 from gaitlab.humanoid import kinematics, robot
 
 
+class ArmDrive(enum.IntEnum):
+    """How arm_step realizes the COG torque (ControllerParams.arm_momentum_drive)."""
+
+    ARMS = 1          # the 8 arm joints, through the arms' centroidal momentum matrix
+    ARMS_WAIST = 2    # the 8 arm joints and the waist pitch (torso_momentum_matrix)
+
+
+@dataclasses.dataclass(frozen=True)
+class Deliverable:
+    """What a drive delivers to the whole body's angular momentum about its COM, per axis
+    (x, y) of the COG torque.
+
+    torque_nm: (2,) the largest held torque [N m] whose angular impulse the drive joints keep
+      at >= 80 % of the commanded one for 0.1 s from the idle posture: the bound of the
+      decision's COG torque (footstep.StepParams.torque_max_nm, set by ControllerParams.make).
+    impulse_nms: (2,) the largest commanded impulse [N m s] a held torque keeps at that share:
+      what one swing of the joints from idle gives before their ranges and force limits stop
+      it (a longer command gets the rest of it unrealized).
+    """
+
+    torque_nm: tuple[float, float]
+    impulse_nms: tuple[float, float]
+
+
+# Measured by gaitlab.sim.drive_capacity.deliverable (sweeps/studies/arm-drive/deliverable.py,
+# results/arm-drive/deliverable.json): the humanoid standing in MuJoCo C, every servo holding
+# the nominal posture, arm_step and servo_targets driving the joints from idle under a held
+# command along +-x and +-y; the smaller of the two signs, rounded down.  The arms alone give
+# about 20-27 N m and 2.5-3.5 N m s (the shoulders' 200 N m over 0.9 kg m^2 of joint inertia,
+# a shoulder pitch column that changes sign within the range); the waist pitch (400 N m,
+# 8.1 kg m^2 of centroidal momentum per rad/s, -0.2..0.5 rad) adds about 100 N m and 10 N m s
+# about y and nothing about x.  The paper's authors clamp at 1000 N m, which this robot's
+# arms never approach.
+DELIVERABLE = {ArmDrive.ARMS: Deliverable(torque_nm=(19.5, 27.0), impulse_nms=(2.5, 3.5)),
+               ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(21.0, 130.0), impulse_nms=(2.7, 13.7))}
+
+
 @struct.dataclass
 class ArmState:
     """Reference state of the arm joints used for the COG torque.
 
     q_rad: (2, 4) arm joint reference per side, robot.ARM_JOINTS order [rad].
     qd_rad_s: (2, 4) its rate [rad/s].
-    waist_q_rad: () waist pitch (waist_p) reference [rad]; moved only by the arms-and-waist
-      drive (arm_step(momentum_drive=2)), else carried unchanged (nominal: 0, upright).
-    waist_qd_rad_s: () its rate [rad/s].
+    qdd_rad_s2: (2, 4) its acceleration over the last tick [rad/s^2] (servo_targets' lead).
+    waist_q_rad: () waist pitch (waist_p) reference [rad]; moved only by ArmDrive.ARMS_WAIST,
+      else carried unchanged (nominal: 0, upright).
+    waist_qd_rad_s: () its rate [rad/s].  waist_qdd_rad_s2: () its acceleration [rad/s^2].
     """
 
     q_rad: jnp.ndarray
     qd_rad_s: jnp.ndarray
+    qdd_rad_s2: jnp.ndarray
     waist_q_rad: jnp.ndarray
     waist_qd_rad_s: jnp.ndarray
+    waist_qdd_rad_s2: jnp.ndarray
 
     @classmethod
     def nominal(cls, dtype=jnp.float32) -> "ArmState":
         q = jnp.asarray(robot.NOMINAL_ARM_Q, dtype)
-        return cls(q_rad=q, qd_rad_s=jnp.zeros_like(q), waist_q_rad=jnp.zeros((), dtype),
-                   waist_qd_rad_s=jnp.zeros((), dtype))
+        zero = jnp.zeros((), dtype)
+        return cls(q_rad=q, qd_rad_s=jnp.zeros_like(q), qdd_rad_s2=jnp.zeros_like(q),
+                   waist_q_rad=zero, waist_qd_rad_s=zero, waist_qdd_rad_s2=zero)
 
 
 @struct.dataclass
 class ArmParams:
-    """Arm motion for the COG torque.
+    """Arm motion for the COG torque (arm_step).
 
-    inertia_pitch_kgm2: effective inertia of both arms swinging in pitch about the shoulders,
-      seen from the COG [kg m^2]; converts a torque about y into a shoulder pitch acceleration.
-    inertia_roll_kgm2: the same for both arms swinging in roll (torque about x).
     return_freq_hz: natural frequency of the spring pulling the arms back to the idle posture.
     damping_ratio: damping of that spring.
     limit_margin_rad: distance kept from the joint limits [rad].
-    The momentum drives only (arm_step(momentum_drive=1 or 2)):
     force_fraction: the share of each arm actuator's force limit (the humanoid's MJCF
       forcerange) that the reference's acceleration may ask for: |qdd_j| <= force_fraction *
       F_max_j / M_jj, M_jj the joint-space inertia (armature included) at the idle posture; the
@@ -87,8 +124,6 @@ class ArmParams:
       changes sign between 0.6 and 0.9 rad).
     """
 
-    inertia_pitch_kgm2: float = 3.0
-    inertia_roll_kgm2: float = 3.0
     return_freq_hz: float = 0.8
     damping_ratio: float = 1.0
     limit_margin_rad: float = 0.1
@@ -122,7 +157,9 @@ def arm_tables() -> dict:
     COM over every other body; total_mass_kg; acc_max (8,): F_max_j / M_jj [rad/s^2] of each
     arm joint (robot.ARM_JOINTS order, left then right) at the idle posture; axes (2, 4, 3)
     the four joint axes (local), axis_k, axis_k2 (2, 4, 3, 3) their cross-product matrices and
-    squares (Rodrigues); moves (4, 2): whether joint k moves body b.
+    squares (Rodrigues); moves (4, 2): whether joint k moves body b; kp, kv, damping (8,): the
+    joints' servo gains [N m/rad], [N m s/rad] and joint damping [N m s/rad]; inertia_kgm2
+    (8,): M_jj at the idle posture (armature included) [kg m^2].
     """
     m = robot.load_model()
     d = mujoco.MjData(m)
@@ -194,7 +231,19 @@ def arm_tables() -> dict:
     acts = robot.ARM_ACT_ID.ravel()
     fmax = np.minimum(np.abs(m.actuator_forcerange[acts, 0]), np.abs(m.actuator_forcerange[acts, 1]))
     tables["acc_max"] = fmax / full[dofs, dofs]
+    tables.update(_servo(m, acts, dofs), inertia_kgm2=full[dofs, dofs].copy())
     return tables
+
+
+def _servo(m, acts, dofs) -> dict:
+    """kp, kv, damping of `position` actuators acts on dofs (MJCF: gain k_p, bias -k_p q -
+    k_v qd); ValueError for any other actuator type."""
+    kp = m.actuator_gainprm[acts, 0]
+    if (np.any(m.actuator_biasprm[acts, 1] != -kp) or np.any(m.actuator_gaintype[acts] != 0)
+            or np.any(m.actuator_biastype[acts] != 1)):
+        raise ValueError("humanoid.xml: the arm and waist actuators must be position servos")
+    return dict(kp=np.asarray(kp, np.float64), kv=-np.asarray(m.actuator_biasprm[acts, 2], np.float64),
+                damping=np.asarray(m.dof_damping[dofs], np.float64))
 
 
 def arm_momentum_matrix(q_rad: jnp.ndarray) -> jnp.ndarray:
@@ -266,7 +315,8 @@ def waist_tables() -> dict:
     waist_p axis (waist_y = 0); mass_kg, com_m (3,), inertia (3, 3) of the torso body alone
     (about its COM); fixed_moment_kgm (3,) sum of mass * COM over the bodies that the waist does
     not move (pelvis, legs); range_rad (2,); acc_max: F_max / M_jj of waist_p [rad/s^2] at the
-    idle posture (arms nominal, armature included)."""
+    idle posture (arms nominal, armature included); inertia_kgm2: that M_jj [kg m^2]; kp, kv,
+    damping: its servo gains and joint damping (floats)."""
     t = arm_tables()
     m = robot.load_model()
     d = mujoco.MjData(m)
@@ -303,6 +353,8 @@ def waist_tables() -> dict:
     act = int(robot.WAIST_ACT_ID[1])
     fmax = min(abs(m.actuator_forcerange[act, 0]), abs(m.actuator_forcerange[act, 1]))
     out["acc_max"] = float(fmax / full[dof, dof])
+    out["inertia_kgm2"] = float(full[dof, dof])
+    out.update({k: float(v[0]) for k, v in _servo(m, np.array([act]), np.array([dof])).items()})
     return out
 
 
@@ -415,123 +467,109 @@ def _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params: ArmParams,
     return jnp.where(over & ~blocked, braked, qdd)
 
 
-def concrete_float(x) -> float | None:
-    """x as a Python float when it is known at trace time (a number or a concrete array), else
-    None (a tracer): lets an option pick its branch while tracing and select only if traced."""
-    try:
-        return float(x)
-    except (TypeError, jax.errors.ConcretizationTypeError):
-        return None
+def _integrate(q, qd, qdd, lo, hi, dt_s):
+    """One semi-implicit Euler tick of a reference within [lo, hi]: (q, qd, qdd) next, the
+    rate and the acceleration zeroed where the range clips the position."""
+    qd1 = qd + dt_s * qdd
+    q1 = q + dt_s * qd1
+    q1c = jnp.clip(q1, lo, hi)
+    clipped = q1c != q1
+    return q1c, jnp.where(clipped, 0.0, qd1), jnp.where(clipped, 0.0, qdd)
 
 
 def arm_step(
     state: ArmState, cog_torque_nm: jnp.ndarray, params: ArmParams, dt_s: float,
-    momentum_drive=0.0, base_rot=None,
+    drive: ArmDrive = ArmDrive.ARMS, base_rot=None,
 ) -> ArmState:
-    """Advance the arm reference by one tick so that the arms produce a torque about the COG.
+    """Advance the arm (and waist) reference by one tick so that it produces a torque about the
+    COG: a rate of change of the whole body's angular momentum about its COM (Eq. 35).
 
-    Constant-inertia drive (momentum_drive = 0, the default; kept bit-identical for the
-    committed results): both shoulder pitch joints accelerate together by tau_y / I_pitch and
-    both shoulder roll joints by tau_x / I_roll, on top of a damped spring back to the idle
-    posture.  Its sign is wrong near the idle posture and its size ~10x too large (module
-    docstring).
-
-    Momentum drive (momentum_drive = 1): the reference's accelerations qdd (all 8 arm joints)
-    make the arms' centroidal angular momentum change at rate tau, world x and y:
+    ArmDrive.ARMS: the reference's accelerations qdd (all 8 arm joints) make the arms'
+    centroidal angular momentum change at rate tau, world x and y:
     R A(q) qdd + R dA/dt(q, qd) qd = tau, A = arm_momentum_matrix, R = base_rot (rows x, y) --
     the paper's "whole-body IK with constraints on angular momentum" (Sec. V-A(2), Eq. 35)
-    for the arms alone.  Solved by damped least squares (ArmParams.dls_damping_nm) weighted by
-    each joint's acceleration bound (ArmParams.force_fraction of its actuator's force limit over
-    its joint-space inertia), with the spring's acceleration as the base that the solve
-    compensates; joints that would overrun their range are braked to stop at its limit and left
-    out; the drive is scaled down uniformly where a bound would be exceeded, so the rate keeps
-    the commanded direction.  With tau = 0 it is the spring alone, as in the old drive.
+    for the arms.  Solved by damped least squares (ArmParams.dls_damping_nm) weighted by each
+    joint's acceleration bound (ArmParams.force_fraction of its actuator's force limit over its
+    joint-space inertia), with the spring's acceleration (back to the idle posture) as the base
+    that the solve compensates; joints that would overrun their range are braked to stop at
+    its limit and left out; the drive is scaled down uniformly where a bound would be
+    exceeded, so the rate keeps the commanded direction.  With tau = 0 it is the spring alone.
+    The waist reference is carried unchanged (the controller holds the waist upright).
 
-    Arms and waist (momentum_drive = 2): the same solve over 9 joints, the 8 arm joints and the
-    waist pitch (torso_momentum_matrix: the torso and arms pitched about the waist joint, the
-    whole-body COM moving with them), the waist's acceleration bound force_fraction * 400 N m
-    over its joint-space inertia (waist_tables), its range (-0.3..0.6 rad) less the margin,
-    and a spring to upright (0) with the arms' frequency and damping; the reference is
-    state.waist_q_rad (controller.tick commands it to waist_p; waist_y stays 0).  With 0 or 1
-    the waist fields are carried unchanged.
+    ArmDrive.ARMS_WAIST: the same solve over 9 joints, the 8 arm joints and the waist pitch
+    (torso_momentum_matrix: the torso and arms pitched about the waist joint, the whole-body
+    COM moving with them), the waist's acceleration bound force_fraction * 400 N m over its
+    joint-space inertia (waist_tables), its range (-0.3..0.6 rad) less the margin, and a
+    spring to upright (0) with the arms' frequency and damping; the reference is
+    state.waist_q_rad (controller.tick commands it to waist_p; waist_y stays 0).
+
+    The reference's accelerations are kept in the state (qdd_rad_s2, waist_qdd_rad_s2) for
+    servo_targets, which turns the reference into position-servo targets that lead it.
 
     Args:
       state: current arm reference.
       cog_torque_nm: (2,) commanded torque about the COG, (tau_x, tau_y) [N m]: the rate of
-        centroidal angular momentum (footstep.py's sign convention).
+        centroidal angular momentum (core/footstep.py's sign convention).
       params: arm parameters.
       dt_s: control period [s].
-      momentum_drive: 0 (old drive), 1 (momentum drive) or 2 (arms and waist); a Python number or a concrete
-        array picks the branch at trace time (the old drive's graph unchanged), a traced one
-        selects with jnp.where.
-      base_rot: (3, 3) orientation of the pelvis (world from pelvis) for the momentum drive;
-        None: upright.
+      drive: an ArmDrive (static: it picks the solve at trace time).
+      base_rot: (3, 3) orientation of the pelvis (world from pelvis); None: upright.
     Returns:
       The next ArmState; references stay within the joint limits minus a margin and the rate is
       zeroed where a limit is reached.
     """
+    drive = ArmDrive(drive)
     dtype = state.q_rad.dtype
     tau = jnp.asarray(cog_torque_nm, dtype)
-    wn = 2.0 * np.pi * params.return_freq_hz
-    q0 = jnp.asarray(robot.NOMINAL_ARM_Q, dtype)
-    flag = concrete_float(momentum_drive)   # concrete: pick the branch now
-
-    def old_qdd():
-        # Shoulder pitch axis is +y on both arms; shoulder roll axis is +x on both arms.
-        drive = jnp.zeros((2, 4), dtype)
-        drive = drive.at[:, 0].set(tau[1] / params.inertia_pitch_kgm2)
-        drive = drive.at[:, 1].set(tau[0] / params.inertia_roll_kgm2)
-        return drive - wn * wn * (state.q_rad - q0) - 2.0 * params.damping_ratio * wn * state.qd_rad_s
-
     rot = jnp.eye(3, dtype=dtype) if base_rot is None else base_rot
-    wq, wqd = state.waist_q_rad, state.waist_qd_rad_s
-
-    def new_qdd():
-        t = arm_tables()
-        return _momentum_qdd(lambda x: arm_momentum_matrix(x.reshape(2, 4)),
-                             robot.NOMINAL_ARM_Q.ravel(), t["acc_max"],
-                             robot.ARM_RANGE.reshape(8, 2), state.q_rad.reshape(8),
-                             state.qd_rad_s.reshape(8), tau, params, dt_s, rot,
-                             dtype).reshape(2, 4)
-
-    def torso_qdd():
-        # The 8 arm joints and waist_p, whose spring pulls it upright (0).
-        t, w = arm_tables(), waist_tables()
-        out = _momentum_qdd(lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8]),
-                            np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0],
-                            np.r_[t["acc_max"], w["acc_max"]],
-                            np.concatenate([robot.ARM_RANGE.reshape(8, 2), w["range_rad"][None]]),
-                            jnp.concatenate([state.q_rad.reshape(8), jnp.reshape(wq, (1,))]),
-                            jnp.concatenate([state.qd_rad_s.reshape(8), jnp.reshape(wqd, (1,))]),
+    t = arm_tables()
+    arm_q, arm_qd = state.q_rad.reshape(8), state.qd_rad_s.reshape(8)
+    arm_range = robot.ARM_RANGE.reshape(8, 2)
+    if drive == ArmDrive.ARMS:
+        qdd = _momentum_qdd(lambda x: arm_momentum_matrix(x.reshape(2, 4)),
+                            robot.NOMINAL_ARM_Q.ravel(), t["acc_max"], arm_range, arm_q, arm_qd,
                             tau, params, dt_s, rot, dtype)
-        return out[:8].reshape(2, 4), out[8]
-
-    if flag is None:
-        qdd2, wqdd = torso_qdd()
-        qdd = jnp.where(momentum_drive > 1.5, qdd2,
-                        jnp.where(momentum_drive > 0, new_qdd(), old_qdd()))
-        waist = True
-    elif flag > 1.5:
-        qdd, wqdd = torso_qdd()
-        waist = True
     else:
-        qdd = new_qdd() if flag > 0 else old_qdd()
-        waist = False
-    qd = state.qd_rad_s + dt_s * qdd
-    q = state.q_rad + dt_s * qd
-    lo = jnp.asarray(robot.ARM_RANGE[..., 0], dtype) + params.limit_margin_rad
-    hi = jnp.asarray(robot.ARM_RANGE[..., 1], dtype) - params.limit_margin_rad
-    q_clipped = jnp.clip(q, lo, hi)
-    qd = jnp.where(q_clipped != q, 0.0, qd)
-    out = state.replace(q_rad=q_clipped, qd_rad_s=qd)
-    if not waist:
+        w = waist_tables()
+        out = _momentum_qdd(lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8]),
+                            np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0], np.r_[t["acc_max"], w["acc_max"]],
+                            np.concatenate([arm_range, w["range_rad"][None]]),
+                            jnp.concatenate([arm_q, jnp.reshape(state.waist_q_rad, (1,))]),
+                            jnp.concatenate([arm_qd, jnp.reshape(state.waist_qd_rad_s, (1,))]),
+                            tau, params, dt_s, rot, dtype)
+        qdd, waist_qdd = out[:8], out[8]
+    m = params.limit_margin_rad
+    q, qd, qdd = _integrate(arm_q, arm_qd, qdd, jnp.asarray(arm_range[:, 0], dtype) + m,
+                            jnp.asarray(arm_range[:, 1], dtype) - m, dt_s)
+    out = state.replace(q_rad=q.reshape(2, 4), qd_rad_s=qd.reshape(2, 4),
+                        qdd_rad_s2=qdd.reshape(2, 4))
+    if drive == ArmDrive.ARMS:
         return out
     wr = waist_tables()["range_rad"]
-    wqd1 = wqd + dt_s * wqdd
-    wq1 = wq + dt_s * wqd1
-    wq1c = jnp.clip(wq1, wr[0] + params.limit_margin_rad, wr[1] - params.limit_margin_rad)
-    wqd1 = jnp.where(wq1c != wq1, 0.0, wqd1)
-    if flag is None:      # traced: the waist moves only with the arms-and-waist drive
-        wq1c = jnp.where(momentum_drive > 1.5, wq1c, wq)
-        wqd1 = jnp.where(momentum_drive > 1.5, wqd1, wqd)
-    return out.replace(waist_q_rad=wq1c, waist_qd_rad_s=wqd1)
+    wq, wqd, wqdd = _integrate(state.waist_q_rad, state.waist_qd_rad_s, waist_qdd,
+                               wr[0] + m, wr[1] - m, dt_s)
+    return out.replace(waist_q_rad=wq, waist_qd_rad_s=wqd, waist_qdd_rad_s2=wqdd)
+
+
+def servo_targets(state: ArmState) -> tuple[jnp.ndarray, jnp.ndarray]:
+    """Position-servo targets that make the arm and waist joints follow the reference
+    (arm_step's): q + (M_jj qdd + (k_v + b) qd) / k_p per joint, with the servo's gains k_p,
+    k_v (the humanoid's MJCF `position` actuators: force = k_p (target - q) - k_v qd), the
+    joint's damping b and its joint-space inertia M_jj at the idle posture (arm_tables,
+    waist_tables).
+
+    A position servo driven with the reference itself lags it by (k_v + b) qd / k_p (27 ms at
+    the shoulders) and gives up the force the acceleration needs; the arms' momentum then
+    follows the drive's command late and short.  With the lead the servo's force is, where it
+    tracks, M_jj qdd + gravity: tests/test_arm_torque.py measures the realized rate in MuJoCo C.
+
+    Returns (arm targets (2, 4), waist pitch target ()) [rad], before the actuators' ctrlrange.
+    """
+    t, w = arm_tables(), waist_tables()
+    dtype = state.q_rad.dtype
+    c_ = lambda x: jnp.asarray(x, dtype).reshape(2, 4)  # noqa: E731
+    arm = state.q_rad + (c_(t["inertia_kgm2"]) * state.qdd_rad_s2
+                         + c_(t["kv"] + t["damping"]) * state.qd_rad_s) / c_(t["kp"])
+    waist = state.waist_q_rad + (w["inertia_kgm2"] * state.waist_qdd_rad_s2
+                                 + (w["kv"] + w["damping"]) * state.waist_qd_rad_s) / w["kp"]
+    return arm, waist

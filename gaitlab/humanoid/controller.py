@@ -250,18 +250,14 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     legs = [kinematics.leg_ik(pelvis_at[s], pelvis_rot[s], g.foot_pos_m[s],
                              gait.foot_rotation(g.foot_tilt_rad[s]), s) for s in range(2)]
     arm = arm_drive.arm_step(state.arm, cog_torque, params.arm, dt_s,
-                             momentum_drive=params.arm_momentum_drive,
-                             base_rot=pelvis_rot_meas)
+                             drive=params.arm_momentum_drive, base_rot=pelvis_rot_meas)
+    arm_targets, waist_target = arm_drive.servo_targets(arm)
 
     ctrl = jnp.zeros(robot.NU, dtype)
     ctrl = ctrl.at[robot.LEG_ACT_ID[0]].set(legs[0]).at[robot.LEG_ACT_ID[1]].set(legs[1])
-    ctrl = ctrl.at[robot.ARM_ACT_ID].set(arm.q_rad)
-    drive = arm_drive.concrete_float(params.arm_momentum_drive)  # 0 and 1 leave the waist at 0
-    if drive is None:
-        ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(
-            jnp.where(params.arm_momentum_drive > 1.5, arm.waist_q_rad, 0.0))
-    elif drive > 1.5:
-        ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(arm.waist_q_rad)
+    ctrl = ctrl.at[robot.ARM_ACT_ID].set(arm_targets)
+    if params.arm_momentum_drive == arm_drive.ArmDrive.ARMS_WAIST:   # else the waist upright
+        ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(waist_target)
     lo, hi = jnp.asarray(robot.ACT_CTRL_RANGE[:, 0], dtype), jnp.asarray(robot.ACT_CTRL_RANGE[:, 1], dtype)
     ctrl = jnp.clip(ctrl, lo, hi)
 

@@ -62,19 +62,19 @@ class ControllerParams:
     pelvis_drop_max_m: the largest such lowering [m].
     pelvis_drop_rate_mps: the speed at which the lowering follows what the reach needs, down
       and back up [m/s].
-    arm_momentum_drive: how the arms realize the COG torque of Eq. 35 (arm_drive.arm_step):
-      0 (the default) the constant-inertia drive of the committed results (wrong sign near the
-      idle posture, ~10x too large: arm_drive's docstring); 1 the momentum drive, joint
-      accelerations solved from the arms' centroidal momentum matrix at the current arm
-      reference, rotated into the world with the measured pelvis orientation, within the arm
-      actuators' force limits and the joint ranges (the paper's "whole-body IK with
-      constraints on angular momentum", Sec. V-A(2)); 2 the same solve over the arms and the
-      waist pitch (arm_drive.torso_momentum_matrix), the waist_p target then following the
-      drive's waist reference (otherwise it is 0, upright, as is waist_y always).  The waist
-      pitch moves the whole-body COM (hip strategy); the COM tracking keeps it: the pelvis is
-      placed at com_cmd + (measured pelvis - measured COM), the COM read from the sensors
-      (estimate.py: subtreecom of the root), so the legs shift the pelvis against the torso's
-      COM shift one tick later.
+    arm_momentum_drive: how the body realizes the COG torque of Eq. 35 (arm_drive.arm_step), an
+      arm_drive.ArmDrive (static: one compiled tick per drive): ARMS, joint accelerations
+      solved from the arms' centroidal momentum matrix at the current arm reference, rotated
+      into the world with the measured pelvis orientation, within the arm actuators' force
+      limits and the joint ranges (the paper's "whole-body IK with constraints on angular
+      momentum", Sec. V-A(2)); ARMS_WAIST, the same solve over the arms and the waist pitch
+      (arm_drive.torso_momentum_matrix), the waist_p target then following the drive's waist
+      reference (otherwise it is 0, upright, as is waist_y always).  The waist pitch moves
+      the whole-body COM (hip strategy); the COM tracking keeps it: the pelvis is placed at
+      com_cmd + (measured pelvis - measured COM), the COM read from the sensors (estimate.py:
+      subtreecom of the root), so the legs shift the pelvis against the torso's COM shift one
+      tick later.  `make` bounds the decision's torque (step.torque_max_nm) by what the drive
+      can deliver (arm_drive.DELIVERABLE) unless `step` is given.
     """
 
     gait: gait.GaitParams
@@ -101,7 +101,8 @@ class ControllerParams:
     pelvis_reach_margin_m: float = 0.0
     pelvis_drop_max_m: float = 0.1
     pelvis_drop_rate_mps: float = 0.1
-    arm_momentum_drive: float = 0.0
+    arm_momentum_drive: arm_drive.ArmDrive = struct.field(pytree_node=False,
+                                                          default=arm_drive.ArmDrive.ARMS_WAIST)
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, preset: str = "map",
@@ -119,10 +120,14 @@ class ControllerParams:
             fields.update(pelvis_height_m=cls.pelvis_height_m - crouch_m,
                           com_height_m=cls.com_height_m - crouch_m)
         fields.update(overrides)
+        drive = arm_drive_from(fields.pop("arm_momentum_drive", cls.arm_momentum_drive))
         return cls(
             gait=fields.pop("gait", gait.GaitParams(**gait_fields)),
             arm=fields.pop("arm", arm_drive.ArmParams()),
-            step=fields.pop("step", footstep.step_params(mass_kg=robot.MASS_KG, dtype=dtype)),
+            step=fields.pop("step", footstep.step_params(
+                mass_kg=robot.MASS_KG, torque_max_nm=arm_drive.DELIVERABLE[drive].torque_nm,
+                dtype=dtype)),
+            arm_momentum_drive=drive,
             strategy=jnp.int32(footstep.strategy_from_name(strategy)),
             **fields,
         ).check()
@@ -131,7 +136,7 @@ class ControllerParams:
         """self, after checking (on concrete values) that the step times fit together: the
         shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
         >= min_step_time_s, swing_pelvis_feedback in [0, 1], pelvis_reach_margin_m and
-        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, arm_momentum_drive 0, 1 or 2, and
+        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, arm_momentum_drive an ArmDrive, and
         landing_tail_s shorter than the shortest swing (else the foot would reach its target's
         x-y at lift-off). ValueError naming the field otherwise."""
         ds_s = float(self.gait.double_support_s)
@@ -151,10 +156,10 @@ class ControllerParams:
         if not float(self.pelvis_drop_rate_mps) > 0.0:
             raise ValueError(f"pelvis_drop_rate_mps: must be > 0, got "
                              f"{float(self.pelvis_drop_rate_mps):g}")
-        if float(self.arm_momentum_drive) not in (0.0, 1.0, 2.0):
-            raise ValueError(f"arm_momentum_drive: must be 0 (constant-inertia arm drive), 1 "
-                             f"(momentum drive) or 2 (arms and waist), got "
-                             f"{float(self.arm_momentum_drive):g}")
+        if not isinstance(self.arm_momentum_drive, arm_drive.ArmDrive):
+            arm_drive_from(self.arm_momentum_drive)     # names what is allowed
+            raise GaitlabError("arm_momentum_drive: must be an arm_drive.ArmDrive, got "
+                               f"{self.arm_momentum_drive!r}")
         if float(self.landing_tail_s) >= min_s - ds_s:
             raise ValueError(f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
                              f"gait.double_support_s = {min_s - ds_s:g} s, got "
@@ -183,6 +188,22 @@ PRESETS: dict[str, dict] = {
 # The scalar fields a [controller] table or a preset may set.
 SCALAR_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerParams)
                       if f.name not in ("gait", "arm", "step", "strategy", "reach"))
+
+
+def arm_drive_from(value) -> arm_drive.ArmDrive:
+    """The ArmDrive for an ArmDrive, its name (case-insensitive) or its number (a spec's
+    [controller] arm_momentum_drive); GaitlabError naming the field and the drives otherwise."""
+    drives = ", ".join(f"{d.value} ({d.name.lower()})" for d in arm_drive.ArmDrive)
+    if isinstance(value, arm_drive.ArmDrive):
+        return value
+    try:
+        if isinstance(value, str):
+            return arm_drive.ArmDrive[value.upper()]
+        if float(value) == int(value):
+            return arm_drive.ArmDrive(int(value))
+    except (KeyError, ValueError, TypeError, OverflowError):
+        pass
+    raise GaitlabError(f"arm_momentum_drive: must be one of {drives}, got {value!r}")
 
 
 def preset_fields(name: str) -> dict:

@@ -1,0 +1,65 @@
+"""sweep.rerun: chosen rollouts of a sweep run again, rollout by rollout the same cells, with the
+[controller] table changed."""
+
+import numpy as np
+import pytest
+
+from gaitlab.errors import GaitlabError
+from gaitlab.sweep import backends, engine, grid, rerun
+from gaitlab.sweep import spec as spec_mod
+
+
+def _lipm_spec():
+    return spec_mod.from_dict({
+        "scenario": "rerun-test", "sim": "lipm", "strategies": ["position+time", "full"],
+        "replicates": 2, "episode_s": 2.0, "seed": 3, "batch_size": 8,
+        "terrain": {"kind": "ditch"},
+        "axes": {"push_force_n": [200.0, 500.0], "gap_width_m": [0.2, 0.4],
+                 "push_direction_deg": [0.0], "push_onset_s": [0.5], "push_duration_s": [0.1]}})
+
+
+def test_rerun_gives_the_rows_of_a_full_run_for_the_same_ids():
+    spec = _lipm_spec()
+    ids = np.arange(spec.n_rollouts)
+    module = backends.load(spec.sim)
+    cells = grid.pad(grid.cells(spec, ids), spec.n_rollouts)
+    results = backends.check_results(spec.sim, module.run_batch(spec, cells), cells["valid"])
+    full = engine.rollouts_table(spec, {**results, "rollout_id": ids})
+    pick = np.array([13, 2, 7, 9, 0])                  # any order, batches of 2 (one padded)
+    table = rerun.rerun(spec, pick, batch_size=2)
+    np.testing.assert_array_equal(table["rollout_id"], pick)
+    for name in ("strategy", "push_force_n", "gap_width_m", "replicate", "outcome"):
+        np.testing.assert_array_equal(table[name], full[name][pick])
+    np.testing.assert_allclose(table["max_cog_torque_nm"], full["max_cog_torque_nm"][pick])
+
+
+def test_controller_overrides_change_the_spec_and_are_validated():
+    spec = spec_mod.load("sweeps/preview.toml")
+    changed = rerun.with_controller(spec, {"arm_momentum_drive": 1})
+    assert dict(changed.controller) == {"preset": "map", "arm_momentum_drive": 1.0}
+    assert changed.push_force_n == spec.push_force_n and changed.n_rollouts == spec.n_rollouts
+    with pytest.raises(GaitlabError, match="controller.swing_speed_max_mps"):
+        rerun.with_controller(spec, {"swing_speed_max_mps": -1.0})
+    with pytest.raises(GaitlabError, match="controller"):
+        rerun.with_controller(spec, {"no_such_field": 1.0})
+
+
+@pytest.mark.parametrize("ids, match", [([], "at least one"), ([0, 0], "at most once"),
+                                        ([-1], "must lie"), ([10**6], "must lie")])
+def test_bad_rollout_ids_are_refused(ids, match):
+    with pytest.raises(GaitlabError, match=match):
+        rerun.rerun(_lipm_spec(), ids)
+
+
+@pytest.mark.slow
+def test_rerun_on_mjx_with_another_drive_keeps_the_cells():
+    spec = spec_mod.load("sweeps/preview.toml")
+    ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 5])   # 800 N over 0.5 m, full
+    default = rerun.rerun(spec, ids)
+    arms = rerun.rerun(spec, ids, {"arm_momentum_drive": 1})
+    for name in ("strategy", "push_force_n", "gap_width_m", "replicate"):
+        np.testing.assert_array_equal(default[name], arms[name])
+    assert set(default["strategy"]) == {"full"}
+    assert np.all(default["commanded_angular_impulse_nms"] > 0)
+    # the waist adds to what the arms give: a different rollout
+    assert not np.allclose(default["drive_angular_impulse_nms"], arms["drive_angular_impulse_nms"])
