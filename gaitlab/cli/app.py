@@ -257,6 +257,7 @@ def cmd_plot(args):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from gaitlab.core import paper   # plain constants: keeps --help fast
 
     parser = argparse.ArgumentParser(
         prog="gaitlab",
