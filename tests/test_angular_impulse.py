@@ -113,6 +113,15 @@ def test_a_push_off_the_com_is_not_counted_as_realized():
     assert abs(float(removed.realized_impulse_nms)) < 2e-3 * abs(float(kept.realized_impulse_nms))
 
 
+def test_the_ratio_needs_a_commanded_impulse_of_at_least_the_minimum():
+    from gaitlab.sim.mjx import rollout as mjx_rollout
+
+    low = mjx_rollout.RATIO_MIN_IMPULSE_NMS
+    assert np.isnan(float(mjx_rollout._ratio(jnp.float32(0.2), jnp.float32(0.5 * low))))
+    assert np.isnan(float(mjx_rollout._ratio(jnp.float32(0.0), jnp.float32(0.0))))
+    assert float(mjx_rollout._ratio(jnp.float32(-1.0), jnp.float32(2.0 * low))) == -0.5 / low
+
+
 def test_drive_part_of_the_momentum_matches_mujoco_c():
     m = robot.load_model()
     d = mujoco.MjData(m)

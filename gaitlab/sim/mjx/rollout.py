@@ -134,10 +134,17 @@ def step(cfg: MjxConfig, m: mjx.Model, env: MjxInputs, params: ControllerParams,
     return carry, tel, d_kept.qpos
 
 
+# The angular impulse ratios need a commanded impulse of at least this much [N m s]: over the
+# few ticks of a smaller command the body's own momentum changes (0.1-1 N m s after a push)
+# outweigh it, and the ratio says nothing about the drive.
+RATIO_MIN_IMPULSE_NMS = 1.0
+
+
 def _ratio(realized, commanded):
-    """realized / commanded, NaN where nothing was commanded (a statistic that does not apply;
-    the per-cell means skip it)."""
-    return jnp.where(commanded > 0, realized / jnp.where(commanded > 0, commanded, 1.0), jnp.nan)
+    """realized / commanded, NaN where less than RATIO_MIN_IMPULSE_NMS was commanded (a
+    statistic that does not apply; the per-cell means skip it)."""
+    enough = commanded >= RATIO_MIN_IMPULSE_NMS
+    return jnp.where(enough, realized / jnp.where(enough, commanded, 1.0), jnp.nan)
 
 
 def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
@@ -147,7 +154,7 @@ def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
     integral of the COG torque's size over the ticks it is commanded [N m s];
     realized_angular_impulse_nms, the change of the robot's angular momentum about its COM
     over those ticks, less the push's moment, projected on the commanded direction (sign
-    kept); angular_impulse_ratio, their ratio (NaN without a command);
+    kept); angular_impulse_ratio, their ratio (NaN below RATIO_MIN_IMPULSE_NMS commanded);
     drive_angular_impulse_nms and drive_impulse_ratio, the same for the part of the momentum
     that the arm and waist joints' velocities carry."""
     s = carry.stats

@@ -1,0 +1,83 @@
+"""The realized share of the commanded COG torque's angular impulse over a sweep's `full`
+rollouts (the rollouts table's angular impulse columns, gaitlab.sim.mjx.rollout.results):
+quantiles (over the rollouts that commanded at least RATIO_MIN_IMPULSE_NMS) of the whole body's share (angular_impulse_ratio) and of the drive joints' share
+(drive_impulse_ratio), for the rollouts whose commanded impulse is within what the drive
+delivers in one swing (humanoid.arm_drive.DELIVERABLE, about y) and for the others, per push
+force; and the successes of `full` against `position+time` per cell.
+
+Run from the repository root, after `gaitlab sweep sweeps/studies/arm-drive/impulse.toml
+--out RUN`:
+    python sweeps/studies/arm-drive/impulse_distribution.py RUN [--json OUT]
+"""
+
+import argparse
+import json
+import pathlib
+
+QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("run", type=pathlib.Path, help="a sweep's results folder")
+    parser.add_argument("--json", type=pathlib.Path, default=None, help="write the numbers here")
+    parser.add_argument("--drive", default="arms_waist", help="the run's ArmDrive (its bound)")
+    args = parser.parse_args()
+
+    import numpy as np
+
+    from gaitlab.humanoid import arm_drive
+    from gaitlab.sim.mjx.rollout import RATIO_MIN_IMPULSE_NMS
+    from gaitlab.sweep import store
+
+    _, _, rows = store.read_tables(args.run)
+    capacity = arm_drive.DELIVERABLE[arm_drive.ArmDrive[args.drive.upper()]].impulse_nms[1]
+    # the ratios apply from RATIO_MIN_IMPULSE_NMS commanded on (NaN below)
+    full = (rows["strategy"] == "full") & (
+        rows["commanded_angular_impulse_nms"] >= RATIO_MIN_IMPULSE_NMS)
+    within = rows["commanded_angular_impulse_nms"] <= capacity
+    out = {"capacity_nms": capacity, "groups": {}}
+
+    def describe(label, sel):
+        n = int(sel.sum())
+        group = {"n": n}
+        line = f"{label}: {n} rollouts"
+        if n:
+            for name in ("angular_impulse_ratio", "drive_impulse_ratio"):
+                q = np.quantile(rows[name][sel].astype(float), QUANTILES)
+                group[name] = dict(zip([f"q{int(100 * p)}" for p in QUANTILES], q.tolist()))
+                group[name]["share_at_least_0.8"] = float(np.mean(rows[name][sel] >= 0.8))
+                group[name]["share_negative"] = float(np.mean(rows[name][sel] < 0))
+                line += (f"\n  {name}: quantiles 10/25/50/75/90 % "
+                         + " ".join(f"{v:+.2f}" for v in q)
+                         + f"; >= 0.8 in {100 * group[name]['share_at_least_0.8']:.0f} %, "
+                         f"< 0 in {100 * group[name]['share_negative']:.0f} %")
+            group["commanded_nms_median"] = float(np.median(rows["commanded_angular_impulse_nms"][sel]))
+            line += f"\n  commanded impulse median {group['commanded_nms_median']:.1f} N m s"
+        out["groups"][label] = group
+        print(line)
+
+    describe("full, all with a command", full)
+    describe(f"full, commanded <= {capacity:g} N m s", full & within)
+    describe(f"full, commanded > {capacity:g} N m s", full & ~within)
+    for force in np.unique(rows["push_force_n"]):
+        describe(f"full, {force:.0f} N", full & (rows["push_force_n"] == force))
+    print("\nsuccesses per cell, full / position+time:")
+    cells = {}
+    for force in np.unique(rows["push_force_n"]):
+        for gap in np.unique(rows["gap_width_m"]):
+            cell = (rows["push_force_n"] == force) & (rows["gap_width_m"] == gap)
+            k = {s: int(rows["success"][cell & (rows["strategy"] == s)].sum())
+                 for s in ("full", "position+time")}
+            n = int((cell & (rows["strategy"] == "full")).sum())
+            cells[f"{force:.0f} N x {gap:g} m"] = dict(n=n, **k)
+            print(f"  {force:.0f} N x {gap:g} m: {k['full']}/{n} / {k['position+time']}/{n}")
+    out["cells"] = cells
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1) + "\n")
+        print("wrote", args.json)
+
+
+if __name__ == "__main__":
+    main()
