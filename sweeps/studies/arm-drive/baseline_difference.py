@@ -41,6 +41,7 @@ def main() -> None:
     from gaitlab.humanoid import gait, robot
     from gaitlab.humanoid.params import ControllerParams, preset_fields
     from gaitlab.scenarios import push, runner
+    from gaitlab.sim import outcomes
     from gaitlab.sim.mjx import inputs as mjx_inputs
     from gaitlab.sim.mjx import rollout as mjx_rollout
     from gaitlab.sim.mjx import stones
@@ -74,7 +75,7 @@ def main() -> None:
             c, _, _ = mjx_rollout.step(cfg, m_env, env, params, c, zero)
             s = c.stats     # after the step: the state it started from and its command
             return c, (s.angmom_prev_nms, s.drive_angmom_prev_nms, s.push_moment_prev_nm,
-                       s.torque_prev_nm)
+                       s.torque_prev_nm, c.outcome)
 
         carry = mjx_rollout.init(cfg, m_env, template, env, params)
         carry, rec = jax.lax.scan(tick, carry, None, length=cfg.n_ticks)
@@ -82,12 +83,15 @@ def main() -> None:
 
     results, rec = jax.device_get(jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))(
         batched, mjx_inputs.stack_inputs(envs)))
-    angmom, drive, moment, torque = (np.asarray(x, np.float64) for x in rec)
+    angmom, drive, moment, torque = (np.asarray(x, np.float64) for x in rec[:4])
+    # the change from tick k to k + 1 counts while the rollout still runs at k + 1 (a failed
+    # rollout is frozen: its momenta stop changing, its last command stays in the record)
+    running = np.asarray(rec[4]) == outcomes.RUNNING
     dt = robot.TIMESTEP_S
     rows = []
     for i, (force, onset) in enumerate(trials):
         a, b = 2 * i, 2 * i + 1                                   # full, position+time
-        tau = torque[a][:-1]                                      # drives tick k -> k+1
+        tau = np.where(running[a][:-1, None], torque[a][:-1], 0.0)   # drives tick k -> k+1
         size = np.linalg.norm(tau, axis=1)
         unit = np.where(size[:, None] > 0, tau / np.maximum(size, 1e-30)[:, None], 0.0)
 
