@@ -66,6 +66,11 @@ def compile_info(spec):
     return {"steps_per_rollout": STEPS_PER_ROLLOUT}
 
 
+def gait_timing(spec):
+    """A nominal step timing for the onset-phase figure: (initial shift, single, double) [s]."""
+    return 0.5, 0.6, 0.1
+
+
 def tiny_spec(**overrides) -> dict:
     """A TOML-shaped spec for the toy backend: 3 forces x 3 gaps x 2 strategies x 4 replicates."""
     data = dict(scenario="tiny", sim="toy", strategies=["none", "full"], replicates=4,

@@ -14,7 +14,9 @@ Disjoint 95 % intervals are a strict test for one pair (stricter than p < 0.05),
 has thousands of pairs, so an isolated flag may still be chance.
 
 A grid table here is a dict of equally long columns with those of gaitlab.sweep.GRID_KEYS
-and the cells' successes k of n (run_folder.GRID_FILE's columns).
+and the cells' successes k of n (run_folder.GRID_FILE's columns). A drawn push axis (its
+distribution's text in every cell, gaitlab.sweep.spec) has one value per row: nothing along it
+is flagged.
 """
 
 import dataclasses
@@ -51,7 +53,7 @@ def rising_pairs(cells, along: str, confidence: float = 0.95) -> dict[str, np.nd
         rate = np.where(n > 0, k / np.maximum(n, 1), np.nan)
     fixed = [c for c in ROW_KEYS if c != along]
     keys, row_of = stats.group_index(cells, fixed)
-    values = np.asarray(cells[along], np.float64)
+    values = _numbers(cells[along])
     found = []
     for r in range(len(keys[fixed[0]])):
         members = np.flatnonzero(row_of == r)
@@ -95,7 +97,7 @@ def bands(cells, along: str, confidence: float = 0.95) -> list[Band]:
     """
     pairs = rising_pairs(cells, along, confidence)
     fixed = [c for c in ROW_KEYS if c != along]
-    values = np.asarray(cells[along], np.float64)
+    values = _numbers(cells[along])
     out = []
     rows = {}
     for p in range(len(pairs["along"])):
@@ -123,6 +125,18 @@ def bands(cells, along: str, confidence: float = 0.95) -> list[Band]:
     return out
 
 
+def _numbers(column) -> np.ndarray:
+    """An axis column as floats; a drawn axis's text column as zeros (one value, no pairs)."""
+    column = np.asarray(column)
+    if column.dtype.kind in "US":
+        return np.zeros(len(column))
+    return column.astype(np.float64)
+
+
+def _text(value) -> str:
+    return value if isinstance(value, str) else f"{value:g}"
+
+
 def _band(along, fixed, key, run, beaten, cell) -> Band:
     high = sorted(set().union(*(beaten[v] for v in run)))
     return Band(along=along, row=dict(zip(fixed, key)), low=tuple(cell[v] for v in run),
@@ -141,10 +155,10 @@ def markdown(all_bands: list[Band], show_push: bool = False) -> list[str]:
         low, high = (", ".join(f"{v:g} {UNITS[b.along]} {k}/{n}" for v, k, n in cells)
                      for cells in (b.low, b.high))
         line = (f"| {b.row['strategy']} | {'force' if b.along == FORCE else 'gap width'} | "
-                f"{b.row[other]:g} {UNITS[other]} | {low} | {high} |")
+                f"{_text(b.row[other])} {UNITS[other]} | {low} | {high} |")
         if show_push:
-            line += (f" {b.row['push_direction_deg']:g} deg at {b.row['push_onset_s']:g} s for "
-                     f"{b.row['push_duration_s']:g} s |")
+            line += (f" {_text(b.row['push_direction_deg'])} deg at "
+                     f"{_text(b.row['push_onset_s'])} s for {_text(b.row['push_duration_s'])} s |")
         lines.append(line)
     return lines
 

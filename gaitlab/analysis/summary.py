@@ -37,7 +37,6 @@ def withstood_force(forces_n, rates, threshold: float = THRESHOLD) -> float:
 def summarize(spec: SweepSpec, cells) -> str:
     """The markdown summary of a grid table (store.GRID_FILE's columns)."""
     lines = [f"# {spec.scenario} ({spec.sim}): {int(np.sum(cells['n']))} rollouts", ""]
-    gaps = np.unique(cells["gap_width_m"])
     for _, title, rows in push_groups(cells):
         lines += ["## " + title.lstrip("; ").capitalize(), "",
                   "| strategy | successes | rate |", "|---|---|---|"]
@@ -45,10 +44,17 @@ def summarize(spec: SweepSpec, cells) -> str:
             mine = rows & (cells["strategy"] == s)
             k, n = int(np.sum(cells["k"][mine])), int(np.sum(cells["n"][mine]))
             lines.append(f"| {s} | {k}/{n} | {k / max(n, 1):.2f} |")
-        lines += ["", f"Largest push force [N] with every force up to it recovered in at least "
-                  f"{THRESHOLD:.0%} of the rollouts (- : not even the smallest):", "",
-                  "| gap [m] | " + " | ".join(spec.strategies) + " |",
-                  "|---" * (len(spec.strategies) + 1) + "|"]
+        if spec.drawn.get("push_force_n"):
+            lines += ["", f"The push force is drawn per rollout "
+                      f"({spec.drawn['push_force_n'].text} N): no largest force withstood "
+                      f"(figures/success-vs-push_force_n.png bins it)."]
+            gaps = []
+        else:
+            lines += ["", f"Largest push force [N] with every force up to it recovered in at "
+                      f"least {THRESHOLD:.0%} of the rollouts (- : not even the smallest):", "",
+                      "| gap [m] | " + " | ".join(spec.strategies) + " |",
+                      "|---" * (len(spec.strategies) + 1) + "|"]
+            gaps = np.unique(cells["gap_width_m"])
         for gap in gaps:
             entries = []
             for s in spec.strategies:

@@ -7,10 +7,15 @@ Into RUN/figures/:
                               do not overlap
     capture.png               capture statistics against push force, per strategy
     landings.png              first landing points over the footholds, coloured by outcome
+    success-vs-<axis>.png     for a spec with drawn push axes (spec.drawn): success against
+                              each drawn axis in bins, and against the push onset's phase in
+                              the gait cycle (gaitlab.analysis.drawn)
 `plot_compare(A, B)` writes A/figures/compare-<B>[-<push>].png and compare-<B>.csv: the
 cell-by-cell difference of two runs over the cells they share (e.g. the lipm and mjx backends
 over one grid, or a run over a sub-grid of another's).
-<push> names the push direction, onset and duration when a sweep has several of them.
+<push> names the push direction, onset and duration when a sweep has several of them (a drawn
+one, the same text in every cell, is left out of the name). A drawn push force is one row of
+the maps, labelled by its distribution.
 """
 
 import dataclasses
@@ -22,11 +27,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon as PolygonPatch
 
 from gaitlab import terrain
+from gaitlab.analysis import drawn
 from gaitlab.errors import GaitlabError
 from gaitlab.sim import outcomes
 from gaitlab.sweep import stats, store
 from gaitlab.sweep.engine import GRID_KEYS, stat_columns
-from gaitlab.sweep.spec import VALIDATION_POOL, SweepSpec
+from gaitlab.sweep.spec import VALIDATION_POOL, SweepSpec, Uniform
 
 PUSH_KEYS = ("push_direction_deg", "push_onset_s", "push_duration_s")
 BOOKKEEPING = ("env_steps",)    # result columns that are not capture statistics
@@ -51,6 +57,8 @@ def plot_run(run_dir) -> list[pathlib.Path]:
     written.append(_capture_statistics(spec, rollouts, out_dir / "capture.png"))
     if {"first_landing_x_m", "first_landing_y_m"} <= set(rollouts):
         written.append(_landings(spec, rollouts, out_dir / "landings.png"))
+    if spec.drawn:
+        written += drawn.plot(spec, rollouts, out_dir, drawn.gait_timing(spec))
     return written
 
 
@@ -73,7 +81,8 @@ def plot_compare(run_a, run_b) -> list[pathlib.Path]:
     written = [csv_path]
     shared = dataclasses.replace(
         spec_a, strategies=tuple(s for s in spec_a.strategies if s in set(a["strategy"])),
-        push_force_n=tuple(np.unique(a["push_force_n"])),
+        push_force_n=(spec_a.push_force_n if isinstance(spec_a.push_force_n, Uniform)
+                      else tuple(np.unique(a["push_force_n"]))),
         gap_width_m=tuple(np.unique(a["gap_width_m"])))
     label = f"{run_a.name} ({spec_a.sim}) - {run_b.name} ({spec_b.sim})"
     for suffix, title, rows in push_groups(a):
@@ -100,7 +109,8 @@ def _success_maps(spec: SweepSpec, cells, rows, path, title) -> pathlib.Path:
                          cmap="RdYlGn", limits=(0.0, 1.0))
         ax.set_title(strategy)
     fig.colorbar(image, ax=axes, label="success rate", shrink=0.8)
-    fig.suptitle(f"{spec.scenario} ({spec.sim}): success rate, k/n and Wilson 95% interval{title}")
+    fig.suptitle(_wrap(f"{spec.scenario} ({spec.sim}): success rate, k/n and Wilson 95% "
+                       f"interval{title}"))
     return _save(fig, path)
 
 
@@ -116,8 +126,8 @@ def _difference_maps(spec: SweepSpec, cells, rows, path, title) -> pathlib.Path:
         image = _difference_panel(ax, spec, cells, mine, difference, apart)
         ax.set_title(f"{strategy} - full")
     fig.colorbar(image, ax=axes, label="success rate difference", shrink=0.8)
-    fig.suptitle(f"{spec.scenario} ({spec.sim}): success rate against full; * Wilson 95% "
-                 f"intervals disjoint{title}")
+    fig.suptitle(_wrap(f"{spec.scenario} ({spec.sim}): success rate against full; * Wilson 95% "
+                       f"intervals disjoint{title}"))
     return _save(fig, path)
 
 
@@ -129,7 +139,7 @@ def _difference_panel(ax, spec, cells, mine, difference, disjoint):
 
 def _heatmap(ax, spec: SweepSpec, cells, mine, values, text, *, cmap, limits):
     """Cells of `mine` drawn at their (gap width, push force) place, annotated with text."""
-    gaps, forces = np.asarray(spec.gap_width_m), np.asarray(spec.push_force_n)
+    gaps, forces = np.asarray(spec.gap_width_m), _map_rows(spec)
     gi = np.searchsorted(gaps, cells["gap_width_m"][mine])
     fi = np.searchsorted(forces, cells["push_force_n"][mine])
     image_values = np.full((len(forces), len(gaps)), np.nan)
@@ -143,10 +153,39 @@ def _heatmap(ax, spec: SweepSpec, cells, mine, values, text, *, cmap, limits):
         ax.text(x, y, label, ha="center", va="center", fontsize=size,
                 color="white" if on_dark else "black")
     ax.set_xticks(range(len(gaps)), [f"{g:g}" for g in gaps], rotation=90)
-    ax.set_yticks(range(len(forces)), [f"{f:g}" for f in forces])
+    ax.set_yticks(range(len(forces)), [_text(f) for f in forces])
     ax.set_xlabel("gap width [m]")
     ax.set_ylabel("push force [N]")
     return image
+
+
+def _map_rows(spec: SweepSpec) -> np.ndarray:
+    """The push forces of the maps' rows: the grid's, or a drawn force's text (one row)."""
+    forces = spec.push_force_n
+    return np.array([forces.text]) if isinstance(forces, Uniform) else np.asarray(forces)
+
+
+def _wrap(title: str, width: int = 90) -> str:
+    """A long title broken before its push ("; push ..."), which drawn axes lengthen."""
+    return title.replace("; push", "\npush", 1) if len(title) > width else title
+
+
+def _text(value) -> str:
+    """A cell's axis value as a label: a number in its shortest form, a drawn axis's text."""
+    return value if isinstance(value, str) else f"{value:g}"
+
+
+def _force_groups(spec: SweepSpec, rollouts) -> np.ndarray:
+    """Each rollout's push force, or for a drawn force the centre of its bin (drawn.n_bins
+    equal bins of the distribution), so that capture statistics average over a bin."""
+    force = np.asarray(rollouts["push_force_n"], np.float64)
+    dist = spec.push_force_n
+    if not isinstance(dist, Uniform):
+        return force
+    edges = np.linspace(dist.low, dist.high,
+                        drawn.n_bins(len(force) // len(spec.strategies)) + 1)
+    index = np.clip(np.searchsorted(edges, force, side="right") - 1, 0, len(edges) - 2)
+    return 0.5 * (edges[index] + edges[index + 1])
 
 
 def _capture_statistics(spec: SweepSpec, rollouts, path) -> pathlib.Path:
@@ -160,14 +199,17 @@ def _capture_statistics(spec: SweepSpec, rollouts, path) -> pathlib.Path:
     fig = Figure(figsize=(4.5 * ncols, 3.4 * nrows), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     success = rollouts["success"]
+    force = _force_groups(spec, rollouts)
     for ax, name in zip(axes, columns):
         # Failure times describe failed rollouts, the statistics the recovered ones.
         subset = ~success if name == "failure_time_s" else success
         values = np.where(subset, rollouts[name].astype(np.float64), np.nan)
-        keys, inverse = stats.group_index(rollouts, ("strategy", "push_force_n"))
+        groups = {"strategy": rollouts["strategy"], "push_force_n": force}
+        keys, inverse = stats.group_index(groups, ("strategy", "push_force_n"))
         means = stats.nan_mean(values, inverse, len(keys["strategy"]))
         for strategy in spec.strategies:
-            line = keys["strategy"] == strategy
+            line = np.flatnonzero(keys["strategy"] == strategy)
+            line = line[np.argsort(keys["push_force_n"][line], kind="stable")]
             ax.plot(keys["push_force_n"][line], means[line], marker="o", markersize=3,
                     label=strategy)
         ax.set_title(f"{name} ({'failed' if name == 'failure_time_s' else 'recovered'})",
@@ -240,13 +282,18 @@ def _figures_dir(run_dir: pathlib.Path) -> pathlib.Path:
 
 
 def push_groups(cells):
-    """(file suffix, title suffix, row mask) per combination of push direction, onset, duration."""
+    """(file suffix, title suffix, row mask) per combination of push direction, onset, duration.
+
+    A drawn push axis (its distribution's text in every cell) shows in the title and is left out
+    of the suffix."""
     keys, inverse = stats.group_index(cells, PUSH_KEYS)
     n = len(keys[PUSH_KEYS[0]])
     for i in range(n):
-        d, onset, duration = (keys[k][i] for k in PUSH_KEYS)
-        title = f"; push {d:g} deg at {onset:g} s for {duration:g} s"
-        yield ("" if n == 1 else f"-dir{d:g}-at{onset:g}s-for{duration:g}s"), title, inverse == i
+        d, onset, duration = (_text(keys[k][i]) for k in PUSH_KEYS)
+        title = f"; push {d} deg at {onset} s for {duration} s"
+        parts = [f"{prefix}{_text(keys[k][i])}{unit}" for k, prefix, unit in zip(
+            PUSH_KEYS, ("-dir", "-at", "-for"), ("", "s", "s")) if not isinstance(keys[k][i], str)]
+        yield ("" if n == 1 else "".join(parts)), title, inverse == i
 
 
 def _panels(spec: SweepSpec, n: int):
@@ -254,7 +301,7 @@ def _panels(spec: SweepSpec, n: int):
     ncols = min(n, 3)
     nrows = math.ceil(n / ncols)
     width = max(3.5, 0.55 * len(spec.gap_width_m) + 1.2)
-    height = max(3.0, 0.4 * len(spec.push_force_n) + 1.2)
+    height = max(3.0, 0.4 * len(_map_rows(spec)) + 1.2)
     fig = Figure(figsize=(width * ncols + 1.0, height * nrows + 0.6), layout="constrained")
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     for ax in axes[n:]:

@@ -69,3 +69,11 @@ def run_batch(spec, cells) -> dict:
 def compile_info(spec) -> dict:
     cfg, _ = spec_config(spec)
     return dict(dataclasses.asdict(cfg), n_ticks=cfg.n_ticks, model="LIPM with flywheel")
+
+
+def gait_timing(spec) -> tuple[float, float, float]:
+    """Sweep backend interface: the pendulum's nominal step timing, (initial_shift_s,
+    single_support_s, double_support_s): its first swing starts at t = 0 and each step is
+    step_time_s of single support (no double support)."""
+    cfg, _ = spec_config(spec)
+    return 0.0, cfg.step_time_s, 0.0

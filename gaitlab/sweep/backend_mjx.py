@@ -121,6 +121,13 @@ def check_spec(spec) -> None:
         raise ValueError(f"controller.{e}") from None
 
 
+def gait_timing(spec) -> tuple[float, float, float]:
+    """Sweep backend interface: the nominal step timing of the spec's controller
+    (gait.GaitParams), (initial_shift_s, single_support_s, double_support_s)."""
+    g = controller_params(spec.controller).gait
+    return float(g.initial_shift_s), float(g.single_support_s), float(g.double_support_s)
+
+
 def run_batch(spec, cells) -> dict:
     """Sweep backend interface: one batch of cells -> per-rollout results (gaitlab.sweep.backends)."""
     return simulate(spec, cells)[0]

@@ -5,6 +5,9 @@ A backend is a module (imported lazily, on first use) with
     run_batch(spec: SweepSpec, cells: dict[str, np.ndarray]) -> dict[str, array]
     compile_info(spec: SweepSpec) -> dict        # optional
     check_spec(spec: SweepSpec) -> None          # optional: ValueError for a spec it cannot run
+    gait_timing(spec: SweepSpec) -> (initial_shift_s, single_support_s, double_support_s)
+                                                 # optional: the nominal step timing, for the
+                                                 # push onset's phase (gaitlab.analysis.drawn)
 
 `cells` holds (B,) NumPy arrays, B = spec.batch_size in every call (so nothing recompiles):
 
@@ -13,6 +16,10 @@ A backend is a module (imported lazily, on first use) with
     push_force_n, push_duration_s, push_direction_deg, push_onset_s, gap_width_m   float64
     replicate           int64    replicate index within the cell
     valid               bool     False on padding rows, which repeat a valid row; ignored
+
+The push columns hold each row's own push: a grid value, or for an axis the spec draws
+(spec.drawn, gaitlab.sweep.grid.draw) the rollout's drawn value, which lies on no grid. A
+backend takes every push value from its row and assumes no grid of them.
 
 The rollout's randomness (layout jitter, initial perturbation) must come from
 `gaitlab.grid.rollout_key(spec.seed, rollout_id)` only, so that a result depends on the rollout and

@@ -139,7 +139,7 @@ def _run_locked(spec, module, run_dir, started, progress) -> dict:
     store.check_rollout_ids(rollouts["rollout_id"], spec.n_rollouts,
                                  f"{run_dir / store.ROLLOUTS_FILE}: rollouts")
     store.write_csv(run_dir / store.ROLLOUTS_FILE, rollouts)
-    store.write_csv(run_dir / store.GRID_FILE, grid_table(rollouts))
+    store.write_csv(run_dir / store.GRID_FILE, grid_table(rollouts, spec))
     manifest = _manifest(spec, module, run_dir, writer, timing, n_before)
     store.write_json(manifest_path, manifest)
     return manifest
@@ -203,9 +203,17 @@ def stat_columns(rollouts: dict[str, np.ndarray]) -> list[str]:
     return ["failure_time_s"] + [name for name in rollouts if name not in ROLLOUT_COLUMNS]
 
 
-def grid_table(rollouts: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """rollouts aggregated per strategy and cell of the axes (see gaitlab.stats.aggregate)."""
-    return stats.aggregate(rollouts, GRID_KEYS, stat_columns(rollouts))
+def grid_table(rollouts: dict[str, np.ndarray],
+               spec: SweepSpec | None = None) -> dict[str, np.ndarray]:
+    """rollouts aggregated per strategy and cell of the axes (see gaitlab.stats.aggregate).
+
+    A drawn axis of spec (spec.drawn) is aggregated over: its column holds the distribution's
+    text (e.g. "uniform(-60, 60)") in every row.
+    """
+    drawn = {} if spec is None else spec.drawn
+    n = len(rollouts["rollout_id"])
+    grouped = {**rollouts, **{name: np.full(n, dist.text) for name, dist in drawn.items()}}
+    return stats.aggregate(grouped, GRID_KEYS, stat_columns(rollouts))
 
 
 def _now() -> str:

@@ -18,7 +18,7 @@ the strategies and the run's size:
     push_force_n = [0, 200, 400]     # or a table {start, stop, num} (inclusive linspace)
     gap_width_m = {start = 0.1, stop = 0.5, num = 5}
     push_direction_deg = [0]         # 0 = forward (+x), 90 = to the left (+y)
-    push_onset_s = [1.0]             # from the start of the episode
+    push_onset_s = { uniform = [0.5, 1.5] }   # from the start of the episode; drawn (below)
     push_duration_s = [0.1]
 
     [mjx]                            # optional: the mjx backend's scene and solver
@@ -33,6 +33,15 @@ the strategies and the run's size:
     [controller]                     # optional, mjx only: gaitlab.humanoid.params
     preset = "map"                   # a named configuration (PRESETS; default "map")
     pelvis_reach_margin_m = 0.02     # then scalar fields of ControllerParams replaced
+
+A push axis (push_force_n, push_direction_deg, push_onset_s, push_duration_s; not the gap width,
+which sets the layouts) may instead be a distribution, `{ uniform = [low, high] }`: each rollout
+then draws its own value, uniformly in [low, high] (rounded to 6 significant digits), from its
+key (`gaitlab.sweep.grid.draw`), so a value depends on the seed and the rollout alone. The bounds
+follow the rules of the axis's list values. A drawn axis is not a grid axis: it adds no cells,
+rollouts.csv holds each rollout's drawn value, and grid.csv, which aggregates over it, holds the
+distribution as text in its column (e.g. "uniform(-60, 60)"); `gaitlab plot` bins the drawn
+values (gaitlab.analysis.sweep_figures).
 
 Fields left out of [mjx] and [controller] take the backend's defaults (MjxConfig of
 gaitlab.sim.mjx.scene; the "map" preset of gaitlab.humanoid.params); the manifest records the
@@ -92,6 +101,8 @@ MAX_ROLLOUTS = 2**31 - 1       # rollout ids fit int32 on the device
 MAX_EPISODE_S = 1000.0
 MAX_TERRAIN_LENGTH_M = 1000.0  # bound on the lengths of [terrain] fields (float32 coordinates)
 VALIDATION_POOL = 256          # stone slots used to check that the [terrain] table builds
+PUSH_AXES = tuple(name for name in AXES if name != "gap_width_m")   # axes that may be drawn
+DISTRIBUTIONS = ("uniform",)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 _AXIS_RULES = {                # (lowest allowed value, whether it is allowed itself)
     "push_force_n": (0.0, True),
@@ -105,12 +116,29 @@ _AXIS_MAX = {"push_force_n": (MAX_PUSH_FORCE_N, "N"), "gap_width_m": (MAX_GAP_WI
 
 
 @dataclasses.dataclass(frozen=True)
+class Uniform:
+    """A push axis drawn per rollout, uniformly in [low, high] (the axis's units), low < high."""
+
+    low: float
+    high: float
+
+    @property
+    def text(self) -> str:
+        """The distribution as grid.csv and figure titles show it, e.g. "uniform(-60, 60)"."""
+        return f"uniform({self.low:g}, {self.high:g})"
+
+    def to_dict(self) -> dict:
+        return {"uniform": [self.low, self.high]}
+
+
+@dataclasses.dataclass(frozen=True)
 class SweepSpec:
     """A validated sweep spec; hashable, so backends may cache per spec.
 
     terrain: (key, value) pairs of the [terrain] table (lists as tuples); `terrain_config`
     gives them as the dict that `terrain.from_config` takes. Axis values are floats in the
-    units of their names; push_direction_deg in (-180, 180]. mjx: the (field, value) pairs
+    units of their names; push_direction_deg in (-180, 180]. A drawn push axis holds its
+    `Uniform` instead of a tuple (`drawn` lists them). mjx: the (field, value) pairs
     given in the [mjx] table, in MJX_FIELDS order (empty: all backend defaults); controller:
     the (field, value) pairs of the [controller] table, in CONTROLLER_FIELDS order.
     """
@@ -123,11 +151,11 @@ class SweepSpec:
     seed: int
     batch_size: int
     terrain: tuple[tuple[str, Any], ...]
-    push_force_n: tuple[float, ...]
+    push_force_n: tuple[float, ...] | Uniform
     gap_width_m: tuple[float, ...]
-    push_direction_deg: tuple[float, ...]
-    push_onset_s: tuple[float, ...]
-    push_duration_s: tuple[float, ...]
+    push_direction_deg: tuple[float, ...] | Uniform
+    push_onset_s: tuple[float, ...] | Uniform
+    push_duration_s: tuple[float, ...] | Uniform
     mjx: tuple[tuple[str, int], ...] = ()
     controller: tuple[tuple[str, float], ...] = ()
 
@@ -136,12 +164,23 @@ class SweepSpec:
         return {k: list(v) if isinstance(v, tuple) else v for k, v in self.terrain}
 
     @property
-    def axes(self) -> dict[str, tuple[float, ...]]:
+    def axes(self) -> dict[str, tuple[float, ...] | Uniform]:
+        """Every axis, in AXES order: a tuple of grid values, or a drawn axis's Uniform."""
         return {name: getattr(self, name) for name in AXES}
 
     @property
+    def drawn(self) -> dict[str, Uniform]:
+        """The drawn axes and their distributions, in AXES order (empty: a plain grid)."""
+        return {name: v for name, v in self.axes.items() if isinstance(v, Uniform)}
+
+    @property
+    def grid_axes(self) -> dict[str, tuple[float, ...]]:
+        """The axes that span the grid (every axis but the drawn ones), in AXES order."""
+        return {name: v for name, v in self.axes.items() if not isinstance(v, Uniform)}
+
+    @property
     def n_rollouts(self) -> int:
-        cells = math.prod(len(v) for v in self.axes.values())
+        cells = math.prod(len(v) for v in self.grid_axes.values())
         return cells * len(self.strategies) * self.replicates
 
     def layout(self, gap_width_m: float, *, k_stones: int, seed: int | None = None):
@@ -159,7 +198,8 @@ class SweepSpec:
         data = {"scenario": self.scenario, "sim": self.sim, "strategies": list(self.strategies),
                 "replicates": self.replicates, "episode_s": self.episode_s, "seed": self.seed,
                 "batch_size": self.batch_size, "terrain": self.terrain_config,
-                "axes": {name: list(v) for name, v in self.axes.items()}}
+                "axes": {name: v.to_dict() if isinstance(v, Uniform) else list(v)
+                         for name, v in self.axes.items()}}
         for table in OPTIONAL_TABLES:
             if getattr(self, table):
                 data[table] = dict(getattr(self, table))
@@ -304,9 +344,18 @@ def _strategies(value) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _axis_values(path, value) -> tuple[float, ...]:
+def _axis_values(path, value) -> tuple[float, ...] | Uniform:
+    name = path.split(".")[-1]
+    if isinstance(value, Mapping) and set(value) & set(DISTRIBUTIONS):
+        return _distribution(path, value)
     if isinstance(value, Mapping):
-        _check_keys(path, value, ("start", "stop", "num"), required={"start", "stop", "num"})
+        try:
+            _check_keys(path, value, ("start", "stop", "num"), required={"start", "stop", "num"})
+        except GaitlabError as e:
+            if name not in PUSH_AXES or "unknown field" not in str(e):
+                raise
+            raise GaitlabError(f"{e} (a linspace), or uniform (a distribution: "
+                               f"{{ uniform = [low, high] }})") from None
         start = _number(f"{path}.start", value["start"])
         stop = _number(f"{path}.stop", value["stop"])
         num = _integer(f"{path}.num", value["num"], low=1)
@@ -315,27 +364,59 @@ def _axis_values(path, value) -> tuple[float, ...]:
     elif isinstance(value, list) and value:
         values = [_number(f"{path}[{i}]", v) for i, v in enumerate(value)]
     else:
+        also = ", or a distribution { uniform = [low, high] }" if name in PUSH_AXES else ""
         raise GaitlabError(f"{path}: expected a non-empty list of numbers or a table "
-                            f"{{start, stop, num}}, got {value!r}")
+                            f"{{start, stop, num}}{also}, got {value!r}")
     if any(b <= a for a, b in zip(values, values[1:])):
         raise GaitlabError(f"{path}: values must be strictly increasing, got {values}")
-    low, inclusive = _AXIS_RULES[path.split(".")[-1]]
-    if values[0] < low or (values[0] == low and not inclusive):
-        relation = ">=" if inclusive else ">"
-        raise GaitlabError(f"{path}: every value must be {relation} {low}, got {values[0]}")
-    high, unit = _AXIS_MAX.get(path.split(".")[-1], (math.inf, ""))
-    if values[-1] > high:
-        raise GaitlabError(f"{path}: every value must be <= {high:g} {unit}, got {values[-1]:g}")
+    _check_range(path, values[0], values[-1])
     return tuple(values)
 
 
-def _axes(value, episode_s) -> dict[str, tuple[float, ...]]:
+def _distribution(path, value) -> Uniform:
+    """A drawn axis's table { uniform = [low, high] }: bounds under the rules of the axis's
+    values, low < high."""
+    name = path.split(".")[-1]
+    if name not in PUSH_AXES:
+        raise GaitlabError(f"{path}: a distribution is allowed for the push axes only "
+                           f"({', '.join(PUSH_AXES)}); the gap width sets the layouts: give a "
+                           "list or {start, stop, num}")
+    _check_keys(path, value, DISTRIBUTIONS)
+    bounds = value["uniform"]
+    where = f"{path}.uniform"
+    if not (isinstance(bounds, list) and len(bounds) == 2):
+        raise GaitlabError(f"{where}: expected [low, high], two numbers, got {bounds!r}")
+    low, high = (_number(f"{where}[{i}]", v) for i, v in enumerate(bounds))
+    if not low < high:
+        raise GaitlabError(f"{where}: need low < high, got [{low:g}, {high:g}] (a fixed value "
+                           f"is a list of one, e.g. {name} = [{low:g}])")
+    _check_range(where, low, high)
+    return Uniform(low, high)
+
+
+def _check_range(path, lowest, highest) -> None:
+    """An axis's smallest and largest value (or a distribution's bounds) against its rules."""
+    name = path.split(".")[1]
+    low, inclusive = _AXIS_RULES[name]
+    if lowest < low or (lowest == low and not inclusive):
+        relation = ">=" if inclusive else ">"
+        raise GaitlabError(f"{path}: every value must be {relation} {low}, got {lowest}")
+    high, unit = _AXIS_MAX.get(name, (math.inf, ""))
+    if highest > high:
+        raise GaitlabError(f"{path}: every value must be <= {high:g} {unit}, got {highest:g}")
+    if name == "push_direction_deg" and highest > 180.0:
+        raise GaitlabError(f"{path}: every value must be in (-180, 180], got {highest}")
+
+
+def upper(axis: tuple[float, ...] | Uniform) -> float:
+    """The largest value an axis takes: its last grid value, or a distribution's high bound."""
+    return axis.high if isinstance(axis, Uniform) else axis[-1]
+
+
+def _axes(value, episode_s) -> dict[str, tuple[float, ...] | Uniform]:
     _check_keys("axes", value, AXES, required=set(AXES))
     axes = {name: _axis_values(f"axes.{name}", value[name]) for name in AXES}
-    if axes["push_direction_deg"][-1] > 180.0:
-        raise GaitlabError(f"axes.push_direction_deg: every value must be in (-180, 180], got "
-                            f"{axes['push_direction_deg'][-1]}")
-    push_end_s = axes["push_onset_s"][-1] + axes["push_duration_s"][-1]
+    push_end_s = upper(axes["push_onset_s"]) + upper(axes["push_duration_s"])
     if push_end_s > episode_s:
         raise GaitlabError(f"axes.push_onset_s: the latest push ends at {push_end_s:g} s, after "
                            f"the episode (episode_s = {episode_s}); pushes must end within it")
@@ -459,4 +540,6 @@ def _toml_value(value) -> str:
         return json.dumps(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):      # an inline table (a drawn axis)
+        return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
     raise TypeError(f"no TOML form for {value!r} ({_type_name(value)})")
