@@ -12,10 +12,12 @@ FELL_INTO_GAP = 1      # a foot (or any body) reached the pit floor between foot
 TIPPED = 2             # torso too low or too tilted
 NON_FOOT_CONTACT = 3   # a body other than a sole touched a stone
 NAN = 4                # the simulator state became non-finite
+INCOMPLETE = 5         # upright at the end, but short of the walk's goal (a sweep's walk that
+                       # did not reach the far side; a finite walk that did not take its steps)
 RUNNING = -1           # not failed yet (inside a rollout only; never in a result table)
 
 NAMES = {SUCCESS: "success", FELL_INTO_GAP: "fell_into_gap", TIPPED: "tipped",
-         NON_FOOT_CONTACT: "non_foot_contact", NAN: "nan"}
+         NON_FOOT_CONTACT: "non_foot_contact", NAN: "nan", INCOMPLETE: "incomplete"}
 CODES = {name: code for code, name in NAMES.items()}
 
 
@@ -42,9 +44,9 @@ def name(code: int) -> str:
         raise ValueError(f"outcome: unknown code {code}; expected one of {sorted(NAMES)}") from None
 
 
-# Outcome codes: the shared table of gaitlab.sim.outcomes, plus one scenario-level code.
+# The flat-floor scenarios' names for the shared codes.
 OUTCOME_SUCCESS = SUCCESS
 OUTCOME_FELL = TIPPED  # pelvis below FALL_PELVIS_HEIGHT_M or tilted beyond FALL_TILT_RAD
 OUTCOME_NAN = NAN  # non-finite simulator state
-OUTCOME_INCOMPLETE = 5  # upright at the end, but a finite walk did not take all its steps
-OUTCOME_NAMES = {**NAMES, OUTCOME_INCOMPLETE: "incomplete"}
+OUTCOME_INCOMPLETE = INCOMPLETE  # upright at the end, but a finite walk did not take all its steps
+OUTCOME_NAMES = NAMES

@@ -4,11 +4,14 @@
 Per batch: one layout per row (the spec's terrain at the row's gap width; random fields seeded
 from the rollout's key), one batched `mjx.Model` whose stone fields differ per env
 (`stones.randomize`), and one jitted, vmapped rollout, compiled once per batch size and reused
-for every batch, layout and strategy (the strategy is a traced input).
+for every batch, layout and strategy (the strategy is a traced input). With [mjx] plan =
+"regions" each layout also gets its own walk (gaitlab.scenarios.field.walk_plan: step lengths,
+a traced input of one size for the whole spec, and the goal a rollout must reach).
 """
 
 import dataclasses
 import functools
+import inspect
 
 import jax
 import mujoco
@@ -20,6 +23,7 @@ from gaitlab.core import polygon
 from gaitlab.humanoid import robot
 from gaitlab.humanoid.footholds import Footholds
 from gaitlab.humanoid.params import ControllerParams
+from gaitlab.scenarios import field
 from gaitlab.sim import sharding
 from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx import rollout as mjx_rollout
@@ -31,13 +35,30 @@ from gaitlab.terrain import region_builder
 
 # [mjx] names that differ from MjxConfig's
 _CONFIG_FIELDS = {"stones": "k_stones", "regions": "m_max", "region_vertices": "n_max"}
+MIN_STAND_S = 0.5   # a planned walk's episode lasts this long at least after its last step
+
+
+def plan(spec) -> str:
+    """The spec's walk: "in-place" or "regions" ([mjx] plan, gaitlab.sweep.spec.MJX_PLANS)."""
+    return dict(spec.mjx).get("plan", "in-place")
+
+
+def field_rows(spec) -> tuple[int, int]:
+    """(n_rows, stones_per_row) of the spec's random field, its generator's defaults filled in."""
+    defaults = {name: p.default for name, p in
+                inspect.signature(terrain.stone_field).parameters.items()}
+    config = {**defaults, **spec.terrain_config}
+    return int(config["n_rows"]), int(config["stones_per_row"])
 
 
 def config_for(spec) -> MjxConfig:
     """The backend's configuration for a sweep spec: its episode length and [mjx] table; the
     stone pool and region set sizes not given there from gaitlab.terrain_budget (the defaults
-    where the spec's layouts fit them)."""
-    given = {_CONFIG_FIELDS.get(k, k): v for k, v in spec.mjx}
+    where the spec's layouts fit them); for plan = "regions" the walk's number of steps (its
+    step lengths come with each rollout's inputs)."""
+    given = {_CONFIG_FIELDS.get(k, k): v for k, v in spec.mjx if k != "plan"}
+    if plan(spec) == "regions":   # the plan's steps and the closing step
+        given["num_steps"] = field.plan_steps(field_rows(spec)[0]) + 1
     default = MjxConfig()
     sizes = terrain_budget.sizes(spec.terrain_config, spec.gap_width_m,
                                  k_stones=given.pop("k_stones", None),
@@ -88,15 +109,24 @@ def row_inputs(spec, cells):
         regions=polygon.Polygon(vertices_m=built.regions.vertices_m[j],
                                 count=built.regions.count[j]),
         top_z_m=built.top_z_m[j], normal=built.normal[j]) for j, layout in enumerate(unique)}
+    walks = {}    # layout -> (step lengths, goal x) of its planned walk
+    if plan(spec) == "regions":
+        n_rows, per_row = field_rows(spec)
+        for j, layout in enumerate(unique):
+            walks[id(layout)] = field.walk_plan(
+                layout, built.regions.vertices_m[j], built.regions.count[j], n_rows=n_rows,
+                stones_per_row=per_row)
     envs = []
     for i, layout in enumerate(layouts):
         if id(layout) not in shared:
             shared[id(layout)] = mjx_inputs.layout_inputs(layout, cfg, footholds[id(layout)])
+        step_plan_m, goal_x_m = walks.get(id(layout), (None, None))
         # The initial perturbation's seed: 1 + the rollout's layout seed (0 is unperturbed).
         envs.append(mjx_inputs.rollout_inputs(
             shared[id(layout)], cfg, int(cells["strategy"][i]), float(cells["push_force_n"][i]),
             float(cells["push_duration_s"][i]), np.deg2rad(float(cells["push_direction_deg"][i])),
-            float(cells["push_onset_s"][i]), seed=1 + int(seeds[i])))
+            float(cells["push_onset_s"][i]), seed=1 + int(seeds[i]), step_plan_m=step_plan_m,
+            goal_x_m=goal_x_m))
     return layouts, mjx_inputs.stack_inputs(envs)
 
 
@@ -112,13 +142,27 @@ def simulate(spec, cells, record_every: int = 0):
     return fn(batched_m.tree_replace(batched_fields), sharding.shard_rows(env))
 
 
+def walk_s(spec) -> float:
+    """When the nominal walk of a plan = "regions" spec ends: the initial shift and every step's
+    single and double support (the closing step's too) [s]."""
+    g = controller_params(spec.controller).gait
+    steps = config_for(spec).num_steps
+    return float(g.initial_shift_s) + steps * float(g.single_support_s + g.double_support_s)
+
+
 def check_spec(spec) -> None:
     """Sweep backend interface: ValueError, naming the field, when the [controller] table's
-    values do not fit together (controller.ControllerParams.check)."""
+    values do not fit together (controller.ControllerParams.check), or when a planned walk
+    does not end MIN_STAND_S before the episode does."""
     try:
         controller_params(spec.controller)
     except ValueError as e:
         raise ValueError(f"controller.{e}") from None
+    if plan(spec) == "regions" and spec.episode_s < walk_s(spec) + MIN_STAND_S:
+        raise ValueError(f"episode_s: the walk across the field (mjx.plan = \"regions\", "
+                         f"{config_for(spec).num_steps} steps) ends at {walk_s(spec):g} s; "
+                         f"episode_s must be at least {walk_s(spec) + MIN_STAND_S:g} s, got "
+                         f"{spec.episode_s:g}")
 
 
 def gait_timing(spec) -> tuple[float, float, float]:
@@ -139,4 +183,4 @@ def compile_info(spec) -> dict:
     return dict(dataclasses.asdict(cfg), n_ticks=cfg.n_ticks, timestep_s=float(mc.opt.timestep),
                 solver_iterations=int(mc.opt.iterations), ls_iterations=int(mc.opt.ls_iterations),
                 nbody=int(mc.nbody), ngeom=int(mc.ngeom), nu=int(mc.nu),
-                controller=dict(spec.controller))
+                controller=dict(spec.controller), plan=plan(spec))

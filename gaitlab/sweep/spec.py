@@ -29,6 +29,9 @@ the strategies and the run's size:
     ls_iterations = 8
     regions = 8                      # region set size and vertices per region (default:
     region_vertices = 8              # what every layout needs, gaitlab.terrain_budget)
+    plan = "in-place"                # the walk: "in-place" (step in place, the default) or
+                                     # "regions": across a random field (terrain.kind = "field")
+                                     # on each layout's own plan (gaitlab.scenarios.field)
 
     [controller]                     # optional, mjx only: gaitlab.humanoid.params
     preset = "map"                   # a named configuration (PRESETS; default "map")
@@ -93,6 +96,7 @@ CONTROLLER_FIELDS = ("com_height_m", "pelvis_height_m", "zmp_feedback_gain_per_s
                      "swing_speed_max_mps", "landing_tail_s", "swing_pelvis_feedback",
                      "pelvis_reach_margin_m", "pelvis_drop_max_m", "pelvis_drop_rate_mps",
                      "arm_momentum_drive")
+MJX_PLANS = ("in-place", "regions")   # [mjx] plan: the walk of the humanoid
 OPTIONAL_TABLES = ("mjx", "controller")
 DEFAULTS = {"seed": 0, "batch_size": 256}
 MAX_ROLLOUTS = 2**31 - 1       # rollout ids fit int32 on the device
@@ -139,7 +143,7 @@ class SweepSpec:
     gives them as the dict that `terrain.from_config` takes. Axis values are floats in the
     units of their names; push_direction_deg in (-180, 180]. A drawn push axis holds its
     `Uniform` instead of a tuple (`drawn` lists them). mjx: the (field, value) pairs
-    given in the [mjx] table, in MJX_FIELDS order (empty: all backend defaults); controller:
+    given in the [mjx] table, in MJX_FIELDS order, then plan (empty: all backend defaults); controller:
     the (field, value) pairs of the [controller] table, in CONTROLLER_FIELDS order.
     """
 
@@ -156,7 +160,7 @@ class SweepSpec:
     push_direction_deg: tuple[float, ...] | Uniform
     push_onset_s: tuple[float, ...] | Uniform
     push_duration_s: tuple[float, ...] | Uniform
-    mjx: tuple[tuple[str, int], ...] = ()
+    mjx: tuple[tuple[str, int | str], ...] = ()
     controller: tuple[tuple[str, float], ...] = ()
 
     @property
@@ -253,7 +257,16 @@ def from_dict(data: Mapping) -> SweepSpec:
     if spec.n_rollouts > MAX_ROLLOUTS:
         raise GaitlabError(f"axes: the grid has {spec.n_rollouts} rollouts; at most {MAX_ROLLOUTS}")
     _check_layouts(spec)
+    _check_plan(spec)
     return spec
+
+
+def _check_plan(spec: SweepSpec) -> None:
+    """[mjx] plan = "regions" walks across a random field: it needs terrain.kind = "field"."""
+    kind = dict(spec.terrain).get("kind")
+    if dict(spec.mjx).get("plan") == "regions" and kind != "field":
+        raise GaitlabError(f"mjx.plan: \"regions\" walks across a random field (terrain.kind = "
+                           f"\"field\"), got terrain.kind = {kind!r}; use plan = \"in-place\"")
 
 
 def to_toml(spec: SweepSpec) -> str:
@@ -471,8 +484,8 @@ def _terrain_ranges(spec: "SweepSpec") -> None:
                                f"size, got {_toml_value(value)}")
 
 
-def _mjx(value, sim) -> tuple[tuple[str, int], ...]:
-    _check_keys("mjx", value, tuple(MJX_FIELDS))
+def _mjx(value, sim) -> tuple[tuple[str, int | str], ...]:
+    _check_keys("mjx", value, tuple(MJX_FIELDS) + ("plan",))
     out = []
     for name, (low, none_allowed) in MJX_FIELDS.items():
         if name not in value:
@@ -485,6 +498,8 @@ def _mjx(value, sim) -> tuple[tuple[str, int], ...]:
             out.append((name, _integer(f"mjx.{name}", v, low=low)))
         except ValueError as e:
             raise GaitlabError(f"{e}{' (or -1 for no cap)' if none_allowed else ''}") from None
+    if "plan" in value:
+        out.append(("plan", _choice("mjx.plan", value["plan"], MJX_PLANS)))
     if out and sim != "mjx":
         raise GaitlabError(f"mjx: only the mjx backend has a scene and solver to set (sim = "
                            f"{sim!r}); remove the [mjx] table or set sim = \"mjx\"")

@@ -1,5 +1,6 @@
 """Per-rollout inputs of the MJX rollout, built on the host (MjxInputs): a layout's regions,
-surfaces and stone boxes, the strategy, the push and the perturbed initial state."""
+surfaces and stone boxes, the strategy, the push, the perturbed initial state and, for a walk
+planned per layout, its nominal step lengths and goal."""
 
 from typing import NamedTuple
 
@@ -24,6 +25,10 @@ class MjxInputs:
       stone boxes, for the non-foot contact test. top_min_z_m: the lowest stone top.
     strategy: () int32. push_force_n, push_duration_s, push_direction_rad (0 = +x), push_onset_s.
     qpos0 (NQ,), qvel0 (NV,): initial state.
+    step_plan_m (P,): this rollout's nominal step lengths (gait.Command.step_length_m), or None
+      for MjxConfig's; one size P for every rollout of a batch (the command's shape is static).
+    goal_x_m (): where a walk ends: a rollout upright at the end with a sole centre short of it
+      (x below) is INCOMPLETE (gaitlab.sim.outcomes); None: no goal.
     """
 
     footholds: Footholds
@@ -39,6 +44,8 @@ class MjxInputs:
     push_onset_s: jax.Array
     qpos0: jax.Array
     qvel0: jax.Array
+    step_plan_m: jax.Array | None = None
+    goal_x_m: jax.Array | None = None
 
 
 def footholds_for(layout: Layout, cfg: MjxConfig) -> Footholds:
@@ -110,9 +117,11 @@ def layout_inputs(layout: Layout, cfg: MjxConfig,
 
 def rollout_inputs(shared: LayoutInputs, cfg: MjxConfig, strategy: int, push_force_n: float,
                    push_duration_s: float, push_direction_rad: float, push_onset_s: float,
-                   seed: int) -> MjxInputs:
+                   seed: int, step_plan_m=None, goal_x_m=None) -> MjxInputs:
     """EnvInputs of one rollout from its layout's `layout_inputs`: the strategy, the push and
-    the initial state of `seed` (scenarios.initial_state), settled onto the start's stone."""
+    the initial state of `seed` (scenarios.initial_state), settled onto the start's stone;
+    step_plan_m (P,) [m] and goal_x_m [m]: a walk planned for this rollout (None: cfg's
+    command, no goal)."""
     qpos, qvel = start_state.initial_state(seed)
     model, scratch = mjx_scene.kinematics(cfg.k_stones)
     qpos = start_state.settle_height(model, qpos, scratch)
@@ -121,7 +130,9 @@ def rollout_inputs(shared: LayoutInputs, cfg: MjxConfig, strategy: int, push_for
         **shared.fields, strategy=np.int32(strategy),
         push_force_n=f32(push_force_n), push_duration_s=f32(push_duration_s),
         push_direction_rad=f32(push_direction_rad), push_onset_s=f32(push_onset_s),
-        qpos0=f32(qpos), qvel0=f32(qvel))
+        qpos0=f32(qpos), qvel0=f32(qvel),
+        step_plan_m=None if step_plan_m is None else f32(step_plan_m),
+        goal_x_m=None if goal_x_m is None else f32(goal_x_m))
 
 
 def f32(x) -> np.ndarray:

@@ -80,7 +80,7 @@ def init(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: MjxInputs,
     d0 = mjx.forward(m, d_template.replace(qpos=env.qpos0, qvel=env.qvel0,
                                            ctrl=env.qpos0[jnp.asarray(robot.ACT_QPOS_ADR)]))
     return Carry(d=d0, st=controller.init_state(d0.sensordata, params, env.footholds),
-                 cmd=cfg.command(),
+                 cmd=cfg.command(env.step_plan_m),
                  outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
                  failure_time_s=jnp.asarray(jnp.nan, dtype), stats=mjx_stats.CaptureStats.zeros(dtype))
 
@@ -134,12 +134,26 @@ def step(cfg: MjxConfig, m: mjx.Model, env: MjxInputs, params: ControllerParams,
     return carry, tel, d_kept.qpos
 
 
+def final_sole_x_m(carry: Carry, k_stones: int) -> jax.Array:
+    """() x of the rearmost sole centre at the end of a rollout [m]."""
+    ankles = carry.d.site_xpos[jnp.asarray(mjx_scene.ids(k_stones).ankle_sites)]
+    return jnp.min(ankles[:, 0]) + float(robot.SOLE_CENTER_M[0])
+
+
 def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
-    """The result columns (dict of scalars) of a rollout that ended in `carry`."""
+    """The result columns (dict of scalars) of a rollout that ended in `carry`.
+
+    With a goal (env.goal_x_m), a rollout upright at the end whose rearmost sole centre is short
+    of the goal is INCOMPLETE, failed at the end of the episode."""
     s = carry.stats
     first = s.landing_xy_m[0]
+    outcome, failure_time_s = carry.outcome, carry.failure_time_s
+    rear_x = final_sole_x_m(carry, cfg.k_stones)
+    if env.goal_x_m is not None:
+        outcome, failure_time_s = outcomes.latch(outcome, failure_time_s, outcomes.INCOMPLETE,
+                                                 rear_x < env.goal_x_m, carry.d.time)
     result = dict(
-        outcome=outcomes.finish(carry.outcome), failure_time_s=carry.failure_time_s,
+        outcome=outcomes.finish(outcome), failure_time_s=failure_time_s,
         steps_done=carry.st.gait.steps_done,
         landings_total=s.landings, landings_in_region=s.landings_in_region,
         steps_to_recover=s.modified_steps, max_step_time_change_s=s.max_step_time_change_s,
@@ -148,6 +162,9 @@ def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
         first_landing_y_m=first[1], first_landing_time_s=s.landing_time_s[0],
         impulse_ns=env.push_force_n * env.push_duration_s,
         contact_ticks=s.contact_ticks, contacts_dropped_at_cap=s.contacts_dropped,
+        landings_on_stone=s.landings_on_stone,
+        landings_all_corners_on_stone=s.landings_all_corners_on_stone,
+        max_landing_tilt_error_rad=s.max_landing_tilt_error_rad, final_sole_x_m=rear_x,
         env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
     for i, label in enumerate(footstep.CASE_LABELS):
         result[f"case_counts_{label}"] = s.case_counts[i]

@@ -57,11 +57,13 @@ class MjxConfig:
     def n_ticks(self) -> int:
         return int(round(self.episode_s / robot.TIMESTEP_S))
 
-    def command(self) -> gait.Command:
-        """The walking command at the start (a standing robot: stepping, but no steps left)."""
+    def command(self, step_plan_m=None) -> gait.Command:
+        """The walking command at the start (a standing robot: stepping, but no steps left);
+        step_plan_m: a rollout's own step lengths (P,) [m] in place of step_length_m."""
         if self.stand:
             return gait.Command.make(gait.MODE_STEP, 0.0, 0)
-        return gait.Command.make(gait.MODE_STEP, self.step_length_m, self.num_steps)
+        lengths = self.step_length_m if step_plan_m is None else step_plan_m
+        return gait.Command.make(gait.MODE_STEP, lengths, self.num_steps)
 
 
 @functools.lru_cache(maxsize=4)

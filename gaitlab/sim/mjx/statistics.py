@@ -1,5 +1,6 @@
 """Capture statistics of an MJX rollout, accumulated per tick inside jit: landings after the
-push (where, when, in a region), step changes, COG torque, the Fig. 5 cases and contacts."""
+push (where, when, in a region), step changes, COG torque, the Fig. 5 cases and contacts, and
+per landing the sole against its stone (`sole_on_stone`: tilt error, all corners on it)."""
 
 import flax.struct
 import jax
@@ -24,7 +25,11 @@ class CaptureStats:
     """Per-rollout capture statistics; landing_* hold the landings after the push onset;
     landings_in_region counts those with the sole centre within LANDING_TOLERANCE_M of a region.
     contact_ticks / contacts_dropped: penetrating contacts and those the default caps would
-    drop (`contacts_dropped`), summed over the ticks while running."""
+    drop (`contacts_dropped`), summed over the ticks while running.
+    landings_on_stone / landings_all_corners_on_stone / max_landing_tilt_error_rad: over every
+    landing while running (`sole_on_stone` at the landing tick): those with a stone under the
+    sole centre, those with all four sole corners on that stone, and the largest angle between
+    the sole's normal and that stone's top (0 without a landing on a stone)."""
 
     landings: jax.Array
     landings_before_push: jax.Array
@@ -39,6 +44,9 @@ class CaptureStats:
     case_counts: jax.Array
     contact_ticks: jax.Array
     contacts_dropped: jax.Array
+    landings_on_stone: jax.Array
+    landings_all_corners_on_stone: jax.Array
+    max_landing_tilt_error_rad: jax.Array
 
     @classmethod
     def zeros(cls, dtype):
@@ -48,7 +56,36 @@ class CaptureStats:
                    landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype), modified_steps=zi,
                    max_step_time_change_s=zf, max_torque_nm=zf, torque_integral_nms=zf,
                    max_landing_cp_error_m=zf, case_counts=jnp.zeros(6, jnp.int32),
-                   contact_ticks=zi, contacts_dropped=zi)
+                   contact_ticks=zi, contacts_dropped=zi, landings_on_stone=zi,
+                   landings_all_corners_on_stone=zi, max_landing_tilt_error_rad=zf)
+
+
+def sole_on_stone(corners_m, sole_normal, stone_center_m, stone_rot, stone_half_m,
+                  stone_active):
+    """The sole of a foot against the stone under its centre: (tilt_error_rad, all_corners_on,
+    on_stone).
+
+    corners_m (4, 3): the sole's corner points (world) [m]; sole_normal (3,): its unit normal.
+    Stones: box centres (K, 3) [m], rotations (K, 3, 3) (columns: the box axes, the third its
+    top's normal), half sizes (K, 3) [m], active (K,). The stone is the highest active one
+    whose top face contains the sole centre (the corners' mean) projected along its normal;
+    on_stone says whether there is one. tilt_error_rad: the angle between sole_normal and that
+    top's normal (atan2 of their cross and dot products, exact near 0); all_corners_on: every
+    corner projected along that normal lies on its top face. Both 0 / False without a stone.
+    """
+    top = stone_center_m + stone_rot[:, :, 2] * stone_half_m[:, 2:3]      # (K, 3) top centres
+    centre = jnp.mean(corners_m, axis=0)
+    local = jnp.einsum("kji,kj->ki", stone_rot, centre[None] - top)        # R^T (p - top)
+    under = stone_active & jnp.all(jnp.abs(local[:, :2]) <= stone_half_m[:, :2], axis=-1)
+    k = jnp.argmax(jnp.where(under, top[:, 2], -jnp.inf))
+    on_stone = jnp.any(under)
+    normal = stone_rot[k][:, 2]
+    tilt = jnp.arctan2(jnp.linalg.norm(jnp.cross(sole_normal, normal)),
+                       jnp.dot(sole_normal, normal))
+    corner_local = (corners_m - top[k]) @ stone_rot[k]                     # (4, 3) R^T (c - top)
+    corners_on = jnp.all(jnp.abs(corner_local[:, :2]) <= stone_half_m[k, None, :2])
+    return (jnp.where(on_stone, tilt, 0.0).astype(corners_m.dtype), on_stone & corners_on,
+            on_stone)
 
 
 def update(m, env, ids, st, tel, stats, d_new, alive, t, dt) -> CaptureStats:
@@ -70,6 +107,12 @@ def update(m, env, ids, st, tel, stats, d_new, alive, t, dt) -> CaptureStats:
     time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
     torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
     touching, dropped = mjx_checks.contacts_dropped(m, d_new)
+    corners = d_new.geom_xpos[jnp.asarray(ids.sole_geoms).reshape(2, -1)[side]]
+    sole_normal = d_new.site_xmat[jnp.asarray(ids.ankle_sites)][side][:, 2]
+    tilt_error, all_on, on_stone = sole_on_stone(
+        corners, sole_normal, env.stone_center_m, env.stone_rot, env.stone_half_m,
+        env.stone_active)
+    landing = landed & alive
     return CaptureStats(
         landings=stats.landings + (landed & alive),
         landings_before_push=stats.landings_before_push + (landed & alive & ~after),
@@ -90,4 +133,8 @@ def update(m, env, ids, st, tel, stats, d_new, alive, t, dt) -> CaptureStats:
         case_counts=stats.case_counts + jnp.where(
             count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0),
         contact_ticks=stats.contact_ticks + jnp.where(alive, touching, 0),
-        contacts_dropped=stats.contacts_dropped + jnp.where(alive, dropped, 0))
+        contacts_dropped=stats.contacts_dropped + jnp.where(alive, dropped, 0),
+        landings_on_stone=stats.landings_on_stone + (landing & on_stone),
+        landings_all_corners_on_stone=stats.landings_all_corners_on_stone + (landing & all_on),
+        max_landing_tilt_error_rad=jnp.where(landing & on_stone, jnp.maximum(
+            stats.max_landing_tilt_error_rad, tilt_error), stats.max_landing_tilt_error_rad))
