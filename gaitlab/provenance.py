@@ -4,6 +4,7 @@ versions, and the host; written into every manifest."""
 from __future__ import annotations
 
 import importlib.metadata
+import os
 import pathlib
 import platform
 import subprocess
@@ -42,7 +43,9 @@ def git_state(package: pathlib.Path | None = None) -> dict:
     """{"commit", "dirty"} of the checkout gaitlab runs from (or of package's), for manifests:
     HEAD, and whether its code (gaitlab/, envs/, pyproject.toml) differs from HEAD or has
     untracked files (results and specs do not count: a results folder is rewritten before its
-    manifest). Both None outside a git checkout (e.g. an installed package)."""
+    manifest). Outside a git checkout (an installed package, a copy of a checkout on another
+    machine): the commit named by the environment variable GAITLAB_COMMIT, dirty None (not
+    known), or both None without it."""
     package = pathlib.Path(__file__).resolve().parent if package is None else package
     root = package.parent
 
@@ -55,4 +58,4 @@ def git_state(package: pathlib.Path | None = None) -> dict:
         return {"commit": git("rev-parse", "HEAD"),
                 "dirty": bool(git("status", "--porcelain", "--", *code))}
     except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
+        return {"commit": os.environ.get("GAITLAB_COMMIT") or None, "dirty": None}

@@ -322,3 +322,27 @@ def test_faults_across_resumes_of_other_batch_sizes(reference, tmp_path, monkeyp
     assert [s["rollout_ranges"] for s in store.read_writers(tmp_path)] == [
         [[0, 16], [16, 32]], [[39, 46]],
         [[32, 37], [37, 39], [46, 51], [51, 56], [56, 61], [61, 66], [66, 71], [71, 72]]]
+
+
+def test_a_batch_whose_launch_fails_leaves_the_batch_before_it_written(reference, tmp_path,
+                                                                       monkeypatch):
+    # The engine launches batch k + 1 before it writes batch k: an error in that launch (a
+    # layout the host cannot build, say) must not lose batch k.
+    real = toy_backend.run_batch
+    toy_backend.calls.clear()
+
+    def failing(spec_, cells):
+        if len(toy_backend.calls) == 2:
+            raise ValueError("layout: cannot be built")
+        return real(spec_, cells)
+
+    with monkeypatch.context() as mp:
+        mp.setattr(toy_backend, "run_batch", failing)
+        with pytest.raises(ValueError, match="cannot be built"):
+            engine.run(tiny(), tmp_path, progress=False)
+    assert store.finished_ranges(tmp_path) == [(0, 16), (16, 32)]
+    assert credited(tmp_path) == list(range(32))
+    toy_backend.calls.clear()
+    engine.run(tiny(), tmp_path, progress=False)
+    assert ran() == list(range(32, N))
+    assert_whole(tmp_path, reference)

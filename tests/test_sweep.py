@@ -246,7 +246,9 @@ def test_killed_sweep_resumes_with_another_batch_size(reference, tmp_path):
     spec_path.write_text(spec.to_toml(tiny()))
     script = ("import sys; from gaitlab.sweep import backends; from gaitlab.cli import app; "
               "backends.BACKENDS['toy'] = 'toy_backend'; app.main(sys.argv[1:])")
-    env = {**os.environ, "TOY_KILL_AFTER_CALLS": "3", "JAX_PLATFORMS": "cpu",
+    # Killed as it launches the fifth batch: the fourth, launched before the third was
+    # written (engine._run_chunks), dies with the process; the first three are on disk.
+    env = {**os.environ, "TOY_KILL_AFTER_CALLS": "4", "JAX_PLATFORMS": "cpu",
            "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
     killed = subprocess.run([sys.executable, "-c", script, "sweep", str(spec_path), "--out",
                              str(tmp_path / "run"), "--quiet", "--no-plots"], env=env,

@@ -8,6 +8,8 @@ import time
 import jax
 import numpy as np
 
+from gaitlab import provenance
+
 
 def timed(fn, *args, repeats=3):
     """(median run time [s], compile time [s]) of fn(*args): first call minus the median."""
@@ -30,8 +32,10 @@ def device_name() -> str:
 
 
 def write(rows, out: pathlib.Path, benchmark: str = "math"):
-    """Write {benchmark, device, jax, rows} as JSON; returns the document."""
+    """Write {benchmark, device, jax, git (the commit and whether the code differed from it),
+    rows} as JSON; returns the document."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    doc = dict(benchmark=benchmark, device=device_name(), jax=jax.__version__, rows=rows)
+    doc = dict(benchmark=benchmark, device=device_name(), jax=jax.__version__,
+               git=provenance.git_state(), rows=rows)
     out.write_text(json.dumps(doc, indent=2))
     return doc

@@ -232,9 +232,11 @@ def build_parser() -> argparse.ArgumentParser:
                                    "step; tick: one robot's controller tick after jit (us); "
                                    "profile: where the full rollout step's time goes, kernel "
                                    "time and launches per part (controller, push, physics, "
-                                   "failure, statistics, freeze). All on the default JAX "
+                                   "failure, statistics, freeze); sweep: a sweep spec and its "
+                                   "twin on a fixed terrain (same cells and batch), time per "
+                                   "rollout with the host's work. All on the default JAX "
                                    "device.")
-    p.add_argument("what", choices=["math", "lipm", "step", "tick", "profile"],
+    p.add_argument("what", choices=["math", "lipm", "step", "tick", "profile", "sweep"],
                    help="what to benchmark")
     p.add_argument("--batch", type=_positive_ints, default=None,
                    help="batch sizes, comma-separated (default on a CPU / GPU: math 256,1024,"
@@ -261,7 +263,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="step, profile: the base configuration as a sweep runs it, from its "
                         "spec: the [controller] table and the [mjx] scene and solver (stones, "
                         "caps, iterations), e.g. sweeps/force-gap.toml (default: the defaults "
-                        "of ControllerParams and MjxConfig)")
+                        "of ControllerParams and MjxConfig); sweep: the spec to run "
+                        "(required)")
+    p.add_argument("--twin", choices=["ditch"], default="ditch",
+                   help="sweep: the fixed terrain the spec's sweep is compared with, run on "
+                        "the same cells (ditch: the paper's)")
+    p.add_argument("--runs", type=pathlib.Path, default=None,
+                   help="sweep: the folder that holds both sweeps' results folders, "
+                        "<scenario> and <scenario>-<twin> (finished ones are read, not re-run; "
+                        "default: bench-sweep-runs beside --out)")
     p.add_argument("--base-batch", type=_positive_int, default=None,
                    help="step: batch of the stone, iteration and cap rows (GPU 16384; CPU: the "
                         "last --batch)")

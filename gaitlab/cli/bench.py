@@ -5,6 +5,8 @@ import os
 import pathlib
 import re
 
+from gaitlab.errors import GaitlabError
+
 
 def _device_slug(jax) -> str:
     """The default device's name for a file name: the backend on a CPU ("cpu"), the device kind
@@ -42,6 +44,9 @@ def main(args) -> None:
 
     if args.out is not None:
         outputs.file("--out", args.out, (".json",))
+    if args.what == "sweep" and args.spec is None:
+        raise GaitlabError("--spec: bench sweep needs the spec to run, e.g. "
+                           "sweeps/field-push.toml")
     if args.what == "step":     # its configurations run in processes of their own, one device
         os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
     if args.what == "profile":  # XLA's CPU backend traces its kernels only when asked to
@@ -83,6 +88,12 @@ def main(args) -> None:
                 for c in bench_step.configs(batches, base_batch=batches[-1],
                                             strategy=args.strategy, **_bench_base(args))]
         table = "\n".join(bench_profile.format_row(r) for r in rows)
+    elif args.what == "sweep":
+        from gaitlab.bench import sweep as bench_sweep
+
+        runs = args.runs or out.with_name(out.stem + "-runs")
+        rows = bench_sweep.run(args.spec, args.twin, runs)
+        table = bench_sweep.format_rows(rows)
     else:
         batches = args.batch or ([4] if cpu else [1024, 4096, 16384, 32768])
         base = args.base_batch or (batches[-1] if cpu else bench_step.BASE_BATCH)

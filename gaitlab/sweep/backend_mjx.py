@@ -101,7 +101,7 @@ def row_inputs(spec, cells):
                                k_stones=cfg.k_stones)
     shared = {}   # rows on one layout (row_layouts shares the object) share its inputs
     # Region builder: the footholds of the distinct layouts at once (gaitlab.region_builder,
-    # mjx_sim.footholds_for's regions and surfaces; separated stones built on the device).
+    # their regions and surfaces; separated stones built in JAX on the CPU device).
     unique = list({id(layout): layout for layout in layouts}.values())
     built = region_builder.region_sets(terrain.stack_layouts(unique), m_max=cfg.m_max,
                                        n_max=cfg.n_max, sole_half_m=robot.SOLE_HALF_M)

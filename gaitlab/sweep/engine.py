@@ -3,10 +3,12 @@
     manifest = sweep.run(spec, "results/ditch")
 
 Each batch is spec.batch_size rollouts of consecutive ids (the last one padded; a batch_size
-above the grid's rollouts is lowered to it), run by the backend of spec.sim (gaitlab.sweep.backends)
-and written at once as a chunk file; a sweep killed and started again with the same folder runs
-only the chunks that are missing, and those that fail their check (damaged, cut short, of
-another range or spec: moved into chunks/damaged/ with a warning). One sweep writes a folder at
+above the grid's rollouts is lowered to it), run by the backend of spec.sim
+(gaitlab.sweep.backends) and written as a chunk file as soon as its results arrive (the next
+batch is launched first, so that host and device work overlap); a sweep killed and started
+again with the same folder runs only the chunks that are missing, and those that fail their
+check (damaged, cut short, of another range or spec: moved into chunks/damaged/ with a
+warning). One sweep writes a folder at
 a time: a second one is refused, naming the first (store.writer_lock). When every rollout is
 in, the chunks are joined into rollouts.csv and grid.csv and the manifest is written; the
 manifest describes the writer that ran the last rollouts, and lists under "writers" each
@@ -44,8 +46,9 @@ GRID_KEYS = ("strategy",) + AXES
 
 @dataclasses.dataclass
 class Timing:
-    """Wall time of each backend call of this writer and the valid rollouts and env steps in
-    it (padding rows are not counted)."""
+    """Per batch of this writer: the wall time from the previous batch's results to its own
+    (host work, device work and padding included: `_run_chunks`), and the valid rollouts and
+    env steps in it (padding rows are not counted)."""
 
     call_s: list = dataclasses.field(default_factory=list)
     rollouts: list = dataclasses.field(default_factory=list)
@@ -127,14 +130,15 @@ def _run_locked(spec, module, run_dir, started, progress) -> dict:
     spec_hash = store.spec_hash(spec)
     with tqdm(total=spec.n_rollouts, initial=n_before, unit="rollout", disable=not progress,
               desc=spec.scenario, dynamic_ncols=True) as bar:
-        for start, stop in todo:
-            _run_chunk(spec, module, run_dir, start, stop, timing, spec_hash, writer)
+        def landed(start, stop):
             writer["rollout_ranges"].append([start, stop])
             writer["finished_at"] = _now()
             store.record_writer(run_dir, writer)
             bar.update(stop - start)
             if len(timing.call_s) == 1:
                 bar.set_postfix(first_call=f"{timing.call_s[0]:.1f}s")
+
+        _run_chunks(spec, module, run_dir, todo, timing, spec_hash, writer, landed)
     rollouts = rollouts_table(spec, store.read_chunks(run_dir, spec))
     store.check_rollout_ids(rollouts["rollout_id"], spec.n_rollouts,
                                  f"{run_dir / store.ROLLOUTS_FILE}: rollouts")
@@ -161,20 +165,54 @@ def _start_writer(run_dir, started: str) -> dict:
             "rollout_ranges": []}
 
 
-def _run_chunk(spec, module, run_dir, start, stop, timing: Timing, spec_hash: str,
-               writer: dict) -> None:
-    cells = grid.pad(grid.cells(spec, np.arange(start, stop)), spec.batch_size)
-    tic = time.perf_counter()
-    results = backends.check_results(spec.sim, module.run_batch(spec, cells), cells["valid"])
-    timing.call_s.append(time.perf_counter() - tic)
+def _run_chunks(spec, module, run_dir, todo, timing: Timing, spec_hash: str, writer: dict,
+                landed) -> None:
+    """Run the batches of `todo` ((start, stop) ranges), each written as a chunk as it lands,
+    then landed(start, stop).
+
+    One batch ahead: batch k + 1 is launched (its host work done and its device work queued,
+    JAX dispatching asynchronously) before batch k's results are fetched, so the host builds
+    the next layouts and inputs while the device runs. timing.call_s holds the wall time
+    between one batch's results and the next's (the first: from its launch), host work
+    included. An error or Ctrl-C while launching a batch writes the batch in flight first
+    (a second Ctrl-C stops that wait; those rollouts then run again on resume).
+    """
+    pending = None
+    clock = time.perf_counter()
+    for start, stop in todo:
+        cells = grid.pad(grid.cells(spec, np.arange(start, stop)), spec.batch_size)
+        try:
+            launched = module.run_batch(spec, cells)
+        except BaseException:
+            if pending is not None:
+                _write_chunk(spec, run_dir, *pending, timing, clock, spec_hash, writer)
+                landed(*pending[:2])
+            raise
+        if pending is not None:
+            clock = _write_chunk(spec, run_dir, *pending, timing, clock, spec_hash, writer)
+            landed(*pending[:2])
+        pending = (start, stop, cells, launched)
+    if pending is not None:
+        _write_chunk(spec, run_dir, *pending, timing, clock, spec_hash, writer)
+        landed(*pending[:2])
+
+
+def _write_chunk(spec, run_dir, start, stop, cells, launched, timing: Timing, since: float,
+                 spec_hash: str, writer: dict) -> float:
+    """Fetch and check a launched batch's results, time it from `since`, write its chunk;
+    returns the time its results arrived."""
+    results = backends.check_results(spec.sim, launched, cells["valid"])
+    arrived = time.perf_counter()
+    timing.call_s.append(arrived - since)
     n = stop - start
     timing.rollouts.append(n)
     timing.padding.append(spec.batch_size - n)
     timing.env_steps.append(int(results["env_steps"][:n].sum()) if "env_steps" in results else None)
     store.write_chunk(run_dir, start, stop,
-                           {"rollout_id": cells["rollout_id"][:n],
-                            **{name: values[:n] for name, values in results.items()}},
-                           spec_hash=spec_hash, writer=writer)
+                      {"rollout_id": cells["rollout_id"][:n],
+                       **{name: values[:n] for name, values in results.items()}},
+                      spec_hash=spec_hash, writer=writer)
+    return arrived
 
 
 def rollouts_table(spec: SweepSpec, results: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

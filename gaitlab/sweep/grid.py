@@ -68,10 +68,13 @@ def rollout_key(seed, rollout_id) -> jax.Array:
 
 
 def layout_seeds(seed: int, rollout_id) -> np.ndarray:
-    """Host integer seeds for per-rollout random layouts and initial states, from each key."""
-    keys = jax.vmap(rollout_key, in_axes=(None, 0))(seed, jnp.asarray(rollout_id))
-    return np.asarray(jax.vmap(lambda k: jax.random.randint(
-        jax.random.fold_in(k, LAYOUT_FOLD), (), 0, 2**31 - 1))(keys))
+    """Host integer seeds for per-rollout random layouts and initial states, from each key
+    (computed on the CPU device: the keys' bits are the same on every device, and a sweep's
+    accelerator stays free for its rollouts)."""
+    with jax.default_device(jax.local_devices(backend="cpu")[0]):
+        keys = jax.vmap(rollout_key, in_axes=(None, 0))(seed, jnp.asarray(rollout_id))
+        return np.asarray(jax.vmap(lambda k: jax.random.randint(
+            jax.random.fold_in(k, LAYOUT_FOLD), (), 0, 2**31 - 1))(keys))
 
 
 def draw(seed: int, axis: str, dist: Uniform, rollout_id) -> np.ndarray:
@@ -85,9 +88,10 @@ def draw(seed: int, axis: str, dist: Uniform, rollout_id) -> np.ndarray:
     rollout_id = np.asarray(rollout_id, dtype=np.int64)
     if rollout_id.size == 0:
         return np.zeros(0, np.float64)
-    keys = jax.vmap(rollout_key, in_axes=(None, 0))(seed, jnp.asarray(rollout_id))
-    bits = np.asarray(jax.vmap(lambda k: jax.random.bits(
-        jax.random.fold_in(k, DRAW_FOLDS[axis]), (), jnp.uint32))(keys))
+    with jax.default_device(jax.local_devices(backend="cpu")[0]):   # as layout_seeds
+        keys = jax.vmap(rollout_key, in_axes=(None, 0))(seed, jnp.asarray(rollout_id))
+        bits = np.asarray(jax.vmap(lambda k: jax.random.bits(
+            jax.random.fold_in(k, DRAW_FOLDS[axis]), (), jnp.uint32))(keys))
     u = (bits.astype(np.float64) + 0.5) / 2.0**32
     values = dist.low + (dist.high - dist.low) * u
     rounded = np.array([float(f"{v:.{DRAW_DIGITS}g}") for v in values.tolist()])

@@ -21,7 +21,6 @@ into a batch (leading axis) for the MJX stone pool and the heightmap.
 """
 
 import inspect
-import itertools
 import math
 from collections.abc import Mapping
 
@@ -118,9 +117,13 @@ def validate(layout: Layout) -> None:
             f"rpy_rad: stone {bad[0]} has roll/pitch {tilt[bad[0]].tolist()} rad; "
             f"allowed |roll|, |pitch| <= {MAX_TILT_RAD:.4f} rad")
     index = np.flatnonzero(active)
-    polys = foothold_polygons(layout)
-    for (a, pa), (b, pb) in itertools.combinations(zip(index, polys), 2):
-        overlap = pa.intersection(pb).area
+    corners = footholds_m(layout)[index]                                  # (n, 4, 2)
+    lo, hi = corners.min(axis=1), corners.max(axis=1)
+    # Only footholds whose bounding boxes overlap (not just touch) can share area.
+    boxes_overlap = np.all((lo[:, None] < hi[None]) & (lo[None] < hi[:, None]), axis=-1)
+    for i, j in zip(*np.nonzero(np.triu(boxes_overlap, 1))):
+        a, b = index[i], index[j]
+        overlap = shapely.Polygon(corners[i]).intersection(shapely.Polygon(corners[j])).area
         if overlap > OVERLAP_TOL_M2:
             raise ValueError(
                 f"top_center_m/half_size_m: stones {a} and {b} overlap ({overlap:.3g} m^2 of "

@@ -276,8 +276,9 @@ def region_sets(layouts: Layout, *, m_max: int, n_max: int, margin_m=regions.SHR
                 with_surfaces: bool = True) -> BuiltRegions:
     """`regions.region_set` of each of a batch of layouts (B, K), and their surfaces.
 
-    Separated stones are built on the default JAX device in float64, clustered stones by the
-    shapely pipeline (module docstring). Raises GaitlabError, as regions.region_set does, when
+    Separated stones are built in float64 on the host's CPU device (there the builder equals
+    the reference bit for bit, and a sweep's accelerator stays free for its rollouts),
+    clustered stones by the shapely pipeline (module docstring). Raises GaitlabError, as regions.region_set does, when
     a layout needs more than m_max pieces or a piece more than n_max vertices.
     """
     if m_max < 1 or n_max < 3:
@@ -287,7 +288,7 @@ def region_sets(layouts: Layout, *, m_max: int, n_max: int, margin_m=regions.SHR
         raise GaitlabError(f"layouts: expected a batch (B, K), got active of shape "
                            f"{np.shape(layouts.active)}")
     b_size = np.shape(layouts.active)[0]
-    with jax.enable_x64(True):
+    with jax.enable_x64(True), jax.default_device(jax.local_devices(backend="cpu")[0]):
         lay64 = Layout(*(np.asarray(getattr(layouts, f), np.float64)
                          for f in ("top_center_m", "half_size_m", "rpy_rad")),
                        active=np.asarray(layouts.active, bool))
@@ -320,7 +321,7 @@ def region_sets(layouts: Layout, *, m_max: int, n_max: int, margin_m=regions.SHR
     if not with_surfaces:
         return BuiltRegions(regions=region_set, top_z_m=None, normal=None,
                             host_layouts=host_layouts)
-    with jax.enable_x64(True):
+    with jax.enable_x64(True), jax.default_device(jax.local_devices(backend="cpu")[0]):
         top_z, normal = jax.device_get(_batched_surfaces(region_set, lay64))
     return BuiltRegions(regions=region_set, top_z_m=np.asarray(top_z), normal=np.asarray(normal),
                         host_layouts=host_layouts)
