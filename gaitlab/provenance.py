@@ -43,9 +43,11 @@ def git_state(package: pathlib.Path | None = None) -> dict:
     """{"commit", "dirty"} of the checkout gaitlab runs from (or of package's), for manifests:
     HEAD, and whether its code (gaitlab/, envs/, pyproject.toml) differs from HEAD or has
     untracked files (results and specs do not count: a results folder is rewritten before its
-    manifest). Outside a git checkout (an installed package, a copy of a checkout on another
-    machine): the commit named by the environment variable GAITLAB_COMMIT, dirty None (not
-    known), or both None without it."""
+    manifest). The environment variable GAITLAB_COMMIT, where set, names the commit instead
+    (dirty None: not known), for a copy of a checkout without its git history; both None
+    outside a git checkout without it (e.g. an installed package)."""
+    if os.environ.get("GAITLAB_COMMIT"):
+        return {"commit": os.environ["GAITLAB_COMMIT"], "dirty": None}
     package = pathlib.Path(__file__).resolve().parent if package is None else package
     root = package.parent
 
@@ -58,4 +60,4 @@ def git_state(package: pathlib.Path | None = None) -> dict:
         return {"commit": git("rev-parse", "HEAD"),
                 "dirty": bool(git("status", "--porcelain", "--", *code))}
     except (OSError, subprocess.SubprocessError):
-        return {"commit": os.environ.get("GAITLAB_COMMIT") or None, "dirty": None}
+        return {"commit": None, "dirty": None}

@@ -4,4 +4,5 @@ import sys
 
 from gaitlab.cli.app import main
 
-sys.exit(main())
+if __name__ == "__main__":      # not when a worker process re-imports the main module
+    sys.exit(main())

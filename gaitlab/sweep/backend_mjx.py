@@ -29,7 +29,7 @@ from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx import rollout as mjx_rollout
 from gaitlab.sim.mjx import stones
 from gaitlab.sim.mjx.scene import MjxConfig
-from gaitlab.sweep import grid
+from gaitlab.sweep import grid, host_pool
 from gaitlab.terrain import budget as terrain_budget
 from gaitlab.terrain import region_builder
 
@@ -93,8 +93,18 @@ def _compiled(cfg: MjxConfig, controller_fields: tuple = (), record_every: int =
     return m, jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))
 
 
-def row_inputs(spec, cells):
-    """Per-row layouts and stacked EnvInputs of a batch of cells (host side)."""
+def row_inputs(spec, cells, workers: int | None = None):
+    """Per-row layouts and stacked EnvInputs of a batch of cells (host side), built in
+    `workers` processes (host_pool.workers_for the batch's rows by default; the same inputs
+    whatever the number)."""
+    workers = host_pool.workers_for(len(cells["rollout_id"])) if workers is None else workers
+    parts = host_pool.map_parts(_row_inputs, cells, workers, spec)
+    layouts = [layout for part_layouts, _ in parts for layout in part_layouts]
+    env = jax.tree_util.tree_map(lambda *x: np.concatenate(x), *[e for _, e in parts])
+    return layouts, env
+
+
+def _row_inputs(cells, spec):
     cfg = config_for(spec)
     seeds = grid.layout_seeds(spec.seed, cells["rollout_id"])
     layouts = grid.row_layouts(spec.terrain_config, cells["gap_width_m"], seeds,
