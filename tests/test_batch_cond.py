@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gaitlab.bench import profile as bench_profile
-from gaitlab.humanoid import batch_cond
+from gaitlab.core import batch_cond
 
 
 def _fn(x, y):

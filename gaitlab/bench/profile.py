@@ -51,7 +51,7 @@ _FIELDS = re.compile(r"(\w+)=(\d+)")
 # left out) to the kernel's line; frames in PASS_FILES, decorators' and the rollout step's,
 # whose parts the scopes already name (unless the path ends there), are left out of it.
 ROOT_FILE = "bench/step.py"
-PASS_FILES = frozenset({"humanoid/batch_cond.py"})
+PASS_FILES = frozenset({"core/batch_cond.py"})
 DECORATOR = ".<locals>.wrapper"       # a decorator's wrapper (MJX's named_scope): left out too
 STEP_FRAME = ("mjx/rollout.py", "step")
 SOURCE_DEPTH = 2            # a kernel's source: the outermost frames of its path, this many

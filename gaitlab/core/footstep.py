@@ -3,6 +3,8 @@
 Kojio et al. Section V: for one convex region, Eq. 18 (inside test), the circular capture region
 CCR (Eq. 19-30), the rectangular capture region RCR step time (Eq. 31-34) and the COG torque for
 the deficient length (Eq. 35); for a set of regions, the dot-product choice of Eq. 36-37.
+Strategies `capture-region` and `dcm-timing` are two other published step-adjustment methods
+(gaitlab.core.capture_region, gaitlab.core.dcm_timing) behind the same call, for comparison.
 Optionally the lower limit of the step time depends on how far the swing foot still has to go
 (StepState's reach limit): the paper sets that limit so that the hardware can make the step.
 
@@ -24,7 +26,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from gaitlab.core import paper, polygon
+from gaitlab.core import batch_cond, paper, polygon
 from gaitlab.core.lipm import GRAVITY_MPS2
 
 
@@ -36,6 +38,8 @@ class Strategy(enum.IntEnum):
     POSITION_REGION = 2  # ... projected onto the best region, time fixed
     POSITION_TIME = 3    # CCR + RCR: position and time, no COG torque
     FULL = 4             # the paper: position, time and COG torque
+    CAPTURE_REGION = 5   # IHMC's one-step capture region and swing speed-up (capture_region)
+    DCM_TIMING = 6       # Khadiv et al.'s step location and timing QP (dcm_timing)
 
 
 STRATEGY_NAMES = {
@@ -44,6 +48,8 @@ STRATEGY_NAMES = {
     "position+region": Strategy.POSITION_REGION,
     "position+time": Strategy.POSITION_TIME,
     "full": Strategy.FULL,
+    "capture-region": Strategy.CAPTURE_REGION,
+    "dcm-timing": Strategy.DCM_TIMING,
 }
 
 
@@ -77,6 +83,8 @@ STATUS_TIME_AT_MAX = 8    # step time limited from above
 STATUS_TORQUE_CLAMPED = 16
 STATUS_BAD_INPUT = 32     # non-finite state: nominal step returned
 STATUS_BAD_SUPPORT = 64   # degenerate support polygon: nominal step returned
+STATUS_NOT_CAPTURABLE = 128   # capture-region: no region meets the one-step capture region
+STATUS_QP_INACCURATE = 256    # dcm-timing: the chosen QP did not converge to its tolerance
 
 MAX_OMEGA_T = 30.0   # e^{w T} is evaluated with w T clamped here (float32-safe)
 ROUNDING_ULPS = 16.0  # lengths closer than this many ulps of their scale count as equal
@@ -170,7 +178,7 @@ class FootstepDecision:
     status: jax.Array
 
 
-def _rotate(x, cos, sin):
+def rotate(x, cos, sin):
     """Points x (..., 2) rotated by the angle of the given cosine and sine: R x.
 
     Written as products, not x @ R.T: XLA's CPU backend hands the regions' (M N, 2) x (2, 2)
@@ -330,8 +338,11 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
       params: StepParams.
       region_safety: optional (M,) foothold safety C_sf of Eq. 37.
     Returns a FootstepDecision. Never NaN: bad input gives the nominal step and a status flag.
+    Strategies capture-region and dcm-timing are other published methods, computed by
+    gaitlab.core.capture_region and gaitlab.core.dcm_timing (`_other_methods`).
     """
     dtype = state.cp_m.dtype
+    chosen = strategy
     strategy = jnp.asarray(strategy, jnp.int32)
     m = regions.count.shape[0]
     safety = jnp.zeros((m,), dtype) if region_safety is None else jnp.asarray(region_safety, dtype)
@@ -346,8 +357,8 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     cos, sin = jnp.cos(clean.foot_yaw_rad), jnp.sin(clean.foot_yaw_rad)
     foot = clean.foot_pos_m
     # R^T (x - p) and R x + p, R the support foot's yaw.
-    to_foot = lambda x: _rotate(x - jnp.broadcast_to(foot, x.shape), cos, -sin)  # noqa: E731
-    to_world = lambda x: _rotate(x, cos, sin) + jnp.broadcast_to(foot, x.shape)  # noqa: E731
+    to_foot = lambda x: rotate(x - jnp.broadcast_to(foot, x.shape), cos, -sin)  # noqa: E731
+    to_world = lambda x: rotate(x, cos, sin) + jnp.broadcast_to(foot, x.shape)  # noqa: E731
     cp = to_foot(clean.cp_m)
     p_nom = to_foot(clean.nominal_landing_m)
 
@@ -411,7 +422,7 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     offset = jnp.where(use_torque, offset, 0.0)
     case = jnp.where(use_torque, Case.F_TORQUE, case)
     status = status | jnp.where(use_torque & clamped, STATUS_TORQUE_CLAMPED, 0)
-    offset_world = _rotate(offset, cos, sin)
+    offset_world = rotate(offset, cos, sin)
     torque = mg * jnp.stack([-offset_world[1], offset_world[0]])
 
     ok = finite & support_ok
@@ -420,7 +431,7 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     status = status | jnp.where(finite, 0, STATUS_BAD_INPUT)
     status = status | jnp.where(support_ok, 0, STATUS_BAD_SUPPORT)
     zeros2 = jnp.zeros((2,), dtype)
-    return FootstepDecision(
+    paper_decision = FootstepDecision(
         landing_m=jnp.where(ok, to_world(landing), nominal).astype(dtype),
         time_to_liftoff_s=jnp.where(ok, t_out, t0).astype(dtype),
         cog_torque_nm=jnp.where(ok, torque, zeros2).astype(dtype),
@@ -430,3 +441,32 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
         region=jnp.where(ok, region, -1).astype(jnp.int32),
         status=status.astype(jnp.int32),
     )
+    return _other_methods(chosen, paper_decision, state, support, regions, params,
+                          region_safety)
+
+
+def _other_methods(strategy, paper_decision: FootstepDecision, state: StepState,
+                   support: polygon.Polygon, regions: polygon.Polygon, params: StepParams,
+                   region_safety) -> FootstepDecision:
+    """The decision of strategy capture-region or dcm-timing, else `paper_decision`.
+
+    A Python int picks one method at trace time. A traced strategy picks by batch_cond.when,
+    so that a method runs only when some robot of a batch uses it and the paper's strategies
+    keep their values bit for bit.
+    """
+    # Imported here: both modules build on this one's types.
+    from gaitlab.core import capture_region, dcm_timing
+
+    methods = ((Strategy.CAPTURE_REGION, capture_region.decide),
+               (Strategy.DCM_TIMING, dcm_timing.decide))
+    operands = (state, support, regions, params, region_safety)
+    if isinstance(strategy, (int, np.integer)):
+        for code, fn in methods:
+            if int(strategy) == code:
+                return fn(*operands)
+        return paper_decision
+    strategy = jnp.asarray(strategy, jnp.int32)
+    out = paper_decision
+    for code, fn in methods:
+        out = batch_cond.when(strategy == code, fn, out, *operands)
+    return out

@@ -178,20 +178,20 @@ def _cross(a, b):
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _dot(a, b):
+def dot(a, b):
     """2-D dot product a . b over the last axis, as products: batched, a two-term sum or a
     vector product would be a library call (a reduction or a dot) on XLA's CPU backend."""
     return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1]
 
 
-def _cyclic_neighbours(verts, count, step: int):
+def cyclic_neighbours(verts, count, step: int):
     """Rows verts[(i + step) mod count] of a padded vertex array (capacity, 2), step +1 or -1.
 
     A shift and one row, not a gather by computed index (batched, a separate kernel on a CPU).
     Rows i >= count hold other vertices: every caller masks them.
     """
     if step not in (1, -1):
-        raise ValueError(f"_cyclic_neighbours: step must be +1 or -1, got {step!r}")
+        raise ValueError(f"cyclic_neighbours: step must be +1 or -1, got {step!r}")
     idx = jnp.arange(verts.shape[0])
     wrap_row, wrap_to = (count - 1, 0) if step == 1 else (0, jnp.maximum(count - 1, 0))
     return jnp.where((idx == wrap_row)[:, None], verts[wrap_to], jnp.roll(verts, -step, axis=0))
@@ -220,7 +220,7 @@ def area(poly: Polygon):
     """Signed area [m^2] by the shoelace formula; positive for a CCW polygon, 0 when empty."""
     poly = _as_jax(poly)
     v = poly.vertices_m
-    nxt = _cyclic_neighbours(v, poly.count, 1)
+    nxt = cyclic_neighbours(v, poly.count, 1)
     terms = jnp.where(_valid_rows(poly), _cross(v, nxt), 0.0)
     return 0.5 * jnp.sum(terms)
 
@@ -251,10 +251,10 @@ def edge_line(poly: Polygon, i):
     poly = _as_jax(poly)
     a, b = vertex(poly, i), vertex(poly, i + 1)
     e = b - a
-    length = jnp.sqrt(_dot(e, e))
+    length = jnp.sqrt(dot(e, e))
     n = jnp.stack([e[1], -e[0]]) / jnp.maximum(length, 1e-30)
     n = jnp.where(length > 0, n, 0.0)
-    return n, _dot(n, a)
+    return n, dot(n, a)
 
 
 def unrolled_loops() -> bool:
@@ -284,7 +284,7 @@ def wedge_edge(poly: Polygon, p):
     q = p - pc
 
     def angle(x):  # CCW angle from r0 in [0, 2 pi)
-        a = jnp.arctan2(_cross(r0, x), _dot(r0, x))
+        a = jnp.arctan2(_cross(r0, x), dot(r0, x))
         return jnp.where(a < 0, a + 2 * jnp.pi, a)
 
     aq = angle(q)
@@ -316,8 +316,8 @@ def _edge_param(poly: Polygon, i, p):
     """d of Eq. 17 for edge (v_R, v_L) = (v_i, v_{i+1}); NaN-free (0.5 for a zero-length edge)."""
     a, b = vertex(poly, i), vertex(poly, i + 1)
     e = b - a
-    ee = _dot(e, e)
-    return jnp.where(ee > 0, _dot(e, p - a) / jnp.where(ee > 0, ee, 1.0), 0.5), ee > 0
+    ee = dot(e, e)
+    return jnp.where(ee > 0, dot(e, p - a) / jnp.where(ee > 0, ee, 1.0), 0.5), ee > 0
 
 
 def project(poly: Polygon, p) -> Projection:
@@ -363,11 +363,11 @@ def project(poly: Polygon, p) -> Projection:
     n_i, c_i = edge_line(poly, i)
     n_o, c_o = edge_line(poly, other)
     at_vertex = (d <= 0.0) | (d >= 1.0)
-    use_other = at_vertex & (_dot(n_o, p) - c_o > _dot(n_i, p) - c_i)
+    use_other = at_vertex & (dot(n_o, p) - c_o > dot(n_i, p) - c_i)
     edge = jnp.mod(jnp.where(use_other, other, i), _safe_count(poly))
 
     point = jnp.where(inside | ~valid, p, proj)
-    dist = jnp.where(inside, 0.0, jnp.sqrt(_dot(proj - p, proj - p)))
+    dist = jnp.where(inside, 0.0, jnp.sqrt(dot(proj - p, proj - p)))
     dist = jnp.where(valid, dist, jnp.inf)
     edge = jnp.where(inside | ~valid, start, edge).astype(jnp.int32)
     return Projection(point_m=point, inside=inside, edge=edge, distance_m=dist, valid=valid)
@@ -381,12 +381,12 @@ def distance(poly: Polygon, p):
     """
     poly = _as_jax(poly)
     a = poly.vertices_m
-    ab = _cyclic_neighbours(a, poly.count, 1) - a
+    ab = cyclic_neighbours(a, poly.count, 1) - a
     ap = p[None, :] - a
-    ee = _dot(ab, ab)
-    t = jnp.clip(_dot(ap, ab) / jnp.where(ee > 0, ee, 1.0), 0.0, 1.0)
+    ee = dot(ab, ab)
+    t = jnp.clip(dot(ap, ab) / jnp.where(ee > 0, ee, 1.0), 0.0, 1.0)
     off = ap - t[:, None] * ab
-    gap = jnp.sqrt(_dot(off, off))
+    gap = jnp.sqrt(dot(off, off))
     rows = _valid_rows(poly)
     inside = jnp.all(jnp.where(rows, _cross(ab, ap) >= 0.0, True))
     dist = jnp.where(inside, 0.0, jnp.min(jnp.where(rows, gap, jnp.inf)))
@@ -426,7 +426,7 @@ def _clip_halfplane(verts, count, normal, offset):
     capacity = verts.shape[0]
     cand, keep = _clip_candidates(verts, count, normal, offset)
     step = cand - cand[_previous_kept(keep)]
-    keep = keep & ((_dot(step, step) > MERGE_EPS_M**2) | (jnp.sum(keep) == 1))
+    keep = keep & ((dot(step, step) > MERGE_EPS_M**2) | (jnp.sum(keep) == 1))
     out, n = _compact(cand, keep, capacity + 1)
     # Only read when all capacity + 1 rows are vertices, which makes the rolls cyclic.
     turn = jnp.abs(_cross(out - jnp.roll(out, 1, axis=0), jnp.roll(out, -1, axis=0) - out))
@@ -450,9 +450,9 @@ def _clip_candidates(verts, count, normal, offset):
     capacity = verts.shape[0]
     idx = jnp.arange(capacity)
     cur = verts
-    nxt = _cyclic_neighbours(verts, count, 1)
-    s_cur = _dot(cur, normal) - offset
-    s_nxt = _dot(nxt, normal) - offset
+    nxt = cyclic_neighbours(verts, count, 1)
+    s_cur = dot(cur, normal) - offset
+    s_nxt = dot(nxt, normal) - offset
     in_cur, in_nxt = s_cur <= 0.0, s_nxt <= 0.0
     denom = s_cur - s_nxt
     t = jnp.where(denom != 0.0, s_cur / jnp.where(denom != 0.0, denom, 1.0), 0.0)
@@ -535,7 +535,7 @@ def hull_of_translates(a_m, b_m, n_max: int) -> Polygon:
     d = b_m[0] - a_m[0]
     edge = jnp.roll(a_m, -1, axis=0) - a_m                       # edge i: a_i -> a_{i+1}
     dot = d[0] * edge[:, 1] - d[1] * edge[:, 0]                   # d . (outward normal x |e|)
-    tol = 1e-5 * jnp.sqrt(_dot(d, d) * jnp.sum(edge * edge, axis=1))
+    tol = 1e-5 * jnp.sqrt(dot(d, d) * jnp.sum(edge * edge, axis=1))
     dot = jnp.where(jnp.abs(dot) <= tol, 0.0, dot)
     before = jnp.roll(dot, 1)                                      # d . n_{i-1}
     lo, hi = jnp.minimum(before, dot), jnp.maximum(before, dot)

@@ -26,8 +26,8 @@ from __future__ import annotations
 import jax.numpy as jnp
 from flax import struct
 
-from gaitlab.core import footstep, lipm, polygon, zmp
-from gaitlab.humanoid import arm_drive, batch_cond, gait, kinematics, robot
+from gaitlab.core import batch_cond, footstep, lipm, polygon, zmp
+from gaitlab.humanoid import arm_drive, gait, kinematics, robot
 from gaitlab.humanoid import estimate as est_mod
 from gaitlab.humanoid.footholds import Footholds, landing_pose
 from gaitlab.humanoid.liftoff_hold import hold_liftoff

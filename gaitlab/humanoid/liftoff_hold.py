@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from gaitlab.core import polygon
-from gaitlab.humanoid import batch_cond, gait
+from gaitlab.core import batch_cond, polygon
+from gaitlab.humanoid import gait
 from gaitlab.humanoid.params import ControllerParams
 from gaitlab.humanoid.support import SAFE_SOLE_HALF_M, support_polygon
 

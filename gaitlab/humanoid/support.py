@@ -6,8 +6,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from gaitlab.core import paper, polygon
-from gaitlab.humanoid import batch_cond, gait
+from gaitlab.core import batch_cond, paper, polygon
+from gaitlab.humanoid import gait
 from gaitlab.humanoid.footholds import Footholds
 from gaitlab.humanoid.params import ControllerParams
 from gaitlab.terrain import regions

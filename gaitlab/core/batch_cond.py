@@ -2,8 +2,9 @@
 
 Under `vmap`, `lax.cond` with a batched predicate becomes a select: both branches run for
 every env, every tick. Some of the controller's branches are rare (the reachable regions of
-Fig. 4 are clipped once per lift-off, the footstep decision runs only in single support), so
-`when` runs its branch only on ticks where at least one env of the batch takes it:
+Fig. 4 are clipped once per lift-off, the footstep decision runs only in single support, a
+strategy other than the paper's only in the envs that use it), so `when` runs its branch only
+on ticks where at least one env of the batch takes it:
 `lax.cond(any(pred), where(pred, fn(...), otherwise), otherwise)`.
 
 The other branch is a value, not a function: an env that does not take the branch gets
