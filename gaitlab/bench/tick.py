@@ -94,7 +94,7 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False
 
 
 def format_rows(rows) -> str:
-    lines = [f"{'strategy':>10} {'cycle us/tick':>14} {'decision us/tick':>17}"]
+    lines = [f"{'strategy':>14} {'cycle us/tick':>14} {'decision us/tick':>17}"]
     for r in rows:
-        lines.append(f"{r['strategy']:>10} {r['cycle_us']:>14.1f} {r['decision_us']:>17.1f}")
+        lines.append(f"{r['strategy']:>14} {r['cycle_us']:>14.1f} {r['decision_us']:>17.1f}")
     return "\n".join(lines)

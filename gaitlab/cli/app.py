@@ -150,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="remaining single-support time when the push ends [s] (0.35)")
     p.add_argument("--strategies", type=lambda s: s.split(","), default=None,
                    help="comma-separated subset of none,position,position+region,"
-                        "position+time,full (default: all)")
+                        "position+time,full,capture-region,dcm-timing (default: all)")
     p.set_defaults(func=_command("decide"))
 
     p = sub.add_parser(
@@ -189,7 +189,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("scenario", help="stand, step-in-place, walk-flat, paper-ditch, stones-push "
                                     "or stones-path")
     p.add_argument("--strategy", default="full",
-                   help="footstep strategy: none, position, position+region, position+time, full")
+                   help="footstep strategy: none, position, position+region, position+time, full, "
+                        "capture-region, dcm-timing")
     p.add_argument("--seeds", type=_positive_int, default=1, help="number of seeds, 0..N-1 (1)")
     p.add_argument("--sim", choices=("mjx", "c"), default=None,
                    help="simulator of the flat-floor scenarios: mjx (seeds batched with vmap) or "
@@ -214,7 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "strategies", help="the largest push each strategy survives on a push scenario",
-        description="Every strategy (none, position, position+region, position+time, full) at "
+        description="Every strategy (none, position, position+region, position+time, full, "
+                    "capture-region, dcm-timing) at "
                     "every force, one batch on MJX (CPU); prints the largest push survived "
                     "below the first failure as a Markdown table.")
     p.add_argument("scenario", help="paper-ditch, stones-push or stones-path")
@@ -246,6 +248,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strategy", default="full",
                    help="math, step, profile: the strategy every robot runs (full; step with "
                         "none: the pipeline without the step modification)")
+    p.add_argument("--strategies", type=lambda s: s.split(","), default=None,
+                   help="tick: the strategies timed, comma-separated (default none,position,full)")
     p.add_argument("--arm-momentum-drive", action="store_true",
                    help="tick: also time `full` with the COG torque driven by the arms alone "
                         "(ControllerParams.arm_momentum_drive = arms; the default drives the "

@@ -42,6 +42,11 @@ def main(args) -> None:
 
     if args.out is not None:
         outputs.file("--out", args.out, (".json",))
+    if args.strategies:
+        from gaitlab.core import footstep
+
+        for name in args.strategies:
+            footstep.strategy_from_name(name)
     if args.what == "step":     # its configurations run in processes of their own, one device
         os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
     if args.what == "profile":  # XLA's CPU backend traces its kernels only when asked to
@@ -73,6 +78,7 @@ def main(args) -> None:
         table = bench_lipm.format_rows(rows)
     elif args.what == "tick":
         rows = bench_tick.run(repeats=min(args.repeats, 5),
+                              strategies=args.strategies or bench_tick.STRATEGIES,
                               arm_momentum_drive=args.arm_momentum_drive)
         table = bench_tick.format_rows(rows)
     elif args.what == "profile":
