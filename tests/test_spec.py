@@ -7,6 +7,7 @@ import tomllib
 
 import pytest
 
+from gaitlab.core import footstep
 from gaitlab.humanoid.params import ControllerParams
 from gaitlab.sweep import backend_mjx, engine, spec
 
@@ -33,6 +34,10 @@ def test_shipped_specs_load_and_force_gap_is_gpu_sized():
         assert {d.split(".")[0] for d in spec.differences(fast, ref)} == {"scenario", "mjx"}
         assert fast.controller == big.controller                   # the map's controller
     assert spec.load(SWEEPS / "force-gap-cpu.toml").controller == big.controller
+    methods = spec.load(SWEEPS / "methods-lipm.toml")        # the default's grid, 7 strategies
+    assert list(methods.strategies) == list(footstep.STRATEGY_NAMES)
+    assert (methods.push_force_n, methods.gap_width_m) == (default.push_force_n,
+                                                           default.gap_width_m)
 
 
 def test_resolved_spec_round_trips_through_toml():
