@@ -69,9 +69,10 @@ def test_random_instances_match_scipy_slsqp():
         out = solve(*map(jnp.asarray, (h, g, a, b)))
         scale = np.abs(h).max()    # SLSQP's line search wants an objective of order 1
         ref = scipy.optimize.minimize(
-            lambda x: (0.5 * x @ h @ x + g @ x) / scale, np.zeros(3),
-            jac=lambda x: (h @ x + g) / scale, method="SLSQP",
-            constraints=[dict(type="ineq", fun=lambda x: b - a @ x, jac=lambda x: -a)],
+            lambda x, h=h, g=g, s=scale: (0.5 * x @ h @ x + g @ x) / s, np.zeros(3),
+            jac=lambda x, h=h, g=g, s=scale: (h @ x + g) / s, method="SLSQP",
+            constraints=[dict(type="ineq", fun=lambda x, a=a, b=b: b - a @ x,
+                              jac=lambda x, a=a: -a)],
             options=dict(ftol=1e-14, maxiter=1000))
         # (SLSQP may end on "positive directional derivative" at the optimum: check feasibility)
         assert np.all(a @ ref.x - b <= 1e-9)

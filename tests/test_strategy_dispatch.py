@@ -2,6 +2,8 @@
 through it equal their own modules' decisions, and a batch mixing strategies gives every robot
 the decision it gets alone (bit for bit)."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -13,7 +15,8 @@ from gaitlab.core import polygon as P
 
 W = 3.13
 SOLE = (-0.095, 0.115, -0.065, 0.065)
-METHODS = {F.Strategy.CAPTURE_REGION: capture_region.decide, F.Strategy.DCM_TIMING: dcm_timing.decide}
+METHODS = {F.Strategy.CAPTURE_REGION: capture_region.decide,
+           F.Strategy.DCM_TIMING: dcm_timing.decide}
 
 
 def inputs(batch, seed=0):
@@ -66,9 +69,10 @@ def test_a_batch_mixing_all_seven_strategies_decides_each_robot_as_alone():
         codes, states, sole, regs, params)
     for code in F.Strategy:
         rows = np.flatnonzero(np.asarray(codes) == int(code))
+        pick = functools.partial(lambda x, rows: x[rows], rows=rows)
         alone = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))(
-            jnp.int32(code), jax.tree.map(lambda x: x[rows], states), sole, regs, params)
-        assert_same(jax.tree.map(lambda x: x[rows], mixed), alone)
+            jnp.int32(code), jax.tree.map(pick, states), sole, regs, params)
+        assert_same(jax.tree.map(pick, mixed), alone)
 
 
 def test_every_strategy_has_a_name():

@@ -33,8 +33,8 @@ remaining swing time, w omega, u = e^{w t}.
    beyond the chain x_end(v_a) .. x_end(v_b): a few half-planes, used as such here. With x_CP
    inside the support polygon the region is the whole plane (IHMC: the reachable region).
    IHMC intersects it with a reach circle; here the region set is already cut to the reachable
-   rectangle (gaitlab.terrain.regions.reachable_regions), as for every strategy. IHMC shrinks the support
-   polygon by 2 cm first; here it is used as given.
+   rectangle (gaitlab.terrain.regions.reachable_regions), as for every strategy. IHMC shrinks
+   the support polygon by 2 cm first; here it is used as given.
 3. The landing point (CaptureRegionStepAdjustmentController: the footstep projected onto the
    capture region, then onto the reachable region and the planar region): the nominal landing
    point projected onto (capture region) n (region k) for every region, the nearest wins. When
@@ -186,7 +186,8 @@ def speed_up_time(cp_m, nominal_m, omega_per_s, time_s, t_min_s, config: Capture
     s = polygon.dot(cp_m - desired, segment) / jnp.where(degenerate, 1.0, seg2)
     s = jnp.where(s < 0.0, s, jnp.minimum(s, 1.0))       # the line behind, the segment ahead
     projected = desired + s * segment
-    ratio = jnp.sqrt(polygon.dot(projected, projected) / jnp.maximum(polygon.dot(desired, desired), 1e-30))
+    ratio = jnp.sqrt(polygon.dot(projected, projected)
+                     / jnp.maximum(polygon.dot(desired, desired), 1e-30))
     dt = jnp.where(ratio < 1e-3, 0.0, jnp.log(jnp.maximum(ratio, 1e-3)) / w)
     t_est = jnp.where(degenerate, 0.0, jnp.maximum(time_s - dt, 0.0))
     requested = (error > config.icp_error_threshold_m) | request
@@ -227,7 +228,8 @@ def nearest_in_region(region: CaptureRegion, p):
     tol = 100.0 * jnp.finfo(p.dtype).eps * scale
 
     def feasible(x):
-        return jnp.all(jnp.where(use, polygon.dot(n, jnp.broadcast_to(x, (lines, 2))) - c <= tol, True))
+        return jnp.all(jnp.where(
+            use, polygon.dot(n, jnp.broadcast_to(x, (lines, 2))) - c <= tol, True))
 
     on_line = jnp.broadcast_to(p, (lines, 2)) - (
         polygon.dot(n, jnp.broadcast_to(p, (lines, 2))) - c)[:, None] * n

@@ -23,8 +23,8 @@ and y. On sparse footholds the QP is solved once per steppable region, u_T const
 region's convex polygon (its edge half-planes), and the lowest cost wins, as the paper's Eq. 36
 chooses among its regions; with no valid region, it is solved with the box alone (status
 STATUS_NO_REGION). The region set that both backends pass is already cut to the reachable
-rectangle (gaitlab.terrain.regions.reachable_regions): that is the kinematic box here, so decide_footstep
-passes no other (DcmTimingConfig.box_m None).
+rectangle (gaitlab.terrain.regions.reachable_regions): that is the kinematic box here, so
+decide_footstep passes no other (DcmTimingConfig.box_m None).
 
 The equality eliminates b = x_CP tau - u_T, and tau = tau_nom theta (theta = 1 nominal)
 scales the problem. With the weights the same for x and y (as in reactive_planners), the QP
@@ -33,9 +33,9 @@ projection onto the region of u_bar(theta) = (a_u u_nom + a_b x_CP tau) / (a_u +
 cost is a convex, continuously differentiable, piecewise quadratic function of theta, whose
 pieces (u_bar inside the region, nearest an edge, nearest a vertex) have closed-form minima.
 The unconstrained minimizer is the piece minimum that lies in its own piece, and clipped to
-the time bounds it is the constrained one (a convex function of one variable). The general solver gaitlab.core.qp (interior point,
-3 variables, N_MAX + 6 rows) gives the same answer (`DcmTimingConfig.solver = "qp"`) at many
-times the cost; the tests check both against scipy. The duration is
+the time bounds it is the constrained one (a convex function of one variable). The general
+solver gaitlab.core.qp (interior point, 3 variables, N_MAX + 6 rows) gives the same answer
+(`DcmTimingConfig.solver = "qp"`); the tests check both against scipy. The duration is
 T = T_nom + ln(theta) / w, raised to StepState's reach limit of the chosen landing point when
 that is longer (at most t_max). No angular momentum: the COG torque is zero.
 """

@@ -155,9 +155,10 @@ def solve(h, g, a, b, active=None, iterations: int = ITERATIONS) -> Solution:
         return (x + alpha * dx, s_new, z_new), best
 
     start = (x, s, z)
-    last, best = jax.lax.fori_loop(0, iterations, step, (start, (start, jnp.asarray(jnp.inf, dtype))))
+    last, best = jax.lax.fori_loop(0, iterations, step,
+                                   (start, (start, jnp.asarray(jnp.inf, dtype))))
     final = merit(*residuals(*last))
-    x, s, z = jax.tree.map(lambda l, b_: jnp.where(final <= best[1], l, b_), last, best[0])
+    x, s, z = jax.tree.map(lambda new, old: jnp.where(final <= best[1], new, old), last, best[0])
     viol = jnp.max(jnp.where(active, _matvec(a, x) - b, -jnp.inf))
     r_d, _, mu = residuals(x, s, z)
     tol = jnp.maximum(TOLERANCE, 1000.0 * eps) * scale

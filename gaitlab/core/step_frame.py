@@ -2,8 +2,8 @@
 
 `footstep.decide_footstep` computes in the frame of the support foot (origin at the foot, x
 along its heading) and answers bad input with the nominal step and a status flag; the other
-published methods (gaitlab.core.capture_region, gaitlab.core.dcm_timing) take the same inputs and give
-the same outputs, through `prepare` and `finish` here. One robot; vmap at the edge.
+published methods (gaitlab.core.capture_region, gaitlab.core.dcm_timing) take the same inputs
+and give the same outputs, through `prepare` and `finish` here. One robot; vmap at the edge.
 """
 
 import flax.struct

@@ -54,8 +54,9 @@ def main() -> None:
     reach = capturability.farthest_landing_m(gaps, terrain.EDGE_X_M,
                                              regions.SHRINK_MARGIN_M + pendulum.SOLE_HALF_M[0],
                                              cfg.reach.x_max_m)
-    bound = lambda t: capturability.max_impulse_ns(cfg.mass_kg, w, pendulum.SOLE_HALF_M[0],  # noqa: E731
-                                                   reach, t)
+    def bound(t):
+        return capturability.max_impulse_ns(cfg.mass_kg, w, pendulum.SOLE_HALF_M[0], reach, t)
+
     print(f"one step, impulse grid {impulses[0]:g}-{impulses[-1]:g} N s step {args.step:g}; "
           f"largest recovered impulse [N s] below the first failure")
     print("| gap [m] | J* at T_min = " + f"{cfg.min_step_time_s:g} s | J* at T = "
@@ -67,8 +68,8 @@ def main() -> None:
             row = ok[k, i]
             first_fail = np.argmax(~row) if not row.all() else len(row)
             cells.append(f"{impulses[first_fail - 1]:g}" if first_fail > 0 else "-")
-        print(f"| {gap:g} | {bound(cfg.min_step_time_s)[i]:.1f} | {bound(cfg.step_time_s)[i]:.1f} | "
-              + " | ".join(cells) + " |")
+        print(f"| {gap:g} | {bound(cfg.min_step_time_s)[i]:.1f} | "
+              f"{bound(cfg.step_time_s)[i]:.1f} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":
