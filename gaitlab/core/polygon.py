@@ -534,11 +534,11 @@ def hull_of_translates(a_m, b_m, n_max: int) -> Polygon:
         raise ValueError(f"hull_of_translates: 2 x {n} vertices exceed n_max={n_max}")
     d = b_m[0] - a_m[0]
     edge = jnp.roll(a_m, -1, axis=0) - a_m                       # edge i: a_i -> a_{i+1}
-    dot = d[0] * edge[:, 1] - d[1] * edge[:, 0]                   # d . (outward normal x |e|)
+    d_n = d[0] * edge[:, 1] - d[1] * edge[:, 0]                   # d . (outward normal x |e|)
     tol = 1e-5 * jnp.sqrt(dot(d, d) * jnp.sum(edge * edge, axis=1))
-    dot = jnp.where(jnp.abs(dot) <= tol, 0.0, dot)
-    before = jnp.roll(dot, 1)                                      # d . n_{i-1}
-    lo, hi = jnp.minimum(before, dot), jnp.maximum(before, dot)
+    d_n = jnp.where(jnp.abs(d_n) <= tol, 0.0, d_n)
+    before = jnp.roll(d_n, 1)                                      # d . n_{i-1}
+    lo, hi = jnp.minimum(before, d_n), jnp.maximum(before, d_n)
     use_a = (lo < 0) | ((lo == 0) & (hi == 0))
     use_b = hi > 0
     a_first = (before <= 0)[:, None]
