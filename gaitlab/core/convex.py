@@ -1,4 +1,4 @@
-"""Loop-free helpers on one convex polygon (the Polygon layout of gaitlab.core.polygon), for the
+"""Loop-free operations on one convex polygon (the Polygon layout of gaitlab.core.polygon), for the
 step-adjustment methods that call them for every region of every robot and tick: a half-plane
 clip in one pass and the nearest point over all edges at once. Both batch as elementwise
 operations, where polygon.intersect clips every edge with near-duplicate merging and compaction
