@@ -293,7 +293,7 @@ def describe(manifest: dict, run_dir) -> str:
              f"{manifest['rollouts_resumed']} resumed"]
     if t["calls"]:
         compile_s = "n/a (one call)" if t["compile_s"] is None else f"{t['compile_s']:.1f} s"
-        rate = f"{t['rollouts_per_s']:.0f} rollouts/s"
+        rate = f"{t['rollouts_per_s']:.3g} rollouts/s"
         if "env_steps_per_s" in t:
             rate += f", {t['env_steps_per_s']:.3g} env-steps/s"
         devices = manifest["devices"]
