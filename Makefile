@@ -20,15 +20,17 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 # With a GPU the humanoid force-gap map (sweeps/force-gap.toml, minutes on one H100); on a CPU
-# its preview (sweeps/preview.toml, a few minutes on 2 cores) into results/preview/.
+# its preview (sweeps/preview.toml, about ten minutes on 2 cores) into results/preview/.
 run: $(STAMP)
 	@if $(VENV)/bin/python -c "import jax, sys; sys.exit(jax.default_backend() != 'gpu')" 2>/dev/null; \
 	then $(VENV)/bin/gaitlab sweep sweeps/force-gap.toml; \
 	else $(VENV)/bin/gaitlab sweep sweeps/preview.toml; fi
 
-# Two worker processes, each test file whole in one of them (its shared compiled fixtures
-# compile once); `pytest tests/FILE.py` alone runs in one process.
+# Lint (pyflakes' errors and the import order), then the tests in two worker processes, each
+# test file whole in one of them (its shared compiled fixtures compile once); `pytest
+# tests/FILE.py` alone runs in one process.
 test: $(STAMP)
+	$(VENV)/bin/ruff check --select F,I gaitlab tests sweeps
 	$(VENV)/bin/python -m pytest -n 2 --dist loadfile
 
 # An offline GPU machine whose image lacks MuJoCo, MJX, Brax and shapely: fill .whl/ (git-ignored)

@@ -113,8 +113,10 @@ def test_capture_region_vertices_match_numpy(cp, t):
     assert float(P.area(poly)) == pytest.approx(sg.Polygon(ref).area, rel=1e-9)
 
 
+# From t = 0.01 s: at t = 0 the region's edges have zero length and their half-planes no
+# direction (the decision never asks for it: its remaining time is at least min_remaining_s).
 @settings(max_examples=40)
-@given(point, st.floats(0.0, 1.0), st.lists(point, min_size=20, max_size=20))
+@given(point, st.floats(0.01, 1.0), st.lists(point, min_size=20, max_size=20))
 def test_the_half_planes_are_the_region_with_its_far_points_at_infinity(cp, t, probes):
     region = region_of(jnp.asarray(cp), sole(), jnp.asarray(W), jnp.asarray(t))
     if not bool(region.outside):

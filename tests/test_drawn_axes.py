@@ -27,7 +27,8 @@ def drawn_spec(**axes) -> spec.SweepSpec:
 # --------------------------------------------------------------------------- the spec
 
 
-def test_a_distribution_round_trips_through_the_resolved_toml(toy_registered):
+@pytest.mark.usefixtures("toy_registered")
+def test_a_distribution_round_trips_through_the_resolved_toml():
     resolved = drawn_spec()
     text = spec.to_toml(resolved)
     assert "push_direction_deg = { uniform = [-60.0, 60.0] }" in text
@@ -41,7 +42,8 @@ def test_a_distribution_round_trips_through_the_resolved_toml(toy_registered):
     assert grid.shape(resolved) == (3, 2, 1, 1, 1, 2, 6)
 
 
-def test_a_changed_distribution_is_a_difference_of_the_spec(toy_registered):
+@pytest.mark.usefixtures("toy_registered")
+def test_a_changed_distribution_is_a_difference_of_the_spec():
     a, b = drawn_spec(), drawn_spec(push_onset_s={"uniform": [0.5, 1.0]})
     assert spec.differences(a, b) == ["axes.push_onset_s"]
     assert spec.differences(a, drawn_spec(push_onset_s=[1.0])) == ["axes.push_onset_s"]
@@ -81,7 +83,8 @@ def test_a_changed_distribution_is_a_difference_of_the_spec(toy_registered):
     ("push_onset_s", "uniform", r"axes.push_onset_s: expected a non-empty list of numbers or a "
      r"table \{start, stop, num\}, or a distribution \{ uniform = \[low, high\] \}"),
 ])
-def test_bad_distributions_name_the_field_in_one_line(toy_registered, axis, value, message):
+@pytest.mark.usefixtures("toy_registered")
+def test_bad_distributions_name_the_field_in_one_line(axis, value, message):
     data = drawn_data()
     data["axes"] = copy.deepcopy(data["axes"]) | {axis: value}
     with pytest.raises(ValueError, match=message) as err:
@@ -92,7 +95,8 @@ def test_bad_distributions_name_the_field_in_one_line(toy_registered, axis, valu
 # --------------------------------------------------------------------------- the draws
 
 
-def test_draws_lie_in_their_bounds_and_are_reproducible(toy_registered):
+@pytest.mark.usefixtures("toy_registered")
+def test_draws_lie_in_their_bounds_and_are_reproducible():
     s = drawn_spec()
     ids = np.arange(s.n_rollouts)
     cells = grid.cells(s, ids)
@@ -124,7 +128,7 @@ def test_uniform_draws_cover_the_range_evenly():
 
 
 @pytest.fixture
-def two_runs(tmp_path, toy_registered):
+def two_runs(tmp_path, toy_registered):  # noqa: F811 (the fixture it needs)
     """The drawn spec run at batch sizes 7 and 16 (so chunks split differently)."""
     runs = {}
     for batch in (7, 16):
@@ -192,7 +196,8 @@ def test_plot_writes_the_binned_figures_and_the_summary(two_runs):
     assert "uniform(-60, 60) deg at uniform(0.5, 1.5) s for 0.1 s" in text
 
 
-def test_a_drawn_force_is_one_row_of_the_maps(tmp_path, toy_registered):
+@pytest.mark.usefixtures("toy_registered")
+def test_a_drawn_force_is_one_row_of_the_maps(tmp_path):
     data = drawn_data(push_force_n={"uniform": [0, 300]}, push_direction_deg=[0.0],
                       push_onset_s=[1.0])
     run = tmp_path / "run"

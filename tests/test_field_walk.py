@@ -151,7 +151,6 @@ def test_each_rollout_gets_its_own_fields_plan_and_goal():
 
 def test_a_walk_short_of_its_goal_is_incomplete():
     assert outcomes.NAMES[outcomes.INCOMPLETE] == "incomplete"
-    assert outcomes.OUTCOME_INCOMPLETE == outcomes.INCOMPLETE
 
 
 def test_a_default_field_builds_for_both_backends():

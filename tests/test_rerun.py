@@ -54,7 +54,7 @@ def test_bad_rollout_ids_are_refused(ids, match):
 @pytest.mark.slow
 def test_rerun_on_mjx_with_another_drive_keeps_the_cells():
     spec = spec_mod.load("sweeps/preview.toml")
-    ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 5])   # 800 N over 0.5 m, full
+    ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])   # 800 N over 0.5 m, full
     default = rerun.rerun(spec, ids)
     arms = rerun.rerun(spec, ids, {"arm_momentum_drive": 1})
     for name in ("strategy", "push_force_n", "gap_width_m", "replicate"):

@@ -192,7 +192,6 @@ def test_controller_table_is_for_mjx_round_trips_and_counts_as_a_difference():
 def test_controller_fields_are_the_scalar_parameters_of_the_controller():
     import dataclasses
 
-
     from gaitlab.humanoid.arm_drive import ArmDrive
 
     params = ControllerParams.make("full")

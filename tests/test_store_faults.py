@@ -16,7 +16,7 @@ import time
 import numpy as np
 import pytest
 import toy_backend
-from toy_backend import tiny_spec, toy_registered  # noqa: F401 (a fixture)
+from toy_backend import interrupt, tiny_spec, toy_registered  # noqa: F401 (a fixture)
 
 from gaitlab import errors
 from gaitlab.sweep import backends, engine, spec, store
@@ -64,23 +64,6 @@ def reference(tmp_path_factory) -> bytes:
         out = tmp_path_factory.mktemp("reference")
         engine.run(tiny(), out, progress=False)
     return table(out)
-
-
-def interrupt(out, monkeypatch, after_calls: int, **overrides) -> None:
-    """Run the tiny spec into out, stopped by a KeyboardInterrupt after after_calls batches."""
-    real = toy_backend.run_batch
-    toy_backend.calls.clear()
-
-    def interrupted(spec_, cells):
-        if len(toy_backend.calls) == after_calls:
-            raise KeyboardInterrupt
-        return real(spec_, cells)
-
-    with monkeypatch.context() as mp:
-        mp.setattr(toy_backend, "run_batch", interrupted)
-        with pytest.raises(KeyboardInterrupt):
-            engine.run(tiny(**overrides), out, progress=False)
-    toy_backend.calls.clear()
 
 
 # A `gaitlab sweep` in a process of its own; FAULT picks where it dies (SIGKILL):

@@ -14,7 +14,7 @@ import pytest
 import toy_backend
 from hypothesis import given
 from hypothesis import strategies as st
-from toy_backend import tiny_spec, toy_registered  # noqa: F401 (a fixture)
+from toy_backend import interrupt, tiny_spec, toy_registered  # noqa: F401 (a fixture)
 
 from gaitlab import provenance
 from gaitlab.cli import app as cli
@@ -144,24 +144,9 @@ def test_tables_and_manifest(reference):
     assert spec.load(out / store.SPEC_FILE) == tiny()
 
 
-def interrupt_sweep(out, monkeypatch, after_calls: int) -> None:
-    """Run the tiny spec into out, stopped by a KeyboardInterrupt after after_calls batches."""
-    real = toy_backend.run_batch
-
-    def interrupted(spec_, cells):
-        if len(toy_backend.calls) == after_calls:
-            raise KeyboardInterrupt
-        return real(spec_, cells)
-
-    with monkeypatch.context() as mp:
-        mp.setattr(toy_backend, "run_batch", interrupted)
-        with pytest.raises(KeyboardInterrupt):
-            engine.run(tiny(), out, progress=False)
-
-
 def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_path, monkeypatch):
     out, _ = reference
-    interrupt_sweep(tmp_path / "run", monkeypatch, after_calls=2)
+    interrupt(tmp_path / "run", monkeypatch, after_calls=2)
     assert store.finished_ranges(tmp_path / "run") == [(0, 16), (16, 32)]
     (tmp_path / "run" / store.CHUNKS_DIR / "rollouts-000000032-000000048.npz.tmp").write_bytes(
         b"half a file")
@@ -181,7 +166,7 @@ def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_pa
 
 def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path, monkeypatch):
     monkeypatch.setattr(provenance, "git_state", lambda: {"commit": "a" * 40, "dirty": False})
-    interrupt_sweep(tmp_path, monkeypatch, after_calls=1)
+    interrupt(tmp_path, monkeypatch, after_calls=1)
     monkeypatch.setattr(provenance, "git_state", lambda: {"commit": "b" * 40, "dirty": False})
     with pytest.warns(UserWarning, match=re.escape(f"out: {tmp_path}: rollouts 0-15 ran at commit "
                                                    f"{'a' * 40} (this writer: {'b' * 40})")):
@@ -196,7 +181,7 @@ def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier
     and writers.json counts each rollout for one writer only."""
     out, _ = reference
     monkeypatch.setattr(provenance, "git_state", lambda: {"commit": "a" * 40, "dirty": False})
-    interrupt_sweep(tmp_path, monkeypatch, after_calls=2)
+    interrupt(tmp_path, monkeypatch, after_calls=2)
     (tmp_path / store.CHUNKS_DIR / "rollouts-000000000-000000016.npz").unlink()
     toy_backend.calls.clear()
     with pytest.warns(UserWarning, match=re.escape(
@@ -232,7 +217,7 @@ def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier
 ])
 def test_resuming_over_a_broken_writers_file_names_what_is_wrong(tmp_path, monkeypatch, text,
                                                                   why):
-    interrupt_sweep(tmp_path, monkeypatch, after_calls=1)
+    interrupt(tmp_path, monkeypatch, after_calls=1)
     (tmp_path / store.WRITERS_FILE).write_text(text)
     with pytest.raises(ValueError,
                        match=re.escape(f"{tmp_path / store.WRITERS_FILE}: {why}")):

@@ -50,7 +50,7 @@ def test_mjx_and_c_agree_over_one_second(setup):
     rc = mujoco_c.rollout_c(m, np.asarray(env.qpos0, np.float64), np.asarray(env.qvel0, np.float64),
                           sc.command(), mjx_inputs.footholds_for(runner.flat_layout(), cfg), params,
                           N_TICKS, record_every=1)
-    assert int(res["outcome"][0]) == rc["outcome"] == outcomes.OUTCOME_SUCCESS
+    assert int(res["outcome"][0]) == rc["outcome"] == outcomes.SUCCESS
     assert np.max(np.abs(np.asarray(tel.com_m[0]) - rc["com_m"])) < COM_TOL_M
     assert np.max(np.abs(qpos[0] - rc["qpos"])) < QPOS_TOL
     # Both have lifted a foot by 1 s (initial shift 0.5 s + double support), i.e. really stepped.
@@ -59,7 +59,7 @@ def test_mjx_and_c_agree_over_one_second(setup):
 
 def test_nan_state_becomes_an_outcome_code_and_does_not_spread(setup):
     *_, res, tel, qpos = setup
-    assert int(res["outcome"][1]) == outcomes.OUTCOME_NAN
+    assert int(res["outcome"][1]) == outcomes.NAN
     assert res["failure_time_s"][1] == pytest.approx(robot.TIMESTEP_S, rel=1e-3)
     # The simulator state is frozen at the last state before the failure: no NaN in qpos.
     assert np.all(np.isfinite(qpos[1]))
@@ -71,7 +71,7 @@ def test_step_in_place_three_seconds_in_c():
     q, v = start_state.initial_state(7)
     r = mujoco_c.rollout_c(m, start_state.settle_height(m, q), v, sc.command(), Footholds.flat(),
                          flat.default_params("full"), 1500)
-    assert r["outcome"] == outcomes.OUTCOME_SUCCESS
+    assert r["outcome"] == outcomes.SUCCESS
     assert r["steps_done"] >= 3
     # The measured ZMP tracks the desired one (COM-ZMP compliance): rms error below 2 cm.
     err = r["zmp_meas_m"] - r["zmp_des_m"]

@@ -13,6 +13,7 @@ processes at once).
 import functools
 import os
 import signal
+import sys
 import time
 
 import jax
@@ -79,6 +80,26 @@ def tiny_spec(**overrides) -> dict:
                           push_direction_deg=[0.0], push_onset_s=[1.0], push_duration_s=[0.1]))
     data.update(overrides)
     return data
+
+
+def interrupt(out, monkeypatch, after_calls: int, **overrides) -> None:
+    """Run the tiny spec (with overrides) into out, stopped by a KeyboardInterrupt when the
+    backend is called for batch after_calls + 1; `calls` is cleared before and after."""
+    from gaitlab.sweep import engine, spec
+
+    real = run_batch
+    calls.clear()
+
+    def interrupted(spec_, cells):
+        if len(calls) == after_calls:
+            raise KeyboardInterrupt
+        return real(spec_, cells)
+
+    with monkeypatch.context() as mp:
+        mp.setattr(sys.modules[__name__], "run_batch", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            engine.run(spec.from_dict(tiny_spec(**overrides)), out, progress=False)
+    calls.clear()
 
 
 @pytest.fixture

@@ -11,7 +11,6 @@ import pathlib
 import re
 import sys
 
-from gaitlab.core import paper
 from gaitlab.sim import limits
 
 # Offscreen rendering on headless Linux: MuJoCo picks its OpenGL backend when it is first
@@ -80,7 +79,8 @@ def _ints(text):
     try:
         return [int(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated integers, got {text!r}") from None
 
 
 def _positive_ints(text):
@@ -103,7 +103,7 @@ def _positive_int(text):
     try:
         value = int(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
     return value
@@ -125,7 +125,7 @@ def _command(module: str, function: str = "main"):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from gaitlab.core import paper   # plain constants: keeps --help fast
+    from gaitlab.core import paper  # plain constants: keeps --help fast
 
     parser = _Parser(
         prog="gaitlab",

@@ -75,16 +75,32 @@ class Case(enum.IntEnum):
 
 CASE_LABELS = ("a", "b", "c", "d", "e", "f")
 
-# Status bit flags (0 = nothing to report).
-STATUS_NO_REGION = 1      # no valid region: the balance landing point is kept
-STATUS_NO_TANGENT = 2     # Eq. 25 failed: Eq. 29 applied
-STATUS_TIME_AT_MIN = 4    # step time limited from below
-STATUS_TIME_AT_MAX = 8    # step time limited from above
-STATUS_TORQUE_CLAMPED = 16
-STATUS_BAD_INPUT = 32     # non-finite state: nominal step returned
-STATUS_BAD_SUPPORT = 64   # degenerate support polygon: nominal step returned
-STATUS_NOT_CAPTURABLE = 128   # capture-region: no region meets the one-step capture region
-STATUS_QP_INACCURATE = 256    # dcm-timing: the chosen QP did not converge to its tolerance
+
+
+class StepStatus(enum.IntFlag):
+    """Bit flags of a decision's status (int32 inside jit; 0 = nothing to report)."""
+
+    NO_REGION = 1         # no valid region: the balance landing point is kept
+    NO_TANGENT = 2        # Eq. 25 failed: Eq. 29 applied
+    TIME_AT_MIN = 4       # step time limited from below
+    TIME_AT_MAX = 8       # step time limited from above
+    TORQUE_CLAMPED = 16   # COG torque clamped to torque_max_nm
+    BAD_INPUT = 32        # non-finite state: nominal step returned
+    BAD_SUPPORT = 64      # degenerate support polygon: nominal step returned
+    NOT_CAPTURABLE = 128  # capture-region: no region meets the one-step capture region
+    QP_INACCURATE = 256   # dcm-timing: the chosen QP did not converge to its tolerance
+
+
+# The flags by their module names (the members themselves).
+STATUS_NO_REGION = StepStatus.NO_REGION
+STATUS_NO_TANGENT = StepStatus.NO_TANGENT
+STATUS_TIME_AT_MIN = StepStatus.TIME_AT_MIN
+STATUS_TIME_AT_MAX = StepStatus.TIME_AT_MAX
+STATUS_TORQUE_CLAMPED = StepStatus.TORQUE_CLAMPED
+STATUS_BAD_INPUT = StepStatus.BAD_INPUT
+STATUS_BAD_SUPPORT = StepStatus.BAD_SUPPORT
+STATUS_NOT_CAPTURABLE = StepStatus.NOT_CAPTURABLE
+STATUS_QP_INACCURATE = StepStatus.QP_INACCURATE
 
 MAX_OMEGA_T = 30.0   # e^{w T} is evaluated with w T clamped here (float32-safe)
 ROUNDING_ULPS = 16.0  # lengths closer than this many ulps of their scale count as equal

@@ -11,6 +11,7 @@ or returns NaN for a degenerate polygon (fewer than 3 vertices, zero area, non-f
 `validity` gives a status code and the others return defined values flagged by `valid`.
 """
 
+import enum
 import math
 import os
 
@@ -19,11 +20,21 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-# Status codes of `validity`.
-POLY_OK = 0
-POLY_TOO_FEW_VERTICES = 1
-POLY_NON_FINITE = 2
-POLY_ZERO_AREA = 3
+
+class PolygonStatus(enum.IntEnum):
+    """Status codes of `validity` (int32 inside jit)."""
+
+    OK = 0
+    TOO_FEW_VERTICES = 1
+    NON_FINITE = 2
+    ZERO_AREA = 3
+
+
+# The codes by their module names (the members themselves, as the stdlib's `re` exports its flags).
+POLY_OK = PolygonStatus.OK
+POLY_TOO_FEW_VERTICES = PolygonStatus.TOO_FEW_VERTICES
+POLY_NON_FINITE = PolygonStatus.NON_FINITE
+POLY_ZERO_AREA = PolygonStatus.ZERO_AREA
 
 AREA_EPS_M2 = 1e-10   # polygons with less area are degenerate
 MERGE_EPS_M = 1e-7    # vertices closer than this are merged by the clipping routines

@@ -19,18 +19,33 @@ surface's the same way as the horizontal position (Sec. VI: the landing foot's i
 
 from __future__ import annotations
 
+import enum
+
 import jax.numpy as jnp
 from flax import struct
 
 from gaitlab import terrain
 from gaitlab.humanoid import robot
 
-PHASE_STAND = 0
-PHASE_DOUBLE = 1
-PHASE_SINGLE = 2
 
-MODE_STAND = 0  # keep standing
-MODE_STEP = 1  # take num_steps steps of step_length_m (0 = step in place), the last one closes the feet
+class Phase(enum.IntEnum):
+    """The gait's phase (GaitState.phase, int32 inside jit)."""
+
+    STAND = 0
+    DOUBLE = 1
+    SINGLE = 2
+
+
+class Mode(enum.IntEnum):
+    """What a Command asks for (Command.mode, int32 inside jit)."""
+
+    STAND = 0  # keep standing
+    STEP = 1   # take num_steps steps of step_length_m (0 = step in place), the last closes the feet
+
+
+# The codes by their module names (the members themselves).
+PHASE_STAND, PHASE_DOUBLE, PHASE_SINGLE = Phase.STAND, Phase.DOUBLE, Phase.SINGLE
+MODE_STAND, MODE_STEP = Mode.STAND, Mode.STEP
 
 
 @struct.dataclass

@@ -63,8 +63,8 @@ def default_params(strategy: str = "full") -> ControllerParams:
 
 def final_outcome(latched: int, steps_done: int, scenario: Scenario) -> int:
     """Success only if upright throughout and, for a finite walk, every step was taken."""
-    if latched != outcomes.OUTCOME_SUCCESS:
+    if latched != outcomes.SUCCESS:
         return latched
     if scenario.mode == gait.MODE_STEP and scenario.num_steps < 1000 and steps_done < scenario.num_steps:
-        return outcomes.OUTCOME_INCOMPLETE
-    return outcomes.OUTCOME_SUCCESS
+        return outcomes.INCOMPLETE
+    return outcomes.SUCCESS

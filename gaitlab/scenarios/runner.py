@@ -246,7 +246,7 @@ def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx"
                      time_s=times, qpos=np.asarray(qpos[s]))
             results.append(r)
             _log_seed(log, s, r)
-    ok = sum(r["outcome"] == outcomes.OUTCOME_SUCCESS for r in results)
+    ok = sum(r["outcome"] == outcomes.SUCCESS for r in results)
     log(f"scenario {name}, strategy {strategy}, sim {sim}: {sc.duration_s:.1f} s each, "
         f"wall {time.perf_counter() - t0:.1f} s")
     log(f"outcomes: success {ok}/{seeds}")
@@ -255,4 +255,4 @@ def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx"
 
 def _log_seed(log, seed, r):
     fail = "" if not np.isfinite(r["fail_time_s"]) else f" at {r['fail_time_s']:.2f} s"
-    log(f"seed {seed:3d}: {outcomes.OUTCOME_NAMES[r['outcome']]}{fail}, steps {r['steps_done']}")
+    log(f"seed {seed:3d}: {outcomes.NAMES[r['outcome']]}{fail}, steps {r['steps_done']}")

@@ -26,7 +26,7 @@ def outcome_now(qpos, pelvis_up_z, finite, xp=jnp):
     finite: whether the whole state is finite.
     """
     fell = (qpos[2] < FALL_PELVIS_HEIGHT_M) | (pelvis_up_z < np.cos(FALL_TILT_RAD))
-    return xp.where(xp.logical_not(finite), outcomes.OUTCOME_NAN, xp.where(fell, outcomes.OUTCOME_FELL, outcomes.OUTCOME_SUCCESS))
+    return xp.where(xp.logical_not(finite), outcomes.NAN, xp.where(fell, outcomes.TIPPED, outcomes.SUCCESS))
 
 
 def pelvis_up_z(quat):
@@ -52,7 +52,7 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, command
     tick = jit_tick(dt)
     dtype = jnp.float32
     st = controller.init_state(jnp.asarray(d.sensordata, dtype), params, footholds)
-    outcome, fail_t, rec, times, qposes = outcomes.OUTCOME_SUCCESS, np.inf, [], [], []
+    outcome, fail_t, rec, times, qposes = outcomes.SUCCESS, np.inf, [], [], []
     for k in range(n_ticks):
         ctrl, st, tel = tick(st, jnp.asarray(d.sensordata, dtype), command, footholds, params)
         d.ctrl[:] = np.asarray(ctrl)
@@ -63,7 +63,7 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, command
             rec.append(jax.device_get(tel))
             times.append(d.time)
             qposes.append(d.qpos.copy())
-        if now != outcomes.OUTCOME_SUCCESS:
+        if now != outcomes.SUCCESS:
             outcome, fail_t = now, d.time
             break
     out = {f: np.stack([getattr(r, f) for r in rec]) for f in controller.Telemetry.__dataclass_fields__}

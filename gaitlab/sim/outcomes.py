@@ -5,19 +5,30 @@ overwrites an earlier one, and a NaN state becomes NAN instead of spreading into
 """
 
 
+import enum
+
 import jax.numpy as jnp
 
-SUCCESS = 0            # upright (standing or walking) at the end of the episode
-FELL_INTO_GAP = 1      # a foot (or any body) reached the pit floor between footholds
-TIPPED = 2             # torso too low or too tilted
-NON_FOOT_CONTACT = 3   # a body other than a sole touched a stone
-NAN = 4                # the simulator state became non-finite
-INCOMPLETE = 5         # upright at the end, but short of the walk's goal (a sweep's walk that
-                       # did not reach the far side; a finite walk that did not take its steps)
-RUNNING = -1           # not failed yet (inside a rollout only; never in a result table)
 
-NAMES = {SUCCESS: "success", FELL_INTO_GAP: "fell_into_gap", TIPPED: "tipped",
-         NON_FOOT_CONTACT: "non_foot_contact", NAN: "nan", INCOMPLETE: "incomplete"}
+class Outcome(enum.IntEnum):
+    """A rollout's outcome (int32 inside jit; the code in every result table)."""
+
+    SUCCESS = 0            # upright (standing or walking) at the end of the episode
+    FELL_INTO_GAP = 1      # a foot (or any body) reached the pit floor between footholds
+    TIPPED = 2             # torso too low or too tilted
+    NON_FOOT_CONTACT = 3   # a body other than a sole touched a stone
+    NAN = 4                # the simulator state became non-finite
+    INCOMPLETE = 5         # upright at the end, but short of the walk's goal (a sweep's walk
+                           # that did not reach the far side; a finite walk short of its steps)
+    RUNNING = -1           # not failed yet (inside a rollout only; never in a result table)
+
+
+# The codes by their module names (the members themselves).
+SUCCESS, FELL_INTO_GAP, TIPPED = Outcome.SUCCESS, Outcome.FELL_INTO_GAP, Outcome.TIPPED
+NON_FOOT_CONTACT, NAN, INCOMPLETE = Outcome.NON_FOOT_CONTACT, Outcome.NAN, Outcome.INCOMPLETE
+RUNNING = Outcome.RUNNING
+
+NAMES = {int(code): code.name.lower() for code in Outcome if code != Outcome.RUNNING}
 CODES = {name: code for code, name in NAMES.items()}
 
 
@@ -42,11 +53,3 @@ def name(code: int) -> str:
         return NAMES[int(code)]
     except KeyError:
         raise ValueError(f"outcome: unknown code {code}; expected one of {sorted(NAMES)}") from None
-
-
-# The flat-floor scenarios' names for the shared codes.
-OUTCOME_SUCCESS = SUCCESS
-OUTCOME_FELL = TIPPED  # pelvis below FALL_PELVIS_HEIGHT_M or tilted beyond FALL_TILT_RAD
-OUTCOME_NAN = NAN  # non-finite simulator state
-OUTCOME_INCOMPLETE = INCOMPLETE  # upright at the end, but a finite walk did not take all its steps
-OUTCOME_NAMES = NAMES
