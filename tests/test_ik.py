@@ -60,12 +60,14 @@ def test_unreachable_target_gives_straight_knee_not_nan():
 def test_arm_step_stays_within_limits_and_drives_in_torque_direction():
     st = arm_drive.ArmState.nominal()
     p = arm_drive.ArmParams()
-    for _ in range(2000):
+    for k in range(2000):
         st = arm_drive.arm_step(st, jnp.array([0.0, 1000.0]), p, 0.002)
         assert np.all(np.asarray(st.q_rad) <= robot.ARM_RANGE[..., 1] - p.limit_margin_rad + 1e-6)
         assert np.all(np.asarray(st.q_rad) >= robot.ARM_RANGE[..., 0] + p.limit_margin_rad - 1e-6)
-    # A positive torque about y swings both shoulder pitch joints positive.
-    assert np.all(np.asarray(st.q_rad[:, 0]) > robot.NOMINAL_ARM_Q[:, 0])
+        if k == 24:   # 0.05 s in, before a joint reaches its range: the arms' momentum about y
+            momentum = np.asarray(arm_drive.arm_momentum_matrix(st.q_rad)) @ np.asarray(
+                st.qd_rad_s).reshape(-1)
+            assert momentum[1] > 0 and abs(momentum[0]) < 0.1 * momentum[1]
 
 
 def _tilted_region(rpy_rad, top_z_m, dtype=np.float64):

@@ -20,7 +20,8 @@ def test_impulse_ratio_is_averaged_over_all_rollouts_and_torque_over_recovered_o
         "max_cog_torque_nm": np.array([10.0, 50.0, 20.0, 70.0]),
         "angular_impulse_ratio": np.array([0.5, 1.0, 0.2, np.nan]),
     }
-    spec = types.SimpleNamespace(strategies=("full",), scenario="t", sim="mjx")
+    spec = types.SimpleNamespace(strategies=("full",), scenario="t", sim="mjx",
+                                 push_force_n=tuple(sorted(set(rollouts["push_force_n"]))))
     sweep_figures._capture_statistics(spec, rollouts, tmp_path / "capture.png")
     axes = {ax.get_title(): ax for ax in saved["fig"].axes}
     ratio = axes["angular_impulse_ratio (all rollouts)"].lines[0].get_ydata()
