@@ -38,20 +38,6 @@ def _layouts(n: int, seed: int, config: dict):
     return layouts, (time.perf_counter() - t0) / n
 
 
-def _timed(fn, *args, repeats: int):
-    """(median seconds of fn(*args) to a host copy, first call's extra seconds: compile)."""
-    t0 = time.perf_counter()
-    jax.device_get(fn(*args))
-    first = time.perf_counter() - t0
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        jax.device_get(fn(*args))
-        times.append(time.perf_counter() - t0)
-    med = float(np.median(times))
-    return med, first - med
-
-
 def run(batches=(1024, 8192), repeats=5, distinct=1024, reference_sample=64, seed=0,
         config=None) -> list[dict]:
     """Rows: one per batch and dtype for the device part (kind "device"), one per batch for the
@@ -76,9 +62,9 @@ def run(batches=(1024, 8192), repeats=5, distinct=1024, reference_sample=64, see
                 m = min(M_MAX, stacked.k_stones)
                 sets.vertices_m[:, :m, :4] = out.vertices_m[:, :m].astype(np.float32)
                 sets.count[:, :m] = np.where(np.arange(m) < out.pieces[:, None], 4, 0)
-                stone_s, stone_c = _timed(stone_fn, lay, repeats=repeats)
-                surf_s, surf_c = _timed(region_builder._batched_surfaces, sets, lay,
-                                        repeats=repeats)
+                stone_s, stone_c = timing.timed(stone_fn, lay, repeats=repeats, to_host=True)
+                surf_s, surf_c = timing.timed(region_builder._batched_surfaces, sets, lay,
+                                              repeats=repeats, to_host=True)
             rows.append(dict(kind="device", device=dev, batch=batch, dtype=dtype,
                              stones=int(stacked.k_stones),
                              us_per_layout=1e6 * (stone_s + surf_s) / batch,

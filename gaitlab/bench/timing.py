@@ -11,15 +11,17 @@ import numpy as np
 from gaitlab import provenance
 
 
-def timed(fn, *args, repeats=3):
-    """(median run time [s], compile time [s]) of fn(*args): first call minus the median."""
+def timed(fn, *args, repeats=3, to_host=False):
+    """(median run time [s], compile time [s]) of fn(*args): first call minus the median;
+    to_host: each call until its result is copied to the host (else until it is ready)."""
+    finish = jax.device_get if to_host else jax.block_until_ready
     t0 = time.perf_counter()
-    jax.block_until_ready(fn(*args))
+    finish(fn(*args))
     first = time.perf_counter() - t0
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        jax.block_until_ready(fn(*args))
+        finish(fn(*args))
         times.append(time.perf_counter() - t0)
     med = float(np.median(times))
     return med, first - med

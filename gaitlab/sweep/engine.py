@@ -179,22 +179,25 @@ def _run_chunks(spec, module, run_dir, todo, timing: Timing, spec_hash: str, wri
     """
     pending = None
     clock = time.perf_counter()
+
+    def write_pending(since: float) -> float:
+        arrived = _write_chunk(spec, run_dir, *pending, timing, since, spec_hash, writer)
+        landed(*pending[:2])
+        return arrived
+
     for start, stop in todo:
         cells = grid.pad(grid.cells(spec, np.arange(start, stop)), spec.batch_size)
         try:
             launched = module.run_batch(spec, cells)
         except BaseException:
             if pending is not None:
-                _write_chunk(spec, run_dir, *pending, timing, clock, spec_hash, writer)
-                landed(*pending[:2])
+                write_pending(clock)
             raise
         if pending is not None:
-            clock = _write_chunk(spec, run_dir, *pending, timing, clock, spec_hash, writer)
-            landed(*pending[:2])
+            clock = write_pending(clock)
         pending = (start, stop, cells, launched)
     if pending is not None:
-        _write_chunk(spec, run_dir, *pending, timing, clock, spec_hash, writer)
-        landed(*pending[:2])
+        write_pending(clock)
 
 
 def _write_chunk(spec, run_dir, start, stop, cells, launched, timing: Timing, since: float,
