@@ -26,7 +26,7 @@ def test_shipped_specs_load_and_force_gap_is_gpu_sized():
     assert default.sim == "lipm" and default.n_rollouts <= 3000   # a few CPU minutes
     big = spec.load(SWEEPS / "force-gap.toml")
     assert len(big.push_force_n) >= 20 and len(big.gap_width_m) >= 15
-    assert len(big.strategies) == 5 and big.replicates >= 64
+    assert len(big.strategies) == 7 and big.replicates >= 64       # every strategy
     assert big.batch_size % 8 == 0                                # 1, 2, 4 or 8 GPUs
     for name in ("fidelity", "fidelity-cpu"):                     # same cells, other physics
         fast, ref = spec.load(SWEEPS / f"{name}.toml"), spec.load(SWEEPS / f"{name}-reference.toml")
