@@ -236,6 +236,24 @@ def test_speed_up_bounds():
     assert float(t) == pytest.approx(0.2)
 
 
+def test_speed_up_does_not_fire_for_a_push_across_a_step_in_place_plan():
+    """Stepping in place the plan runs sideways, from the support foot to the next foot beside
+    it: a forward push moves the CP across the plan, which IHMC's estimate reads as no progress
+    along it (t_est = T), so the swing keeps its time however large the error (this is why
+    capture-region times its steps as position+region does in results/methods-lipm). A push
+    with a component along the plan speeds it up."""
+    nominal, t0, t_min = jnp.asarray([0.0, 0.2]), 0.6, 0.3
+    w, default = jnp.asarray(W), C.CaptureRegionConfig()
+    desired = nominal * np.exp(-W * t0)
+    for forward_m in (0.06, 0.2, 0.5):          # above IHMC's 0.05 m error threshold
+        t, sped, _ = speed_up(desired + jnp.asarray([forward_m, 0.0]), nominal, w,
+                              jnp.asarray(t0), jnp.asarray(t_min), config=default)
+        assert float(t) == t0 and not bool(sped)
+    t, sped, _ = speed_up(desired + jnp.asarray([0.2, 0.1]), nominal, w, jnp.asarray(t0),
+                          jnp.asarray(t_min), config=default)
+    assert bool(sped) and float(t) == pytest.approx(t_min)
+
+
 @settings(max_examples=60)
 @given(point, st.floats(0.2, 0.8), st.floats(0.05, 0.8))
 def test_the_decision_never_lengthens_the_step_nor_uses_torque(cp, t0, t_min):
