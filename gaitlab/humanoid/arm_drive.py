@@ -1,11 +1,7 @@
-"""Whole-body targets: analytic leg IK, torso orientation, arm motion for a COG torque.
+"""Arm and waist motion that realizes the decision's COG torque, and what it can deliver.
 
-Single-instance pure JAX functions; batch with vmap at the edge.
-
-Leg IK: for the hip yaw (z) - roll (x) - pitch (y), knee (y), ankle pitch (y) - roll (x) leg of
-the humanoid's MJCF, with hip axes meeting at the hip point and ankle axes at the ankle point, the
-joint angles follow in closed form from the pose of the pelvis and the pose of the foot
-(Kajita et al., "Introduction to Humanoid Robotics", Sec. 2.5, re-derived for this chain).
+Single-instance pure JAX functions; batch with vmap at the edge. (The leg IK is in
+gaitlab.humanoid.kinematics.)
 
 Arm motion (paper Sec. V-A(2), Eq. 35): the COG torque tau is realized by accelerating the arms.
 A torque tau about the COG is a rate of change of centroidal angular momentum.  The paper realizes
