@@ -325,3 +325,24 @@ def test_swing_pelvis_feedback_keeps_the_swing_foot_on_its_world_reference_when_
             stance_ctrl = np.asarray(ctrl)[robot.LEG_ACT_ID[1 - swing]]
     assert errors[1] < 1e-3 < 0.03 < errors[0]
     np.testing.assert_array_equal(np.asarray(ctrl)[robot.LEG_ACT_ID[1 - swing]], stance_ctrl)
+
+
+def test_impulse_bounded_step_caps_the_torque_by_the_drive_impulse_over_the_swing_left():
+    from gaitlab.humanoid import arm_drive
+
+    off = ControllerParams.make("full")
+    assert controller.impulse_bounded_step(off, jnp.float32(0.5)) is off.step
+    on = ControllerParams.make("full", torque_impulse_bound=1.0)
+    deliverable = arm_drive.DELIVERABLE[on.arm_momentum_drive]
+    for swing_left_s in (0.05, 0.5, 1.5):
+        got = np.asarray(controller.impulse_bounded_step(on, jnp.float32(swing_left_s))
+                         .torque_max_nm)
+        horizon_s = max(swing_left_s, on.min_remaining_s)
+        expected = np.minimum(deliverable.torque_nm, np.asarray(deliverable.impulse_nms)
+                              / horizon_s)
+        np.testing.assert_allclose(got, expected, rtol=1e-6)
+        assert np.all(got * horizon_s <= np.asarray(deliverable.impulse_nms) * (1 + 1e-6))
+    half = ControllerParams.make("full", torque_impulse_bound=0.5)
+    np.testing.assert_allclose(
+        np.asarray(controller.impulse_bounded_step(half, jnp.float32(1.5)).torque_max_nm),
+        0.5 * np.asarray(deliverable.impulse_nms) / 1.5, rtol=1e-6)

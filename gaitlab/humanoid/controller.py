@@ -140,7 +140,8 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
                                 1.0 / jnp.maximum(params.swing_speed_max_mps, 1e-6), 0.0).astype(dtype),
         lead_s=jnp.asarray(ds + params.landing_tail_s, dtype),
     )
-    d = footstep.decide_footstep(params.strategy, s, support, state.reachable, params.step)
+    d = footstep.decide_footstep(params.strategy, s, support, state.reachable,
+                                 impulse_bounded_step(params, s.time_to_liftoff_s - ds))
     on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)
     nominal_z = state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M
     off_region = jnp.concatenate([d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
@@ -154,6 +155,20 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
                   phase_duration_s=jnp.where(active, new_duration, g.phase_duration_s))
     torque = jnp.where(active, d.cog_torque_nm, 0.0)
     return g, torque, jnp.where(active, d.case, -1)
+
+
+def impulse_bounded_step(params: ControllerParams, swing_left_s) -> footstep.StepParams:
+    """params.step, its torque bound lowered (when params.torque_impulse_bound > 0) so that the
+    torque held over the swing's remaining swing_left_s [s] (() nominal) gives at most
+    torque_impulse_bound x the drive's one-swing impulse (arm_drive.DELIVERABLE, per axis):
+    the decision then plans no CMP shift the arms and waist cannot make."""
+    if not params.torque_impulse_bound:
+        return params.step
+    step = params.step
+    impulse_nms = params.torque_impulse_bound * jnp.asarray(
+        arm_drive.DELIVERABLE[params.arm_momentum_drive].impulse_nms, step.torque_max_nm.dtype)
+    bound = impulse_nms / jnp.maximum(swing_left_s, params.min_remaining_s)
+    return step.replace(torque_max_nm=jnp.minimum(step.torque_max_nm, bound))
 
 
 def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,

@@ -75,6 +75,10 @@ class ControllerParams:
       subtreecom of the root), so the legs shift the pelvis against the torso's COM shift one
       tick later.  `make` bounds the decision's torque (step.torque_max_nm) by what the drive
       can deliver (arm_drive.DELIVERABLE) unless `step` is given.
+    torque_impulse_bound: 0, or the share of the drive's one-swing impulse
+      (arm_drive.DELIVERABLE.impulse_nms) that the decision's torque may ask for over the rest
+      of a swing: each tick its bound becomes min(torque_max_nm, share x impulse / remaining
+      swing time) (controller.impulse_bounded_step; static).
     """
 
     gait: gait.GaitParams
@@ -103,6 +107,7 @@ class ControllerParams:
     pelvis_drop_rate_mps: float = 0.1
     arm_momentum_drive: arm_drive.ArmDrive = struct.field(pytree_node=False,
                                                           default=arm_drive.ArmDrive.ARMS_WAIST)
+    torque_impulse_bound: float = struct.field(pytree_node=False, default=0.0)
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, preset: str = "map",
@@ -136,7 +141,7 @@ class ControllerParams:
         """self, after checking (on concrete values) that the step times fit together: the
         shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
         >= min_step_time_s, swing_pelvis_feedback in [0, 1], pelvis_reach_margin_m and
-        pelvis_drop_max_m >= 0, pelvis_drop_rate_mps > 0, arm_momentum_drive an ArmDrive, and
+        pelvis_drop_max_m and torque_impulse_bound >= 0, pelvis_drop_rate_mps > 0, arm_momentum_drive an ArmDrive, and
         landing_tail_s shorter than the shortest swing (else the foot would reach its target's
         x-y at lift-off). ValueError naming the field otherwise."""
         ds_s = float(self.gait.double_support_s)
@@ -150,7 +155,7 @@ class ControllerParams:
         if not 0.0 <= float(self.swing_pelvis_feedback) <= 1.0:
             raise ValueError(f"swing_pelvis_feedback: must be in [0, 1], got "
                              f"{float(self.swing_pelvis_feedback):g}")
-        for name in ("pelvis_reach_margin_m", "pelvis_drop_max_m"):
+        for name in ("pelvis_reach_margin_m", "pelvis_drop_max_m", "torque_impulse_bound"):
             if not float(getattr(self, name)) >= 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {float(getattr(self, name)):g}")
         if not float(self.pelvis_drop_rate_mps) > 0.0:

@@ -95,7 +95,7 @@ CONTROLLER_FIELDS = ("com_height_m", "pelvis_height_m", "zmp_feedback_gain_per_s
                      "min_remaining_s", "ground_filter_s", "liftoff_hold_max_s",
                      "swing_speed_max_mps", "landing_tail_s", "swing_pelvis_feedback",
                      "pelvis_reach_margin_m", "pelvis_drop_max_m", "pelvis_drop_rate_mps",
-                     "arm_momentum_drive")
+                     "arm_momentum_drive", "torque_impulse_bound")
 MJX_PLANS = ("in-place", "regions")   # [mjx] plan: the walk of the humanoid
 OPTIONAL_TABLES = ("mjx", "controller")
 DEFAULTS = {"seed": 0, "batch_size": 256}
