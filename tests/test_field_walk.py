@@ -141,7 +141,7 @@ def test_each_rollout_gets_its_own_fields_plan_and_goal():
     assert batch.step_plan_m.shape == (len(ids), field.plan_steps(3))
     cfg = backend_mjx.config_for(s)
     for i, layout in enumerate(layouts):
-        row = jax.tree_util.tree_map(lambda x: x[i], batch)
+        row = jax.tree_util.tree_map(lambda x, i=i: x[i], batch)
         rs = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max,
                                 sole_half_m=robot.SOLE_HALF_M)
         plan, goal = field.walk_plan(layout, rs.vertices_m, rs.count, n_rows=3, stones_per_row=1)

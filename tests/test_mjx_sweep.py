@@ -25,6 +25,6 @@ def test_row_inputs_equal_env_inputs_row_by_row():
             layout, cfg, int(cells["strategy"][i]), float(cells["push_force_n"][i]),
             float(cells["push_duration_s"][i]), np.deg2rad(float(cells["push_direction_deg"][i])),
             float(cells["push_onset_s"][i]), seed=1 + int(seeds[i]))
-        row = jax.tree_util.tree_map(lambda x: x[i], batch)
+        row = jax.tree_util.tree_map(lambda x, i=i: x[i], batch)
         for a, b in zip(jax.tree_util.tree_leaves(alone), jax.tree_util.tree_leaves(row)):
             assert a.dtype == b.dtype and np.array_equal(a, b)

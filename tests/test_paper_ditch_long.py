@@ -32,7 +32,7 @@ def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_
     # Early push: the double support after that landing was held beyond the nominal 0.1 s, and
     # the rear foot then landed on the far side too: every later landing is in a region.
     ph, t = early["phase"], early["time_s"]
-    first = np.flatnonzero((early["steps_done"] == 2))[0]
+    first = np.flatnonzero(early["steps_done"] == 2)[0]
     lift = first + np.flatnonzero(ph[first:] == gait.PHASE_SINGLE)[0]
     assert t[lift] - t[first] > sc.params("full").gait.double_support_s + 0.05
     assert res["landings_in_region"][0] == res["landings_total"][0]

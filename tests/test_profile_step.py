@@ -23,7 +23,7 @@ ENTRY %main.1 (x.1: f32[4,4]) -> f32[4,4] {
   %loop_fusion = f32[4,4]{1,0} fusion(%sin.0, %x.1), kind=kLoop, calls=%fused_computation
   ROOT %while.3 = (f32[4,4]{1,0}, s32[]) while((f32[4,4]{1,0}, s32[]) %t), condition=%c, body=%b
 }
-"""
+"""  # noqa: E501 (XLA's HLO text, verbatim)
 
 
 def test_instructions_carry_their_op_name_or_their_fusion_s():
@@ -80,7 +80,7 @@ ENTRY %main.2 (x.1: f32[4]) -> f32[4] {
   %tan.0 = f32[4]{0} tan(%cos.0), metadata={op_name="jit(g)/controller/tan" stack_frame_id=7}
   ROOT %loop_fusion = f32[4]{0} fusion(%tan.0), kind=kLoop, calls=%fused_computation, metadata={stack_frame_id=1}
 }
-"""
+"""  # noqa: E501 (XLA's HLO text, verbatim)
 
 
 def test_kernels_carry_their_source_in_the_code():

@@ -62,7 +62,8 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False
         st0 = controller.init_state(sens, params, fh)
 
         def tick(st, s):
-            return controller.tick(st, s, cmd, fh, params)
+            # (params of this iteration: cycle and step run before the next one)
+            return controller.tick(st, s, cmd, fh, params)  # noqa: B023
 
         @jax.jit
         def cycle(st):

@@ -100,7 +100,7 @@ class ArmState:
     waist_qdd_rad_s2: jnp.ndarray
 
     @classmethod
-    def nominal(cls, dtype=jnp.float32) -> "ArmState":
+    def nominal(cls, dtype=jnp.float32) -> ArmState:
         q = jnp.asarray(robot.NOMINAL_ARM_Q, dtype)
         zero = jnp.zeros((), dtype)
         return cls(q_rad=q, qd_rad_s=jnp.zeros_like(q), qdd_rad_s2=jnp.zeros_like(q),

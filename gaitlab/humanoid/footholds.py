@@ -26,7 +26,7 @@ class Footholds:
     normal: jnp.ndarray
 
     @classmethod
-    def flat(cls, half_extent_m: float = 50.0, n_max: int = 8, dtype=np.float32) -> "Footholds":
+    def flat(cls, half_extent_m: float = 50.0, n_max: int = 8, dtype=np.float32) -> Footholds:
         """One square region around the origin at height 0 (a flat floor)."""
         sq = polygon.rectangle(-half_extent_m, half_extent_m, -half_extent_m, half_extent_m,
                                n_max=n_max, dtype=dtype)

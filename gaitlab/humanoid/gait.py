@@ -68,7 +68,7 @@ class Command:
 
     @classmethod
     def make(cls, mode: int, step_length_m: float = 0.0, num_steps: int = 0,
-             first_swing_side: int = 1, dtype=jnp.float32) -> "Command":
+             first_swing_side: int = 1, dtype=jnp.float32) -> Command:
         return cls(mode=jnp.int32(mode), step_length_m=jnp.asarray(step_length_m, dtype),
                    num_steps=jnp.int32(num_steps), first_swing_side=jnp.int32(first_swing_side))
 
@@ -136,7 +136,7 @@ class GaitState:
     zmp_from_m: jnp.ndarray
 
     @classmethod
-    def standing(cls, ankle_pos_m: jnp.ndarray) -> "GaitState":
+    def standing(cls, ankle_pos_m: jnp.ndarray) -> GaitState:
         """Both feet down at ankle_pos_m (2, 3), no step pending."""
         dtype = ankle_pos_m.dtype
         z3, z2 = jnp.zeros(3, dtype), jnp.zeros(2, dtype)

@@ -106,7 +106,7 @@ class ControllerParams:
 
     @classmethod
     def make(cls, strategy: str = "full", dtype=jnp.float32, preset: str = "map",
-             **overrides) -> "ControllerParams":
+             **overrides) -> ControllerParams:
         """The parameters of a named preset (PRESETS) with a named strategy
         (footstep.STRATEGY_NAMES), then `overrides` (field=value; `gait` a GaitParams).
 
@@ -132,7 +132,7 @@ class ControllerParams:
             **fields,
         ).check()
 
-    def check(self) -> "ControllerParams":
+    def check(self) -> ControllerParams:
         """self, after checking (on concrete values) that the step times fit together: the
         shortest swing, min_step_time_s - gait.double_support_s, must be > 0, max_step_time_s
         >= min_step_time_s, swing_pelvis_feedback in [0, 1], pelvis_reach_margin_m and

@@ -38,7 +38,7 @@ class PushTrial:
     gap_width_m: float | None = None
     seed: int = 0
 
-    def resolve(self, sc: push.PushScenario) -> "PushTrial":
+    def resolve(self, sc: push.PushScenario) -> PushTrial:
         """This case with the scenario's defaults filled in; GaitlabError (a ValueError) naming
         the field for a value the rollout cannot take: a negative or non-finite one, a force or
         gap beyond the physical bounds of gaitlab.sim.limits (those of a sweep spec), a

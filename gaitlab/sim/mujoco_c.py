@@ -34,7 +34,7 @@ def pelvis_up_z(quat):
     return 1.0 - 2.0 * (quat[1] ** 2 + quat[2] ** 2)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def jit_tick(dt_s: float):
     return jax.jit(functools.partial(controller.tick, dt_s=dt_s))
 

@@ -258,7 +258,7 @@ def grid_table(rollouts: dict[str, np.ndarray],
 
 
 def _now() -> str:
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
 def _manifest(spec, module, run_dir, writer: dict, timing: Timing, n_before: int) -> dict:

@@ -149,7 +149,7 @@ def writer_lock(run_dir):
             pass
         os.close(fd)
     try:
-        started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+        started = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"pid {os.getpid()} on {platform.node()}, started {started}\n".encode(), 0)
         yield path
@@ -206,7 +206,7 @@ def write_chunk(run_dir, start: int, stop: int, columns: dict[str, np.ndarray], 
         raise GaitlabError(f"chunk: rollout_id must be {start}..{stop - 1} in order")
     record = {"start": start, "stop": stop, "spec_hash": spec_hash,
               "writer": {k: writer[k] for k in WRITER_RECORD_KEYS},
-              "written_at": datetime.datetime.now(datetime.timezone.utc).isoformat(
+              "written_at": datetime.datetime.now(datetime.UTC).isoformat(
                   timespec="seconds")}
     buffer = io.BytesIO()
     np.savez(buffer, **columns, **{CHUNK_RECORD: np.array(json.dumps(record))})
@@ -272,7 +272,7 @@ def _chunk_files(run_dir) -> list[tuple[int, int, pathlib.Path]]:
 
 
 def _check_overlaps(files) -> None:
-    for (a0, a1, pa), (b0, b1, pb) in zip(files, files[1:]):
+    for (_a0, a1, pa), (b0, b1, pb) in zip(files, files[1:]):
         if b0 < a1:
             raise GaitlabError(f"chunks: {pa} and {pb} overlap (rollouts {b0}-{min(a1, b1) - 1} "
                                "in both); move one of them out of the folder")

@@ -89,7 +89,7 @@ def main() -> None:
     running = np.asarray(rec[4]) == outcomes.RUNNING
     dt = robot.TIMESTEP_S
     rows = []
-    for i, (force, onset) in enumerate(trials):
+    for i, (force, _onset) in enumerate(trials):
         a, b = 2 * i, 2 * i + 1                                   # full, position+time
         tau = np.where(running[a][:-1, None], torque[a][:-1], 0.0)   # drives tick k -> k+1
         size = np.linalg.norm(tau, axis=1)
@@ -99,7 +99,7 @@ def main() -> None:
             change = momentum[j][1:] - momentum[j][:-1]
             if push_moment:
                 change = change - dt * moment[j][:-1]
-            return float(np.sum(change[:, :2] * unit))
+            return float(np.sum(change[:, :2] * unit))  # noqa: B023 (called in this iteration)
 
         commanded = float(dt * size.sum())
         row = dict(push_force_n=force, push_onset_s=cases[a].push_onset_s,
