@@ -151,7 +151,8 @@ def test_no_command_is_the_spring_alone():
     out = _step_arms(st, jnp.zeros(2, jnp.float32))
     # The spring back to the idle posture, written out.
     wn = 2 * np.pi * PARAMS.return_freq_hz
-    qdd = -wn * wn * (np.asarray(st.q_rad) - robot.NOMINAL_ARM_Q) - 2.0 * wn * np.asarray(st.qd_rad_s)
+    qdd = (-wn * wn * (np.asarray(st.q_rad) - robot.NOMINAL_ARM_Q)
+           - 2.0 * wn * np.asarray(st.qd_rad_s))
     np.testing.assert_allclose(np.asarray(out.qdd_rad_s2), qdd, rtol=1e-5, atol=1e-4)
     np.testing.assert_allclose(np.asarray(out.qd_rad_s), np.asarray(st.qd_rad_s) + DT * qdd,
                                atol=1e-5)

@@ -56,7 +56,8 @@ def test_a_sweep_spec_sets_the_base_as_that_sweep_runs_it():
     assert all(bench_step.config_from_json(json.dumps(dataclasses.asdict(c))) == c for c in cfgs)
     # Its rows say which controller they timed.
     assert bench_step.controller_label({"controller": dict(base["controller"])}) == " + preset=map"
-    assert bench_step.controller_label({"controller": {"preset": "map", "landing_tail_s": 0.1}}) == (
+    assert bench_step.controller_label({"controller": {"preset": "map",
+                                                       "landing_tail_s": 0.1}}) == (
         " + preset=map, landing_tail_s=0.1")
     assert bench_step.controller_label({"controller": {}}) == ""
 

@@ -108,7 +108,8 @@ def test_tick_vmap_equals_single(ticked):
     tick, st, sd, cmd, fh, params = ticked
     sd2 = jnp.stack([sd, sd.at[3].add(0.05)])  # second robot: a different COM velocity
     st2 = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), st)
-    batched = jax.jit(jax.vmap(controller.tick, in_axes=(0, 0, None, None, None)))(st2, sd2, cmd, fh, params)
+    batched = jax.jit(jax.vmap(controller.tick, in_axes=(0, 0, None, None, None)))(st2, sd2, cmd,
+                                                                                   fh, params)
     for i in range(2):
         single = tick(st, sd2[i], cmd, fh, params)
         for a, b in zip(jax.tree_util.tree_leaves(single), jax.tree_util.tree_leaves(batched)):
@@ -125,7 +126,8 @@ def test_tick_targets_the_tilt_of_a_tilted_region_and_commands_it_to_the_swing_l
     ctrl, nst, _ = tick(st, sd, cmd, fh.replace(normal=jnp.asarray(normal[None])), params)
     g = nst.gait
     assert int(g.phase) == gait.PHASE_SINGLE
-    np.testing.assert_allclose(np.asarray(gait.foot_rotation(g.landing_tilt_rad))[:, 2], normal, atol=1e-6)
+    np.testing.assert_allclose(np.asarray(gait.foot_rotation(g.landing_tilt_rad))[:, 2], normal,
+                               atol=1e-6)
     swing = 1 - int(g.stance_side)
     assert np.any(np.asarray(g.foot_tilt_rad[swing]) != 0.0)  # on its way
     np.testing.assert_array_equal(np.asarray(g.foot_tilt_rad[1 - swing]), 0.0)
@@ -152,7 +154,8 @@ def test_desired_zmp_is_inside_the_stance_sole_and_follows_the_cp(ticked):
 def test_nan_sensors_give_finite_defined_footstep_decision(ticked):
     tick, st, sd, cmd, fh, params = ticked
     _, st_new, tel = tick(st, sd.at[0].set(jnp.nan), cmd, fh, params)
-    assert np.all(np.isfinite(np.asarray(tel.landing_m)))  # footstep.py flags bad input, keeps nominal
+    # footstep.py flags bad input, keeps nominal
+    assert np.all(np.isfinite(np.asarray(tel.landing_m)))
 
 
 def test_level_surface_gives_the_identity_and_the_old_landing_point_exactly():
@@ -263,11 +266,13 @@ def test_decision_is_frozen_before_the_landing_tail_begins():
 
 
 def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():
-    lay = terrain.make_layout([[0.0, 0.0, 0.0], [0.6, 0.0, 0.05]], [[0.3, 0.3, 0.05], [0.2, 0.2, 0.05]],
+    lay = terrain.make_layout([[0.0, 0.0, 0.0], [0.6, 0.0, 0.05]],
+                              [[0.3, 0.3, 0.05], [0.2, 0.2, 0.05]],
                               [[0.0, 0.0, 0.4], [0.1, -0.15, 0.3]], k_stones=2)
     fh = mjx_inputs.footholds_for(lay, MjxConfig(k_stones=2, m_max=4, n_max=8))
     rot = terrain.rotation_matrix(np.asarray(lay.rpy_rad))
-    np.testing.assert_array_equal(np.asarray(fh.normal[0]), [0.0, 0.0, 1.0])  # level (yawed) start stone
+    np.testing.assert_array_equal(np.asarray(fh.normal[0]),
+                                  [0.0, 0.0, 1.0])  # level (yawed) start stone
     np.testing.assert_allclose(np.asarray(fh.normal[1]), rot[1][:, 2], atol=1e-7)
     np.testing.assert_array_equal(np.asarray(fh.normal[2:]), [[0.0, 0.0, 1.0]] * 2)  # unused slots
     assert np.asarray(fh.normal).dtype == np.float32
@@ -319,7 +324,8 @@ def test_swing_pelvis_feedback_keeps_the_swing_foot_on_its_world_reference_when_
         ctrl, nst, _ = tick(st, sd, cmd, fh, params.replace(swing_pelvis_feedback=w))
         d.qpos[robot.LEG_QPOS_ADR[swing]] = np.asarray(ctrl)[robot.LEG_ACT_ID[swing]]
         mujoco.mj_kinematics(m, d)
-        ankle = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, robot.ANKLE_SITES[swing])]
+        ankle = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE,
+                                              robot.ANKLE_SITES[swing])]
         errors.append(np.linalg.norm(ankle - np.asarray(nst.gait.foot_pos_m[swing])))
         if w == 0.0:
             stance_ctrl = np.asarray(ctrl)[robot.LEG_ACT_ID[1 - swing]]

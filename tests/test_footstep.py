@@ -191,7 +191,8 @@ def test_reach_limit_raises_a_step_time_the_swing_cannot_make(cfg):
     np.testing.assert_allclose(d.deficient_length_m, deficient, atol=1e-12)
     expected_case = F.Case.F_TORQUE if np.any(np.abs(deficient) > 1e-9) else F.Case.E_RCR_TIME
     assert int(d.case) == expected_case
-    pt = run(F.Strategy.POSITION_TIME, cfg["cp"], cfg["nominal"], regs, swing=(swing_foot, 1.0, LEAD))
+    pt = run(F.Strategy.POSITION_TIME, cfg["cp"], cfg["nominal"], regs,
+             swing=(swing_foot, 1.0, LEAD))
     assert int(pt.case) == F.Case.E_RCR_TIME and float(pt.time_to_liftoff_s) == pytest.approx(t)
     # Strategies that keep the time ignore the limit.
     pr = run(F.Strategy.POSITION_REGION, cfg["cp"], cfg["nominal"], regs,

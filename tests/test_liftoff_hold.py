@@ -56,7 +56,8 @@ def test_liftoff_waits_only_while_the_cp_is_between_the_feet(cp_x, phase):
 
 def test_no_hold_when_disabled_for_the_first_step_or_at_the_bound():
     behind = BACK_EDGE_X - 0.1
-    assert int(_phase_after(_double_support_due(), behind, hold_max_s=0.0).phase) == gait.PHASE_SINGLE
+    phase = _phase_after(_double_support_due(), behind, hold_max_s=0.0).phase
+    assert int(phase) == gait.PHASE_SINGLE
     assert int(_phase_after(_double_support_due(steps_done=0), behind).phase) == gait.PHASE_SINGLE
     g = _double_support_due().replace(phase_duration_s=jnp.float32(DS + 1.0),
                                       phase_time_s=jnp.float32(DS + 1.0 - DT / 2))

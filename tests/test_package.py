@@ -42,7 +42,8 @@ def test_the_wheel_holds_the_assets_and_runs_from_its_installed_location(tmp_pat
                     str(site), str(wheel)], check=True)
     code = ("import gaitlab, pathlib; from gaitlab.humanoid import robot; "
             "from gaitlab.sweep import spec; "
-            "assert pathlib.Path(robot.MJCF_PATH).is_relative_to(pathlib.Path(gaitlab.__file__).parent); "
+            "assert pathlib.Path(robot.MJCF_PATH).is_relative_to("
+            "pathlib.Path(gaitlab.__file__).parent); "
             "print(robot.MASS_KG, spec.load(spec.SPECS_DIR / 'default.toml').sim)")
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
                          text=True, env={"PYTHONPATH": str(site), "JAX_PLATFORMS": "cpu"})

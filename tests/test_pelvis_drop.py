@@ -21,7 +21,8 @@ REAR_X = 0.0
 
 def _double_support(front_x=0.6):
     """Left foot in front (the next support), right foot behind at REAR_X, double support."""
-    feet = jnp.asarray([[front_x, 0.09, robot.ANKLE_HEIGHT_M], [REAR_X, -0.09, robot.ANKLE_HEIGHT_M]],
+    feet = jnp.asarray([[front_x, 0.09, robot.ANKLE_HEIGHT_M],
+                        [REAR_X, -0.09, robot.ANKLE_HEIGHT_M]],
                        jnp.float32)
     return gait.GaitState.standing(feet).replace(phase=jnp.int32(gait.PHASE_DOUBLE),
                                                  stance_side=jnp.int32(0), steps_done=jnp.int32(1))
@@ -71,7 +72,8 @@ def test_only_the_rear_foot_in_double_support_counts_and_the_lowering_is_bounded
     # Pelvis right over the rear foot: the front (landing) foot, 1.2 m away, does not count.
     assert float(fn(jnp.asarray([REAR_X, 0.0], jnp.float32), g, jnp.float32(0.0))) == 0.0
     # Far beyond the rear foot: lowered by the bound only.
-    assert float(fn(jnp.asarray([0.8, 0.0], jnp.float32), g, jnp.float32(0.0))) == pytest.approx(0.05)
+    out = fn(jnp.asarray([0.8, 0.0], jnp.float32), g, jnp.float32(0.0))
+    assert float(out) == pytest.approx(0.05)
     # Single support: nothing to keep on the ground (it returns towards 0).
     ss = g.replace(phase=jnp.int32(gait.PHASE_SINGLE))
     assert float(fn(jnp.asarray([0.8, 0.0], jnp.float32), ss, jnp.float32(0.0))) == 0.0

@@ -115,7 +115,8 @@ def test_hull_of_translates_matches_scipy(points, x, y, offset, rectangle):
     controller runs it and metres from the origin as a walk goes (the gift wrapping it replaced
     lost such hulls where both soles had the same x): the same area and vertices (a near-tie
     may drop nearly collinear ones that scipy keeps), valid, every vertex an input point,
-    strictly convex, starting at the lowest x (to float32's resolution of x * 1e6 + y), padded with the last vertex."""
+    strictly convex, starting at the lowest x (to float32's resolution of x * 1e6 + y), padded
+    with the last vertex."""
     if rectangle:
         hx, hy = SAFE_SOLE_HALF_M
         a = np.asarray([[x - hx, y - hy], [x + hx, y - hy], [x + hx, y + hy], [x - hx, y + hy]])
@@ -206,7 +207,8 @@ def test_padding_never_changes_a_result():
     small = P.from_points(pts, 5, np.float64)
     big = P.from_points(pts, 12, np.float64)
     garbage = P.Polygon(
-        vertices_m=jnp.asarray(big.vertices_m).at[5:].set(jnp.array([[50.0, -70.0]])), count=big.count)
+        vertices_m=jnp.asarray(big.vertices_m).at[5:].set(jnp.array([[50.0, -70.0]])),
+        count=big.count)
     other = P.rectangle(-0.5, 0.6, 0.2, 2.0, 4, np.float64)
     for q in [(0.5, 0.5), (2.0, 0.4), (-1.0, -1.0), (0.2, 1.1), (5.0, 5.0)]:
         q = jnp.asarray(q)

@@ -58,7 +58,8 @@ def reference_area(verts, margin):
 
 
 def sliver_tol(verts, dtype):
-    """Area clipping may lose to vertex merging (MERGE_EPS_M per vertex and diameter) and rounding."""
+    """Area clipping may lose to vertex merging (MERGE_EPS_M per vertex and diameter) and
+    rounding."""
     diameter = float(np.max(np.linalg.norm(verts[:, None] - verts[None], axis=-1)))
     return float(len(verts) * P.MERGE_EPS_M * diameter / 2 + 50 * np.finfo(dtype).eps * diameter**2)
 

@@ -87,7 +87,8 @@ def test_kernels_carry_their_source_in_the_code():
     src = bench_profile.hlo_sources(FRAMES)
     # rollout.step is left out of a path that goes on past it, and so is the benchmark.
     assert src["sin.0"] == ("humanoid/controller.py:tick:519", "core/polygon.py:project:219")
-    assert bench_profile.source_key(src["sin.0"]) == "humanoid/controller.py:tick:519 > core/polygon.py:project"
+    assert bench_profile.source_key(src["sin.0"]) == (
+        "humanoid/controller.py:tick:519 > core/polygon.py:project")
     assert src["cos.0"] == ("mjx/rollout.py:step:466",)           # ends in rollout.step: kept
     # The path starts inside the benchmarked function (bench/step.py): callers left out.
     assert src["tan.0"] == ("core/polygon.py:project:219",)
@@ -104,7 +105,8 @@ def test_kernels_carry_their_source_in_the_code():
     assert [k["source"] for k in bench_profile.by_source(found, 2, 60e-6, depth=1)] == [
         "humanoid/controller.py:tick"]
     assert bench_profile.by_source(found, n_steps=2, kernel_s=60e-6) == [
-        {"scope": "controller", "source": "humanoid/controller.py:tick:519 > core/polygon.py:project",
+        {"scope": "controller",
+         "source": "humanoid/controller.py:tick:519 > core/polygon.py:project",
          "seconds": pytest.approx(40e-6), "share": pytest.approx(2 / 3),
          "kernels_per_step": 1.0},
         {"scope": "controller", "source": "humanoid/controller.py:tick",
@@ -175,7 +177,8 @@ def test_a_row_prints_its_scopes_and_top_kernels():
                         kernels_per_step=4.0),
                sources=[{"scope": "physics", "source": "forward.py:step", "seconds": 1.0,
                          "share": 2 / 3, "kernels_per_step": 5.0},
-                        {"scope": "controller", "source": "controller.py:tick:519 > gait.py:advance",
+                        {"scope": "controller",
+                         "source": "controller.py:tick:519 > gait.py:advance",
                          "seconds": 0.5, "share": 1 / 3, "kernels_per_step": 2.0}],
                top_kernels=[{"op": "loop_fusion", "scope": "physics", "seconds": 1.0,
                              "calls": 3}])

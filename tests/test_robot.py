@@ -12,9 +12,11 @@ def test_jaxon_scale_mass_and_height():
     assert 100.0 <= robot.MASS_KG <= 130.0
     d = mujoco.MjData(m)
     d.qpos[3] = 1.0
-    d.qpos[2] = robot.ANKLE_HEIGHT_M + robot.THIGH_LENGTH_M + robot.SHANK_LENGTH_M + 0.1  # straight legs
+    # straight legs
+    d.qpos[2] = robot.ANKLE_HEIGHT_M + robot.THIGH_LENGTH_M + robot.SHANK_LENGTH_M + 0.1
     mujoco.mj_kinematics(m, d)
-    top = max(d.geom_xpos[i][2] + m.geom_rbound[i] for i in range(m.ngeom) if m.geom_type[i] == mujoco.mjtGeom.mjGEOM_SPHERE)
+    top = max(d.geom_xpos[i][2] + m.geom_rbound[i] for i in range(m.ngeom)
+              if m.geom_type[i] == mujoco.mjtGeom.mjGEOM_SPHERE)
     assert 1.8 <= top <= 1.95
 
 
@@ -55,7 +57,8 @@ def test_actuators_are_position_servos_with_limits():
         assert mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) == robot.ACTUATOR_NAMES[i]
         assert m.actuator_forcelimited[i] and 50.0 <= m.actuator_forcerange[i, 1] <= 600.0
         np.testing.assert_allclose(m.actuator_ctrlrange[i], m.jnt_range[j])
-        assert m.actuator_gainprm[i, 0] > 0 and m.actuator_biasprm[i, 1] == -m.actuator_gainprm[i, 0]
+        assert (m.actuator_gainprm[i, 0] > 0
+                and m.actuator_biasprm[i, 1] == -m.actuator_gainprm[i, 0])
 
 
 def test_nominal_posture_stands_on_flat_floor_in_c():

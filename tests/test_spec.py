@@ -178,8 +178,10 @@ def test_controller_table_is_for_mjx_round_trips_and_counts_as_a_difference():
     assert spec.differences(plain, held) == ["controller.com_height_m",
                                              "controller.liftoff_hold_max_s"]
     for table, message in [
-        ({"liftoff_hold": 1.0}, "controller.liftoff_hold: unknown field; allowed: preset, com_height_m"),
-            ({"preset": "fast"}, "controller.preset: unknown 'fast'; allowed: map, paper-ditch, plain"),
+        ({"liftoff_hold": 1.0},
+         "controller.liftoff_hold: unknown field; allowed: preset, com_height_m"),
+            ({"preset": "fast"},
+             "controller.preset: unknown 'fast'; allowed: map, paper-ditch, plain"),
         ({"min_step_time_s": -0.1}, "controller.min_step_time_s: must be >= 0, got -0.1"),
         ({"min_step_time_s": "fast"}, "controller.min_step_time_s: expected a number"),
     ]:

@@ -64,8 +64,9 @@ def write_results(out: pathlib.Path, sc: push.PushScenario, cases, results, trac
                  batch=len(cases), figure_cases=len(shown), episode_s=sc.cfg.episode_s,
                  wall_s=round(wall_s, 1),
                  outcome_codes=outcomes.NAMES, push_force_note=(
-                     f"paper: 400 N x 0.1 s on JAXON ({paper.JAXON_MASS_KG:.0f} kg); scaled by mass "
-                     f"to {push.PAPER_PUSH_FORCE_N:.1f} N for this {robot.MASS_KG:.0f} kg robot"))
+                     f"paper: 400 N x 0.1 s on JAXON ({paper.JAXON_MASS_KG:.0f} kg); "
+                     f"scaled by mass to {push.PAPER_PUSH_FORCE_N:.1f} N for this "
+                     f"{robot.MASS_KG:.0f} kg robot"))
     paths[3].write_text(json.dumps(run_manifest(argv, extra), indent=2) + "\n")
     return paths
 

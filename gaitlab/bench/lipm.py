@@ -22,7 +22,8 @@ def run(batches, episode_s=3.0, repeats=3, gap_width_m=0.35):
     rows = []
     for batch in batches:
         env = LipmInputs(
-            regions=jax.tree_util.tree_map(lambda x, batch=batch: np.repeat(x, batch, axis=0), base),
+            regions=jax.tree_util.tree_map(lambda x, batch=batch: np.repeat(x, batch, axis=0),
+                                           base),
             strategy=jnp.full(batch, int(footstep.Strategy.FULL), jnp.int32),
             push_force_n=jnp.linspace(0.0, 1200.0, batch, dtype=jnp.float32),
             push_duration_s=jnp.full(batch, 0.1, jnp.float32),

@@ -115,7 +115,8 @@ def _frame_tables(hlo_text: str):
             tables[section][int(key)] = rest.strip()
     if not tables["StackFrames"]:
         return {}, {}
-    files = {k: "/".join(pathlib.PurePath(v.strip('"')).parts[-2:]) for k, v in tables["FileNames"].items()}
+    files = {k: "/".join(pathlib.PurePath(v.strip('"')).parts[-2:])
+             for k, v in tables["FileNames"].items()}
     functions = {k: v.strip('"') for k, v in tables["FunctionNames"].items()}
     locations = {}
     for k, v in tables["FileLocations"].items():
@@ -173,7 +174,8 @@ def hlo_sources(hlo_text: str) -> dict[str, tuple[str, ...]]:
 def source_key(path: tuple[str, ...], depth: int = SOURCE_DEPTH) -> str:
     """A kernel's source for the breakdown: its path's outermost `depth` frames, the last as
     file.py:function (the kernel lies somewhere in it), the others with the line that calls
-    the next, e.g. "humanoid/controller.py:tick:519 > humanoid/controller.py:_decide"; "" for none."""
+    the next, e.g. "humanoid/controller.py:tick:519 > humanoid/controller.py:_decide"; "" for
+    none."""
     head = list(path[:depth])
     if head:
         head[-1] = head[-1].rsplit(":", 1)[0]

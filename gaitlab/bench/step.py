@@ -4,10 +4,10 @@ For each configuration (batch size, stone count K, Newton iterations, contact ca
 process: (a) raw `mjx.step` of the same scene (robot, pit floor, K stones per env, same contact
 caps and solver) along the pipeline's trajectory (its controls and push replayed, failed
 rollouts frozen as it freezes them), returning the state and the model's sensor data; (a0) the
-same returning the state only, so that XLA drops the sensors, which nothing reads then; (b) the controller tick alone on the
-sensor data of that trajectory; (c) the full rollout step of `gaitlab.sim.mjx.rollout` (controller, physics,
-push, outcome tracking, statistics). Throughput in env-steps/s, compile time, device memory of
-each compiled function.
+same returning the state only, so that XLA drops the sensors, which nothing reads then; (b)
+the controller tick alone on the sensor data of that trajectory; (c) the full rollout step of
+`gaitlab.sim.mjx.rollout` (controller, physics, push, outcome tracking, statistics).
+Throughput in env-steps/s, compile time, device memory of each compiled function.
 
 The configurations: every batch size at the base (K, iterations, cap), then each other K,
 iteration count and cap at the base batch; every env runs one footstep strategy (full by
@@ -144,7 +144,8 @@ def functions(c: Config, n_steps: int):
     torso = mjx_scene.ids(c.stones).torso
 
     def steps(m_env, e, carry, n):
-        return jax.lax.scan(lambda cr, _: (mjx_rollout.step(cfg, m_env, e, params, cr, zero)[0], None),
+        return jax.lax.scan(
+            lambda cr, _: (mjx_rollout.step(cfg, m_env, e, params, cr, zero)[0], None),
                             carry, None, length=n)[0]
 
     def warm_one(m_env, e):
@@ -169,7 +170,8 @@ def functions(c: Config, n_steps: int):
         def body(d, x):
             ctrl, force, running = x
             new = mjx.step(m_env, d.replace(ctrl=ctrl,
-                                            xfrc_applied=mjx_rollout.torso_push(d, c.stones, force)))
+                                            xfrc_applied=mjx_rollout.torso_push(d, c.stones,
+                                                                                force)))
             return mjx_rollout.freeze_failed(running, new, d), None
         return jax.lax.scan(body, d, replay)[0]
 

@@ -76,7 +76,8 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False
         for _ in range(2000):
             st = step(st, sens)[1]
             if int(st.gait.phase) == gait.PHASE_SINGLE and bool(
-                    controller.decision_open(st.gait, params)) and float(st.gait.phase_time_s) > 0.05:
+                    controller.decision_open(st.gait, params)) and (
+                        float(st.gait.phase_time_s) > 0.05):
                 break
         else:
             raise RuntimeError("bench tick: the gait never reached an open decision")

@@ -246,7 +246,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "profile 64 / 16384)")
     p.add_argument("--regions", type=_positive_int, default=16, help="regions per robot, M (16)")
     p.add_argument("--vertices", type=_vertices, default=8, help="vertices per region, N (8)")
-    p.add_argument("--repeats", type=_positive_int, default=20, help="timed calls per batch size (20)")
+    p.add_argument("--repeats", type=_positive_int, default=20,
+                   help="timed calls per batch size (20)")
     p.add_argument("--strategy", default="full",
                    help="math, step, profile: the strategy every robot runs (full; step with "
                         "none: the pipeline without the step modification)")

@@ -84,7 +84,8 @@ def main_run(args, argv=None, log=print, progress=None) -> int:
         raise ValueError(f"--push-direction: must be in [-360, 360] degrees (0 = forward, 90 = "
                          f"to the left), got {args.push_direction:g}")
     deg = None if args.push_direction is None else math.radians(args.push_direction)
-    cases = [runner.PushTrial(args.strategy, force, args.push_duration, deg, onset, args.gap_width, seed)
+    cases = [runner.PushTrial(args.strategy, force, args.push_duration, deg, onset, args.gap_width,
+                              seed)
              for force in (args.push_force or [None]) for onset in (args.push_onset or [None])
              for seed in range(args.seeds)]
     record = 5 if (args.plot or args.video or args.out) else 0
@@ -103,7 +104,8 @@ def main_run(args, argv=None, log=print, progress=None) -> int:
             path.parent.mkdir(parents=True, exist_ok=True)
     if args.plot:
         say(f"drawing {args.plot}...")
-        run_figures.plot_result(traces[0], str(args.plot), title=f"{sc.name}, seed 0, {args.strategy}")
+        run_figures.plot_result(traces[0], str(args.plot),
+                                title=f"{sc.name}, seed 0, {args.strategy}")
         log(f"plot: {args.plot}")
     if args.video:
         say(f"rendering {args.video}...")

@@ -48,7 +48,8 @@ def when(pred, fn, otherwise, *operands, sparse: bool = False):
     @branch.def_vmap
     def rule(axis_size, in_batched, p, other, *ops):
         p_batched, other_batched, *ops_batched = in_batched
-        other = jax.tree.map(lambda x, b: x if b else _broadcast(x, axis_size), other, other_batched)
+        other = jax.tree.map(lambda x, b: x if b else _broadcast(x, axis_size), other,
+                             other_batched)
         axes = jax.tree.map(lambda b: 0 if b else None, tuple(ops_batched))
 
         def taken():

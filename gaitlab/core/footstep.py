@@ -124,7 +124,8 @@ class StepParams:
     gravity_mps2: jax.Array
 
 
-def step_params(ccr_radius_m=0.055, mass_kg=paper.JAXON_MASS_KG, torque_max_nm=paper.TORQUE_MAX_NM, safety_weight=0.0,
+def step_params(ccr_radius_m=0.055, mass_kg=paper.JAXON_MASS_KG, torque_max_nm=paper.TORQUE_MAX_NM,
+                safety_weight=0.0,
                 gravity_mps2=GRAVITY_MPS2, dtype=jnp.float32) -> StepParams:
     """StepParams with validation (host side). Defaults: JAXON's mass, the authors' clamp."""
     for name, value in [("ccr_radius_m", ccr_radius_m), ("mass_kg", mass_kg),

@@ -254,7 +254,8 @@ def interior_point(poly: Polygon):
 
 
 def edge_line(poly: Polygon, i):
-    """Implicit line of edge (v_i, v_{i+1}): outward unit normal n (2,) and offset c, n.x <= c inside.
+    """Implicit line of edge (v_i, v_{i+1}): outward unit normal n (2,) and offset c, n.x <= c
+    inside.
 
     The implicit form stays well-conditioned for vertical edges, unlike y = a x + b (Eq. 20).
     A zero-length edge gives n = 0, c = 0.
@@ -316,7 +317,8 @@ def wedge_edge(poly: Polygon, p):
 
 
 def contains(poly: Polygon, p):
-    """p in the closed polygon (Eq. 18), by the O(log n) wedge search of Fig. 2. False if invalid."""
+    """p in the closed polygon (Eq. 18), by the O(log n) wedge search of Fig. 2. False if
+    invalid."""
     poly = _as_jax(poly)
     i = wedge_edge(poly, p)
     a, b = vertex(poly, i), vertex(poly, i + 1)

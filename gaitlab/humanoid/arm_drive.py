@@ -214,10 +214,12 @@ def arm_tables() -> dict:
         out["mass_kg"].append(mass)
     tables = {k: np.asarray(v, np.float64) for k, v in out.items()}
     tables["axes"] = np.concatenate([tables["upper_axes"], tables["elbow_axis"][:, None]], 1)
-    cross = lambda a: np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])  # noqa: E731
+    cross = lambda a: np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]],
+                                [-a[1], a[0], 0.0]])  # noqa: E731
     tables["axis_k"] = np.array([[cross(a) for a in side] for side in tables["axes"]])
     tables["axis_k2"] = tables["axis_k"] @ tables["axis_k"]
-    tables["moves"] = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.0, 1.0]])  # joint k moves body b
+    tables["moves"] = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0],
+                                [0.0, 1.0]])  # joint k moves body b
     total = float(m.body_subtreemass[root])
     tables["total_mass_kg"] = total
     tables["rest_moment_kgm"] = total * (d.subtree_com[root] - origin) - arm_moment
@@ -229,7 +231,8 @@ def arm_tables() -> dict:
     mujoco.mj_fullM(m, d, full)
     dofs = robot.ACT_DOF_ADR[robot.ARM_ACT_ID].ravel()
     acts = robot.ARM_ACT_ID.ravel()
-    fmax = np.minimum(np.abs(m.actuator_forcerange[acts, 0]), np.abs(m.actuator_forcerange[acts, 1]))
+    fmax = np.minimum(np.abs(m.actuator_forcerange[acts, 0]),
+                      np.abs(m.actuator_forcerange[acts, 1]))
     tables["acc_max"] = fmax / full[dofs, dofs]
     tables.update(_servo(m, acts, dofs), inertia_kgm2=full[dofs, dofs].copy())
     return tables
@@ -242,7 +245,8 @@ def _servo(m, acts, dofs) -> dict:
     if (np.any(m.actuator_biasprm[acts, 1] != -kp) or np.any(m.actuator_gaintype[acts] != 0)
             or np.any(m.actuator_biastype[acts] != 1)):
         raise ValueError("humanoid.xml: the arm and waist actuators must be position servos")
-    return dict(kp=np.asarray(kp, np.float64), kv=-np.asarray(m.actuator_biasprm[acts, 2], np.float64),
+    return dict(kp=np.asarray(kp, np.float64),
+                kv=-np.asarray(m.actuator_biasprm[acts, 2], np.float64),
                 damping=np.asarray(m.dof_damping[dofs], np.float64))
 
 
@@ -304,7 +308,8 @@ def _arm_columns(ax, com, inert, mass, anchor, c, t, dtype):
     spin = jnp.sum(inert[:, None] * ax[:, :, None, None, :], -1)       # (2, 4, 2, 3)
     vel = jnp.cross(ax[:, :, None, :], com[:, None, :, :] - anchor[:, :, None, :])
     orbit = mass[:, None, :, None] * jnp.cross((com - c)[:, None, :, :], vel)
-    cols = jnp.sum(jnp.asarray(t["moves"], dtype)[None, :, :, None] * (spin + orbit), 2)   # (2, 4, 3)
+    cols = jnp.sum(jnp.asarray(t["moves"], dtype)[None, :, :, None] * (spin + orbit), 2)
+    # cols: (2, 4, 3)
     return cols.reshape(8, 3).T
 
 
@@ -532,7 +537,8 @@ def arm_step(
     else:
         w = waist_tables()
         out = _momentum_qdd(lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8]),
-                            np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0], np.r_[t["acc_max"], w["acc_max"]],
+                            np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0],
+                            np.r_[t["acc_max"], w["acc_max"]],
                             np.concatenate([arm_range, w["range_rad"][None]]),
                             jnp.concatenate([arm_q, jnp.reshape(state.waist_q_rad, (1,))]),
                             jnp.concatenate([arm_qd, jnp.reshape(state.waist_qd_rad_s, (1,))]),

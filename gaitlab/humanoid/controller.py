@@ -137,7 +137,8 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
         t_max_s=jnp.maximum(params.max_step_time_s - elapsed, params.min_remaining_s + ds),
         swing_foot_m=gait.sole_center(g.foot_pos_m[gait.swing_side(g)]),
         swing_s_per_m=jnp.where(params.swing_speed_max_mps > 0,
-                                1.0 / jnp.maximum(params.swing_speed_max_mps, 1e-6), 0.0).astype(dtype),
+                                1.0 / jnp.maximum(params.swing_speed_max_mps, 1e-6),
+                                0.0).astype(dtype),
         lead_s=jnp.asarray(ds + params.landing_tail_s, dtype),
     )
     d = footstep.decide_footstep(params.strategy, s, support, state.reachable, params.step)
@@ -211,7 +212,8 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     acc = omega**2 * (e.com_m[:2] - zmp_des)
     com_ref_vel = state.com_ref_vel_mps + dt_s * (
         acc + params.sync_vel_per_s * (e.com_vel_mps[:2] - state.com_ref_vel_mps))
-    com_ref = state.com_ref_m + dt_s * (com_ref_vel + params.sync_pos_per_s * (e.com_m[:2] - state.com_ref_m))
+    com_ref = state.com_ref_m + dt_s * (
+        com_ref_vel + params.sync_pos_per_s * (e.com_m[:2] - state.com_ref_m))
     # COM compliance: integrate the ZMP tracking error into a COM offset.
     offset = state.com_offset_m + dt_s * (
         params.zmp_feedback_gain_per_s * (e.zmp_m - zmp_des)
@@ -224,9 +226,11 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
 
     # Support height followed by the pelvis.
     support_z = g.foot_pos_m[g.stance_side, 2] - robot.ANKLE_HEIGHT_M
-    support_z = jnp.where(g.phase == gait.PHASE_STAND, jnp.min(g.foot_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
+    support_z = jnp.where(g.phase == gait.PHASE_STAND,
+                          jnp.min(g.foot_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
                           support_z)
-    ground_z = state.ground_z_m + (dt_s / (params.ground_filter_s + dt_s)) * (support_z - state.ground_z_m)
+    ground_z = state.ground_z_m + (dt_s / (params.ground_filter_s + dt_s)) * (
+        support_z - state.ground_z_m)
 
     # Whole body: pelvis placed so that the COM goes to com_cmd, legs by IK (feet at their
     # tilts: the swing foot's towards the landing surface's, the stance foot's as it landed),
@@ -258,7 +262,8 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     ctrl = ctrl.at[robot.ARM_ACT_ID].set(arm_targets)
     if params.arm_momentum_drive == arm_drive.ArmDrive.ARMS_WAIST:   # else the waist upright
         ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(waist_target)
-    lo, hi = jnp.asarray(robot.ACT_CTRL_RANGE[:, 0], dtype), jnp.asarray(robot.ACT_CTRL_RANGE[:, 1], dtype)
+    lo, hi = (jnp.asarray(robot.ACT_CTRL_RANGE[:, 0], dtype),
+              jnp.asarray(robot.ACT_CTRL_RANGE[:, 1], dtype))
     ctrl = jnp.clip(ctrl, lo, hi)
 
     new_state = state.replace(gait=g, arm=arm, com_ref_m=com_ref, com_ref_vel_mps=com_ref_vel,

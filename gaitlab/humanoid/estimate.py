@@ -96,9 +96,11 @@ def estimate(sensordata: jnp.ndarray, omega_per_s: jnp.ndarray) -> Estimate:
     fz = jnp.stack(fz)
     total = fz[0] + fz[1]
     mid = 0.5 * (ankle[0, :2] + ankle[1, :2])
-    zmp = jnp.where(total > CONTACT_FORCE_N, (zmp_num[0] + zmp_num[1]) / jnp.maximum(total, 1e-6), mid)
+    zmp = jnp.where(total > CONTACT_FORCE_N,
+                    (zmp_num[0] + zmp_num[1]) / jnp.maximum(total, 1e-6), mid)
     return Estimate(
         com_m=com, com_vel_mps=com_vel, cp_m=cp,
-        pelvis_pos_m=_sensor(sensordata, "pelvis_pos"), pelvis_quat=_sensor(sensordata, "pelvis_quat"),
+        pelvis_pos_m=_sensor(sensordata, "pelvis_pos"),
+        pelvis_quat=_sensor(sensordata, "pelvis_quat"),
         ankle_pos_m=ankle, foot_force_n=fz, contact=fz > CONTACT_FORCE_N, zmp_m=zmp,
     )

@@ -51,6 +51,7 @@ def landing_pose(footholds: Footholds, region, sole_xy_m: jnp.ndarray):
     d = sole_xy_m - centroid
     sole_z = footholds.top_z_m[region] - (n[0] * d[0] + n[1] * d[1]) / n[2]
     tilt = gait.tilt_from_normal(n)
-    sole_in_foot = jnp.asarray([robot.SOLE_CENTER_M[0], robot.SOLE_CENTER_M[1], -robot.ANKLE_HEIGHT_M], dtype)
+    sole_in_foot = jnp.asarray([robot.SOLE_CENTER_M[0], robot.SOLE_CENTER_M[1],
+                                -robot.ANKLE_HEIGHT_M], dtype)
     ankle = jnp.concatenate([sole_xy_m, sole_z[None]]) - gait.foot_rotation(tilt) @ sole_in_foot
     return ankle, tilt

@@ -144,7 +144,8 @@ class GaitState:
             phase=jnp.int32(PHASE_STAND), phase_time_s=jnp.asarray(0.0, dtype),
             phase_duration_s=jnp.asarray(0.0, dtype), stance_side=jnp.int32(0),
             steps_done=jnp.int32(0), foot_pos_m=ankle_pos_m, swing_vel_mps=z3, swing_acc_mps2=z3,
-            landing_m=ankle_pos_m[0], foot_tilt_rad=jnp.zeros((2, 2), dtype), swing_tilt_vel_rad_s=z2,
+            landing_m=ankle_pos_m[0], foot_tilt_rad=jnp.zeros((2, 2), dtype),
+            swing_tilt_vel_rad_s=z2,
             swing_tilt_acc_rad_s2=z2, landing_tilt_rad=z2, liftoff_z_m=ankle_pos_m[0, 2],
             zmp_from_m=sole_center(ankle_pos_m).mean(axis=0),
         )
@@ -174,7 +175,8 @@ def tilt_from_normal(normal: jnp.ndarray) -> jnp.ndarray:
 def zmp_point(ankle_pos_m: jnp.ndarray, side, params: GaitParams) -> jnp.ndarray:
     """(2,) ZMP reference point of one foot: the sole centre moved zmp_inward_m inwards [m]."""
     inward = jnp.where(side == 0, -1.0, 1.0) * params.zmp_inward_m
-    return sole_center(ankle_pos_m) + jnp.stack([jnp.zeros_like(inward), inward]).astype(ankle_pos_m.dtype)
+    return sole_center(ankle_pos_m) + jnp.stack(
+        [jnp.zeros_like(inward), inward]).astype(ankle_pos_m.dtype)
 
 
 def swing_side(state: GaitState) -> jnp.ndarray:
@@ -206,7 +208,8 @@ def advance(state: GaitState, command: Command, params: GaitParams, dt_s: float)
 
     STAND -> DOUBLE when a step is commanded; DOUBLE -> SINGLE at the end of double support
     (the landing target set to the nominal step); SINGLE -> DOUBLE at the end of the step time
-    (the swing foot's reference position and tilt snap to their targets), or -> STAND after the last step.
+    (the swing foot's reference position and tilt snap to their targets), or -> STAND after the
+    last step.
     """
     dtype = state.phase_time_s.dtype
     t = state.phase_time_s + dt_s
@@ -225,22 +228,27 @@ def advance(state: GaitState, command: Command, params: GaitParams, dt_s: float)
     landed_side = swing_side(s)
     foot_landed = s.foot_pos_m.at[landed_side].set(s.landing_m)
     feet = jnp.where(land, foot_landed, s.foot_pos_m)
-    tilts = jnp.where(land, s.foot_tilt_rad.at[landed_side].set(s.landing_tilt_rad), s.foot_tilt_rad)
+    tilts = jnp.where(land, s.foot_tilt_rad.at[landed_side].set(s.landing_tilt_rad),
+                      s.foot_tilt_rad)
     z3, z2 = jnp.zeros(3, dtype), jnp.zeros(2, dtype)
 
-    phase = jnp.select([start, liftoff, last, land], [PHASE_DOUBLE, PHASE_SINGLE, PHASE_STAND, PHASE_DOUBLE],
+    phase = jnp.select([start, liftoff, last, land],
+                       [PHASE_DOUBLE, PHASE_SINGLE, PHASE_STAND, PHASE_DOUBLE],
                        s.phase).astype(jnp.int32)
-    stance = jnp.select([start, land], [1 - command.first_swing_side, landed_side], s.stance_side).astype(jnp.int32)
+    stance = jnp.select([start, land], [1 - command.first_swing_side, landed_side],
+                        s.stance_side).astype(jnp.int32)
     duration = jnp.select(
         [start, liftoff, land],
         [jnp.asarray(params.initial_shift_s, dtype), jnp.asarray(params.single_support_s, dtype),
          jnp.asarray(params.double_support_s, dtype)],
         s.phase_duration_s)
-    zmp_from = jnp.select([start, land], [mid_zmp, zmp_point(s.foot_pos_m[s.stance_side], s.stance_side, params)],
+    zmp_from = jnp.select([start, land],
+                          [mid_zmp, zmp_point(s.foot_pos_m[s.stance_side], s.stance_side, params)],
                           s.zmp_from_m)
     new = s.replace(
         phase=phase, phase_time_s=jnp.where(start | liftoff | land, 0.0, t).astype(dtype),
-        phase_duration_s=duration, stance_side=stance, steps_done=s.steps_done + land.astype(jnp.int32),
+        phase_duration_s=duration, stance_side=stance,
+        steps_done=s.steps_done + land.astype(jnp.int32),
         foot_pos_m=feet, foot_tilt_rad=tilts,
         swing_tilt_vel_rad_s=jnp.where(land | liftoff, z2, s.swing_tilt_vel_rad_s),
         swing_tilt_acc_rad_s2=jnp.where(land | liftoff, z2, s.swing_tilt_acc_rad_s2),
@@ -290,7 +298,8 @@ def zmp_pattern(state: GaitState, command: Command, params: GaitParams) -> ZmpPa
     stance_zmp = zmp_point(state.foot_pos_m[state.stance_side], state.stance_side, params)
     landing_zmp = zmp_point(state.landing_m, swing_side(state), params)
     last = is_last_step(state, command)
-    landing_mid = 0.5 * (sole_center(state.foot_pos_m[state.stance_side]) + sole_center(state.landing_m))
+    landing_mid = 0.5 * (sole_center(state.foot_pos_m[state.stance_side])
+                         + sole_center(state.landing_m))
     next_ss = jnp.where(last, landing_mid, landing_zmp)
 
     is_ss = state.phase == PHASE_SINGLE
@@ -300,7 +309,8 @@ def zmp_pattern(state: GaitState, command: Command, params: GaitParams) -> ZmpPa
     t_s = jnp.where(is_ss, remaining, jnp.where(is_ds, -state.phase_time_s, 0.0))
     t_d = jnp.where(is_ss, remaining + params.double_support_s,
                     jnp.where(is_ds, remaining, jnp.asarray(params.stand_horizon_s, dtype)))
-    return ZmpPattern(zmp_cur_m=cur, zmp_next_m=nxt, landing_m=nxt, time_to_land_s=t_s.astype(dtype),
+    return ZmpPattern(zmp_cur_m=cur, zmp_next_m=nxt, landing_m=nxt,
+                      time_to_land_s=t_s.astype(dtype),
                       time_to_liftoff_s=t_d.astype(dtype))
 
 
@@ -351,7 +361,8 @@ def swing_update(state: GaitState, params: GaitParams, dt_s: float,
     p_z, v_z, a_z = quintic_step(pos[2], state.swing_vel_mps[2], state.swing_acc_mps2[2],
                                  z_target, z_time, dt_s)
     tilt, tilt_v, tilt_a = quintic_step(state.foot_tilt_rad[side], state.swing_tilt_vel_rad_s,
-                                        state.swing_tilt_acc_rad_s2, state.landing_tilt_rad, remaining, dt_s)
+                                        state.swing_tilt_acc_rad_s2, state.landing_tilt_rad,
+                                        remaining, dt_s)
     p = jnp.concatenate([p_xy, p_z[None]])
     v = jnp.concatenate([v_xy, v_z[None]])
     a = jnp.concatenate([a_xy, a_z[None]])

@@ -109,12 +109,14 @@ def _resolve() -> dict:
             raise KeyError(f"sensor {name!r} not in {MJCF_PATH.name}")
         return int(m.sensor_adr[i]), int(m.sensor_adr[i] + m.sensor_dim[i])
 
-    if tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu)) != ACTUATOR_NAMES:
+    if tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
+             for i in range(m.nu)) != ACTUATOR_NAMES:
         raise ValueError("actuator order in humanoid.xml differs from robot.ACTUATOR_NAMES")
     act_joint = np.array([m.actuator_trnid[aid(n), 0] for n in ACTUATOR_NAMES])
     return dict(
         nq=int(m.nq), nv=int(m.nv), nu=int(m.nu), nsensordata=int(m.nsensordata),
-        mass_kg=float(m.body_subtreemass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY)]),
+        mass_kg=float(
+            m.body_subtreemass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY)]),
         root_body_id=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY),
         act_qpos_adr=np.array([m.jnt_qposadr[j] for j in act_joint]),
         act_dof_adr=np.array([m.jnt_dofadr[j] for j in act_joint]),
@@ -133,7 +135,8 @@ def _resolve() -> dict:
             pelvis_pos=sensor_slice(SENSOR_PELVIS_POS),
             ankle_pos=tuple(sensor_slice(n) for n in SENSOR_ANKLE_POS),
             foot_quat=tuple(sensor_slice(n) for n in SENSOR_FOOT_QUAT),
-            pelvis_quat=sensor_slice(SENSOR_PELVIS_QUAT), pelvis_gyro=sensor_slice(SENSOR_PELVIS_GYRO),
+            pelvis_quat=sensor_slice(SENSOR_PELVIS_QUAT),
+            pelvis_gyro=sensor_slice(SENSOR_PELVIS_GYRO),
         ),
         timestep_s=float(m.opt.timestep),
     )

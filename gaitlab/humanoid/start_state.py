@@ -32,8 +32,10 @@ def _nominal_qpos(pelvis_height_m: float) -> np.ndarray:
     qpos[3] = 1.0
     eye = np.eye(3)
     for s in range(2):
-        ankle = np.array([0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M, robot.ANKLE_HEIGHT_M])
-        q = kinematics.leg_ik(jnp.asarray(pelvis), jnp.asarray(eye), jnp.asarray(ankle), jnp.asarray(eye), s)
+        ankle = np.array([0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M,
+                          robot.ANKLE_HEIGHT_M])
+        q = kinematics.leg_ik(jnp.asarray(pelvis), jnp.asarray(eye), jnp.asarray(ankle),
+                              jnp.asarray(eye), s)
         qpos[robot.LEG_QPOS_ADR[s]] = np.asarray(q)
     arm_adr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID]
     qpos[arm_adr] = robot.NOMINAL_ARM_Q
@@ -64,7 +66,8 @@ def settle_height(model: mujoco.MjModel, qpos: np.ndarray,
     d = mujoco.MjData(model) if data is None else data
     d.qpos[:] = qpos
     mujoco.mj_kinematics(model, d)
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for side in robot.SOLE_CONTACT_GEOMS for n in side]
+    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+           for side in robot.SOLE_CONTACT_GEOMS for n in side]
     lowest = min(d.geom_xpos[i][2] - robot.SOLE_CONTACT_RADIUS_M for i in ids)
     out = qpos.copy()
     out[2] -= lowest

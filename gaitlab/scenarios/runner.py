@@ -90,8 +90,8 @@ def run_cases(sc: push.PushScenario, cases, record_every: int = 5,
               progress: Callable[[str], None] | None = None):
     """Run cases of one scenario in one batch. Returns (cases resolved, results, traces).
 
-    results: dict of (B,) NumPy arrays (gaitlab.sim.mjx.rollout's columns). traces: one dict per case
-    with the Telemetry fields (T, ...), qpos (T, NQ) and time_s (T,) every record_every ticks
+    results: dict of (B,) NumPy arrays (gaitlab.sim.mjx.rollout's columns). traces: one dict per
+    case with the Telemetry fields (T, ...), qpos (T, NQ) and time_s (T,) every record_every ticks
     (None when record_every is 0). All cases share the strategy's compiled tick (it is traced).
     Every case is resolved (validated) before anything is built. progress, if given, is called
     with one line per phase (building, compiling, simulating), as compiling takes most of a
@@ -144,8 +144,10 @@ def describe(case: PushTrial, results: dict, i: int) -> str:
     return (f"{case.strategy:>15} F={case.push_force_n:6.1f} N x {case.push_duration_s:.2f} s "
             f"at {case.push_onset_s:.2f} s, gap {case.gap_width_m:.2f} m, seed {case.seed}: "
             f"{out}{'' if np.isnan(fail) else f' at {fail:.2f} s'}; first landing x "
-            f"{results['first_landing_x_m'][i]:+.3f} m at {results['first_landing_time_s'][i]:.2f} s,"
-            f" landings {int(results['landings_total'][i])} ({int(results['landings_in_region'][i])}"
+            f"{results['first_landing_x_m'][i]:+.3f} m at "
+            f"{results['first_landing_time_s'][i]:.2f} s,"
+            f" landings {int(results['landings_total'][i])} "
+            f"({int(results['landings_in_region'][i])}"
             f" in a region), step-time change {results['max_step_time_change_s'][i]:.2f} s, "
             f"torque peak {results['max_cog_torque_nm'][i]:.0f} N m; Fig. 5 cases {cases.strip()}")
 
@@ -202,7 +204,8 @@ def flat_model() -> mujoco.MjModel:
     return mjx_scene.layout_model(flat_layout())
 
 
-def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx", record_every: int = 5,
+def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx",
+                 record_every: int = 5,
                  log=print, progress: Callable[[str], None] | None = None) -> list[dict]:
     """Run a named flat-floor scenario for seeds 0..seeds-1; print and return each seed's result
     dict (Telemetry fields, time_s, qpos every record_every ticks; outcome, fail_time_s,
@@ -223,14 +226,16 @@ def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx"
             "one after another...")
         for s in range(seeds):
             q, v = start_state.initial_state(s)
-            r = mujoco_c.rollout_c(model, start_state.settle_height(model, q), v, sc.command(), footholds,
+            r = mujoco_c.rollout_c(model, start_state.settle_height(model, q), v, sc.command(),
+                                   footholds,
                           params, cfg.n_ticks, record_every)
             r["outcome"] = flat.final_outcome(r["outcome"], r["steps_done"], sc)
             results.append(r)
             _log_seed(log, s, r)
     elif sim == "mjx":
         code = int(footstep.strategy_from_name(strategy))
-        envs = [mjx_inputs.env_inputs(layout, cfg, code, 0.0, 0.0, 0.0, 0.0, s) for s in range(seeds)]
+        envs = [mjx_inputs.env_inputs(layout, cfg, code, 0.0, 0.0, 0.0, 0.0, s)
+                for s in range(seeds)]
         fn = mjx_rollout.batched_rollout(cfg, terrain.stack_layouts([layout] * seeds),
                                      flat.default_params(strategy), record_every)
         inputs = mjx_inputs.stack_inputs(envs)
@@ -240,9 +245,12 @@ def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx"
         res, (tel, qpos) = jax.device_get(fn(inputs))
         times = record_every * robot.TIMESTEP_S * np.arange(1, qpos.shape[1] + 1)
         for s in range(seeds):
-            r = {f: np.asarray(getattr(tel, f)[s]) for f in controller.Telemetry.__dataclass_fields__}
-            r.update(outcome=flat.final_outcome(int(res["outcome"][s]), int(res["steps_done"][s]), sc),
-                     fail_time_s=float(res["failure_time_s"][s]), steps_done=int(res["steps_done"][s]),
+            r = {f: np.asarray(getattr(tel, f)[s])
+                 for f in controller.Telemetry.__dataclass_fields__}
+            r.update(outcome=flat.final_outcome(int(res["outcome"][s]), int(res["steps_done"][s]),
+                                                sc),
+                     fail_time_s=float(res["failure_time_s"][s]),
+                     steps_done=int(res["steps_done"][s]),
                      time_s=times, qpos=np.asarray(qpos[s]))
             results.append(r)
             _log_seed(log, s, r)

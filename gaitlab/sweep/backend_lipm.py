@@ -51,7 +51,8 @@ def spec_config(spec) -> tuple[pendulum.LipmConfig, int]:
 
 
 def run_batch(spec, cells) -> dict:
-    """Sweep backend interface (gaitlab.sweep.backends): one batch of cells -> per-rollout results."""
+    """Sweep backend interface (gaitlab.sweep.backends): one batch of cells -> per-rollout
+    results."""
     cfg, k_stones = spec_config(spec)
     ids = cells["rollout_id"]
     regs = region_sets(cfg, spec.terrain_config, cells["gap_width_m"],

@@ -183,7 +183,8 @@ def gait_timing(spec) -> tuple[float, float, float]:
 
 
 def run_batch(spec, cells) -> dict:
-    """Sweep backend interface: one batch of cells -> per-rollout results (gaitlab.sweep.backends)."""
+    """Sweep backend interface: one batch of cells -> per-rollout results
+    (gaitlab.sweep.backends)."""
     return simulate(spec, cells)[0]
 
 

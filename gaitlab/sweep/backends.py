@@ -48,7 +48,8 @@ import numpy as np
 
 from gaitlab.sim import outcomes
 
-BACKENDS = {"lipm": "gaitlab.sweep.backend_lipm", "mjx": "gaitlab.sweep.backend_mjx"}   # `sim` name -> module
+BACKENDS = {"lipm": "gaitlab.sweep.backend_lipm",
+            "mjx": "gaitlab.sweep.backend_mjx"}   # `sim` name -> module
 
 CELL_COLUMNS = {
     "rollout_id": np.int64,

@@ -143,8 +143,8 @@ class SweepSpec:
     gives them as the dict that `terrain.from_config` takes. Axis values are floats in the
     units of their names; push_direction_deg in (-180, 180]. A drawn push axis holds its
     `Uniform` instead of a tuple (`drawn` lists them). mjx: the (field, value) pairs
-    given in the [mjx] table, in MJX_FIELDS order, then plan (empty: all backend defaults); controller:
-    the (field, value) pairs of the [controller] table, in CONTROLLER_FIELDS order.
+    given in the [mjx] table, in MJX_FIELDS order, then plan (empty: all backend defaults);
+    controller: the (field, value) pairs of the [controller] table, in CONTROLLER_FIELDS order.
     """
 
     scenario: str

@@ -78,7 +78,8 @@ def footholds_m(layout: Layout) -> np.ndarray:
     local = np.concatenate([signs * np.asarray(layout.half_size_m)[..., None, :2],
                             np.zeros(np.shape(layout.half_size_m)[:-1] + (4, 1))], axis=-1)
     rot = rotation_matrix(np.asarray(layout.rpy_rad, dtype=np.float64))
-    world = np.einsum("...ij,...cj->...ci", rot, local) + np.asarray(layout.top_center_m)[..., None, :]
+    world = (np.einsum("...ij,...cj->...ci", rot, local)
+             + np.asarray(layout.top_center_m)[..., None, :])
     return world[..., :2]
 
 
@@ -214,7 +215,8 @@ def stone_path(gap_width_m=0.2, *, k_stones: int, n_stones=6, stone_length_m=0.3
     if not (isinstance(n_stones, int) and n_stones >= 1):
         raise ValueError(f"n_stones: must be an integer >= 1, got {n_stones}")
     if not (np.isfinite(lateral_stagger_m) and lateral_stagger_m >= 0):
-        raise ValueError(f"lateral_stagger_m: must be a finite number >= 0, got {lateral_stagger_m}")
+        raise ValueError(f"lateral_stagger_m: must be a finite number >= 0, "
+                         f"got {lateral_stagger_m}")
     top, half = _start_platform(start_length_m, start_width_m, top_height_m, thickness_m)
     tops, halves = [top], [half]
     for i in range(n_stones):

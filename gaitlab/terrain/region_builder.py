@@ -278,8 +278,9 @@ def region_sets(layouts: Layout, *, m_max: int, n_max: int, margin_m=regions.SHR
 
     Separated stones are built in float64 on the host's CPU device (there the builder equals
     the reference bit for bit, and a sweep's accelerator stays free for its rollouts),
-    clustered stones by the shapely pipeline (module docstring). Raises GaitlabError, as regions.region_set does, when
-    a layout needs more than m_max pieces or a piece more than n_max vertices.
+    clustered stones by the shapely pipeline (module docstring). Raises GaitlabError, as
+    regions.region_set does, when a layout needs more than m_max pieces or a piece more than
+    n_max vertices.
     """
     if m_max < 1 or n_max < 3:
         raise GaitlabError(f"m_max, n_max: need >= 1 and >= 3, got {m_max}, {n_max}")

@@ -1,7 +1,7 @@
 """The MJX push-recovery scene as a brax environment (`brax.envs.base.Env`).
 
-One env step is one control tick of `gaitlab.sim.mjx.rollout.step` (2 ms): the paper's controller plus
-a residual `action` (robot.NU,) on its joint targets [rad], the push, one MJX step and the
+One env step is one control tick of `gaitlab.sim.mjx.rollout.step` (2 ms): the paper's controller
+plus a residual `action` (robot.NU,) on its joint targets [rad], the push, one MJX step and the
 latched outcome. pipeline_state is the whole `rollout.Carry` (the mjx.Data in `.d`, the
 controller state, the latched outcome and the statistics), so brax's AutoResetWrapper, which
 resets pipeline_state and obs, resets all of it; obs is the sensordata, reward 1 while the

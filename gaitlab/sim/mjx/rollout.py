@@ -82,7 +82,8 @@ def init(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: MjxInputs,
     return Carry(d=d0, st=controller.init_state(d0.sensordata, params, env.footholds),
                  cmd=cfg.command(env.step_plan_m),
                  outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
-                 failure_time_s=jnp.asarray(jnp.nan, dtype), stats=mjx_stats.CaptureStats.zeros(dtype))
+                 failure_time_s=jnp.asarray(jnp.nan, dtype),
+                 stats=mjx_stats.CaptureStats.zeros(dtype))
 
 
 # The parts of `step`, each under a jax.named_scope of this name, in order.

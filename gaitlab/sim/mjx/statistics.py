@@ -187,7 +187,8 @@ def angular_impulse_update(stats: CaptureStats, angmom_nms, drive_angmom_nms, to
         commanded_impulse_nms=stats.commanded_impulse_nms + dt * norm,
         realized_impulse_nms=stats.realized_impulse_nms + jnp.sum(change[:2] * unit),
         drive_impulse_nms=stats.drive_impulse_nms + jnp.sum(drive_change[:2] * unit),
-        angmom_prev_nms=angmom_nms.astype(dtype), drive_angmom_prev_nms=drive_angmom_nms.astype(dtype),
+        angmom_prev_nms=angmom_nms.astype(dtype),
+        drive_angmom_prev_nms=drive_angmom_nms.astype(dtype),
         torque_prev_nm=jnp.where(counting, torque_nm, 0.0).astype(dtype),
         push_moment_prev_nm=push_moment_nm.astype(dtype))
 

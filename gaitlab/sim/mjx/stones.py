@@ -85,15 +85,17 @@ def scene_spec(robot: str | os.PathLike | mujoco.MjSpec, *, k_stones: int,
     max_contact_points, max_geom_pairs (-1: no cap): MJX's contact caps (custom numerics of
     the same names): per condim group, MJX keeps the max_contact_points deepest contacts and
     runs each collision function on the max_geom_pairs pairs nearest by bounding sphere, so
-    the constraint solver sees max_contact_points contacts instead of one per pair. Raises ValueError
-    for an unknown foot geom, a layout of another K, or a robot that already has stone names.
+    the constraint solver sees max_contact_points contacts instead of one per pair. Raises
+    ValueError for an unknown foot geom, a layout of another K, or a robot that already has
+    stone names.
     """
     spec = robot.copy() if isinstance(robot, mujoco.MjSpec) else mujoco.MjSpec.from_file(
         os.fspath(robot))
     if k_stones < 1:
         raise ValueError(f"k_stones: must be >= 1, got {k_stones}")
     if layout is not None and layout.k_stones != k_stones:
-        raise ValueError(f"layout: has {layout.k_stones} stone slots, the pool has k_stones={k_stones}")
+        raise ValueError(f"layout: has {layout.k_stones} stone slots, the pool has "
+                         f"k_stones={k_stones}")
     names = {g.name for g in spec.geoms}
     missing = sorted(set(foot_geoms) - names)
     if missing:

@@ -1,9 +1,10 @@
 """The realized share of the commanded COG torque's angular impulse over a sweep's `full`
 rollouts (the rollouts table's angular impulse columns, gaitlab.sim.mjx.rollout.results):
-quantiles (over the rollouts that commanded at least RATIO_MIN_IMPULSE_NMS) of the whole body's share (angular_impulse_ratio) and of the drive joints' share
-(drive_impulse_ratio), for the rollouts whose commanded impulse is within what the drive
-delivers in one swing (humanoid.arm_drive.DELIVERABLE, about y) and for the others, per push
-force; and the successes of `full` against `position+time` per cell.
+quantiles (over the rollouts that commanded at least RATIO_MIN_IMPULSE_NMS) of the whole
+body's share (angular_impulse_ratio) and of the drive joints' share (drive_impulse_ratio),
+for the rollouts whose commanded impulse is within what the drive delivers in one swing
+(humanoid.arm_drive.DELIVERABLE, about y) and for the others, per push force; and the
+successes of `full` against `position+time` per cell.
 
 Run from the repository root, after `gaitlab sweep sweeps/studies/arm-drive/impulse.toml
 --out RUN`:
@@ -53,7 +54,8 @@ def main() -> None:
                          + " ".join(f"{v:+.2f}" for v in q)
                          + f"; >= 0.8 in {100 * group[name]['share_at_least_0.8']:.0f} %, "
                          f"< 0 in {100 * group[name]['share_negative']:.0f} %")
-            group["commanded_nms_median"] = float(np.median(rows["commanded_angular_impulse_nms"][sel]))
+            group["commanded_nms_median"] = float(
+                np.median(rows["commanded_angular_impulse_nms"][sel]))
             line += f"\n  commanded impulse median {group['commanded_nms_median']:.1f} N m s"
         out["groups"][label] = group
         print(line)

@@ -58,11 +58,16 @@ def main() -> None:
         row = dict(push_force_n=force, gap_width_m=gap, n=int(mine.sum()),
                    committed_successes=int(np.sum(committed["success"][then].astype(bool))),
                    successes=int(np.sum(table["success"][mine])),
-                   committed_mean_failure_s=float(np.nanmean(fail_then)) if np.isfinite(fail_then).any() else None,
-                   mean_failure_s=float(np.nanmean(fail_now)) if np.isfinite(fail_now).any() else None,
-                   commanded_angular_impulse_nms=float(np.mean(table["commanded_angular_impulse_nms"][mine])),
-                   realized_angular_impulse_nms=float(np.mean(table["realized_angular_impulse_nms"][mine])),
-                   drive_angular_impulse_nms=float(np.mean(table["drive_angular_impulse_nms"][mine])))
+                   committed_mean_failure_s=(float(np.nanmean(fail_then))
+                                             if np.isfinite(fail_then).any() else None),
+                   mean_failure_s=(float(np.nanmean(fail_now))
+                                   if np.isfinite(fail_now).any() else None),
+                   commanded_angular_impulse_nms=float(
+                       np.mean(table["commanded_angular_impulse_nms"][mine])),
+                   realized_angular_impulse_nms=float(
+                       np.mean(table["realized_angular_impulse_nms"][mine])),
+                   drive_angular_impulse_nms=float(
+                       np.mean(table["drive_angular_impulse_nms"][mine])))
         rows.append(row)
         print(f"{force:.0f} N x {gap} m: {row['successes']}/{row['n']} "
               f"(committed {row['committed_successes']}/{row['n']}); impulse commanded "
@@ -71,7 +76,8 @@ def main() -> None:
               f"{row['drive_angular_impulse_nms']:+.1f} N m s", flush=True)
     if args.out:
         args.out.write_text(json.dumps(dict(run=str(args.run), overrides=overrides, rows=rows,
-                                            rollouts={k: np.asarray(v).tolist() for k, v in table.items()}),
+                                            rollouts={k: np.asarray(v).tolist()
+                                                      for k, v in table.items()}),
                                        indent=1) + "\n")
         print("wrote", args.out)
 
