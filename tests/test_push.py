@@ -1,6 +1,7 @@
-"""MJX push rollouts (gaitlab.mjx_sim): impulse, outcome codes, statistics, batch independence.
+"""MJX push rollouts (gaitlab.mjx_sim): impulse, outcome codes, statistics, batch independence,
+and MJX against MuJoCo C.
 
-One batch of 8 rollouts, each built for one check, and one of them again alone: two compiles
+One batch of 9 rollouts, each built for one check, and one of them again alone: two compiles
 (about 2 x 100 s on a 2-core CPU), shared by every test of this file.
 """
 
@@ -15,11 +16,13 @@ from gaitlab import terrain
 from gaitlab.core import footstep
 from gaitlab.humanoid import gait, robot, start_state
 from gaitlab.humanoid.params import ControllerParams
-from gaitlab.sim import outcomes
+from gaitlab.sim import mujoco_c, outcomes
 from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx import rollout as mjx_rollout
 from gaitlab.sim.mjx import scene as mjx_scene
 from gaitlab.sim.mjx.scene import MjxConfig
+
+pytestmark = pytest.mark.slow   # MJX compiles
 
 CFG = MjxConfig(k_stones=2, m_max=4, n_max=8, episode_s=2.0)
 RECORD = 5                       # ticks between trace samples (10 ms)
@@ -29,6 +32,13 @@ FALL_HEIGHT_M = 3.0              # the impulse rollout starts this high: free fa
 IMPULSE = dict(force_n=300.0, duration_s=0.1, direction_rad=math.radians(30.0), onset_s=0.1)
 STATS_PUSH = dict(force_n=250.0, onset_s=0.6)   # during the first swing (0.5-1.1 s)
 ALONE = 5                        # the rollout that is also run alone
+AGREE = 8                        # the unpushed rollout that MuJoCo C runs too
+AGREE_TICKS = 500                # compared over its first second
+# Tolerances of the MJX vs MuJoCo C comparison over 1 s of step-in-place (same scene, same
+# float32 controller; MJX float32 physics vs C float64). Measured on the plane floor: COM
+# 0.26 mm, qpos 1.6e-3; on the ditch's start stone (this test): COM 3e-7 m, qpos 1.8e-6.
+COM_TOL_M = 2e-3
+QPOS_TOL = 2e-2
 
 
 def _layout_pillar():
@@ -71,6 +81,7 @@ def _envs():
     items.append(env(ditch, FULL, STATS_PUSH["force_n"], 0.1, 0.0, STATS_PUSH["onset_s"]))  # 5
     items.append(env(ditch, FULL, 378.0, 0.1, 0.0, 0.6))                             # 6
     items.append(env(ditch, int(footstep.Strategy.POSITION), 378.0, 0.1, 0.0, 0.6))  # 7
+    items.append(env(ditch, f=0.0))                                                  # 8 C
     return items
 
 
@@ -158,7 +169,23 @@ def test_statistics_agree_with_the_recorded_trajectory(batch):
     assert total == pytest.approx(RECORD * np.sum(cases >= 0), rel=0.05, abs=RECORD)
 
 
-def test_a_rollout_alone_equals_the_same_rollout_in_a_batch_of_8(batch):
+def test_mjx_and_c_agree_over_one_second(batch):
+    items, (res, tel, qpos), _ = batch
+    lay, env = items[AGREE]
+    rc = mujoco_c.rollout_c(mjx_scene.layout_model(lay), np.asarray(env.qpos0, np.float64),
+                            np.asarray(env.qvel0, np.float64), CFG.command(),
+                            mjx_inputs.footholds_for(lay, CFG), ControllerParams.make("full"),
+                            AGREE_TICKS, record_every=RECORD)
+    n = AGREE_TICKS // RECORD                  # the same ticks' samples in both
+    assert rc["outcome"] == res["outcome"][AGREE] == outcomes.SUCCESS
+    assert np.max(np.abs(np.asarray(tel.com_m[AGREE])[:n] - rc["com_m"])) < COM_TOL_M
+    assert np.max(np.abs(qpos[AGREE, :n] - rc["qpos"])) < QPOS_TOL
+    # Both have lifted a foot by 1 s (initial shift 0.5 s + double support), i.e. really stepped.
+    assert np.any(rc["phase"] == gait.PHASE_SINGLE)
+    assert np.any(np.asarray(tel.phase[AGREE])[:n] == gait.PHASE_SINGLE)
+
+
+def test_a_rollout_alone_equals_the_same_rollout_in_a_batch_of_9(batch):
     _, (res, _, qpos), (res1, _, qpos1) = batch
     assert res1["outcome"][0] == res["outcome"][ALONE]
     for k in res:
