@@ -3,6 +3,8 @@ torque's impulse against the change of the robot's angular momentum about its CO
 closed form on a free rigid body (L = I w, dL/dt = tau, a force off the COM), the drive joints'
 part against MuJoCo C, and a recorded humanoid rollout replayed in MuJoCo C."""
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -37,29 +39,46 @@ _SPINNER = """
 """
 
 
+@functools.cache
+def _spinner():
+    m = mujoco.MjModel.from_xml_string(_SPINNER)
+    return m, mjx.put_model(m)
+
+
+@functools.cache
+def _spin_fn(n_ticks):
+    """The jitted scan of n_ticks spinner steps (one compile per n_ticks, shared by the calls;
+    the command and the push moment's weight are its arguments)."""
+    _, mx = _spinner()
+    tip = 2
+
+    def run(d, stats, torque_cmd, subtract_push):
+        def tick(carry, _):
+            d, stats = carry
+            d_new = mjx.step(mx, d)
+            angmom, com = d_new.sensordata[:3], d_new.sensordata[3:6]
+            moment = jnp.cross(d_new.xipos[tip] - com, d_new.xfrc_applied[tip, :3])
+            stats = mjx_stats.angular_impulse_update(
+                stats, angmom, jnp.zeros(3), torque_cmd, moment * subtract_push,
+                jnp.bool_(True), DT)
+            return (d_new, stats), angmom
+
+        return jax.lax.scan(tick, (d, stats), None, length=n_ticks)
+
+    return jax.jit(run)
+
+
 def _spin(qvel0, xfrc, n_ticks, torque_cmd, subtract_push):
     """MJX: the spinner from rest at qvel0 under xfrc (nbody, 6) for n_ticks; the impulse
     statistics of a command torque_cmd (2,) held throughout, the push moment (the force of
     xfrc's tip row about the COM) subtracted or not. Returns (stats, sensor angmom at the start,
     the model)."""
-    m = mujoco.MjModel.from_xml_string(_SPINNER)
-    mx = mjx.put_model(m)
+    m, _ = _spinner()
     d = mjx.put_data(m, mujoco.MjData(m)).replace(qvel=jnp.asarray(qvel0, jnp.float32),
                                                    xfrc_applied=jnp.asarray(xfrc, jnp.float32))
-    tip = 2
-
-    def tick(carry, _):
-        d, stats = carry
-        d_new = mjx.step(mx, d)
-        angmom, com = d_new.sensordata[:3], d_new.sensordata[3:6]
-        moment = jnp.cross(d_new.xipos[tip] - com, d_new.xfrc_applied[tip, :3])
-        stats = mjx_stats.angular_impulse_update(
-            stats, angmom, jnp.zeros(3), jnp.asarray(torque_cmd, jnp.float32),
-            moment * subtract_push, jnp.bool_(True), DT)
-        return (d_new, stats), angmom
-
     stats0 = mjx_stats.CaptureStats.zeros(jnp.float32)
-    (_, stats), angmom = jax.jit(lambda c: jax.lax.scan(tick, c, None, length=n_ticks))((d, stats0))
+    (_, stats), angmom = _spin_fn(n_ticks)(d, stats0, jnp.asarray(torque_cmd, jnp.float32),
+                                           jnp.float32(subtract_push))
     return stats, np.asarray(angmom), m
 
 
@@ -122,6 +141,7 @@ def test_the_ratio_needs_a_commanded_impulse_of_at_least_the_minimum():
     assert float(mjx_rollout._ratio(jnp.float32(-1.0), jnp.float32(2.0 * low))) == -0.5 / low
 
 
+@pytest.mark.slow
 def test_drive_part_of_the_momentum_matches_mujoco_c():
     m = robot.load_model()
     d = mujoco.MjData(m)

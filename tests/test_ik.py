@@ -4,6 +4,7 @@ import jax
 import jax.numpy as jnp
 import mujoco
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
@@ -36,6 +37,7 @@ def _random_configs(n, seed=0):
     return out
 
 
+@pytest.mark.slow
 def test_ik_inverts_mujoco_forward_kinematics():
     with jax.enable_x64(True):
         for pelvis, prot, ankle, frot, side, q in _random_configs(100):
@@ -44,6 +46,7 @@ def test_ik_inverts_mujoco_forward_kinematics():
             np.testing.assert_allclose(np.asarray(qi), q, atol=1e-9)
 
 
+@pytest.mark.slow
 def test_ik_jit_vmap_equal_plain_call_float32():
     cfg = [c for c in _random_configs(16, seed=1) if c[4] == 0]
     args = [jnp.asarray(np.stack([c[i] for c in cfg]), jnp.float32) for i in range(4)]
@@ -61,17 +64,25 @@ def test_unreachable_target_gives_straight_knee_not_nan():
     assert float(q[3]) < 0.1
 
 
+@pytest.mark.slow
 def test_arm_step_stays_within_limits_and_drives_in_torque_direction():
-    st = arm_drive.ArmState.nominal()
     p = arm_drive.ArmParams()
-    for k in range(2000):
+
+    def tick(st, _):
         st = arm_drive.arm_step(st, jnp.array([0.0, 1000.0]), p, 0.002)
-        assert np.all(np.asarray(st.q_rad) <= robot.ARM_RANGE[..., 1] - p.limit_margin_rad + 1e-6)
-        assert np.all(np.asarray(st.q_rad) >= robot.ARM_RANGE[..., 0] + p.limit_margin_rad - 1e-6)
-        if k == 24:   # 0.05 s in, before a joint reaches its range: the arms' momentum about y
-            momentum = np.asarray(arm_drive.arm_momentum_matrix(st.q_rad)) @ np.asarray(
-                st.qd_rad_s).reshape(-1)
-            assert momentum[1] > 0 and abs(momentum[0]) < 0.1 * momentum[1]
+        return st, st
+
+    # 2000 ticks in one jitted scan (as the controller runs it), every tick's state kept.
+    _, states = jax.jit(lambda st: jax.lax.scan(tick, st, None, length=2000))(
+        arm_drive.ArmState.nominal())
+    q = np.asarray(states.q_rad)                                # (2000, 2, 4)
+    assert np.all(q <= robot.ARM_RANGE[..., 1] - p.limit_margin_rad + 1e-6)
+    assert np.all(q >= robot.ARM_RANGE[..., 0] + p.limit_margin_rad - 1e-6)
+    # tick 24, 0.05 s in, before a joint reaches its range: the arms' momentum about y
+    k = 24
+    momentum = np.asarray(arm_drive.arm_momentum_matrix(states.q_rad[k])) @ np.asarray(
+        states.qd_rad_s[k]).reshape(-1)
+    assert momentum[1] > 0 and abs(momentum[0]) < 0.1 * momentum[1]
 
 
 def _tilted_region(rpy_rad, top_z_m, dtype=np.float64):
@@ -83,6 +94,7 @@ def _tilted_region(rpy_rad, top_z_m, dtype=np.float64):
                                 normal=normal[None].astype(dtype))
 
 
+@pytest.mark.slow
 @given(roll=st.floats(-0.18, 0.18), pitch=st.floats(-0.18, 0.18), yaw=st.floats(-np.pi, np.pi),
        top_z=st.floats(-0.1, 0.3), dx=st.floats(-0.15, 0.15), dy=st.floats(-0.15, 0.15),
        side=st.integers(0, 1))

@@ -49,19 +49,32 @@ def random_qp(rng, n, m, spread=3.0):
     return h, g, a, b
 
 
+M_MAX = 12
+
+
+@pytest.mark.slow
 def test_random_instances_match_the_kkt_enumeration_to_1e6():
-    rng = np.random.default_rng(0)
+    # Each instance as the solver's users pass it, its m rows padded to M_MAX with inactive
+    # ones (a compile per n), and at its own shape where m is 1, 7 or M_MAX (a compile each).
+    rng, pad_rng = np.random.default_rng(0), np.random.default_rng(10)
     for _ in range(150):
-        n, m = int(rng.integers(2, 6)), int(rng.integers(1, 13))
+        n, m = int(rng.integers(2, 6)), int(rng.integers(1, M_MAX + 1))
         h, g, a, b = random_qp(rng, n, m)
-        out = solve(*map(jnp.asarray, (h, g, a, b)))
         ref = kkt_reference(h, g, a, b)
-        assert bool(out.converged)
-        np.testing.assert_allclose(out.x, ref, atol=1e-6 * (1.0 + np.max(np.abs(ref))))
-        assert float(out.objective) == pytest.approx(0.5 * ref @ h @ ref + g @ ref,
-                                                     rel=1e-9, abs=1e-9)
+        pad_a = np.concatenate([a, pad_rng.normal(size=(M_MAX - m, n))])
+        pad_b = np.concatenate([b, pad_rng.normal(size=M_MAX - m) - 10.0])  # violated if active
+        runs = [(h, g, pad_a, pad_b, np.arange(M_MAX) < m)]
+        if m in (1, 7, M_MAX):
+            runs.append((h, g, a, b))
+        for args in runs:
+            out = solve(*map(jnp.asarray, args))
+            assert bool(out.converged)
+            np.testing.assert_allclose(out.x, ref, atol=1e-6 * (1.0 + np.max(np.abs(ref))))
+            assert float(out.objective) == pytest.approx(0.5 * ref @ h @ ref + g @ ref,
+                                                         rel=1e-9, abs=1e-9)
 
 
+@pytest.mark.slow
 def test_random_instances_match_scipy_slsqp():
     rng = np.random.default_rng(1)
     for _ in range(40):
@@ -99,6 +112,7 @@ def test_unconstrained_and_inactive_problems_give_the_closed_form():
     np.testing.assert_allclose(loose.x, -np.linalg.solve(h, g), rtol=1e-9)
 
 
+@pytest.mark.slow
 @settings(max_examples=50)
 @given(st.integers(0, 2**31 - 1), st.integers(1, 6))
 def test_inactive_rows_do_not_change_a_result(seed, extra):
@@ -116,6 +130,7 @@ def test_inactive_rows_do_not_change_a_result(seed, extra):
     assert np.all(np.asarray(big.z[6:]) == 0.0)
 
 
+@pytest.mark.slow
 def test_an_infeasible_problem_is_flagged_and_finite():
     h, g = np.eye(2), np.zeros(2)
     a = np.array([[1.0, 0.0], [-1.0, 0.0]])
@@ -125,6 +140,7 @@ def test_an_infeasible_problem_is_flagged_and_finite():
     assert np.all(np.isfinite(out.x)) and np.isfinite(float(out.objective))
 
 
+@pytest.mark.slow
 def test_vmap_equals_the_plain_call():
     rng = np.random.default_rng(4)
     probs = [random_qp(rng, 3, 8) for _ in range(6)]
@@ -135,6 +151,7 @@ def test_vmap_equals_the_plain_call():
         np.testing.assert_allclose(out.x[i], one.x, rtol=1e-12, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_float32_solves_a_well_scaled_instance():
     rng = np.random.default_rng(5)
     h, g, a, b = random_qp(rng, 3, 10, spread=0.5)

@@ -18,12 +18,18 @@ def _lipm_spec():
                  "push_direction_deg": [0.0], "push_onset_s": [0.5], "push_duration_s": [0.1]}})
 
 
+@pytest.mark.slow
 def test_rerun_gives_the_rows_of_a_full_run_for_the_same_ids():
     spec = _lipm_spec()
     ids = np.arange(spec.n_rollouts)
     module = backends.load(spec.sim)
-    cells = grid.pad(grid.cells(spec, ids), spec.n_rollouts)
-    results = backends.check_results(spec.sim, module.run_batch(spec, cells), cells["valid"])
+    # The full run in batches of 2 in id order (the batch shape of the rerun below: one compile).
+    parts = []
+    for start in range(0, spec.n_rollouts, 2):
+        cells = grid.cells(spec, ids[start:start + 2])
+        parts.append(backends.check_results(spec.sim, module.run_batch(spec, cells),
+                                            cells["valid"]))
+    results = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     full = engine.rollouts_table(spec, {**results, "rollout_id": ids})
     pick = np.array([13, 2, 7, 9, 0])                  # any order, batches of 2 (one padded)
     table = rerun.rerun(spec, pick, batch_size=2)
@@ -53,7 +59,9 @@ def test_bad_rollout_ids_are_refused(ids, match):
 
 @pytest.mark.slow
 def test_rerun_on_mjx_with_another_drive_keeps_the_cells():
-    spec = spec_mod.load("sweeps/preview.toml")
+    # The preview's cells, 1.5 s of each rollout: the push (0.6-0.7 s) and the swing that
+    # answers it (to 1.1 s), where the drives act.
+    spec = spec_mod.from_dict({**spec_mod.load("sweeps/preview.toml").to_dict(), "episode_s": 1.5})
     ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])   # 800 N over 0.5 m, full
     default = rerun.rerun(spec, ids)
     arms = rerun.rerun(spec, ids, {"arm_momentum_drive": 1})

@@ -17,6 +17,9 @@ W = 3.13
 SOLE = (-0.095, 0.115, -0.065, 0.065)
 METHODS = {F.Strategy.CAPTURE_REGION: capture_region.decide,
            F.Strategy.DCM_TIMING: dcm_timing.decide}
+# decide_footstep on a batch of robots under one traced strategy code: one jitted function for
+# every call below (a compile per batch size, not per call).
+DECIDE = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))
 
 
 def inputs(batch, seed=0):
@@ -42,6 +45,7 @@ def assert_same(a, b):
         np.testing.assert_array_equal(np.asarray(x), np.asarray(getattr(b, name)), err_msg=name)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("code", sorted(METHODS))
 def test_the_switch_gives_the_method_s_own_decision(code):
     states, sole, regs, params = inputs(64)
@@ -49,19 +53,18 @@ def test_the_switch_gives_the_method_s_own_decision(code):
                                                                           params)
     by_int = jax.jit(jax.vmap(lambda s: F.decide_footstep(int(code), s, sole, regs, params)))(
         states)
-    traced = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))(
-        jnp.int32(code), states, sole, regs, params)
+    traced = DECIDE(jnp.int32(code), states, sole, regs, params)
     assert_same(by_int, own)
     np.testing.assert_allclose(traced.landing_m, own.landing_m, atol=1e-6)
     np.testing.assert_allclose(traced.time_to_liftoff_s, own.time_to_liftoff_s, atol=1e-6)
     np.testing.assert_array_equal(traced.region, own.region)
     # The methods change something in this set-up: a test of the switch, not of no-ops.
-    paper = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))(
-        jnp.int32(F.Strategy.POSITION_TIME), states, sole, regs, params)
+    paper = DECIDE(jnp.int32(F.Strategy.POSITION_TIME), states, sole, regs, params)
     assert np.any(np.abs(np.asarray(own.landing_m) - np.asarray(paper.landing_m)) > 1e-3)
     assert np.all(np.asarray(own.cog_torque_nm) == 0.0)
 
 
+@pytest.mark.slow
 def test_a_batch_mixing_all_seven_strategies_decides_each_robot_as_alone():
     states, sole, regs, params = inputs(70, seed=1)
     codes = jnp.asarray(np.arange(70) % len(F.Strategy), jnp.int32)
@@ -70,8 +73,7 @@ def test_a_batch_mixing_all_seven_strategies_decides_each_robot_as_alone():
     for code in F.Strategy:
         rows = np.flatnonzero(np.asarray(codes) == int(code))
         pick = functools.partial(lambda x, rows: x[rows], rows=rows)
-        alone = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))(
-            jnp.int32(code), jax.tree.map(pick, states), sole, regs, params)
+        alone = DECIDE(jnp.int32(code), jax.tree.map(pick, states), sole, regs, params)
         assert_same(jax.tree.map(pick, mixed), alone)
 
 
