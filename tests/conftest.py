@@ -1,6 +1,9 @@
-"""Shared test set-up: CPU JAX, float64 and strict ranks for the math tests, hypothesis profile."""
+"""Shared test set-up: CPU JAX, float64 and strict ranks for the math tests, hypothesis profile,
+and one compilation cache for the whole run."""
 
 import os
+import shutil
+import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -8,6 +11,28 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import jax  # noqa: E402
 import pytest  # noqa: E402
 from hypothesis import HealthCheck, settings  # noqa: E402
+
+# Tests that build the same computation through their own jit (a CLI command and the function
+# it calls, a decision in two files) compile it once per run: XLA's executable is kept in a
+# folder that the run's processes (the pytest-xdist workers inherit the variable) share and
+# that is removed when the run ends, so a run starts with none. Tracing is not skipped, and
+# the executable is the one XLA compiles for that computation.
+_CACHE_ENV = "GAITLAB_TEST_COMPILATION_CACHE"
+
+
+def pytest_configure(config):
+    if _CACHE_ENV not in os.environ:          # the run's first process (xdist's controller)
+        os.environ[_CACHE_ENV] = tempfile.mkdtemp(prefix="gaitlab-test-xla-")
+        config._gaitlab_owns_cache = True
+    jax.config.update("jax_compilation_cache_dir", os.environ[_CACHE_ENV])
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+
+
+def pytest_unconfigure(config):
+    if getattr(config, "_gaitlab_owns_cache", False):
+        shutil.rmtree(os.environ.pop(_CACHE_ENV), ignore_errors=True)
+
 
 settings.register_profile(
     "gaitlab", max_examples=200, deadline=None, derandomize=True,
