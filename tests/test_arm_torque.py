@@ -61,6 +61,7 @@ def _postures(n, seed, inset=0.0):
     return rng.uniform(LO + inset, HI - inset, (n, 8)).astype(np.float32)
 
 
+@pytest.mark.slow
 def test_momentum_matrix_matches_mujoco_c_over_the_arm_range():
     # A grid over the shoulder pitch (the column whose y entry changes sign twice) and random
     # postures of all 8 arm joints.
@@ -104,6 +105,7 @@ def _state(q, qd):
                                                 qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32))
 
 
+@pytest.mark.slow
 def test_unsaturated_command_is_realized_in_sign_and_size():
     rng = np.random.default_rng(2)
     for q in _postures(12, seed=3, inset=0.3):
@@ -113,6 +115,7 @@ def test_unsaturated_command_is_realized_in_sign_and_size():
         np.testing.assert_allclose(rate, tau, atol=0.05 * np.linalg.norm(tau) + 0.3)
 
 
+@pytest.mark.slow
 def test_saturated_command_keeps_its_direction_and_the_acceleration_bounds():
     rng = np.random.default_rng(4)
     # Including shoulder pitch 0.75 rad, where its y column vanishes (near singular).
@@ -130,6 +133,7 @@ def test_saturated_command_keeps_its_direction_and_the_acceleration_bounds():
             assert np.linalg.norm(rate) < np.linalg.norm(tau)    # saturated, not amplified
 
 
+@pytest.mark.slow
 def test_a_sustained_command_keeps_the_joint_ranges_and_the_acceleration_bounds():
     for tau in ([0.0, 1000.0], [0.0, -1000.0], [1000.0, 0.0], [-500.0, -500.0]):
         st, qs, qdd = arm_drive.ArmState.nominal(), [], []
@@ -212,6 +216,7 @@ def _c_momentum9(q_arm, qd_arm, qw, qdw):
     return d.subtree_angmom[robot.ROOT_BODY_ID].copy()
 
 
+@pytest.mark.slow
 def test_torso_momentum_matrix_matches_mujoco_c_with_the_waist_pitched():
     rng = np.random.default_rng(8)
     wr = _W["range_rad"]
@@ -234,6 +239,7 @@ def _state9(q, qd, qw, qdw):
     return _state(q, qd).replace(waist_q_rad=jnp.float32(qw), waist_qd_rad_s=jnp.float32(qdw))
 
 
+@pytest.mark.slow
 def test_arms_and_waist_realize_the_command_within_the_bounds():
     rng = np.random.default_rng(10)
     for q in _postures(6, seed=11, inset=0.3):
@@ -256,6 +262,7 @@ def test_arms_and_waist_realize_the_command_within_the_bounds():
                 assert rate @ np.asarray(tau) / np.linalg.norm(tau) > 100.0
 
 
+@pytest.mark.slow
 def test_waist_keeps_its_range_and_returns_upright():
     lo, hi = _W["range_rad"] + np.r_[MARGIN, -MARGIN]
     for tau in ([0.0, 1000.0], [0.0, -1000.0]):
@@ -269,6 +276,7 @@ def test_waist_keeps_its_range_and_returns_upright():
         assert abs(wq[-1]) < 0.02
 
 
+@pytest.mark.slow
 def test_the_arms_drive_carries_the_waist_reference_unchanged():
     st = _state9(robot.NOMINAL_ARM_Q.ravel().astype(np.float32), np.zeros(8, np.float32), 0.1, 0.2)
     out = _step_arms(st, jnp.asarray([50.0, -300.0], jnp.float32))
@@ -292,6 +300,7 @@ def test_servo_targets_lead_the_reference_by_the_servo_terms():
     assert t["kp"][0] == 1500.0 and t["kv"][0] == 40.0          # the MJCF's shoulder servo
 
 
+@pytest.mark.slow
 def test_with_the_lead_the_arms_realize_an_unsaturated_command_on_time():
     # 20 N m held from idle, standing in MuJoCo C: the arm joints' momentum keeps >= 90 % of
     # the commanded impulse for 0.1 s (with the reference as the servo target: about 70 %).
@@ -302,6 +311,7 @@ def test_with_the_lead_the_arms_realize_an_unsaturated_command_on_time():
     assert impulse[-1] <= 1.1 * 20.0 * 0.1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("drive", list(arm_drive.ArmDrive))
 def test_the_deliverable_bound_is_kept_for_the_hold_time_and_a_larger_one_is_not(drive):
     from gaitlab.sim import drive_capacity

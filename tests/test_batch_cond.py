@@ -50,6 +50,7 @@ def test_batched_predicate_matches_lax_cond(pred):
     _same(ours, jax.vmap(_ref, in_axes=(0, 0, None))(p, X, Y))
 
 
+@pytest.mark.slow
 def test_shared_predicate_unbatched_otherwise_and_two_vmaps():
     for p in (True, False):
         _same(jax.vmap(_ours, in_axes=(None, 0, None))(p, X, Y),
@@ -71,6 +72,7 @@ def _ours_sparse(p, x, y):
     return batch_cond.when(p, _fn, _otherwise(x), x, y, sparse=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("taking", [[], [5], [0, 63], [3, 17, 40, 62], [1, 2, 3, 4, 5], "all"])
 def test_sparse_branch_matches_lax_cond(taking):
     """Batch 64, 4 lanes for the sparse path: none, 1, 2 and 4 envs take it there (the edges

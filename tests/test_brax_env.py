@@ -24,6 +24,8 @@ from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx import rollout as mjx_rollout
 from gaitlab.sim.mjx.scene import MjxConfig
 
+pytestmark = pytest.mark.slow   # MJX compiles
+
 CFG = MjxConfig(k_stones=2, m_max=4, n_max=8, episode_s=0.2)
 N_TICKS = CFG.n_ticks
 QPOS_TOL = 1e-5   # env scan vs rollout after N_TICKS (measured 9e-8)

@@ -97,6 +97,7 @@ def as_cycle(verts):
 point = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(point, st.floats(0.0, 1.0))
 def test_capture_region_vertices_match_numpy(cp, t):
@@ -167,6 +168,7 @@ def shapely_landing(nominal, cap, polys):
     return back[k], k, False
 
 
+@pytest.mark.slow
 def test_landing_is_the_nominal_point_projected_onto_the_nearest_intersection():
     rng = np.random.default_rng(0)
     checked = {True: 0, False: 0}
@@ -236,6 +238,7 @@ def test_speed_up_bounds():
     assert float(t) == pytest.approx(0.2)
 
 
+@pytest.mark.slow
 @settings(max_examples=60)
 @given(point, st.floats(0.2, 0.8), st.floats(0.05, 0.8))
 def test_the_decision_never_lengthens_the_step_nor_uses_torque(cp, t0, t_min):
@@ -250,6 +253,7 @@ def test_the_decision_never_lengthens_the_step_nor_uses_torque(cp, t0, t_min):
     assert int(d.region) in (0, 1)
 
 
+@pytest.mark.slow
 def test_a_push_across_a_ditch_steps_into_the_capture_region_on_the_far_side():
     near, far = (-0.4, 0.2, 0.1, 0.35), (0.5, 1.9, 0.1, 0.35)
     rect = lambda r: [(r[0], r[2]), (r[1], r[2]), (r[1], r[3]), (r[0], r[3])]  # noqa: E731
@@ -263,6 +267,7 @@ def test_a_push_across_a_ditch_steps_into_the_capture_region_on_the_far_side():
     assert int(d.status) & F.STATUS_NOT_CAPTURABLE == 0
 
 
+@pytest.mark.slow
 def test_no_region_meets_the_capture_region_is_flagged():
     regs = stack([[(-0.4, 0.1), (0.2, 0.1), (0.2, 0.35), (-0.4, 0.35)]])
     d = decide(state((0.4, 0.02), (0.0, 0.2)), sole(), regs, F.step_params(dtype=jnp.float64))
@@ -271,6 +276,7 @@ def test_no_region_meets_the_capture_region_is_flagged():
     assert float(np.asarray(d.landing_m)[0]) == pytest.approx(0.2)   # the near edge
 
 
+@pytest.mark.slow
 def test_bad_input_gives_the_nominal_step_and_a_flag():
     regs = stack([[(-0.2, 0.1), (0.4, 0.1), (0.4, 0.4), (-0.2, 0.4)]])
     d = decide(state((np.nan, 0.0), (0.0, 0.2)), sole(), regs, F.step_params(dtype=jnp.float64))

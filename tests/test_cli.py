@@ -57,6 +57,7 @@ def test_scenario_validation_names_the_field():
         ditch_decisions.decision_table([-5.0])
 
 
+@pytest.mark.slow
 def test_decision_table_follows_the_strategies():
     rows = ditch_decisions.decision_table([0.0, 700.0], strategies=["none", "position", "full"])
     by = {(r["strategy"], r["push_force_n"]): r for r in rows}

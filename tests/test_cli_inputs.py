@@ -276,6 +276,7 @@ def test_replay_refuses_a_video_name_before_simulating(tmp_path):
         replay.replay(run, 5)
 
 
+@pytest.mark.slow
 def test_bench_writes_a_new_file_in_the_current_folder_and_keeps_the_old(tmp_path, monkeypatch,
                                                                          capsys):
     """Run from the repository root, `gaitlab bench` used to replace results/bench/*.json."""
@@ -314,6 +315,7 @@ def lipm_folder(tmp_path) -> pathlib.Path:
     return run
 
 
+@pytest.mark.slow
 def test_plot_without_tables_a_cut_table_or_a_file_is_one_line(lipm_folder, tmp_path):
     cases = [(lipm_folder, f"{lipm_folder / store.ROLLOUTS_FILE}: no such file")]
     cut = tmp_path / "cut"
@@ -347,6 +349,7 @@ app.main(sys.argv[1:])
 """
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("toy_registered")
 def test_ctrl_c_in_a_sweep_says_where_it_stopped_and_the_same_command_resumes(tmp_path):
     spec_path, out = tmp_path / "tiny.toml", tmp_path / "run"
@@ -394,6 +397,7 @@ def test_other_failures_are_one_line(capsys, monkeypatch, error, code, line):
 # --------------------------------------------------------------------------- progress
 
 
+@pytest.mark.slow
 def test_decide_reports_its_phases_on_stderr_and_keeps_stdout(capsys):
     cli.main(["decide", "--forces", "0,700", "--strategies", "none,full"])
     out, err = capsys.readouterr()

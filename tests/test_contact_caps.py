@@ -42,6 +42,7 @@ def test_caps_bound_the_contacts_mjx_carries():
         _scene(0)
 
 
+@pytest.mark.slow
 def test_contacts_dropped_predicts_what_a_capped_scene_keeps():
     m, d = _standing_data(_scene(-1))
     touching, none = mjx_checks.contacts_dropped(m, d)

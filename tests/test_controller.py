@@ -27,6 +27,7 @@ from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx.scene import MjxConfig
 
 
+@pytest.mark.slow
 def test_double_support_polygon_is_the_hull_of_both_soles():
     """support_polygon in double support against scipy's hull of the two safe soles, for random
     foot pairs and for feet side by side (the same x) metres along a walk, where the gift
@@ -52,6 +53,7 @@ def test_double_support_polygon_is_the_hull_of_both_soles():
             == polygon.POLY_OK
 
 
+@pytest.mark.slow
 def test_quintic_swing_lands_at_rest_on_a_moving_target():
     dt = 0.002
     p, v, a = jnp.zeros(2), jnp.zeros(2), jnp.zeros(2)
@@ -94,6 +96,7 @@ def ticked():
     return tick, st, sd, cmd, fh, params
 
 
+@pytest.mark.slow
 def test_tick_is_deterministic_and_finite(ticked):
     tick, st, sd, cmd, fh, params = ticked
     out1 = jax.device_get(tick(st, sd, cmd, fh, params))
@@ -104,6 +107,7 @@ def test_tick_is_deterministic_and_finite(ticked):
     assert int(out1[2].phase) == gait.PHASE_SINGLE
 
 
+@pytest.mark.slow
 def test_tick_vmap_equals_single(ticked):
     tick, st, sd, cmd, fh, params = ticked
     sd2 = jnp.stack([sd, sd.at[3].add(0.05)])  # second robot: a different COM velocity
@@ -117,6 +121,7 @@ def test_tick_vmap_equals_single(ticked):
     assert not np.allclose(np.asarray(batched[0][0]), np.asarray(batched[0][1]))
 
 
+@pytest.mark.slow
 def test_tick_targets_the_tilt_of_a_tilted_region_and_commands_it_to_the_swing_leg(ticked):
     """The floor tilted by ~7 deg: the decision's landing tilt is the floor's, the swing foot
     starts turning towards it (its leg's targets change), the stance foot stays level; on the
@@ -138,6 +143,7 @@ def test_tick_targets_the_tilt_of_a_tilted_region_and_commands_it_to_the_swing_l
     np.testing.assert_array_equal(np.asarray(flat_st.gait.landing_tilt_rad), 0.0)
 
 
+@pytest.mark.slow
 def test_desired_zmp_is_inside_the_stance_sole_and_follows_the_cp(ticked):
     tick, st, sd, cmd, fh, params = ticked
     stance = np.asarray(st.gait.foot_pos_m[int(st.gait.stance_side)])
@@ -151,6 +157,7 @@ def test_desired_zmp_is_inside_the_stance_sole_and_follows_the_cp(ticked):
     assert front[0] > back[0]  # Eq. 10: the ZMP moves with the measured CP
 
 
+@pytest.mark.slow
 def test_nan_sensors_give_finite_defined_footstep_decision(ticked):
     tick, st, sd, cmd, fh, params = ticked
     _, st_new, tel = tick(st, sd.at[0].set(jnp.nan), cmd, fh, params)
@@ -201,6 +208,7 @@ def _swing_tilts(a, b):
     return swing, stance, g
 
 
+@pytest.mark.slow
 @given(a=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)),
        b=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)))
 @settings(max_examples=30)
@@ -278,6 +286,7 @@ def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():
     assert np.asarray(fh.normal).dtype == np.float32
 
 
+@pytest.mark.slow
 def test_reachable_regions_kept_from_lift_off_equal_those_of_the_current_support_foot():
     """ControllerState.reachable is computed at each lift-off; through two steps in place in
     front of a ditch (several regions) it equals, exactly, the regions recomputed every tick."""
@@ -305,6 +314,7 @@ def test_reachable_regions_kept_from_lift_off_equal_those_of_the_current_support
     assert np.any(np.asarray(st0.reachable.count) > 0)
 
 
+@pytest.mark.slow
 def test_swing_pelvis_feedback_keeps_the_swing_foot_on_its_world_reference_when_leaning(ticked):
     """The pelvis measured 5 deg pitched forward (and 2 deg rolled): with the compensation the
     swing leg's joint targets, put on the leaning pelvis (MuJoCo kinematics), place the ankle

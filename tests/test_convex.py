@@ -18,6 +18,7 @@ pytestmark = pytest.mark.usefixtures("x64")
 point = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
 
 
+@pytest.mark.slow
 @settings(max_examples=80)
 @given(st.lists(point, min_size=3, max_size=8), point)
 def test_nearest_point_matches_shapely_and_project(points, q):

@@ -123,6 +123,7 @@ def run_one(cp, nominal, t0, t_min, t_max, region, config=D.DEFAULT):
     return np.asarray(land[0]), t, float(cost[0]), bool(feas[0]), bool(conv[0])
 
 
+@pytest.mark.slow
 def test_random_instances_match_scipy_and_the_structured_solution_to_1e6():
     rng = np.random.default_rng(0)
     for _ in range(40):
@@ -138,6 +139,7 @@ def test_random_instances_match_scipy_and_the_structured_solution_to_1e6():
         assert t == pytest.approx(t_q, abs=1e-6)
 
 
+@pytest.mark.slow
 def test_the_interior_point_solver_gives_the_exact_solution():
     qp_config = D.DcmTimingConfig(solver="qp")
     rng = np.random.default_rng(5)
@@ -151,6 +153,7 @@ def test_the_interior_point_solver_gives_the_exact_solution():
         assert cost_q == pytest.approx(cost, rel=1e-6, abs=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("solver", ["exact", "qp"])
 def test_the_kinematic_box_is_a_constraint(solver):
     box = (-0.1, 0.25, 0.05, 0.3)
@@ -180,6 +183,7 @@ def test_without_constraints_the_closed_form():
     np.testing.assert_allclose(u, (a_u * nominal + a_b * cp * tau) / (a_u + a_b), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_robot_on_its_plan_keeps_the_nominal_step():
     nominal, t0 = np.array([0.1, 0.2]), 0.6
     cp = nominal * np.exp(-W * t0)          # the CP that reaches the landing point at T_d
@@ -223,6 +227,7 @@ def test_world_frame_rotation_and_translation_commute():
                                                            abs=1e-7)
 
 
+@pytest.mark.slow
 def test_no_region_solves_with_the_box_alone_and_says_so():
     empty = P.stack([], 3, 8, np.float64)
     d = decide(state((0.15, 0.0), (0.0, 0.2)), support(), empty, F.step_params(dtype=jnp.float64))
@@ -230,6 +235,7 @@ def test_no_region_solves_with_the_box_alone_and_says_so():
     assert np.all(np.isfinite(np.asarray(d.landing_m)))
 
 
+@pytest.mark.slow
 def test_the_reach_limit_raises_the_step_time():
     regs = stack([[(-0.2, 0.1), (0.6, 0.1), (0.6, 0.4), (-0.2, 0.4)]])
     f = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
@@ -252,6 +258,7 @@ def test_bad_input_gives_the_nominal_step_and_a_flag():
     np.testing.assert_allclose(d.landing_m, (0.0, 0.2))
 
 
+@pytest.mark.slow
 def test_float32_agrees_with_float64():
     rng = np.random.default_rng(4)
     for _ in range(20):

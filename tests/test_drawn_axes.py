@@ -138,6 +138,7 @@ def two_runs(tmp_path, toy_registered):  # noqa: F811 (the fixture it needs)
     return runs
 
 
+@pytest.mark.slow
 def test_two_batch_sizes_give_identical_draws_and_rows(two_runs):
     a, b = (store.read_csv(two_runs[n] / store.ROLLOUTS_FILE) for n in (7, 16))
     assert (two_runs[7] / store.ROLLOUTS_FILE).read_bytes() == (
@@ -147,6 +148,7 @@ def test_two_batch_sizes_give_identical_draws_and_rows(two_runs):
         two_runs[16] / store.GRID_FILE).read_bytes()
 
 
+@pytest.mark.slow
 def test_rollouts_csv_holds_the_drawn_values(two_runs):
     s = store.read_spec(two_runs[7])
     rows = store.read_csv(two_runs[7] / store.ROLLOUTS_FILE)
@@ -173,6 +175,7 @@ def test_grid_csv_aggregates_over_the_drawn_axes(two_runs):
     assert len(engine.grid_table(rows)["n"]) == len(rows["rollout_id"])
 
 
+@pytest.mark.slow
 def test_plot_writes_the_binned_figures_and_the_summary(two_runs):
     run = two_runs[16]
     written = {p.name for p in sweep_figures.plot_run(run)}
@@ -196,6 +199,7 @@ def test_plot_writes_the_binned_figures_and_the_summary(two_runs):
     assert "uniform(-60, 60) deg at uniform(0.5, 1.5) s for 0.1 s" in text
 
 
+@pytest.mark.slow
 @pytest.mark.usefixtures("toy_registered")
 def test_a_drawn_force_is_one_row_of_the_maps(tmp_path):
     data = drawn_data(push_force_n={"uniform": [0, 300]}, push_direction_deg=[0.0],

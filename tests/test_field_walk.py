@@ -132,6 +132,7 @@ def test_the_cpu_previews_are_small_versions_of_the_maps():
                                                      "axes.gap_width_m"}
 
 
+@pytest.mark.slow
 def test_each_rollout_gets_its_own_fields_plan_and_goal():
     s = spec.load(SWEEPS / "field-walk-cpu.toml")
     ids = np.arange(0, s.n_rollouts, 7)
@@ -153,6 +154,7 @@ def test_a_walk_short_of_its_goal_is_incomplete():
     assert outcomes.NAMES[outcomes.INCOMPLETE] == "incomplete"
 
 
+@pytest.mark.slow
 def test_a_default_field_builds_for_both_backends():
     s = spec.from_dict(dict(scenario="field", sim="lipm", strategies=["none", "full"],
                             replicates=2, episode_s=3.0, terrain={"kind": "field"},

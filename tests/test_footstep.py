@@ -162,6 +162,7 @@ def test_case_f_time_at_limit_and_torque_for_the_deficient_length():
 LEAD = 0.1   # T_d - T_s of the reach-limit tests [s]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cfg", [CASE_A, CASE_B, CASE_C, CASE_D, CASE_E, CASE_F])
 def test_reach_limit_that_never_binds_changes_nothing(cfg):
     """A swing foot at the landing point with no time per metre: the paper's decision exactly."""
@@ -172,6 +173,7 @@ def test_reach_limit_that_never_binds_changes_nothing(cfg):
         np.testing.assert_array_equal(a, b)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cfg", [CASE_A, CASE_B])
 def test_reach_limit_raises_a_step_time_the_swing_cannot_make(cfg):
     """Cases (a), (b) keep T0 unless the swing foot, 0.5 m away at 1 m/s, cannot land by then:
@@ -200,6 +202,7 @@ def test_reach_limit_raises_a_step_time_the_swing_cannot_make(cfg):
     assert float(pr.time_to_liftoff_s) == T0
 
 
+@pytest.mark.slow
 def test_reach_limit_is_the_lower_bound_of_an_rcr_time():
     """Case (f): the RCR asks for a time below t_min; a reach limit above t_min replaces it."""
     plain = decide_case(CASE_F)
@@ -333,6 +336,7 @@ def test_each_strategy_changes_only_what_it_may():
         np.asarray(full.cog_torque_nm) != 0)
 
 
+@pytest.mark.slow
 def test_eq36_prefers_the_walking_direction_and_eq37_weighs_safety():
     regs = regions(DITCH_NEAR, DITCH_FAR)
     st_ = state(PUSHED["cp"], PUSHED["nominal"])
@@ -363,6 +367,7 @@ def test_world_frame_rotation_and_translation_commute():
     assert int(moved.case) == int(ref.case)
 
 
+@pytest.mark.slow
 def test_padding_of_the_region_set_never_changes_a_result():
     small = regions(DITCH_NEAR, DITCH_FAR, m_max=2)
     big = P.stack([P.rectangle(*r, n_max=12, dtype=np.float64) for r in (DITCH_NEAR, DITCH_FAR)],
@@ -374,6 +379,7 @@ def test_padding_of_the_region_set_never_changes_a_result():
             np.testing.assert_allclose(x, y, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_jit_and_vmap_equal_the_plain_call():
     regs = regions(DITCH_NEAR, DITCH_FAR)
     cps = jnp.asarray(np.random.default_rng(0).uniform([-0.1, -0.1], [0.4, 0.1], (32, 2)))
@@ -392,6 +398,7 @@ def test_jit_and_vmap_equal_the_plain_call():
         assert int(out.case[i]) == int(one.case)
 
 
+@pytest.mark.slow
 def test_bad_inputs_give_status_codes_and_finite_outputs():
     regs = regions(DITCH_NEAR, DITCH_FAR)
     finite = lambda d: all(np.all(np.isfinite(x)) for x in jax.tree_util.tree_leaves(d))  # noqa
@@ -425,6 +432,7 @@ def test_strategy_names_and_param_validation():
         F.step_params(mass_kg=-1.0)
 
 
+@pytest.mark.slow
 def test_float32_in_float32_out():
     f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
     st32 = jax.tree_util.tree_map(f32, state(PUSHED["cp"], PUSHED["nominal"]))

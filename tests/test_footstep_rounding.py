@@ -14,7 +14,8 @@ import pytest
 from gaitlab.core import footstep as F
 from gaitlab.core import polygon as P
 
-pytestmark = pytest.mark.usefixtures("x64")
+# long: many compiled float32 and float64 decisions
+pytestmark = [pytest.mark.usefixtures("x64"), pytest.mark.slow]
 
 W = float(np.sqrt(9.80665))
 # The configuration of a decision where the balance point is clipped to the RCR's lower y bound

@@ -12,6 +12,8 @@ from hypothesis import strategies as st
 from gaitlab import terrain
 from gaitlab.terrain import heightmap
 
+pytestmark = pytest.mark.slow   # compiled heightmaps at several shapes
+
 K = 3
 ORIGIN_M, CELL_M, SHAPE = (-1.0, -1.0), 0.01, (201, 201)
 

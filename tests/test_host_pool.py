@@ -9,6 +9,7 @@ from gaitlab.sweep import backend_mjx, grid, host_pool
 from gaitlab.sweep import spec as sweep_spec
 
 
+@pytest.mark.slow
 def test_row_inputs_in_two_workers_equal_those_built_in_process():
     spec = sweep_spec.load("sweeps/field-push-cpu.toml")
     cells = grid.cells(spec, np.arange(0, spec.n_rollouts, 3))    # 20 rows, fields and pushes

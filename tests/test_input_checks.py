@@ -267,6 +267,7 @@ def test_agreement_of_runs_without_contact_columns():
     assert "contact-ticks" not in agreement.describe(agree, "a", "b")
 
 
+@pytest.mark.slow
 def test_compare_two_pendulum_runs(tmp_path, capsys):
     lipm = {**tiny_spec(), "sim": "lipm", "strategies": ["full"], "replicates": 4, "episode_s": 2.0,
             "batch_size": 8, "axes": {**tiny_spec()["axes"], "push_force_n": [0.0, 800.0],

@@ -58,6 +58,7 @@ def tilted(x64):
     return layout, stones(layout), rpy
 
 
+@pytest.mark.slow
 def test_a_sole_flat_on_a_tilted_stone_has_no_tilt_error_and_every_corner_on(tilted):
     layout, arrays, rpy = tilted
     corners, normal = sole(np.asarray(layout.top_center_m[0]), rpy)
@@ -98,6 +99,7 @@ def test_inactive_slots_never_hold_the_sole(tilted):
     assert call(corners, normal, (center, rot, half, active))[2] is False
 
 
+@pytest.mark.slow
 def test_against_the_reference_on_random_fields(x64):
     rng = np.random.default_rng(0)
     seen = {"all_on": 0, "edge": 0, "gap": 0}

@@ -6,6 +6,8 @@ import pathlib
 import subprocess
 import sys
 
+import pytest
+
 import gaitlab
 
 PACKAGE = pathlib.Path(gaitlab.__file__).parent
@@ -59,6 +61,7 @@ def test_imports_point_down_the_layers():
     assert not wrong, "\n".join(wrong)
 
 
+@pytest.mark.slow
 def test_the_paper_math_imports_neither_mujoco_nor_matplotlib():
     code = (
         "import sys\n"

@@ -45,6 +45,7 @@ def _phase_after(g, cp_x, hold_max_s=1.0):
 BACK_EDGE_X = FRONT_X + float(robot.SOLE_CENTER_M[0]) - SAFE_SOLE_HALF_M[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cp_x, phase", [
     (BACK_EDGE_X - 0.1, gait.PHASE_DOUBLE),    # behind the front sole, between the feet: wait
     (BACK_EDGE_X + 0.01, gait.PHASE_SINGLE),   # on the front sole: lift off
@@ -54,6 +55,7 @@ def test_liftoff_waits_only_while_the_cp_is_between_the_feet(cp_x, phase):
     assert int(_phase_after(_double_support_due(), cp_x).phase) == phase
 
 
+@pytest.mark.slow
 def test_no_hold_when_disabled_for_the_first_step_or_at_the_bound():
     behind = BACK_EDGE_X - 0.1
     phase = _phase_after(_double_support_due(), behind, hold_max_s=0.0).phase
@@ -64,6 +66,7 @@ def test_no_hold_when_disabled_for_the_first_step_or_at_the_bound():
     assert int(_phase_after(g, behind).phase) == gait.PHASE_SINGLE
 
 
+@pytest.mark.slow
 def test_a_held_double_support_lifts_off_once_the_cp_arrives():
     g = _double_support_due()
     for _ in range(50):

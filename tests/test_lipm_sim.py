@@ -72,6 +72,7 @@ def analytic(step_time_s):
                                         step_time_s)
 
 
+@pytest.mark.slow
 def test_success_boundary_matches_one_step_capturability(boundaries):
     """position+time (CCR + RCR, no flywheel) recovers exactly the one-step capturable pushes."""
     expected = analytic(ONE_STEP.min_step_time_s)
@@ -82,17 +83,20 @@ def test_success_boundary_matches_one_step_capturability(boundaries):
     assert boundaries["position+time"][2] < boundaries["position+time"][0]
 
 
+@pytest.mark.slow
 def test_fixed_step_time_boundary_matches_its_closed_form(boundaries):
     expected = analytic(ONE_STEP.step_time_s)
     step = IMPULSES[1] - IMPULSES[0]
     assert np.all(np.abs(boundaries["position+region"] - expected) <= step)
 
 
+@pytest.mark.slow
 def test_step_time_change_and_flywheel_move_the_boundary_out(boundaries):
     assert np.all(boundaries["position+time"] > boundaries["position+region"])
     assert np.all(boundaries["full"] > boundaries["position+time"])
 
 
+@pytest.mark.slow
 def test_each_failure_code_is_produced_by_its_scenario():
     # Stepping in place, pushed 0.1 s: position ignores the ditch and steps into it; none keeps
     # its nominal step and tips; full recovers across the ditch.
@@ -120,6 +124,7 @@ def test_each_failure_code_is_produced_by_its_scenario():
                if k not in ("failure_time_s", "impulse_ns") and not k.startswith("first_"))
 
 
+@pytest.mark.slow
 def test_a_rollout_does_not_depend_on_its_batch_neighbours():
     impulses = np.linspace(0.0, 90.0, 12)
     together = run(STEPPING, "full", impulses, 0.35, onset_s=0.2, duration_s=0.1)
@@ -129,6 +134,7 @@ def test_a_rollout_does_not_depend_on_its_batch_neighbours():
         np.testing.assert_allclose(alone[k][0], together[k][5], rtol=1e-6, equal_nan=True)
 
 
+@pytest.mark.slow
 def test_statistics_agree_with_the_decisions():
     out = run(STEPPING, "full", np.array([0.0, 60.0, 90.0]), 0.35, onset_s=0.2, duration_s=0.1)
     assert out["steps_to_recover"][0] == 0 and out["max_cog_torque_nm"][0] == 0

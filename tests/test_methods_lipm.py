@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from test_lipm_sim import IMPULSES, ONE_STEP, analytic, boundary
 
+pytestmark = pytest.mark.slow   # compiled pendulum rollouts
+
 
 @pytest.mark.parametrize("strategy", ["capture-region", "dcm-timing"])
 def test_one_step_boundary_is_the_capturability_bound_at_the_least_step_time(strategy):

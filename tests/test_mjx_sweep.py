@@ -5,6 +5,7 @@ import pathlib
 
 import jax
 import numpy as np
+import pytest
 
 from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sweep import backend_mjx, grid, spec
@@ -12,6 +13,7 @@ from gaitlab.sweep import backend_mjx, grid, spec
 SPEC = pathlib.Path(__file__).resolve().parents[1] / "sweeps" / "force-gap.toml"
 
 
+@pytest.mark.slow
 def test_row_inputs_equal_env_inputs_row_by_row():
     sp = spec.load(SPEC)
     ids = np.array([0, 1, 64, 4865, 30000, 95999])     # shared and distinct layouts

@@ -131,6 +131,7 @@ def test_pushes_are_rows_of_their_own_and_empty_cells_never_flag():
     assert len(M.all_pairs(cells)["along"]) == 0
 
 
+@pytest.mark.slow
 @given(st.lists(st.integers(0, 8), min_size=24, max_size=24),
        st.lists(st.integers(0, 8), min_size=24, max_size=24))
 def test_pairs_match_a_brute_force_reference(ks, extra):

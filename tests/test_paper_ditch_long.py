@@ -8,12 +8,15 @@ MJX batch of the two (one compile, two 5 s episodes): 133 and 251 s in two runs 
 2-core CPU."""
 
 import numpy as np
+import pytest
 
 from gaitlab import terrain
 from gaitlab.humanoid import gait, robot
 from gaitlab.scenarios import push, runner
 from gaitlab.sim import outcomes
 from gaitlab.terrain import regions
+
+pytestmark = pytest.mark.slow   # an MJX compile and two 5 s rollouts
 
 GAP_M = 0.15
 EARLY_S, LATE_S = 1.2, 1.45

@@ -44,6 +44,7 @@ def _sole_x(plan):
     return out
 
 
+@pytest.mark.slow
 def test_path_plan_puts_every_nominal_footstep_inside_a_region_with_margin():
     layout = push.path_layout()
     plan = push.path_step_plan(layout)

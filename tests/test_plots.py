@@ -33,6 +33,7 @@ def runs(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_plot_run_writes_every_figure(runs):
     written = sweep_figures.plot_run(runs["a"])
     names = sorted(p.name for p in written)
@@ -44,6 +45,7 @@ def test_plot_run_writes_every_figure(runs):
         assert path.read_bytes().startswith(PNG) and path.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_a_run_committed_with_gzipped_rollouts_still_plots(runs, tmp_path):
     import gzip
     import shutil
@@ -63,12 +65,14 @@ def test_a_run_committed_with_gzipped_rollouts_still_plots(runs, tmp_path):
     assert len(sweep_figures.plot_run(packed)) == 6
 
 
+@pytest.mark.slow
 def test_without_full_there_is_no_difference_map(runs):
     names = {p.name for p in sweep_figures.plot_run(runs["other"])}
     assert not any(name.startswith("vs-full") for name in names)
     assert "success-dir0-at1s-for0.1s.png" in names
 
 
+@pytest.mark.slow
 def test_compare_two_runs_cell_by_cell(runs, capsys):
     cli.main(["plot", str(runs["a"]), "--compare", str(runs["b"])])
     printed = capsys.readouterr().out
@@ -88,6 +92,7 @@ def test_compare_two_runs_cell_by_cell(runs, capsys):
     assert len(pngs) == 2 and all(p.read_bytes().startswith(PNG) for p in pngs)
 
 
+@pytest.mark.slow
 def test_compare_of_a_run_with_itself_is_zero(runs):
     sweep_figures.plot_compare(runs["b"], runs["b"])
     csv_path = runs["b"] / store.FIGURES_DIR / f"compare-{runs['b'].name}.csv"
@@ -95,6 +100,7 @@ def test_compare_of_a_run_with_itself_is_zero(runs):
     assert np.all(table["difference"] == 0.0) and not table["intervals_disjoint"].any()
 
 
+@pytest.mark.slow
 def test_compare_over_the_cells_both_runs_hold(runs):
     written = sweep_figures.plot_compare(runs["a"], runs["other"])
     table = store.read_csv(written[0])
@@ -112,6 +118,7 @@ def test_compare_over_the_cells_both_runs_hold(runs):
     assert len(written) == 3 and all(p.read_bytes().startswith(PNG) for p in written[1:])
 
 
+@pytest.mark.slow
 def test_compare_needs_a_shared_cell(runs):
     with pytest.raises(ValueError, match=re.escape(f"compare: {runs['a']} and "
                                                    f"{runs['elsewhere']} share no cell")):
@@ -158,6 +165,7 @@ def test_bench_step_figure_of_one_row_shows_its_breakdown(tmp_path):
     assert path.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_summary_counts_each_strategy_per_push(runs, capsys):
     cli.main(["plot", str(runs["a"])])
     assert f"wrote {runs['a'] / summary.FILE}" in capsys.readouterr().out

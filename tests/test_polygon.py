@@ -45,6 +45,7 @@ def shp(poly):
     return sg.Polygon(np.asarray(poly.vertices_m)[: int(poly.count)])
 
 
+@pytest.mark.slow
 @given(cloud_st, point_st)
 def test_contains_matches_shapely(points, q):
     poly = convex(points)
@@ -53,6 +54,7 @@ def test_contains_matches_shapely(points, q):
     assert bool(contains(poly, jnp.asarray(q))) == ref.contains(sg.Point(q))
 
 
+@pytest.mark.slow
 @given(cloud_st, point_st)
 def test_projection_matches_shapely(points, q):
     poly = convex(points)
@@ -107,6 +109,7 @@ other_st = st.just(0.0) | st.floats(-1e-6, 1e-6) | st.floats(-0.6, 0.6)
 offset_st = st.just((0.0, 0.0)) | st.tuples(main_st, other_st) | st.tuples(other_st, main_st)
 
 
+@pytest.mark.slow
 @given(st.lists(point_st, min_size=3, max_size=4), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0),
        offset_st, st.booleans())
 def test_hull_of_translates_matches_scipy(points, x, y, offset, rectangle):
@@ -142,6 +145,7 @@ def test_hull_of_translates_matches_scipy(points, x, y, offset, rectangle):
     assert v[0, 0] - np.min(v[:n, 0]) <= 1e-6 * (1 + np.max(np.abs(v[:n, 0])))
 
 
+@pytest.mark.slow
 @given(cloud_st, cloud_st)
 def test_intersection_area_matches_shapely(a_points, b_points):
     a, b = convex(a_points), convex(b_points)
@@ -202,6 +206,7 @@ def _is_convex_ccw(verts):
     return np.all(cross >= -1e-12)
 
 
+@pytest.mark.slow
 def test_padding_never_changes_a_result():
     pts = [(0.0, 0.0), (1.0, 0.0), (1.3, 0.8), (0.2, 1.1), (-0.4, 0.5)]
     small = P.from_points(pts, 5, np.float64)
@@ -225,6 +230,7 @@ def test_padding_never_changes_a_result():
         assert float(area(shrink(poly, 0.1))) == pytest.approx(float(area(shrink(small, 0.1))))
 
 
+@pytest.mark.slow
 def test_jit_and_vmap_equal_the_plain_call():
     poly = P.from_points([(0, 0), (2, 0), (2.5, 1), (1, 2), (-0.5, 1)], N_MAX, np.float64)
     qs = jnp.asarray(np.random.default_rng(1).normal(size=(64, 2)) * 2)
@@ -334,6 +340,7 @@ def test_rectangle_and_stack_validate():
         P.stack([P.rectangle(0, 1, 0, 1)] * 3, 2)
 
 
+@pytest.mark.slow
 def test_float32_inputs_stay_float32_and_match_float64():
     pts = [(0.0, 0.0), (1.0, 0.1), (1.2, 0.9), (0.1, 1.0)]
     p32, p64 = P.from_points(pts, N_MAX, np.float32), P.from_points(pts, N_MAX, np.float64)
@@ -345,6 +352,7 @@ def test_float32_inputs_stay_float32_and_match_float64():
     assert intersect(p32, p32).vertices_m.dtype == jnp.float32
 
 
+@pytest.mark.slow
 def test_unrolled_loops_give_the_rolled_results(monkeypatch):
     """Unrolled loops (GAITLAB_UNROLL_LOOPS=1) against the default rolled ones."""
     rng = np.random.default_rng(7)

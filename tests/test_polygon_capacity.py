@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 
 from gaitlab.core import polygon as P
 
-pytestmark = pytest.mark.usefixtures("x64")
+# long: compiles at many shapes
+pytestmark = [pytest.mark.usefixtures("x64"), pytest.mark.slow]
 
 shrink = jax.jit(P.shrink)
 intersect = jax.jit(P.intersect)

@@ -137,6 +137,7 @@ def test_kernels_are_the_leaf_kernels_of_one_process():
     assert bench_profile.kernels([], ins) == []
 
 
+@pytest.mark.slow
 def test_a_traced_call_splits_its_kernel_time_by_scope():
     # XLA's CPU backend traces kernels only with the flag set before JAX starts: a process of
     # its own.

@@ -50,6 +50,7 @@ def offset_parallelogram(corners, inward_m):
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_compare_script_passes_on_a_sample(capsys):
     """The 1000-per-kind comparison (sweeps/studies/regions/compare.py) on 30 per kind."""
     path = ROOT / "sweeps" / "studies" / "regions" / "compare.py"
@@ -63,6 +64,7 @@ def test_compare_script_passes_on_a_sample(capsys):
         compare.main(["--help"])
 
 
+@pytest.mark.slow
 @settings(max_examples=40)
 @given(roll=st.floats(-0.7, 0.7), pitch=st.floats(-0.7, 0.7), yaw=st.floats(-3.1, 3.1),
        hx=st.floats(0.08, 0.4), hy=st.floats(0.08, 0.4))
@@ -93,6 +95,7 @@ def diamond(gap_m):
                                [[0.0, 0.0, 0.0], [0.0, 0.0, math.pi / 4]], k_stones=K)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("layout, host", [
     (terrain.ditch(0.2, k_stones=K), False), (terrain.ditch(0.061, k_stones=K), False),
     (terrain.ditch(2 * regions.CLOSING_M, k_stones=K), True),     # dilations touch
@@ -107,6 +110,7 @@ def test_stones_whose_dilated_footholds_meet_go_to_the_shapely_pipeline(layout, 
     np.testing.assert_array_equal(built.regions.count[0], ref.count)
 
 
+@pytest.mark.slow
 def test_a_cluster_notches_a_separated_stone_so_its_layout_is_built_whole():
     """The mitred erosions of a merged pair leave spikes that cut a stone 0.23 m away: the
     region set is not the stones' sets taken apart, so the builder hands the layout over."""
@@ -122,6 +126,7 @@ def test_a_cluster_notches_a_separated_stone_so_its_layout_is_built_whole():
     np.testing.assert_array_equal(built.regions.vertices_m[0], ref.regions.vertices_m)
 
 
+@pytest.mark.slow
 def test_surfaces_equal_footholds_for_on_tilted_fields():
     lays = [terrain.stone_field(0.15, s, k_stones=K, max_tilt_rad=math.radians(20),
                                 height_range_m=(-0.1, 0.1)) for s in range(12)]
@@ -145,6 +150,7 @@ def test_too_small_a_region_set_is_refused_as_regions_refuses_it():
         region_builder.region_set(lay, m_max=M_MAX, n_max=3, sole_half_m=SOLE)
 
 
+@pytest.mark.slow
 def test_builder_in_float32_differs_from_float64_by_rounding_only():
     """stone_regions is dtype-generic: in float32 (a GPU's default) the regions move by float32
     rounding, not more."""
@@ -161,6 +167,7 @@ def test_builder_in_float32_differs_from_float64_by_rounding_only():
     np.testing.assert_allclose(f32.vertices_m, f64.vertices_m, atol=2e-6)
 
 
+@pytest.mark.slow
 def test_lipm_region_sets_are_the_reference_sets():
     cfg = pendulum.LipmConfig()
     gaps = [0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.15]
@@ -172,6 +179,7 @@ def test_lipm_region_sets_are_the_reference_sets():
         np.testing.assert_array_equal(got.count[i], ref.count)
 
 
+@pytest.mark.slow
 def test_default_field_layouts_fit_both_backends():
     """With the field's defaults, 9 stones give 9 regions for some seeds (more than the old fixed
     8), and 4 stones per row give 17 stones (more than the old pool of 16)."""
@@ -195,6 +203,7 @@ def test_default_field_layouts_fit_both_backends():
     assert all(int(lay.active.sum()) == 17 for lay in layouts)
 
 
+@pytest.mark.slow
 def test_mjx_row_inputs_carry_the_reference_footholds():
 
     field = spec.from_dict(dict(

@@ -123,6 +123,7 @@ def shapely_rect(xy, yaw, left, reach):
     return shapely.affinity.translate(rect, *xy)
 
 
+@pytest.mark.slow
 def test_reachable_regions_match_shapely_intersections(reachable):
     lay = terrain.merged_stones(0.15, k_stones=K, n_blocks=4)
     rs = regions.region_set(lay, m_max=M_MAX, n_max=N_MAX)
@@ -156,6 +157,7 @@ def test_reachable_rectangle_mirrors_for_the_right_foot(reachable):
     assert float(polygon.area(right)) > 0   # still counter-clockwise
 
 
+@pytest.mark.slow
 def test_padding_does_not_change_the_reachable_regions():
     lay = terrain.merged_stones(0.15, k_stones=K, n_blocks=4)
     xy, yaw = jnp.array([0.5, -0.1]), jnp.array(0.2)

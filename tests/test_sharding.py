@@ -41,6 +41,7 @@ print(len(manifest["devices"]), "devices")
 """
 
 
+@pytest.mark.slow
 def test_four_devices_split_the_batch_and_give_the_one_device_table(tmp_path):
     env = {**os.environ, "JAX_PLATFORMS": "cpu",
            "XLA_FLAGS": "--xla_force_host_platform_device_count=4",

@@ -62,6 +62,7 @@ def test_stone_fields_equal_what_the_compiler_derives():
                                    err_msg=name)
 
 
+@pytest.mark.slow
 def test_batched_layouts_give_the_compiled_world_poses(batched):
     model, lays, _, _, out = batched
     for e, lay in enumerate(lays):
@@ -73,6 +74,7 @@ def test_batched_layouts_give_the_compiled_world_poses(batched):
         np.testing.assert_allclose(out.geom_xmat[e].reshape(-1, 9), d.geom_xmat, atol=1e-6)
 
 
+@pytest.mark.slow
 def test_only_geometry_fields_are_batched(batched):
     _, _, mx, in_axes, _ = batched
     leaves = jax.tree_util.tree_leaves_with_path(in_axes)   # None marks a shared field
@@ -82,6 +84,7 @@ def test_only_geometry_fields_are_batched(batched):
     assert mx.geom_pos.shape == (3, mx.ngeom, 3)
 
 
+@pytest.mark.slow
 def test_collisions_are_feet_against_terrain_only_and_see_the_batched_stones(batched):
     model, _, _, _, out = batched
     feet = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in FEET}
@@ -104,6 +107,7 @@ def test_collisions_are_feet_against_terrain_only_and_see_the_batched_stones(bat
     np.testing.assert_allclose(dist[on_floor], -SINK_M - terrain.PIT_FLOOR_Z_M, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_parked_stones_lie_below_the_pit_floor(batched):
     model, lays, _, _, out = batched
     ids = stones.stone_ids(model)

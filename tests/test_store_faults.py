@@ -201,6 +201,7 @@ def test_the_final_table_must_hold_each_rollout_once(tmp_path, monkeypatch):
 # --------------------------------------------------------------------------- killed writers
 
 
+@pytest.mark.slow
 def test_killed_between_writing_a_chunk_and_moving_it_into_place(reference, tmp_path):
     killed = sweep_process(tmp_path, tmp_path / "run",
                            fault="replace:rollouts-000000032-000000048.npz")
@@ -214,6 +215,7 @@ def test_killed_between_writing_a_chunk_and_moving_it_into_place(reference, tmp_
     assert_whole(tmp_path / "run", reference)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kill_at_record", [1, 3])
 def test_a_chunk_on_disk_but_not_in_the_record_is_credited(reference, tmp_path, kill_at_record):
     """SIGKILL after a chunk reached the disk and before writers.json said so (at the first
@@ -237,6 +239,7 @@ def test_a_chunk_on_disk_but_not_in_the_record_is_credited(reference, tmp_path, 
 # --------------------------------------------------------------------------- two writers
 
 
+@pytest.mark.slow
 def test_a_second_writer_is_refused_with_the_first_ones_pid_host_and_start(reference, tmp_path):
     first = sweep_process(tmp_path, tmp_path / "run", delay_s=1.0, wait=False)
     try:
@@ -272,6 +275,7 @@ def test_the_lock_is_held_for_the_whole_sweep_and_released_after(tmp_path):
     assert credited(run) == list(range(N))
 
 
+@pytest.mark.slow
 def test_a_lock_file_left_by_a_killed_process_does_not_block(reference, tmp_path):
     killed = sweep_process(tmp_path, tmp_path / "run", fault="record:2")
     assert killed.returncode == -signal.SIGKILL

@@ -15,6 +15,7 @@ def test_there_are_studies():
     assert len(SCRIPTS) >= 4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_study_script_answers_help(script):
     out = subprocess.run([sys.executable, str(script), "--help"], cwd=ROOT, capture_output=True,

@@ -225,6 +225,7 @@ def test_resuming_over_a_broken_writers_file_names_what_is_wrong(tmp_path, monke
     assert store.finished_ranges(tmp_path) == [(0, 16)]
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_with_another_batch_size(reference, tmp_path):
     out, _ = reference
     spec_path = tmp_path / "tiny.toml"

@@ -3,8 +3,11 @@
 import csv
 
 import numpy as np
+import pytest
 
 from gaitlab.sweep import engine, spec
+
+pytestmark = pytest.mark.slow   # compiled pendulum rollouts
 
 TINY = {
     "scenario": "tiny", "sim": "lipm", "strategies": ["position", "full"], "replicates": 4,

@@ -6,6 +6,7 @@ from gaitlab.analysis import terrain_figure
 from gaitlab.cli import app as cli
 
 
+@pytest.mark.slow
 def test_figure_from_a_name_and_from_a_toml_spec(tmp_path):
     out = tmp_path / "merged.png"
     cli.main(["terrain", "merged", "--out", str(out)])
