@@ -76,8 +76,8 @@ def test_a_changed_distribution_is_a_difference_of_the_spec():
     ("push_onset_s", {"uniform": [0.5, 1.0], "num": 3},
      "axes.push_onset_s.num: unknown field; allowed: uniform"),
     ("push_onset_s", {"normal": [1.0, 0.1]},
-     r"axes.push_onset_s.normal: unknown field; allowed: start, stop, num \(a linspace\), or "
-     r"uniform \(a distribution: \{ uniform = \[low, high\] \}\)"),
+     r"axes.push_onset_s.normal: unknown field; allowed: start, stop, "
+     r"num \(a linspace\), or uniform \(a distribution: \{ uniform = \[low, high\] \}\)"),
     ("gap_width_m", {"uniform": [0.1, 0.5]},
      "axes.gap_width_m: a distribution is allowed for the push axes only"),
     ("push_onset_s", "uniform", r"axes.push_onset_s: expected a non-empty list of numbers or a "

@@ -203,8 +203,9 @@ def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier
     ('{"id": "x"}', "expected a list of writer records, got dict"),
     ('[{"id": "x"}]', "record 0 lacks started_at, finished_at, host, devices, git, command, "
                       "rollout_ranges"),
-    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], "git": "a", '
-     '"command": [], "rollout_ranges": []}]', "record 0: git must hold commit and dirty"),
+    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+     '"git": "a", "command": [], "rollout_ranges": []}]',
+     "record 0: git must hold commit and dirty"),
     ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
      '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": [[16, 0]]}]',
      "record 0: rollout_ranges must be [start, stop] pairs"),
@@ -212,7 +213,8 @@ def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier
      '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": 16}]',
      "record 0: rollout_ranges must be [start, stop] pairs"),
     ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
-     '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": [[false, true]]}]',
+     '"git": {"commit": "a", "dirty": false}, "command": [], '
+     '"rollout_ranges": [[false, true]]}]',
      "record 0: rollout_ranges must be [start, stop] pairs"),
 ])
 def test_resuming_over_a_broken_writers_file_names_what_is_wrong(tmp_path, monkeypatch, text,
