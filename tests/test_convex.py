@@ -16,6 +16,7 @@ from gaitlab.core import polygon as P
 pytestmark = pytest.mark.usefixtures("x64")
 
 point = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
+_project = jax.jit(P.project)   # one compile for every example (was op by op)
 
 
 @pytest.mark.slow
@@ -35,7 +36,7 @@ def test_nearest_point_matches_shapely_and_project(points, q):
     ref = np.asarray(shapely.ops.nearest_points(shape, sg.Point(q))[0].coords[0])
     np.testing.assert_allclose(got, ref, atol=1e-9)
     assert float(dist) == pytest.approx(shape.distance(sg.Point(q)), abs=1e-9)
-    np.testing.assert_allclose(got, P.project(poly, jnp.asarray(q)).point_m, atol=1e-9)
+    np.testing.assert_allclose(got, _project(poly, jnp.asarray(q)).point_m, atol=1e-9)
 
 
 @settings(max_examples=80)
