@@ -26,12 +26,15 @@ run: $(STAMP)
 	then $(VENV)/bin/gaitlab sweep sweeps/force-gap.toml; \
 	else $(VENV)/bin/gaitlab sweep sweeps/preview.toml; fi
 
-# Lint (pyflakes' errors and the import order), then the tests in two worker processes, each
-# test file whole in one of them (its shared compiled fixtures compile once); `pytest
-# tests/FILE.py` alone runs in one process.
+# Lint (the rules of pyproject.toml's [tool.ruff.lint]) and the format check, then the tests in
+# two worker processes, each test file whole in one of them (its shared compiled fixtures
+# compile once), the longest files first (tests/conftest.py's LONG_FIRST); `pytest
+# tests/FILE.py` alone runs in one process, `pytest -m "not slow"` the math, terrain, spec and
+# sweep engine in about a minute.
 test: $(STAMP)
-	$(VENV)/bin/ruff check --select F,I gaitlab tests sweeps
-	$(VENV)/bin/python -m pytest -n 2 --dist loadfile
+	$(VENV)/bin/ruff check gaitlab tests sweeps
+	$(VENV)/bin/ruff format --check gaitlab tests sweeps
+	$(VENV)/bin/python -m pytest -n 2 --dist loadfile --no-loadscope-reorder
 
 # An offline GPU machine whose image lacks MuJoCo, MJX, Brax and shapely: fill .whl/ (git-ignored)
 # with their Python 3.12 wheels to carry there (sweeps/gpu/wheels.sh says how to install them).

@@ -29,6 +29,21 @@ def pytest_configure(config):
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
 
 
+# The longest files (minutes each: MJX compiles), first: with `make test`'s --dist loadfile
+# --no-loadscope-reorder the two workers take the files in this order, so that neither ends on
+# a long file while the other idles (xdist's default order puts the files with most tests first).
+LONG_FIRST = ("test_brax_env.py", "test_push.py", "test_rerun.py", "test_angular_impulse.py",
+              "test_controller.py", "test_paper_ditch_long.py", "test_lipm_sim.py",
+              "test_footstep.py", "test_cli_inputs.py", "test_strategy_dispatch.py",
+              "test_footstep_rounding.py", "test_polygon_capacity.py", "test_qp.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    if hasattr(config, "workerinput"):        # an xdist worker: its collection is the queue
+        rank = {name: i for i, name in enumerate(LONG_FIRST)}
+        items.sort(key=lambda item: rank.get(item.path.name, len(LONG_FIRST)))
+
+
 def pytest_unconfigure(config):
     if getattr(config, "_gaitlab_owns_cache", False):
         shutil.rmtree(os.environ.pop(_CACHE_ENV), ignore_errors=True)
