@@ -20,8 +20,19 @@ def cpu_name() -> str:
     return platform.machine()
 
 
-PACKAGES = ("gaitlab", "jax", "jaxlib", "numpy", "mujoco", "mujoco-mjx", "brax", "flax", "shapely",
-            "matplotlib", "tqdm")   # what manifests and `gaitlab info` report
+PACKAGES = (
+    "gaitlab",
+    "jax",
+    "jaxlib",
+    "numpy",
+    "mujoco",
+    "mujoco-mjx",
+    "brax",
+    "flax",
+    "shapely",
+    "matplotlib",
+    "tqdm",
+)  # what manifests and `gaitlab info` report
 
 
 def package_versions(names=PACKAGES) -> dict:
@@ -52,12 +63,15 @@ def git_state(package: pathlib.Path | None = None) -> dict:
     root = package.parent
 
     def git(*args):
-        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True,
-                              timeout=10, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
 
     try:
         code = [str(p) for p in (package, root / "envs", root / "pyproject.toml") if p.exists()]
-        return {"commit": git("rev-parse", "HEAD"),
-                "dirty": bool(git("status", "--porcelain", "--", *code))}
+        return {
+            "commit": git("rev-parse", "HEAD"),
+            "dirty": bool(git("status", "--porcelain", "--", *code)),
+        }
     except (OSError, subprocess.SubprocessError):
         return {"commit": None, "dirty": None}

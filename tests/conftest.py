@@ -21,7 +21,7 @@ _CACHE_ENV = "GAITLAB_TEST_COMPILATION_CACHE"
 
 
 def pytest_configure(config):
-    if _CACHE_ENV not in os.environ:          # the run's first process (xdist's controller)
+    if _CACHE_ENV not in os.environ:  # the run's first process (xdist's controller)
         os.environ[_CACHE_ENV] = tempfile.mkdtemp(prefix="gaitlab-test-xla-")
         config._gaitlab_owns_cache = True
     jax.config.update("jax_compilation_cache_dir", os.environ[_CACHE_ENV])
@@ -32,14 +32,25 @@ def pytest_configure(config):
 # The longest files (minutes each: MJX compiles), first: with `make test`'s --dist loadfile
 # --no-loadscope-reorder the two workers take the files in this order, so that neither ends on
 # a long file while the other idles (xdist's default order puts the files with most tests first).
-LONG_FIRST = ("test_brax_env.py", "test_push.py", "test_rerun.py", "test_angular_impulse.py",
-              "test_controller.py", "test_paper_ditch_long.py", "test_lipm_sim.py",
-              "test_footstep.py", "test_cli_inputs.py", "test_strategy_dispatch.py",
-              "test_footstep_rounding.py", "test_polygon_capacity.py", "test_qp.py")
+LONG_FIRST = (
+    "test_brax_env.py",
+    "test_push.py",
+    "test_rerun.py",
+    "test_angular_impulse.py",
+    "test_controller.py",
+    "test_paper_ditch_long.py",
+    "test_lipm_sim.py",
+    "test_footstep.py",
+    "test_cli_inputs.py",
+    "test_strategy_dispatch.py",
+    "test_footstep_rounding.py",
+    "test_polygon_capacity.py",
+    "test_qp.py",
+)
 
 
 def pytest_collection_modifyitems(config, items):
-    if hasattr(config, "workerinput"):        # an xdist worker: its collection is the queue
+    if hasattr(config, "workerinput"):  # an xdist worker: its collection is the queue
         rank = {name: i for i, name in enumerate(LONG_FIRST)}
         items.sort(key=lambda item: rank.get(item.path.name, len(LONG_FIRST)))
 
@@ -50,8 +61,12 @@ def pytest_unconfigure(config):
 
 
 settings.register_profile(
-    "gaitlab", max_examples=200, deadline=None, derandomize=True,
-    suppress_health_check=[HealthCheck.too_slow])
+    "gaitlab",
+    max_examples=200,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.too_slow],
+)
 settings.load_profile("gaitlab")
 
 

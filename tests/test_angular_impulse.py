@@ -59,8 +59,8 @@ def _spin_fn(n_ticks):
             angmom, com = d_new.sensordata[:3], d_new.sensordata[3:6]
             moment = jnp.cross(d_new.xipos[tip] - com, d_new.xfrc_applied[tip, :3])
             stats = mjx_stats.angular_impulse_update(
-                stats, angmom, jnp.zeros(3), torque_cmd, moment * subtract_push,
-                jnp.bool_(True), DT)
+                stats, angmom, jnp.zeros(3), torque_cmd, moment * subtract_push, jnp.bool_(True), DT
+            )
             return (d_new, stats), angmom
 
         return jax.lax.scan(tick, (d, stats), None, length=n_ticks)
@@ -74,41 +74,47 @@ def _spin(qvel0, xfrc, n_ticks, torque_cmd, subtract_push):
     xfrc's tip row about the COM) subtracted or not. Returns (stats, sensor angmom at the start,
     the model)."""
     m, _ = _spinner()
-    d = mjx.put_data(m, mujoco.MjData(m)).replace(qvel=jnp.asarray(qvel0, jnp.float32),
-                                                   xfrc_applied=jnp.asarray(xfrc, jnp.float32))
+    d = mjx.put_data(m, mujoco.MjData(m)).replace(
+        qvel=jnp.asarray(qvel0, jnp.float32), xfrc_applied=jnp.asarray(xfrc, jnp.float32)
+    )
     stats0 = mjx_stats.CaptureStats.zeros(jnp.float32)
-    (_, stats), angmom = _spin_fn(n_ticks)(d, stats0, jnp.asarray(torque_cmd, jnp.float32),
-                                           jnp.float32(subtract_push))
+    (_, stats), angmom = _spin_fn(n_ticks)(
+        d, stats0, jnp.asarray(torque_cmd, jnp.float32), jnp.float32(subtract_push)
+    )
     return stats, np.asarray(angmom), m
 
 
 @pytest.mark.slow
 def test_a_spinning_free_body_has_l_equal_i_w_and_realizes_nothing_without_torque():
-    w = np.array([0.0, 2.0, 0.0])                  # about the y principal axis of the box
+    w = np.array([0.0, 2.0, 0.0])  # about the y principal axis of the box
     stats, angmom, m = _spin(np.r_[0, 0, 0, w], np.zeros((3, 6)), 200, [0.0, 10.0], 0.0)
     # The tip at (0.3, 0, 0.2) from the box COM; the COM 1/6 of the way; L = I_c w about it.
     r_tip = np.array([0.3, 0.0, 0.2])
     c = r_tip / 6.0
-    i_c = (np.diag([0.4, 0.7, 0.9]) + 5.0 * (c @ c * np.eye(3) - np.outer(c, c))
-           + 0.01 * np.eye(3) + 1.0 * ((r_tip - c) @ (r_tip - c) * np.eye(3)
-                                       - np.outer(r_tip - c, r_tip - c)))
+    i_c = (
+        np.diag([0.4, 0.7, 0.9])
+        + 5.0 * (c @ c * np.eye(3) - np.outer(c, c))
+        + 0.01 * np.eye(3)
+        + 1.0 * ((r_tip - c) @ (r_tip - c) * np.eye(3) - np.outer(r_tip - c, r_tip - c))
+    )
     np.testing.assert_allclose(angmom[0], i_c @ w, rtol=1e-4, atol=1e-5)
-    np.testing.assert_allclose(angmom[-1], i_c @ w, rtol=1e-3, atol=1e-4)   # conserved
+    np.testing.assert_allclose(angmom[-1], i_c @ w, rtol=1e-3, atol=1e-4)  # conserved
     assert float(stats.commanded_impulse_nms) == pytest.approx(199 * DT * 10.0, rel=1e-5)
     assert abs(float(stats.realized_impulse_nms)) < 1e-3
 
 
 @pytest.mark.slow
 def test_a_known_external_torque_is_realized_in_full_along_its_direction():
-    tau = np.array([3.0, -4.0, 0.0])               # N m on the box, |tau| = 5
+    tau = np.array([3.0, -4.0, 0.0])  # N m on the box, |tau| = 5
     xfrc = np.zeros((3, 6))
     xfrc[1, 3:] = tau
     n = 250
     stats, angmom, _ = _spin(np.zeros(6), xfrc, n, tau[:2], 0.0)
     # dL/dt = tau: the ticks after the first carry (n - 1) dt of it (the first tick only sets
     # the previous momentum, before any command); Euler's first-order error as the box turns.
-    np.testing.assert_allclose(angmom[-1] - angmom[0], (n - 1) * DT * tau,
-                               atol=5e-3 * (n - 1) * DT * 5.0)
+    np.testing.assert_allclose(
+        angmom[-1] - angmom[0], (n - 1) * DT * tau, atol=5e-3 * (n - 1) * DT * 5.0
+    )
     assert float(stats.realized_impulse_nms) == pytest.approx((n - 1) * DT * 5.0, rel=1e-3)
     # Commanded the other way round, the realized impulse keeps its sign: negative.
     opposite, _, _ = _spin(np.zeros(6), xfrc, n, -tau[:2], 0.0)
@@ -117,7 +123,7 @@ def test_a_known_external_torque_is_realized_in_full_along_its_direction():
 
 @pytest.mark.slow
 def test_a_push_off_the_com_is_not_counted_as_realized():
-    force = np.array([0.0, 0.0, 40.0])             # on the tip: a moment about the COM
+    force = np.array([0.0, 0.0, 40.0])  # on the tip: a moment about the COM
     xfrc = np.zeros((3, 6))
     xfrc[2, :3] = force
     n = 150
@@ -125,8 +131,9 @@ def test_a_push_off_the_com_is_not_counted_as_realized():
     # The force's moment about the COM, -y (tip ahead of the COM, pushed up), changes L ...
     assert angmom[-1, 1] - angmom[0, 1] < -0.5
     # (projected on the command, -y: counted positive)
-    assert float(kept.realized_impulse_nms) == pytest.approx(-(angmom[-1, 1] - angmom[0, 1]),
-                                                             rel=1e-3)
+    assert float(kept.realized_impulse_nms) == pytest.approx(
+        -(angmom[-1, 1] - angmom[0, 1]), rel=1e-3
+    )
     # ... and subtracting it leaves nothing realized.
     removed, _, _ = _spin(np.zeros(6), xfrc, n, [0.0, -1.0], 1.0)
     assert abs(float(removed.realized_impulse_nms)) < 2e-3 * abs(float(kept.realized_impulse_nms))
@@ -156,10 +163,15 @@ def test_drive_part_of_the_momentum_matches_mujoco_c():
         qvel = rng.uniform(-2.0, 2.0, m.nv)
         d.qpos[:], d.qvel[:] = qpos, qvel
         mujoco.mj_forward(m, d)
-        got = np.asarray(fn(jnp.asarray(d.cdof, jnp.float32), jnp.asarray(d.xipos, jnp.float32),
-                            jnp.asarray(d.ximat.reshape(-1, 3, 3), jnp.float32),
-                            jnp.asarray(d.subtree_com[robot.ROOT_BODY_ID], jnp.float32),
-                            jnp.asarray(qvel, jnp.float32)))
+        got = np.asarray(
+            fn(
+                jnp.asarray(d.cdof, jnp.float32),
+                jnp.asarray(d.xipos, jnp.float32),
+                jnp.asarray(d.ximat.reshape(-1, 3, 3), jnp.float32),
+                jnp.asarray(d.subtree_com[robot.ROOT_BODY_ID], jnp.float32),
+                jnp.asarray(qvel, jnp.float32),
+            )
+        )
         d.qvel[:] = 0.0
         d.qvel[dofs] = qvel[dofs]
         mujoco.mj_comVel(m, d)
@@ -188,8 +200,7 @@ def test_a_recorded_rollout_replayed_in_mujoco_c_gives_the_same_impulses():
     cfg = dataclasses.replace(sc.cfg, episode_s=1.7)
     layout = sc.layout()
     onset = 1.2
-    env = mjx_inputs.env_inputs(layout, cfg, int(footstep.Strategy.FULL), 378.0, 0.1, 0.0,
-                                onset, 0)
+    env = mjx_inputs.env_inputs(layout, cfg, int(footstep.Strategy.FULL), 378.0, 0.1, 0.0, onset, 0)
     params = sc.params("full")
     mc = cfg.model()
     batched, in_axes = stones.randomize(mjx.put_model(mc), terrain.stack_layouts([layout]))
@@ -207,8 +218,9 @@ def test_a_recorded_rollout_replayed_in_mujoco_c_gives_the_same_impulses():
         carry, rec = jax.lax.scan(tick, carry, None, length=cfg.n_ticks)
         return mjx_rollout.results(cfg, env, carry), rec
 
-    res, rec = jax.device_get(jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))(
-        batched, mjx_inputs.stack_inputs([env])))
+    res, rec = jax.device_get(
+        jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))(batched, mjx_inputs.stack_inputs([env]))
+    )
     time_s, qpos, qvel, outcome, tau, force = (np.asarray(x[0], np.float64) for x in rec)
     assert int(res["outcome"][0]) == outcomes.SUCCESS
 
@@ -239,10 +251,9 @@ def test_a_recorded_rollout_replayed_in_mujoco_c_gives_the_same_impulses():
     commanded = DT * size[:-1].sum()
     realized = np.sum(change[:, :2] * unit[:-1])
     drive_realized = np.sum((drive[1:] - drive[:-1])[:, :2] * unit[:-1])
-    assert commanded > 1.0                      # the push's torque was commanded
+    assert commanded > 1.0  # the push's torque was commanded
     assert float(res["commanded_angular_impulse_nms"][0]) == pytest.approx(commanded, rel=1e-4)
     scale = 0.01 * commanded
     assert float(res["realized_angular_impulse_nms"][0]) == pytest.approx(realized, abs=scale)
     assert float(res["drive_angular_impulse_nms"][0]) == pytest.approx(drive_realized, abs=scale)
-    assert float(res["angular_impulse_ratio"][0]) == pytest.approx(realized / commanded,
-                                                                   abs=0.01)
+    assert float(res["angular_impulse_ratio"][0]) == pytest.approx(realized / commanded, abs=0.01)

@@ -101,8 +101,10 @@ def _rate(st, tau):
 
 
 def _state(q, qd):
-    return arm_drive.ArmState.nominal().replace(q_rad=jnp.asarray(q.reshape(2, 4), jnp.float32),
-                                                qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32))
+    return arm_drive.ArmState.nominal().replace(
+        q_rad=jnp.asarray(q.reshape(2, 4), jnp.float32),
+        qd_rad_s=jnp.asarray(qd.reshape(2, 4), jnp.float32),
+    )
 
 
 @pytest.mark.slow
@@ -119,8 +121,12 @@ def test_unsaturated_command_is_realized_in_sign_and_size():
 def test_saturated_command_keeps_its_direction_and_the_acceleration_bounds():
     rng = np.random.default_rng(4)
     # Including shoulder pitch 0.75 rad, where its y column vanishes (near singular).
-    qs = np.concatenate([_postures(8, seed=5, inset=0.3),
-                         np.r_[0.75, 0.15, 0.0, -0.4, 0.75, -0.15, 0.0, -0.4][None]])
+    qs = np.concatenate(
+        [
+            _postures(8, seed=5, inset=0.3),
+            np.r_[0.75, 0.15, 0.0, -0.4, 0.75, -0.15, 0.0, -0.4][None],
+        ]
+    )
     for q in qs.astype(np.float32):
         for tau in ([0.0, 1000.0], [0.0, -1000.0], [1000.0, 0.0], [-700.0, 700.0]):
             qd = rng.uniform(-0.5, 0.5, 8).astype(np.float32)
@@ -129,15 +135,15 @@ def test_saturated_command_keeps_its_direction_and_the_acceleration_bounds():
             qdd = (np.asarray(nxt.qd_rad_s) - qd.reshape(2, 4)).ravel() / DT
             assert np.all(np.isfinite(qdd))
             assert np.all(np.abs(qdd) <= _BOUND * (1 + 1e-4) + 1e-3)
-            assert rate @ np.asarray(tau) > 0.0                  # the commanded direction
-            assert np.linalg.norm(rate) < np.linalg.norm(tau)    # saturated, not amplified
+            assert rate @ np.asarray(tau) > 0.0  # the commanded direction
+            assert np.linalg.norm(rate) < np.linalg.norm(tau)  # saturated, not amplified
 
 
 @pytest.mark.slow
 def test_a_sustained_command_keeps_the_joint_ranges_and_the_acceleration_bounds():
     for tau in ([0.0, 1000.0], [0.0, -1000.0], [1000.0, 0.0], [-500.0, -500.0]):
         st, qs, qdd = arm_drive.ArmState.nominal(), [], []
-        for k in range(400):      # 0.5 s of torque, then 0.3 s of none
+        for k in range(400):  # 0.5 s of torque, then 0.3 s of none
             cmd = tau if k < 250 else [0.0, 0.0]
             nxt = _step_arms(st, jnp.asarray(cmd, jnp.float32))
             qdd.append((np.asarray(nxt.qd_rad_s) - np.asarray(st.qd_rad_s)).ravel() / DT)
@@ -145,7 +151,7 @@ def test_a_sustained_command_keeps_the_joint_ranges_and_the_acceleration_bounds(
             st = nxt
         qs, qdd = np.array(qs), np.array(qdd)
         assert np.all(qs >= LO + MARGIN - 1e-5) and np.all(qs <= HI - MARGIN + 1e-5)
-        assert np.all(np.abs(qdd) <= _BOUND * (1 + 1e-4) + 1e-3)   # braked, never clipped hard
+        assert np.all(np.abs(qdd) <= _BOUND * (1 + 1e-4) + 1e-3)  # braked, never clipped hard
 
 
 def test_no_command_is_the_spring_alone():
@@ -155,21 +161,25 @@ def test_no_command_is_the_spring_alone():
     out = _step_arms(st, jnp.zeros(2, jnp.float32))
     # The spring back to the idle posture, written out.
     wn = 2 * np.pi * PARAMS.return_freq_hz
-    qdd = (-wn * wn * (np.asarray(st.q_rad) - robot.NOMINAL_ARM_Q)
-           - 2.0 * wn * np.asarray(st.qd_rad_s))
+    qdd = -wn * wn * (np.asarray(st.q_rad) - robot.NOMINAL_ARM_Q) - 2.0 * wn * np.asarray(
+        st.qd_rad_s
+    )
     np.testing.assert_allclose(np.asarray(out.qdd_rad_s2), qdd, rtol=1e-5, atol=1e-4)
-    np.testing.assert_allclose(np.asarray(out.qd_rad_s), np.asarray(st.qd_rad_s) + DT * qdd,
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        np.asarray(out.qd_rad_s), np.asarray(st.qd_rad_s) + DT * qdd, atol=1e-5
+    )
 
 
 def test_the_drive_is_a_static_field_and_bad_values_are_refused():
     p = ControllerParams.make("full")
     assert p.arm_momentum_drive is ARMS_WAIST
     # not a leaf (picked at trace time), but part of the tree's structure (jit keys on it)
-    assert len(jax.tree_util.tree_leaves(p.replace(arm_momentum_drive=ARMS))) == \
-        len(jax.tree_util.tree_leaves(p))
-    assert jax.tree_util.tree_structure(p.replace(arm_momentum_drive=ARMS)) != \
-        jax.tree_util.tree_structure(p)
+    assert len(jax.tree_util.tree_leaves(p.replace(arm_momentum_drive=ARMS))) == len(
+        jax.tree_util.tree_leaves(p)
+    )
+    assert jax.tree_util.tree_structure(
+        p.replace(arm_momentum_drive=ARMS)
+    ) != jax.tree_util.tree_structure(p)
     assert ControllerParams.make("full", arm_momentum_drive=1.0).arm_momentum_drive is ARMS
     assert ControllerParams.make("full", arm_momentum_drive="arms").arm_momentum_drive is ARMS
 
@@ -183,18 +193,21 @@ def test_bad_arm_momentum_drive_is_refused_naming_the_field(value):
 def test_the_decision_torque_is_bounded_by_what_the_drive_delivers():
     for drive in arm_drive.ArmDrive:
         p = ControllerParams.make("full", arm_momentum_drive=drive)
-        np.testing.assert_allclose(np.asarray(p.step.torque_max_nm),
-                                   arm_drive.DELIVERABLE[drive].torque_nm)
+        np.testing.assert_allclose(
+            np.asarray(p.step.torque_max_nm), arm_drive.DELIVERABLE[drive].torque_nm
+        )
     # far below the authors' 1000 N m clamp, which the arms of this robot never deliver
     assert max(arm_drive.DELIVERABLE[ARMS_WAIST].torque_nm) < 300.0
 
 
 # --- arms and waist (ArmDrive.ARMS_WAIST) ---------------------------------------------------
 
-_WJ = robot.load_model().jnt_dofadr[mujoco.mj_name2id(robot.load_model(), mujoco.mjtObj.mjOBJ_JOINT,
-                                                        "waist_p")]
-_WQ = robot.load_model().jnt_qposadr[mujoco.mj_name2id(robot.load_model(),
-                                                         mujoco.mjtObj.mjOBJ_JOINT, "waist_p")]
+_WJ = robot.load_model().jnt_dofadr[
+    mujoco.mj_name2id(robot.load_model(), mujoco.mjtObj.mjOBJ_JOINT, "waist_p")
+]
+_WQ = robot.load_model().jnt_qposadr[
+    mujoco.mj_name2id(robot.load_model(), mujoco.mjtObj.mjOBJ_JOINT, "waist_p")
+]
 _torso = jax.jit(arm_drive.torso_momentum_matrix)
 _step2 = jax.jit(lambda st, tau: arm_drive.arm_step(st, tau, PARAMS, DT, drive=ARMS_WAIST))
 _W = arm_drive.waist_tables()
@@ -230,9 +243,9 @@ def test_torso_matrix_upright_is_the_arm_matrix_and_a_waist_column():
     q = robot.NOMINAL_ARM_Q.astype(np.float32)
     a = np.asarray(_torso(jnp.asarray(q), jnp.float32(0.0)))
     np.testing.assert_allclose(a[:, :8], np.asarray(_matrix(jnp.asarray(q))), atol=1e-6)
-    assert a[1, 8] == pytest.approx(8.1, abs=0.05)      # kg m^2 per rad/s of waist pitch
+    assert a[1, 8] == pytest.approx(8.1, abs=0.05)  # kg m^2 per rad/s of waist pitch
     assert abs(a[0, 8]) < 1e-5 and abs(a[2, 8]) < 1e-5
-    assert _W["acc_max"] == pytest.approx(50.5, abs=0.5)   # 400 N m / M_jj [rad/s^2]
+    assert _W["acc_max"] == pytest.approx(50.5, abs=0.5)  # 400 N m / M_jj [rad/s^2]
 
 
 def _state9(q, qd, qw, qdw):
@@ -248,10 +261,17 @@ def test_arms_and_waist_realize_the_command_within_the_bounds():
         st = _state9(q, qd, qw, qdw)
         for tau in (rng.uniform(-40.0, 40.0, 2), [0.0, 1000.0], [0.0, -1000.0], [600.0, 300.0]):
             nxt = _step2(st, jnp.asarray(tau, jnp.float32))
-            rate = (_c_momentum9(nxt.q_rad, nxt.qd_rad_s, nxt.waist_q_rad, nxt.waist_qd_rad_s)
-                    - _c_momentum9(st.q_rad, st.qd_rad_s, qw, qdw))[:2] / DT
-            qdd = np.r_[(np.asarray(nxt.qd_rad_s) - qd.reshape(2, 4)).ravel(),
-                        float(nxt.waist_qd_rad_s) - qdw] / DT
+            rate = (
+                _c_momentum9(nxt.q_rad, nxt.qd_rad_s, nxt.waist_q_rad, nxt.waist_qd_rad_s)
+                - _c_momentum9(st.q_rad, st.qd_rad_s, qw, qdw)
+            )[:2] / DT
+            qdd = (
+                np.r_[
+                    (np.asarray(nxt.qd_rad_s) - qd.reshape(2, 4)).ravel(),
+                    float(nxt.waist_qd_rad_s) - qdw,
+                ]
+                / DT
+            )
             assert np.all(np.abs(qdd) <= _BOUND9 * (1 + 1e-4) + 1e-3)
             if np.linalg.norm(tau) < 100:
                 np.testing.assert_allclose(rate, tau, atol=0.05 * np.linalg.norm(tau) + 0.3)
@@ -267,12 +287,12 @@ def test_waist_keeps_its_range_and_returns_upright():
     lo, hi = _W["range_rad"] + np.r_[MARGIN, -MARGIN]
     for tau in ([0.0, 1000.0], [0.0, -1000.0]):
         st, wq = arm_drive.ArmState.nominal(), []
-        for k in range(1000):      # 0.5 s of torque, then 1.5 s of none
+        for k in range(1000):  # 0.5 s of torque, then 1.5 s of none
             st = _step2(st, jnp.asarray(tau if k < 250 else [0.0, 0.0], jnp.float32))
             wq.append(float(st.waist_q_rad))
         wq = np.array(wq)
         assert np.all(wq >= lo - 1e-5) and np.all(wq <= hi + 1e-5)
-        assert np.sign(wq[100]) == np.sign(tau[1])        # +y torque: torso pitches forward
+        assert np.sign(wq[100]) == np.sign(tau[1])  # +y torque: torso pitches forward
         assert abs(wq[-1]) < 0.02
 
 
@@ -287,17 +307,20 @@ def test_the_arms_drive_carries_the_waist_reference_unchanged():
 
 # --- servo targets and what the drives deliver (MuJoCo C, standing) -------------------------
 
+
 def test_servo_targets_lead_the_reference_by_the_servo_terms():
     st = _state9(np.zeros(8, np.float32), np.full(8, 2.0, np.float32), 0.1, 1.0).replace(
-        qdd_rad_s2=jnp.full((2, 4), 30.0, jnp.float32), waist_qdd_rad_s2=jnp.float32(-5.0))
+        qdd_rad_s2=jnp.full((2, 4), 30.0, jnp.float32), waist_qdd_rad_s2=jnp.float32(-5.0)
+    )
     arm, waist = arm_drive.servo_targets(st)
     t = arm_drive.arm_tables()
     want = (t["inertia_kgm2"] * 30.0 + (t["kv"] + t["damping"]) * 2.0) / t["kp"]
     np.testing.assert_allclose(np.asarray(arm).ravel(), want, rtol=1e-5)
     w = _W
-    assert float(waist) == pytest.approx(0.1 + (w["inertia_kgm2"] * -5.0 + w["kv"] + w["damping"])
-                                         / w["kp"], rel=1e-5)
-    assert t["kp"][0] == 1500.0 and t["kv"][0] == 40.0          # the MJCF's shoulder servo
+    assert float(waist) == pytest.approx(
+        0.1 + (w["inertia_kgm2"] * -5.0 + w["kv"] + w["damping"]) / w["kp"], rel=1e-5
+    )
+    assert t["kp"][0] == 1500.0 and t["kv"][0] == 40.0  # the MJCF's shoulder servo
 
 
 @pytest.mark.slow

@@ -53,19 +53,24 @@ def test_batched_predicate_matches_lax_cond(pred):
 @pytest.mark.slow
 def test_shared_predicate_unbatched_otherwise_and_two_vmaps():
     for p in (True, False):
-        _same(jax.vmap(_ours, in_axes=(None, 0, None))(p, X, Y),
-              jax.vmap(_ref, in_axes=(None, 0, None))(p, X, Y))
-    const = {"a": jnp.zeros(2), "n": jnp.int32(7)}        # otherwise not batched
+        _same(
+            jax.vmap(_ours, in_axes=(None, 0, None))(p, X, Y),
+            jax.vmap(_ref, in_axes=(None, 0, None))(p, X, Y),
+        )
+    const = {"a": jnp.zeros(2), "n": jnp.int32(7)}  # otherwise not batched
     p2 = jnp.asarray([True, False])
     got = jax.vmap(lambda p, x: batch_cond.when(p, _fn, const, x, Y))(p2, X[:2])
-    _same(got, {"a": jnp.stack([X[0] * 2.0 + Y, jnp.zeros(2)]),
-                "n": jnp.asarray([0, 7], jnp.int32)})
+    _same(
+        got, {"a": jnp.stack([X[0] * 2.0 + Y, jnp.zeros(2)]), "n": jnp.asarray([0, 7], jnp.int32)}
+    )
     flag = jax.vmap(lambda p, x: batch_cond.when(p, lambda x: x[0] > 1.0, jnp.asarray(False), x))
     np.testing.assert_array_equal(flag(p2, X[1:3]), [True, False])
     p = jnp.asarray([[True, False, False, False], [False] * 4])
     xs = jnp.stack([X, X + 1.0])
-    _same(jax.vmap(jax.vmap(_ours, in_axes=(0, 0, None)), in_axes=(0, 0, None))(p, xs, Y),
-          jax.vmap(jax.vmap(_ref, in_axes=(0, 0, None)), in_axes=(0, 0, None))(p, xs, Y))
+    _same(
+        jax.vmap(jax.vmap(_ours, in_axes=(0, 0, None)), in_axes=(0, 0, None))(p, xs, Y),
+        jax.vmap(jax.vmap(_ref, in_axes=(0, 0, None)), in_axes=(0, 0, None))(p, xs, Y),
+    )
 
 
 def _ours_sparse(p, x, y):
@@ -79,8 +84,11 @@ def test_sparse_branch_matches_lax_cond(taking):
     included), 5 and all take the dense path."""
     b = 64
     x = jnp.arange(2.0 * b, dtype=jnp.float32).reshape(b, 2) / 7.0
-    p = jnp.ones(b, bool) if taking == "all" else jnp.zeros(b, bool).at[jnp.asarray(
-        taking, jnp.int32)].set(True)
+    p = (
+        jnp.ones(b, bool)
+        if taking == "all"
+        else jnp.zeros(b, bool).at[jnp.asarray(taking, jnp.int32)].set(True)
+    )
     assert b // batch_cond.SPARSE_SHARE == 4
     ours = jax.jit(jax.vmap(_ours_sparse, in_axes=(0, 0, None)))(p, x, Y)
     _same(ours, jax.vmap(_ref, in_axes=(0, 0, None))(p, x, Y))
@@ -112,15 +120,15 @@ def test_branch_skipped_when_no_env_takes_it():
 
 def test_a_batched_value_closed_over_is_a_clear_error():
     def f(x, y):
-        return batch_cond.when(x > 0, lambda a: a + y, x, x)     # y batched, closed over
+        return batch_cond.when(x > 0, lambda a: a + y, x, x)  # y batched, closed over
 
     with pytest.raises(TypeError, match="closes over a value that vmap batches"):
         jax.vmap(f)(jnp.arange(3.0), jnp.ones(3))
     # Passed as an operand it works.
     out = jax.vmap(lambda x, y: batch_cond.when(x > 0, lambda a, b: a + b, x, x, y))(
-        jnp.arange(3.0), jnp.ones(3))
+        jnp.arange(3.0), jnp.ones(3)
+    )
     np.testing.assert_array_equal(out, [0.0, 2.0, 3.0])
-
 
 
 def test_a_branch_batched_inside_a_scan_keeps_its_own_source_lines():
@@ -128,8 +136,9 @@ def test_a_branch_batched_inside_a_scan_keeps_its_own_source_lines():
     # their source; bench profile's sources need fn's own lines (metadata only).
 
     def scanned(branch):
-        return lambda p, x: jax.lax.scan(lambda c, _: (branch(p, c, c)["a"], None), x, None,
-                                         length=2)[0]
+        return lambda p, x: jax.lax.scan(
+            lambda c, _: (branch(p, c, c)["a"], None), x, None, length=2
+        )[0]
 
     pred = jnp.array([True, False, True, False])
     compiled = jax.jit(jax.vmap(scanned(_ours))).lower(pred, X).compile()

@@ -16,8 +16,12 @@ FIELD = {"kind": "field", "n_rows": 2, "stones_per_row": 1}
 
 
 def test_the_twin_changes_the_terrain_and_the_name_alone():
-    s = spec.from_dict(tiny_spec(terrain=FIELD, axes={
-        **tiny_spec()["axes"], "push_direction_deg": {"uniform": [-60, 60]}}))
+    s = spec.from_dict(
+        tiny_spec(
+            terrain=FIELD,
+            axes={**tiny_spec()["axes"], "push_direction_deg": {"uniform": [-60, 60]}},
+        )
+    )
     twin = bench_sweep.twin_spec(s, "ditch")
     assert twin.terrain_config == {"kind": "ditch"} and twin.scenario == "tiny-ditch"
     same = {k: v for k, v in s.to_dict().items() if k not in ("terrain", "scenario")}
@@ -34,7 +38,8 @@ def test_bench_sweep_runs_both_folders_and_writes_the_ratio(tmp_path):
     assert (first["scenario"], twin["scenario"]) == ("tiny", "tiny-ditch")
     assert first["rollouts"] == twin["rollouts"] == 72 and first["batches"] == 5
     assert first["time_per_rollout_vs_twin"] == pytest.approx(
-        first["s_per_rollout"] / twin["s_per_rollout"])
+        first["s_per_rollout"] / twin["s_per_rollout"]
+    )
     assert "commit" in doc["git"]
     runs = tmp_path / "bench-runs"
     for name in ("tiny", "tiny-ditch"):

@@ -24,11 +24,11 @@ from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx import rollout as mjx_rollout
 from gaitlab.sim.mjx.scene import MjxConfig
 
-pytestmark = pytest.mark.slow   # MJX compiles
+pytestmark = pytest.mark.slow  # MJX compiles
 
 CFG = MjxConfig(k_stones=2, m_max=4, n_max=8, episode_s=0.2)
 N_TICKS = CFG.n_ticks
-QPOS_TOL = 1e-5   # env scan vs rollout after N_TICKS (measured 9e-8)
+QPOS_TOL = 1e-5  # env scan vs rollout after N_TICKS (measured 9e-8)
 RANDOMIZE = dict(cfg=CFG, terrain_config={"kind": "ditch"}, gap_range_m=(0.2, 0.4))
 
 
@@ -44,18 +44,19 @@ def setup():
     env = brax_env.PushRecoveryEnv(CFG, params, brax_env.scene_for(CFG, layout, ok))
     pair = brax_env.Scene(
         model=stones.randomize(env.sys.model, terrain.stack_layouts([layout] * 2))[0],
-        inputs=mjx_inputs.stack_inputs([ok, bad]))
-    _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2),
-                                 **RANDOMIZE)
+        inputs=mjx_inputs.stack_inputs([ok, bad]),
+    )
+    _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2), **RANDOMIZE)
     d_template = env.d_template
 
     @jax.jit
     def run(scene_v):
         venv = DomainRandomizationVmapWrapper(env, lambda _: (scene_v, axes))
-        state, trace = brax_env.evaluate(venv, jax.random.split(jax.random.PRNGKey(1), 2),
-                                         N_TICKS)
-        ref = jax.vmap(lambda m, e: mjx_rollout.rollout(CFG, m, d_template, e, params, N_TICKS),
-                       in_axes=(axes.model, 0))(scene_v.model, scene_v.inputs)
+        state, trace = brax_env.evaluate(venv, jax.random.split(jax.random.PRNGKey(1), 2), N_TICKS)
+        ref = jax.vmap(
+            lambda m, e: mjx_rollout.rollout(CFG, m, d_template, e, params, N_TICKS),
+            in_axes=(axes.model, 0),
+        )(scene_v.model, scene_v.inputs)
         return state, trace, ref
 
     return env, pair, run
@@ -84,9 +85,10 @@ def test_env_steps_equal_the_rollout_and_done_latches(setup):
 def test_randomized_batch_runs_under_brax_wrapper(setup):
     env, _, run = setup
     keys = jax.random.split(jax.random.PRNGKey(0), 2)
-    venv = DomainRandomizationVmapWrapper(env, functools.partial(brax_env.randomize, rng=keys,
-                                                                 **RANDOMIZE))
-    far = stones.stone_ids(env.sys.model)[1]   # the ditch's far ground: starts past the gap
+    venv = DomainRandomizationVmapWrapper(
+        env, functools.partial(brax_env.randomize, rng=keys, **RANDOMIZE)
+    )
+    far = stones.stone_ids(env.sys.model)[1]  # the ditch's far ground: starts past the gap
     m = venv._sys_v.model
     far_start_x_m = np.asarray(m.geom_pos[:, far, 0] - m.geom_size[:, far, 0])
     gaps_m = far_start_x_m - terrain.EDGE_X_M
@@ -101,8 +103,7 @@ def test_brax_training_wrappers_reset_the_whole_rollout(setup):
     """brax's training.wrap (episodes, auto-reset, per-env scenes) around the env: after an
     episode ends, the whole carry (state, time, latched outcome) starts again."""
     env, pair, _ = setup
-    _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2),
-                                 **RANDOMIZE)
+    _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2), **RANDOMIZE)
     episode, ticks = 60, 80
     wrapped = training.wrap(env, episode_length=episode, randomization_fn=lambda _: (pair, axes))
 
@@ -110,9 +111,11 @@ def test_brax_training_wrappers_reset_the_whole_rollout(setup):
     def run(keys):
         state = wrapped.reset(keys)
         zero = jnp.zeros((2, env.action_size), state.obs.dtype)
+
         def tick(s, _):
             s = wrapped.step(s, zero)
             return s, s.done
+
         return jax.lax.scan(tick, state, None, length=ticks)
 
     state, done = jax.device_get(run(jax.random.split(jax.random.PRNGKey(1), 2)))

@@ -13,13 +13,16 @@ def test_reach_short_of_the_near_edge_limits_the_landing():
     assert float(C.farthest_landing_m(0.5, 0.4, 0.03, 0.3)) == pytest.approx(0.3)
 
 
-@pytest.mark.parametrize("gap, edge, shrink, reach, expected", [
-    (0.1, 0.4, 0.03, 0.7, 0.7),      # far ground starts at 0.53 <= 0.7: the reach
-    (0.5, 0.4, 0.03, 0.7, 0.37),     # far ground at 0.93 beyond reach: the near ground's end
-    (0.25, 0.5, 0.25, 1.0, 1.0),     # far ground starts exactly at the reach (exact in binary)
-    (0.5, 0.5, 0.25, 0.25, 0.25),    # reach exactly at the near ground's end
-    (0.5, 0.4, 0.03, 0.2, 0.2),      # reach inside the near ground
-])
+@pytest.mark.parametrize(
+    "gap, edge, shrink, reach, expected",
+    [
+        (0.1, 0.4, 0.03, 0.7, 0.7),  # far ground starts at 0.53 <= 0.7: the reach
+        (0.5, 0.4, 0.03, 0.7, 0.37),  # far ground at 0.93 beyond reach: the near ground's end
+        (0.25, 0.5, 0.25, 1.0, 1.0),  # far ground starts exactly at the reach (exact in binary)
+        (0.5, 0.5, 0.25, 0.25, 0.25),  # reach exactly at the near ground's end
+        (0.5, 0.4, 0.03, 0.2, 0.2),  # reach inside the near ground
+    ],
+)
 def test_closed_form_cases(gap, edge, shrink, reach, expected):
     assert float(C.farthest_landing_m(gap, edge, shrink, reach)) == pytest.approx(expected)
 

@@ -37,9 +37,16 @@ def stack(polys, m_max=4, n_max=8):
 
 def state(cp, nominal, t0=0.5, t_min=0.3, t_max=1.5):
     f = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
-    return F.StepState(cp_m=f(cp), omega_per_s=f(W), foot_pos_m=f((0.0, 0.0)),
-                       foot_yaw_rad=f(0.0), nominal_landing_m=f(nominal),
-                       time_to_liftoff_s=f(t0), t_min_s=f(t_min), t_max_s=f(t_max))
+    return F.StepState(
+        cp_m=f(cp),
+        omega_per_s=f(W),
+        foot_pos_m=f((0.0, 0.0)),
+        foot_yaw_rad=f(0.0),
+        nominal_landing_m=f(nominal),
+        time_to_liftoff_s=f(t0),
+        t_min_s=f(t_min),
+        t_max_s=f(t_max),
+    )
 
 
 def reference_parts(cp, verts, t):
@@ -57,7 +64,7 @@ def reference_parts(cp, verts, t):
     order = [(first + i) % len(verts) for i in range(int(visible.sum()))]
     away = cp - verts[order]
     rays = away / np.linalg.norm(away, axis=1, keepdims=True)
-    return verts[order] + np.exp(W * t) * away, rays          # Eq. 14 with the ZMP at v
+    return verts[order] + np.exp(W * t) * away, rays  # Eq. 14 with the ZMP at v
 
 
 def reference_region(cp, verts, t, far=FAR):
@@ -110,7 +117,7 @@ def test_capture_region_vertices_match_numpy(cp, t):
         return
     got = np.asarray(poly.vertices_m)[: int(poly.count)]
     assert as_cycle(got) == as_cycle(ref)
-    assert float(P.area(poly)) > 0.0                           # counter-clockwise
+    assert float(P.area(poly)) > 0.0  # counter-clockwise
     assert float(P.area(poly)) == pytest.approx(sg.Polygon(ref).area, rel=1e-9)
 
 
@@ -162,8 +169,10 @@ def shapely_landing(nominal, cap, polys):
     if best is not None:
         return best[1:]
     target = np.asarray(shapely.ops.nearest_points(cap, pt)[0].coords[0])
-    back = [np.asarray(shapely.ops.nearest_points(sg.Polygon(p), sg.Point(target))[0].coords[0])
-            for p in polys]
+    back = [
+        np.asarray(shapely.ops.nearest_points(sg.Polygon(p), sg.Point(target))[0].coords[0])
+        for p in polys
+    ]
     k = int(np.argmin([np.linalg.norm(b - target) for b in back]))
     return back[k], k, False
 
@@ -189,7 +198,7 @@ def test_landing_is_the_nominal_point_projected_onto_the_nearest_intersection():
         np.testing.assert_allclose(land, ref_pt, atol=1e-7)
         assert int(index) == ref_k
         checked[ref_cap] += 1
-    assert min(checked.values()) >= 5, checked     # both branches were exercised
+    assert min(checked.values()) >= 5, checked  # both branches were exercised
 
 
 def config(threshold=0.0, factor=1.0):
@@ -202,8 +211,9 @@ def test_speed_up_estimate_is_exact_for_a_cp_ahead_on_its_plan():
     nominal, t0 = jnp.asarray([0.1, 0.2]), 0.6
     for delta in (0.05, 0.2, 0.35):
         cp = nominal * np.exp(-W * (t0 - delta))
-        t, sped, limited = speed_up(cp, nominal, jnp.asarray(W), jnp.asarray(t0),
-                                    jnp.asarray(0.1), config=config())
+        t, sped, limited = speed_up(
+            cp, nominal, jnp.asarray(W), jnp.asarray(t0), jnp.asarray(0.1), config=config()
+        )
         assert float(t) == pytest.approx(t0 - delta, abs=1e-12)
         assert bool(sped) and not bool(limited)
 
@@ -213,28 +223,42 @@ def test_speed_up_bounds():
     w = jnp.asarray(W)
     ahead = lambda d: nominal * np.exp(-W * (t0 - d))  # noqa: E731
     # Down to the lower limit, never below it.
-    t, sped, limited = speed_up(ahead(0.35), nominal, w, jnp.asarray(t0), jnp.asarray(t_min),
-                                config=config())
+    t, sped, limited = speed_up(
+        ahead(0.35), nominal, w, jnp.asarray(t0), jnp.asarray(t_min), config=config()
+    )
     assert float(t) == pytest.approx(t_min) and bool(limited)
     # Below the error threshold: no speed-up.
-    t, sped, _ = speed_up(ahead(0.35), nominal, w, jnp.asarray(t0), jnp.asarray(t_min),
-                          config=config(threshold=1.0))
+    t, sped, _ = speed_up(
+        ahead(0.35), nominal, w, jnp.asarray(t0), jnp.asarray(t_min), config=config(threshold=1.0)
+    )
     assert float(t) == t0 and not bool(sped)
     # A factor T / t_est under the minimum factor: none either (IHMC: 1.1).
-    t, sped, _ = speed_up(ahead(0.03), nominal, w, jnp.asarray(t0), jnp.asarray(0.1),
-                          config=config(factor=1.1))
+    t, sped, _ = speed_up(
+        ahead(0.03), nominal, w, jnp.asarray(t0), jnp.asarray(0.1), config=config(factor=1.1)
+    )
     assert float(t) == t0 and not bool(sped)
     # A CP behind its plan never slows the swing down.
-    t, sped, _ = speed_up(nominal * np.exp(-W * (t0 + 0.2)), nominal, w, jnp.asarray(t0),
-                          jnp.asarray(0.1), config=config())
+    t, sped, _ = speed_up(
+        nominal * np.exp(-W * (t0 + 0.2)),
+        nominal,
+        w,
+        jnp.asarray(t0),
+        jnp.asarray(0.1),
+        config=config(),
+    )
     assert float(t) == t0 and not bool(sped)
     # A degenerate plan (nominal at the support foot): straight to the limit, as IHMC.
-    t, sped, _ = speed_up(jnp.asarray([0.2, 0.0]), jnp.zeros(2), w, jnp.asarray(t0),
-                          jnp.asarray(t_min), config=config(threshold=0.05))
+    t, sped, _ = speed_up(
+        jnp.asarray([0.2, 0.0]),
+        jnp.zeros(2),
+        w,
+        jnp.asarray(t0),
+        jnp.asarray(t_min),
+        config=config(threshold=0.05),
+    )
     assert float(t) == pytest.approx(t_min)
     # A nominal time already under the limit is kept.
-    t, _, _ = speed_up(ahead(0.3), nominal, w, jnp.asarray(0.2), jnp.asarray(0.3),
-                       config=config())
+    t, _, _ = speed_up(ahead(0.3), nominal, w, jnp.asarray(0.2), jnp.asarray(0.3), config=config())
     assert float(t) == pytest.approx(0.2)
 
 
@@ -242,10 +266,15 @@ def test_speed_up_bounds():
 @settings(max_examples=60)
 @given(point, st.floats(0.2, 0.8), st.floats(0.05, 0.8))
 def test_the_decision_never_lengthens_the_step_nor_uses_torque(cp, t0, t_min):
-    regs = stack([[(-0.3, -0.4), (0.3, -0.4), (0.3, 0.5), (-0.3, 0.5)],
-                  [(0.6, -0.4), (1.2, -0.4), (1.2, 0.5), (0.6, 0.5)]])
-    d = decide(state(cp, (0.0, 0.2), t0=t0, t_min=t_min), sole(), regs,
-               F.step_params(dtype=jnp.float64))
+    regs = stack(
+        [
+            [(-0.3, -0.4), (0.3, -0.4), (0.3, 0.5), (-0.3, 0.5)],
+            [(0.6, -0.4), (1.2, -0.4), (1.2, 0.5), (0.6, 0.5)],
+        ]
+    )
+    d = decide(
+        state(cp, (0.0, 0.2), t0=t0, t_min=t_min), sole(), regs, F.step_params(dtype=jnp.float64)
+    )
     t = float(d.time_to_liftoff_s)
     assert t <= t0 + 1e-12
     assert t >= min(t0, t_min) - 1e-12
@@ -273,7 +302,7 @@ def test_no_region_meets_the_capture_region_is_flagged():
     d = decide(state((0.4, 0.02), (0.0, 0.2)), sole(), regs, F.step_params(dtype=jnp.float64))
     assert int(d.status) & F.STATUS_NOT_CAPTURABLE
     assert int(d.region) == 0
-    assert float(np.asarray(d.landing_m)[0]) == pytest.approx(0.2)   # the near edge
+    assert float(np.asarray(d.landing_m)[0]) == pytest.approx(0.2)  # the near edge
 
 
 @pytest.mark.slow

@@ -10,15 +10,18 @@ from gaitlab.scenarios import ditch_decisions
 
 
 def test_help_lists_the_subcommands():
-    out = subprocess.run([sys.executable, "-m", "gaitlab.cli", "--help"], capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "gaitlab.cli", "--help"], capture_output=True, text=True, check=True
+    ).stdout
     for name in ("info", "decide", "run", "strategies", "sweep", "plot", "render", "bench"):
         assert name in out
 
 
 def test_strategies_rejects_an_unknown_scenario_and_negative_forces(capsys):
-    for argv, message in ((["strategies", "moon", "100"], "scenario: unknown 'moon'"),
-                          (["strategies", "paper-ditch", "100,-5"], "forces: expected")):
+    for argv, message in (
+        (["strategies", "moon", "100"], "scenario: unknown 'moon'"),
+        (["strategies", "paper-ditch", "100,-5"], "forces: expected"),
+    ):
         with pytest.raises(SystemExit):
             cli.main(argv)
         assert message in capsys.readouterr().err
@@ -33,10 +36,12 @@ def test_bench_rejects_a_window_of_no_steps(capsys):
 
 
 def test_bench_rejects_counts_below_one_and_caps_other_than_minus_one(capsys):
-    for argv, message in ((["bench", "step", "--stones", "8,-3"], "positive integers"),
-                          (["bench", "step", "--batch", "0"], "positive integers"),
-                          (["bench", "step", "--iterations", "x"], "comma-separated integers"),
-                          (["bench", "step", "--caps", "0"], "each positive or -1")):
+    for argv, message in (
+        (["bench", "step", "--stones", "8,-3"], "positive integers"),
+        (["bench", "step", "--batch", "0"], "positive integers"),
+        (["bench", "step", "--iterations", "x"], "comma-separated integers"),
+        (["bench", "step", "--caps", "0"], "each positive or -1"),
+    ):
         with pytest.raises(SystemExit) as exit_info:
             cli.main(argv)
         assert exit_info.value.code == 2

@@ -19,8 +19,14 @@ K = 3
 
 def _scene(cap):
     layout = terrain.stone_path(0.2, k_stones=K, n_stones=K - 1)
-    return stones.scene_spec(robot.MJCF_PATH, k_stones=K, foot_geoms=FEET, layout=layout,
-                             max_contact_points=cap, max_geom_pairs=cap).compile()
+    return stones.scene_spec(
+        robot.MJCF_PATH,
+        k_stones=K,
+        foot_geoms=FEET,
+        layout=layout,
+        max_contact_points=cap,
+        max_geom_pairs=cap,
+    ).compile()
 
 
 def _standing_data(mc):

@@ -34,23 +34,32 @@ def test_double_support_polygon_is_the_hull_of_both_soles():
     wrapping before hull_of_translates gave 1 or 8 vertices (its start, x * 1e6 + y, rounded
     onto a point inside the rear edge)."""
     rng = np.random.default_rng(0)
-    feet = np.stack([rng.uniform(-3, 3, (64, 2)),
-                     [0.09, -0.09] + rng.uniform(-0.06, 0.06, (64, 2)),
-                     np.full((64, 2), 0.1)], axis=-1)            # (64 pairs, 2 feet, xyz)
-    feet[32:, 1, 0] = feet[32:, 0, 0]                             # side by side
+    feet = np.stack(
+        [
+            rng.uniform(-3, 3, (64, 2)),
+            [0.09, -0.09] + rng.uniform(-0.06, 0.06, (64, 2)),
+            np.full((64, 2), 0.1),
+        ],
+        axis=-1,
+    )  # (64 pairs, 2 feet, xyz)
+    feet[32:, 1, 0] = feet[32:, 0, 0]  # side by side
     support = jax.jit(jax.vmap(lambda f: support_polygon(gait.GaitState.standing(f))))(
-        jnp.asarray(feet, jnp.float32))
+        jnp.asarray(feet, jnp.float32)
+    )
     for k in range(64):
         n = int(support.count[k])
         v = np.asarray(support.vertices_m[k, :n], np.float64)
-        pts = np.concatenate([np.asarray(sole_polygon(jnp.asarray(f, jnp.float32)))
-                              for f in feet[k]]).astype(np.float64)
+        pts = np.concatenate(
+            [np.asarray(sole_polygon(jnp.asarray(f, jnp.float32))) for f in feet[k]]
+        ).astype(np.float64)
         area = 0.5 * np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])
         assert n == len(ConvexHull(pts).vertices), k
         assert area > 0  # counter-clockwise
         assert area == pytest.approx(ConvexHull(pts).volume, rel=1e-5)
-        assert int(polygon.validity(polygon.Polygon(support.vertices_m[k], support.count[k]))) \
+        assert (
+            int(polygon.validity(polygon.Polygon(support.vertices_m[k], support.count[k])))
             == polygon.POLY_OK
+        )
 
 
 @pytest.mark.slow
@@ -112,8 +121,9 @@ def test_tick_vmap_equals_single(ticked):
     tick, st, sd, cmd, fh, params = ticked
     sd2 = jnp.stack([sd, sd.at[3].add(0.05)])  # second robot: a different COM velocity
     st2 = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), st)
-    batched = jax.jit(jax.vmap(controller.tick, in_axes=(0, 0, None, None, None)))(st2, sd2, cmd,
-                                                                                   fh, params)
+    batched = jax.jit(jax.vmap(controller.tick, in_axes=(0, 0, None, None, None)))(
+        st2, sd2, cmd, fh, params
+    )
     for i in range(2):
         single = tick(st, sd2[i], cmd, fh, params)
         for a, b in zip(jax.tree_util.tree_leaves(single), jax.tree_util.tree_leaves(batched)):
@@ -131,8 +141,9 @@ def test_tick_targets_the_tilt_of_a_tilted_region_and_commands_it_to_the_swing_l
     ctrl, nst, _ = tick(st, sd, cmd, fh.replace(normal=jnp.asarray(normal[None])), params)
     g = nst.gait
     assert int(g.phase) == gait.PHASE_SINGLE
-    np.testing.assert_allclose(np.asarray(gait.foot_rotation(g.landing_tilt_rad))[:, 2], normal,
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        np.asarray(gait.foot_rotation(g.landing_tilt_rad))[:, 2], normal, atol=1e-6
+    )
     swing = 1 - int(g.stance_side)
     assert np.any(np.asarray(g.foot_tilt_rad[swing]) != 0.0)  # on its way
     np.testing.assert_array_equal(np.asarray(g.foot_tilt_rad[1 - swing]), 0.0)
@@ -176,8 +187,12 @@ def test_level_surface_gives_the_identity_and_the_old_landing_point_exactly():
         fh = fh.replace(top_z_m=jnp.asarray([top]))
         xy = jnp.asarray(rng.uniform(-2.0, 2.0, 2), jnp.float32)
         ankle, tilt = pose(fh, jnp.int32(0), xy)
-        old = jnp.concatenate([xy - jnp.asarray(robot.SOLE_CENTER_M, jnp.float32),
-                               (jnp.asarray(top) + robot.ANKLE_HEIGHT_M)[None]])
+        old = jnp.concatenate(
+            [
+                xy - jnp.asarray(robot.SOLE_CENTER_M, jnp.float32),
+                (jnp.asarray(top) + robot.ANKLE_HEIGHT_M)[None],
+            ]
+        )
         np.testing.assert_array_equal(np.asarray(ankle), np.asarray(old))
         np.testing.assert_array_equal(np.asarray(tilt), 0.0)
     np.testing.assert_array_equal(np.asarray(jax.jit(gait.foot_rotation)(tilt)), np.eye(3))
@@ -185,10 +200,14 @@ def test_level_surface_gives_the_identity_and_the_old_landing_point_exactly():
 
 def _swinging(liftoff_tilt, landing_tilt, duration_s=0.6):
     g = gait.GaitState.standing(jnp.asarray([[0.0, 0.09, 0.1], [0.0, -0.09, 0.1]]))
-    return g.replace(phase=jnp.int32(gait.PHASE_SINGLE), phase_duration_s=jnp.asarray(duration_s),
-                     stance_side=jnp.int32(0), landing_m=jnp.asarray([0.15, -0.09, 0.15]),
-                     foot_tilt_rad=g.foot_tilt_rad.at[1].set(liftoff_tilt).at[0].set([0.05, -0.02]),
-                     landing_tilt_rad=jnp.asarray(landing_tilt))
+    return g.replace(
+        phase=jnp.int32(gait.PHASE_SINGLE),
+        phase_duration_s=jnp.asarray(duration_s),
+        stance_side=jnp.int32(0),
+        landing_m=jnp.asarray([0.15, -0.09, 0.15]),
+        foot_tilt_rad=g.foot_tilt_rad.at[1].set(liftoff_tilt).at[0].set([0.05, -0.02]),
+        landing_tilt_rad=jnp.asarray(landing_tilt),
+    )
 
 
 @jax.jit
@@ -198,9 +217,15 @@ def _swing_tilts(a, b):
     dt, params = 0.002, gait.GaitParams()
 
     def tick(g, k):
-        g = jax.lax.cond(k == 100, lambda g: g.replace(landing_tilt_rad=g.landing_tilt_rad + 0.03,
-                                                       phase_duration_s=g.phase_duration_s - 0.1),
-                         lambda g: g, g)
+        g = jax.lax.cond(
+            k == 100,
+            lambda g: g.replace(
+                landing_tilt_rad=g.landing_tilt_rad + 0.03,
+                phase_duration_s=g.phase_duration_s - 0.1,
+            ),
+            lambda g: g,
+            g,
+        )
         g = gait.swing_update(g, params, dt)
         return g.replace(phase_time_s=g.phase_time_s + dt), (g.foot_tilt_rad[1], g.foot_tilt_rad[0])
 
@@ -209,8 +234,10 @@ def _swing_tilts(a, b):
 
 
 @pytest.mark.slow
-@given(a=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)),
-       b=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)))
+@given(
+    a=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)),
+    b=st.tuples(st.floats(-0.18, 0.18), st.floats(-0.18, 0.18)),
+)
 @settings(max_examples=30)
 def test_swing_tilt_goes_smoothly_from_liftoff_to_landing_tilt(a, b):
     """The swing foot's tilt starts at its lift-off tilt at rest, moves without jumps (also when
@@ -253,8 +280,8 @@ def test_landing_tail_brings_the_foot_down_vertically_onto_its_target():
     tail_ticks = round(0.08 / 0.002)
     last = tailed[-tail_ticks:]
     np.testing.assert_allclose(last[:, :2], np.broadcast_to(target[:2], (tail_ticks, 2)), atol=1e-6)
-    assert last[0, 2] > target[2] + 0.005          # still up when the horizontal motion ends
-    assert np.all(np.diff(last[:, 2]) <= 1e-7)      # then only down
+    assert last[0, 2] > target[2] + 0.005  # still up when the horizontal motion ends
+    assert np.all(np.diff(last[:, 2]) <= 1e-7)  # then only down
     # Without the tail the foot is still short of the target horizontally at that time.
     assert np.linalg.norm(plain[-tail_ticks, :2] - target[:2]) > 0.001
 
@@ -262,25 +289,29 @@ def test_landing_tail_brings_the_foot_down_vertically_onto_its_target():
 def test_decision_is_frozen_before_the_landing_tail_begins():
     """The footstep decision closes min_remaining_s before the landing, or landing_tail_s when
     that is longer, so the target cannot move while the foot comes down vertically."""
-    g = _swinging([0.0, 0.0], [0.0, 0.0])           # a 0.6 s swing
+    g = _swinging([0.0, 0.0], [0.0, 0.0])  # a 0.6 s swing
     at = lambda t: g.replace(phase_time_s=jnp.asarray(t))  # noqa: E731
     plain = ControllerParams.make("full")
     tailed = ControllerParams.make("full", landing_tail_s=0.3)
     assert plain.min_remaining_s == 0.2
-    assert bool(controller.decision_open(at(0.35), plain))       # 0.25 s left
+    assert bool(controller.decision_open(at(0.35), plain))  # 0.25 s left
     assert not bool(controller.decision_open(at(0.35), tailed))
-    assert bool(controller.decision_open(at(0.25), tailed))      # 0.35 s left
-    assert not bool(controller.decision_open(at(0.45), plain))   # 0.15 s left
+    assert bool(controller.decision_open(at(0.25), tailed))  # 0.35 s left
+    assert not bool(controller.decision_open(at(0.45), plain))  # 0.15 s left
 
 
 def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():
-    lay = terrain.make_layout([[0.0, 0.0, 0.0], [0.6, 0.0, 0.05]],
-                              [[0.3, 0.3, 0.05], [0.2, 0.2, 0.05]],
-                              [[0.0, 0.0, 0.4], [0.1, -0.15, 0.3]], k_stones=2)
+    lay = terrain.make_layout(
+        [[0.0, 0.0, 0.0], [0.6, 0.0, 0.05]],
+        [[0.3, 0.3, 0.05], [0.2, 0.2, 0.05]],
+        [[0.0, 0.0, 0.4], [0.1, -0.15, 0.3]],
+        k_stones=2,
+    )
     fh = mjx_inputs.footholds_for(lay, MjxConfig(k_stones=2, m_max=4, n_max=8))
     rot = terrain.rotation_matrix(np.asarray(lay.rpy_rad))
-    np.testing.assert_array_equal(np.asarray(fh.normal[0]),
-                                  [0.0, 0.0, 1.0])  # level (yawed) start stone
+    np.testing.assert_array_equal(
+        np.asarray(fh.normal[0]), [0.0, 0.0, 1.0]
+    )  # level (yawed) start stone
     np.testing.assert_allclose(np.asarray(fh.normal[1]), rot[1][:, 2], atol=1e-7)
     np.testing.assert_array_equal(np.asarray(fh.normal[2:]), [[0.0, 0.0, 1.0]] * 2)  # unused slots
     assert np.asarray(fh.normal).dtype == np.float32
@@ -293,8 +324,16 @@ def test_reachable_regions_kept_from_lift_off_equal_those_of_the_current_support
     _, d = _standing_sensordata()
     params = ControllerParams.make("full")
     cfg = MjxConfig(k_stones=2, episode_s=1.0)
-    env = mjx_inputs.env_inputs(terrain.ditch(0.35, k_stones=2), cfg, int(footstep.Strategy.FULL),
-                             0.0, 0.1, 0.0, 1.0, seed=0)
+    env = mjx_inputs.env_inputs(
+        terrain.ditch(0.35, k_stones=2),
+        cfg,
+        int(footstep.Strategy.FULL),
+        0.0,
+        0.1,
+        0.0,
+        1.0,
+        seed=0,
+    )
     fh = jax.tree_util.tree_map(jnp.asarray, env.footholds)
     cmd = gait.Command.make(gait.MODE_STEP, 0.15, 10)
     sd = jnp.asarray(d.sensordata, jnp.float32)
@@ -302,14 +341,15 @@ def test_reachable_regions_kept_from_lift_off_equal_those_of_the_current_support
     def body(st, _):
         _, st, _ = controller.tick(st, sd, cmd, fh, params)
         fresh = reachable_regions(st.gait, fh, params)
-        same = (jnp.all(fresh.vertices_m == st.reachable.vertices_m)
-                & jnp.all(fresh.count == st.reachable.count))
+        same = jnp.all(fresh.vertices_m == st.reachable.vertices_m) & jnp.all(
+            fresh.count == st.reachable.count
+        )
         return st, (same, st.gait.phase, st.gait.stance_side)
 
     st0 = controller.init_state(sd, params, fh)
     _, (same, phase, side) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=1500))(st0)
     single = np.asarray(phase) == gait.PHASE_SINGLE
-    assert set(np.asarray(side)[single]) == {0, 1}         # both feet supported in turn
+    assert set(np.asarray(side)[single]) == {0, 1}  # both feet supported in turn
     assert np.all(np.asarray(same)[single])
     assert np.any(np.asarray(st0.reachable.count) > 0)
 
@@ -334,8 +374,9 @@ def test_swing_pelvis_feedback_keeps_the_swing_foot_on_its_world_reference_when_
         ctrl, nst, _ = tick(st, sd, cmd, fh, params.replace(swing_pelvis_feedback=w))
         d.qpos[robot.LEG_QPOS_ADR[swing]] = np.asarray(ctrl)[robot.LEG_ACT_ID[swing]]
         mujoco.mj_kinematics(m, d)
-        ankle = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE,
-                                              robot.ANKLE_SITES[swing])]
+        ankle = d.site_xpos[
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, robot.ANKLE_SITES[swing])
+        ]
         errors.append(np.linalg.norm(ankle - np.asarray(nst.gait.foot_pos_m[swing])))
         if w == 0.0:
             stance_ctrl = np.asarray(ctrl)[robot.LEG_ACT_ID[1 - swing]]

@@ -16,7 +16,7 @@ from gaitlab.core import polygon as P
 pytestmark = pytest.mark.usefixtures("x64")
 
 point = st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0))
-_project = jax.jit(P.project)   # one compile for every example (was op by op)
+_project = jax.jit(P.project)  # one compile for every example (was op by op)
 
 
 @pytest.mark.slow
@@ -52,18 +52,20 @@ def test_convex_clip_matches_shapely(points, a, b):
     poly = P.from_points(pts[hull.vertices], 8, np.float64)
     normal = np.array([b[1] - a[1], a[0] - b[0]]) / np.hypot(b[0] - a[0], b[1] - a[1])
     offset = normal @ np.asarray(a)
-    verts, count = jax.jit(convex.clip)(poly.vertices_m, poly.count, jnp.asarray(normal),
-                                          jnp.asarray(offset))
+    verts, count = jax.jit(convex.clip)(
+        poly.vertices_m, poly.count, jnp.asarray(normal), jnp.asarray(offset)
+    )
     a, d = np.asarray(a), (np.asarray(b) - a) / np.hypot(b[0] - a[0], b[1] - a[1])
-    half = sg.Polygon([a - 100 * d, a + 100 * d, a + 100 * d - 100 * normal,
-                       a - 100 * d - 100 * normal])          # n . x <= c, within 100 m
+    half = sg.Polygon(
+        [a - 100 * d, a + 100 * d, a + 100 * d - 100 * normal, a - 100 * d - 100 * normal]
+    )  # n . x <= c, within 100 m
     ref = sg.Polygon(pts[hull.vertices]).intersection(half)
     got = np.asarray(verts)[: int(count)]
     if ref.area < 1e-9:
         assert int(count) == 0 or sg.Polygon(got).area < 1e-9
         return
     assert sg.Polygon(got).symmetric_difference(ref).area < 1e-9
-    assert float(P.area(P.Polygon(verts, count))) > 0.0      # still counter-clockwise
+    assert float(P.area(P.Polygon(verts, count))) > 0.0  # still counter-clockwise
 
 
 def test_a_clip_that_keeps_everything_or_nothing():
@@ -74,6 +76,7 @@ def test_a_clip_that_keeps_everything_or_nothing():
     np.testing.assert_array_equal(verts, poly.vertices_m)
     _, count = clip(poly.vertices_m, poly.count, jnp.asarray([1.0, 0.0]), jnp.asarray(-0.5))
     assert int(count) == 0
-    verts, count = clip(poly.vertices_m, poly.count, jnp.asarray([1.0, 0.0]), jnp.asarray(0.5),
-                        jnp.asarray(False))
+    verts, count = clip(
+        poly.vertices_m, poly.count, jnp.asarray([1.0, 0.0]), jnp.asarray(0.5), jnp.asarray(False)
+    )
     assert int(count) == 4

@@ -32,9 +32,16 @@ def stack(polys, m_max=4, n_max=8):
 
 def state(cp, nominal, t0=0.5, t_min=0.3, t_max=1.5, foot=(0.0, 0.0), yaw=0.0):
     f = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
-    return F.StepState(cp_m=f(cp), omega_per_s=f(W), foot_pos_m=f(foot), foot_yaw_rad=f(yaw),
-                       nominal_landing_m=f(nominal), time_to_liftoff_s=f(t0), t_min_s=f(t_min),
-                       t_max_s=f(t_max))
+    return F.StepState(
+        cp_m=f(cp),
+        omega_per_s=f(W),
+        foot_pos_m=f(foot),
+        foot_yaw_rad=f(yaw),
+        nominal_landing_m=f(nominal),
+        time_to_liftoff_s=f(t0),
+        t_min_s=f(t_min),
+        t_max_s=f(t_max),
+    )
 
 
 def scipy_reference(cp, nominal, t0, t_min, t_max, region=None, box=None):
@@ -43,26 +50,36 @@ def scipy_reference(cp, nominal, t0, t_min, t_max, region=None, box=None):
     a_u, a_t, a_b = WEIGHTS
     cp, nominal = np.asarray(cp, float), np.asarray(nominal, float)
     tau_nom, lo, hi = np.exp(W * t0), np.exp(W * t_min), np.exp(W * t_max)
-    scale = a_t * tau_nom**2     # keep the objective of order 1 for the line search
+    scale = a_t * tau_nom**2  # keep the objective of order 1 for the line search
 
     def cost(v):
         u, tau, b = v[:2], v[2], v[3:]
-        return (a_u * np.sum((u - nominal) ** 2) + a_t * (tau - tau_nom) ** 2
-                + a_b * np.sum(b**2)) / scale
+        return (
+            a_u * np.sum((u - nominal) ** 2) + a_t * (tau - tau_nom) ** 2 + a_b * np.sum(b**2)
+        ) / scale
 
-    cons = [dict(type="eq", fun=lambda v: v[:2] + v[3:] - cp * v[2]),
-            dict(type="ineq", fun=lambda v: np.array([v[2] - lo, hi - v[2]]))]
+    cons = [
+        dict(type="eq", fun=lambda v: v[:2] + v[3:] - cp * v[2]),
+        dict(type="ineq", fun=lambda v: np.array([v[2] - lo, hi - v[2]])),
+    ]
     if region is not None:
         e = np.roll(region, -1, axis=0) - region
         normal = np.stack([e[:, 1], -e[:, 0]], 1) / np.linalg.norm(e, axis=1, keepdims=True)
         offset = np.sum(normal * region, axis=1)
         cons.append(dict(type="ineq", fun=lambda v: offset - normal @ v[:2]))
     if box is not None:
-        cons.append(dict(type="ineq", fun=lambda v: np.array(
-            [v[0] - box[0], box[1] - v[0], v[1] - box[2], box[3] - v[1]])))
+        cons.append(
+            dict(
+                type="ineq",
+                fun=lambda v: np.array(
+                    [v[0] - box[0], box[1] - v[0], v[1] - box[2], box[3] - v[1]]
+                ),
+            )
+        )
     start = np.concatenate([nominal, [tau_nom], cp * tau_nom - nominal])
-    res = scipy.optimize.minimize(cost, start, method="SLSQP", constraints=cons,
-                                  options=dict(ftol=1e-15, maxiter=2000))
+    res = scipy.optimize.minimize(
+        cost, start, method="SLSQP", constraints=cons, options=dict(ftol=1e-15, maxiter=2000)
+    )
     return res.x[:2], np.log(res.x[2]) / W, cost(res.x) * scale
 
 
@@ -81,17 +98,20 @@ def structured_reference(cp, nominal, t0, t_min, t_max, region):
     def value(tau):
         ubar = u0 + tau * gv
         near = np.asarray(shapely.ops.nearest_points(shape, sg.Point(ubar))[0].coords[0])
-        return (a_t * (tau - tau_nom) ** 2 + k * np.sum((nominal - cp * tau) ** 2)
-                + s * np.sum((ubar - near) ** 2)), near
+        return (
+            a_t * (tau - tau_nom) ** 2
+            + k * np.sum((nominal - cp * tau) ** 2)
+            + s * np.sum((ubar - near) ** 2)
+        ), near
 
     base_num, base_den = a_t * tau_nom + k * cp @ nominal, a_t + k * cp @ cp
     cands = [lo, hi, base_num / base_den]
     e = np.roll(region, -1, axis=0) - region
     normal = np.stack([e[:, 1], -e[:, 0]], 1) / np.linalg.norm(e, axis=1, keepdims=True)
     for n_, v in zip(normal, region):
-        alpha, beta = n_ @ (u0 - v), n_ @ gv                   # edge line: alpha + beta tau
+        alpha, beta = n_ @ (u0 - v), n_ @ gv  # edge line: alpha + beta tau
         cands.append((base_num - s * alpha * beta) / (base_den + s * beta * beta))
-        d = u0 - v                                              # vertex: |d + tau gv|^2
+        d = u0 - v  # vertex: |d + tau gv|^2
         cands.append((base_num - s * d @ gv) / (base_den + s * gv @ gv))
     cands = np.clip(cands, lo, hi)
     vals = [value(t)[0] for t in cands]
@@ -117,8 +137,16 @@ def run_one(cp, nominal, t0, t_min, t_max, region, config=D.DEFAULT):
     regs = stack([region], m_max=1)
     valid = jnp.asarray([True])
     land, theta, cost, feas, conv = solve_regions(
-        jnp.asarray(cp), jnp.asarray(nominal), jnp.asarray(W), jnp.asarray(t0),
-        jnp.asarray(t_min), jnp.asarray(t_max), regs, valid, config=config)
+        jnp.asarray(cp),
+        jnp.asarray(nominal),
+        jnp.asarray(W),
+        jnp.asarray(t0),
+        jnp.asarray(t_min),
+        jnp.asarray(t_max),
+        regs,
+        valid,
+        config=config,
+    )
     t = t0 + np.log(float(theta[0])) / W
     return np.asarray(land[0]), t, float(cost[0]), bool(feas[0]), bool(conv[0])
 
@@ -186,7 +214,7 @@ def test_without_constraints_the_closed_form():
 @pytest.mark.slow
 def test_a_robot_on_its_plan_keeps_the_nominal_step():
     nominal, t0 = np.array([0.1, 0.2]), 0.6
-    cp = nominal * np.exp(-W * t0)          # the CP that reaches the landing point at T_d
+    cp = nominal * np.exp(-W * t0)  # the CP that reaches the landing point at T_d
     regs = stack([[(-0.2, 0.1), (0.4, 0.1), (0.4, 0.4), (-0.2, 0.4)]])
     d = decide(state(cp, nominal, t0=t0), support(), regs, F.step_params(dtype=jnp.float64))
     np.testing.assert_allclose(d.landing_m, nominal, atol=1e-8)
@@ -199,11 +227,14 @@ def test_the_lowest_cost_region_wins_and_time_stays_in_its_bounds():
     rng = np.random.default_rng(2)
     for _ in range(8):
         cp, nominal, t0, t_min, t_max, _ = random_instance(rng)
-        polys = [random_convex(rng, rng.uniform([-0.2, -0.2], [0.8, 0.5]), 0.15)
-                 for _ in range(3)]
+        polys = [random_convex(rng, rng.uniform([-0.2, -0.2], [0.8, 0.5]), 0.15) for _ in range(3)]
         costs = [structured_reference(cp, nominal, t0, t_min, t_max, p) for p in polys]
-        d = decide(state(cp, nominal, t0, t_min, t_max), support(), stack(polys),
-                   F.step_params(dtype=jnp.float64))
+        d = decide(
+            state(cp, nominal, t0, t_min, t_max),
+            support(),
+            stack(polys),
+            F.step_params(dtype=jnp.float64),
+        )
         best = int(np.argmin([c[2] for c in costs]))
         assert int(d.region) == best
         np.testing.assert_allclose(d.landing_m, costs[best][0], atol=1e-6)
@@ -218,13 +249,19 @@ def test_world_frame_rotation_and_translation_commute():
     tf = lambda x: np.asarray(x) @ rot.T + shift  # noqa: E731
     params = F.step_params(dtype=jnp.float64)
     ref = decide(state(cp, nominal, t0, t_min, t_max), support(), stack([region]), params)
-    sup = P.from_points(tf([(SOLE[0], SOLE[2]), (SOLE[1], SOLE[2]), (SOLE[1], SOLE[3]),
-                            (SOLE[0], SOLE[3])]), 8, np.float64)
-    moved = decide(state(tf(cp), tf(nominal), t0, t_min, t_max, foot=shift, yaw=yaw), sup,
-                   stack([tf(region)]), params)
+    sup = P.from_points(
+        tf([(SOLE[0], SOLE[2]), (SOLE[1], SOLE[2]), (SOLE[1], SOLE[3]), (SOLE[0], SOLE[3])]),
+        8,
+        np.float64,
+    )
+    moved = decide(
+        state(tf(cp), tf(nominal), t0, t_min, t_max, foot=shift, yaw=yaw),
+        sup,
+        stack([tf(region)]),
+        params,
+    )
     np.testing.assert_allclose(moved.landing_m, tf(ref.landing_m), atol=1e-7)
-    assert float(moved.time_to_liftoff_s) == pytest.approx(float(ref.time_to_liftoff_s),
-                                                           abs=1e-7)
+    assert float(moved.time_to_liftoff_s) == pytest.approx(float(ref.time_to_liftoff_s), abs=1e-7)
 
 
 @pytest.mark.slow
@@ -263,19 +300,29 @@ def test_float32_agrees_with_float64():
     rng = np.random.default_rng(4)
     for _ in range(20):
         cp, nominal, t0, t_min, t_max, region = random_instance(rng)
-        ref = decide(state(cp, nominal, t0, t_min, t_max), support(), stack([region]),
-                     F.step_params(dtype=jnp.float64))
+        ref = decide(
+            state(cp, nominal, t0, t_min, t_max),
+            support(),
+            stack([region]),
+            F.step_params(dtype=jnp.float64),
+        )
         f32 = lambda v: jnp.asarray(v, jnp.float32)  # noqa: E731
-        st32 = F.StepState(cp_m=f32(cp), omega_per_s=f32(W), foot_pos_m=f32((0, 0)),
-                           foot_yaw_rad=f32(0.0), nominal_landing_m=f32(nominal),
-                           time_to_liftoff_s=f32(t0), t_min_s=f32(t_min), t_max_s=f32(t_max))
+        st32 = F.StepState(
+            cp_m=f32(cp),
+            omega_per_s=f32(W),
+            foot_pos_m=f32((0, 0)),
+            foot_yaw_rad=f32(0.0),
+            nominal_landing_m=f32(nominal),
+            time_to_liftoff_s=f32(t0),
+            t_min_s=f32(t_min),
+            t_max_s=f32(t_max),
+        )
         sup32 = P.rectangle(*SOLE, n_max=8)
         regs32 = P.stack([P.from_points(region, 8)], 4, 8)
         d = decide(st32, sup32, regs32, F.step_params())
         assert d.landing_m.dtype == jnp.float32
         np.testing.assert_allclose(d.landing_m, ref.landing_m, atol=1e-4)
-        assert float(d.time_to_liftoff_s) == pytest.approx(float(ref.time_to_liftoff_s),
-                                                           abs=1e-4)
+        assert float(d.time_to_liftoff_s) == pytest.approx(float(ref.time_to_liftoff_s), abs=1e-4)
         assert int(d.status) & F.STATUS_QP_INACCURATE == 0
 
 

@@ -30,18 +30,30 @@ def support():
 
 
 def regions(*rects, m_max=4):
-    return P.stack([P.rectangle(*r, n_max=8, dtype=np.float64) for r in rects], m_max, 8,
-                   np.float64)
+    return P.stack(
+        [P.rectangle(*r, n_max=8, dtype=np.float64) for r in rects], m_max, 8, np.float64
+    )
 
 
 def state(cp, nominal, t0=T0, t_min=T_MIN, t_max=T_MAX, foot=(0.0, 0.0), yaw=0.0, swing=None):
     """StepState; swing = (swing foot (2,), s per m, lead s) for the reach limit."""
     f = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
-    reach = {} if swing is None else dict(swing_foot_m=f(swing[0]), swing_s_per_m=f(swing[1]),
-                                          lead_s=f(swing[2]))
-    return F.StepState(cp_m=f(cp), omega_per_s=f(W), foot_pos_m=f(foot), foot_yaw_rad=f(yaw),
-                       nominal_landing_m=f(nominal), time_to_liftoff_s=f(t0), t_min_s=f(t_min),
-                       t_max_s=f(t_max), **reach)
+    reach = (
+        {}
+        if swing is None
+        else dict(swing_foot_m=f(swing[0]), swing_s_per_m=f(swing[1]), lead_s=f(swing[2]))
+    )
+    return F.StepState(
+        cp_m=f(cp),
+        omega_per_s=f(W),
+        foot_pos_m=f(foot),
+        foot_yaw_rad=f(yaw),
+        nominal_landing_m=f(nominal),
+        time_to_liftoff_s=f(t0),
+        t_min_s=f(t_min),
+        t_max_s=f(t_max),
+        **reach,
+    )
 
 
 def run(strategy, cp, nominal, regs, **kw):
@@ -83,8 +95,12 @@ def test_case_a_landing_point_in_region_is_kept():
 def _nearest_edge_line(rect, p):
     """Outward normal and offset of the rectangle edge nearest to p (float64 reference)."""
     x0, x1, y0, y1 = rect
-    edges = [((0, -1), -y0, ((x0, y0), (x1, y0))), ((1, 0), x1, ((x1, y0), (x1, y1))),
-             ((0, 1), y1, ((x1, y1), (x0, y1))), ((-1, 0), -x0, ((x0, y1), (x0, y0)))]
+    edges = [
+        ((0, -1), -y0, ((x0, y0), (x1, y0))),
+        ((1, 0), x1, ((x1, y0), (x1, y1))),
+        ((0, 1), y1, ((x1, y1), (x0, y1))),
+        ((-1, 0), -x0, ((x0, y1), (x0, y0))),
+    ]
     dist = [sg.LineString(seg).distance(sg.Point(p)) for _, _, seg in edges]
     n, c, _ = edges[int(np.argmin(dist))]
     return np.asarray(n, float), c
@@ -110,12 +126,13 @@ def test_case_c_ccr_tangent_to_edge_line():
     assert int(d.case) == F.Case.C_POSITION_TIME
     # The nearest edge is the region's left edge x = 0.415 (normal (-1, 0), offset -0.415).
     n, c = np.array([-1.0, 0.0]), -CASE_C["rect"][0]
-    _, has, u = F.ccr_tangent_u(jnp.asarray(n), jnp.asarray(c), jnp.asarray(CASE_C["cp"]),
-                                0.055, np.exp(W * T0))
+    _, has, u = F.ccr_tangent_u(
+        jnp.asarray(n), jnp.asarray(c), jnp.asarray(CASE_C["cp"]), 0.055, np.exp(W * T0)
+    )
     u = float(u)
     centre = u * np.asarray(CASE_C["cp"])
     assert bool(has) and u > 1.0
-    assert abs(n @ centre - c) == pytest.approx((u - 1) * 0.055, abs=1e-12)   # Eq. 19 tangent
+    assert abs(n @ centre - c) == pytest.approx((u - 1) * 0.055, abs=1e-12)  # Eq. 19 tangent
     np.testing.assert_allclose(d.landing_m, centre - (n @ centre - c) * n, atol=1e-12)  # Eq. 27-28
     assert rect_shape(CASE_C["rect"]).exterior.distance(sg.Point(np.asarray(d.landing_m))) < 1e-12
 
@@ -125,7 +142,7 @@ def test_case_d_tangent_point_limited_to_the_edge():
     assert int(d.case) == F.Case.D_LIMITED
     x0, x1, y0, y1 = CASE_D["rect"]
     corners = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
-    assert np.min(np.linalg.norm(corners - np.asarray(d.landing_m), axis=1)) < 1e-12   # Eq. 30
+    assert np.min(np.linalg.norm(corners - np.asarray(d.landing_m), axis=1)) < 1e-12  # Eq. 30
 
 
 def test_case_e_rcr_step_time_within_limits():
@@ -149,17 +166,17 @@ def test_case_f_time_at_limit_and_torque_for_the_deficient_length():
     assert t == pytest.approx(T_MIN) and int(d.status) & F.STATUS_TIME_AT_MIN
     lo, hi = rcr(CASE_F["cp"], t)
     land = np.asarray(d.landing_m)
-    deficient = np.clip(land, lo, hi) - land                        # Eq. 33-34
+    deficient = np.clip(land, lo, hi) - land  # Eq. 33-34
     np.testing.assert_allclose(d.deficient_length_m, deficient, atol=1e-12)
     u = np.exp(W * t)
     mg = 127.0 * 9.80665
-    tau_paper = mg * deficient / (1 - u)                            # Eq. 35 (both axes)
+    tau_paper = mg * deficient / (1 - u)  # Eq. 35 (both axes)
     # Physical dL/dt about world x, y: (-M g offset_y, M g offset_x) with offset = -tau/(M g).
     np.testing.assert_allclose(d.cog_torque_nm, [tau_paper[1], -tau_paper[0]], atol=1e-9)
     assert deficient[0] > 0 and float(d.cog_torque_nm[1]) > 0
 
 
-LEAD = 0.1   # T_d - T_s of the reach-limit tests [s]
+LEAD = 0.1  # T_d - T_s of the reach-limit tests [s]
 
 
 @pytest.mark.slow
@@ -167,8 +184,13 @@ LEAD = 0.1   # T_d - T_s of the reach-limit tests [s]
 def test_reach_limit_that_never_binds_changes_nothing(cfg):
     """A swing foot at the landing point with no time per metre: the paper's decision exactly."""
     plain = decide_case(cfg)
-    reach = run(F.Strategy.FULL, cfg["cp"], cfg["nominal"], regions(cfg["rect"]),
-                swing=(np.asarray(plain.landing_m), 0.0, LEAD))
+    reach = run(
+        F.Strategy.FULL,
+        cfg["cp"],
+        cfg["nominal"],
+        regions(cfg["rect"]),
+        swing=(np.asarray(plain.landing_m), 0.0, LEAD),
+    )
     for a, b in zip(jax.tree_util.tree_leaves(plain), jax.tree_util.tree_leaves(reach)):
         np.testing.assert_array_equal(a, b)
 
@@ -193,12 +215,14 @@ def test_reach_limit_raises_a_step_time_the_swing_cannot_make(cfg):
     np.testing.assert_allclose(d.deficient_length_m, deficient, atol=1e-12)
     expected_case = F.Case.F_TORQUE if np.any(np.abs(deficient) > 1e-9) else F.Case.E_RCR_TIME
     assert int(d.case) == expected_case
-    pt = run(F.Strategy.POSITION_TIME, cfg["cp"], cfg["nominal"], regs,
-             swing=(swing_foot, 1.0, LEAD))
+    pt = run(
+        F.Strategy.POSITION_TIME, cfg["cp"], cfg["nominal"], regs, swing=(swing_foot, 1.0, LEAD)
+    )
     assert int(pt.case) == F.Case.E_RCR_TIME and float(pt.time_to_liftoff_s) == pytest.approx(t)
     # Strategies that keep the time ignore the limit.
-    pr = run(F.Strategy.POSITION_REGION, cfg["cp"], cfg["nominal"], regs,
-             swing=(swing_foot, 1.0, LEAD))
+    pr = run(
+        F.Strategy.POSITION_REGION, cfg["cp"], cfg["nominal"], regs, swing=(swing_foot, 1.0, LEAD)
+    )
     assert float(pr.time_to_liftoff_s) == T0
 
 
@@ -207,8 +231,13 @@ def test_reach_limit_is_the_lower_bound_of_an_rcr_time():
     """Case (f): the RCR asks for a time below t_min; a reach limit above t_min replaces it."""
     plain = decide_case(CASE_F)
     land = np.asarray(plain.landing_m)
-    d = run(F.Strategy.FULL, CASE_F["cp"], CASE_F["nominal"], regions(CASE_F["rect"]),
-            swing=(land - np.array([0.0, 0.4]), 1.0, LEAD))
+    d = run(
+        F.Strategy.FULL,
+        CASE_F["cp"],
+        CASE_F["nominal"],
+        regions(CASE_F["rect"]),
+        swing=(land - np.array([0.0, 0.4]), 1.0, LEAD),
+    )
     assert float(d.time_to_liftoff_s) == pytest.approx(LEAD + 0.4) and LEAD + 0.4 > T_MIN
     assert int(d.case) == F.Case.F_TORQUE and int(d.status) & F.STATUS_TIME_AT_MIN
     # The longer time leaves a longer deficient length, hence more torque.
@@ -219,7 +248,7 @@ def _flywheel_lipm_cp(cp0, zmp, dLdt, t_end, mass=127.0, g=9.80665, h=1.0, steps
     """Point mass with a flywheel at constant height, ground force at the ZMP, from first
     principles: M c'' = F, dL/dt = (p - c) x F, F_z = M g. Returns the CP at t_end."""
     c = np.array([0.0, 0.0, h])
-    v = np.array([(cp0[0]) * W, (cp0[1]) * W, 0.0])   # COM at origin with CP = cp0
+    v = np.array([(cp0[0]) * W, (cp0[1]) * W, 0.0])  # COM at origin with CP = cp0
     dt = t_end / steps
     p = np.array([zmp[0], zmp[1], 0.0])
     for _ in range(steps):
@@ -254,17 +283,22 @@ def test_eq35_torque_sign_on_a_simulated_lipm_with_flywheel():
     np.testing.assert_allclose(miss, deficient, atol=2e-4)
 
 
-@given(st.floats(-1, 1), st.floats(-1, 1), st.floats(0, 2 * np.pi), st.floats(-0.6, 0.6),
-       st.floats(0.02, 0.08), st.floats(0.1, 1.0))
+@given(
+    st.floats(-1, 1),
+    st.floats(-1, 1),
+    st.floats(0, 2 * np.pi),
+    st.floats(-0.6, 0.6),
+    st.floats(0.02, 0.08),
+    st.floats(0.1, 1.0),
+)
 def test_ccr_root_is_the_feasible_time_nearest_the_nominal(cpx, cpy, angle, offset, r, t0):
     """Eq. 25-26 as intended: both signs of A; the root bounds the set of meeting times."""
     n = np.array([np.cos(angle), np.sin(angle)])
     cp = np.array([cpx, cpy]) * 0.3
     u0 = np.exp(W * t0)
-    meets_now, has, u = F.ccr_tangent_u(jnp.asarray(n), jnp.asarray(offset), jnp.asarray(cp),
-                                        r, u0)
+    meets_now, has, u = F.ccr_tangent_u(jnp.asarray(n), jnp.asarray(offset), jnp.asarray(cp), r, u0)
     us = np.exp(W * np.linspace(1e-4, 3.0, 60001))
-    meets = np.abs(us * (n @ cp) - offset) <= (us - 1) * r          # circle meets the line
+    meets = np.abs(us * (n @ cp) - offset) <= (us - 1) * r  # circle meets the line
     assert bool(meets_now) == (abs(u0 * (n @ cp) - offset) <= (u0 - 1) * r)
     assume(not bool(meets_now))
     flips = np.nonzero(np.diff(meets.astype(int)))[0]
@@ -294,14 +328,15 @@ def test_rcr_lower_time_wins_on_two_axes():
     """Pitfall: a second binding axis must not overwrite the first; the lower time wins."""
     cp = jnp.asarray([0.2, 0.15])
     u0 = np.exp(W * 0.8)
-    p_hat = jnp.asarray([0.5, 0.3])          # both axes overshoot at u0
+    p_hat = jnp.asarray([0.5, 0.3])  # both axes overshoot at u0
     modified, t = F.rcr_step_time(p_hat, cp, jnp.asarray(ZMIN), jnp.asarray(ZMAX), W, u0)
     tx = np.log((0.5 - ZMAX[0]) / (0.2 - ZMAX[0])) / W
     ty = np.log((0.3 - ZMAX[1]) / (0.15 - ZMAX[1])) / W
     assert bool(modified)
     assert float(t) == pytest.approx(min(tx, ty)) and tx != pytest.approx(ty)
-    swapped, t2 = F.rcr_step_time(p_hat[::-1], cp[::-1], jnp.asarray(ZMIN[::-1]),
-                                  jnp.asarray(ZMAX[::-1]), W, u0)
+    swapped, t2 = F.rcr_step_time(
+        p_hat[::-1], cp[::-1], jnp.asarray(ZMIN[::-1]), jnp.asarray(ZMAX[::-1]), W, u0
+    )
     assert float(t2) == pytest.approx(float(t))
 
 
@@ -333,7 +368,8 @@ def test_each_strategy_changes_only_what_it_may():
     np.testing.assert_allclose(full.landing_m, pt.landing_m)
     assert float(full.time_to_liftoff_s) == float(pt.time_to_liftoff_s)
     assert np.any(np.asarray(pt.deficient_length_m) != 0) == np.any(
-        np.asarray(full.cog_torque_nm) != 0)
+        np.asarray(full.cog_torque_nm) != 0
+    )
 
 
 @pytest.mark.slow
@@ -341,7 +377,7 @@ def test_eq36_prefers_the_walking_direction_and_eq37_weighs_safety():
     regs = regions(DITCH_NEAR, DITCH_FAR)
     st_ = state(PUSHED["cp"], PUSHED["nominal"])
     d36 = decide(jnp.int32(F.Strategy.FULL), st_, support(), regs, params())
-    assert int(d36.region) == 1              # the far side lies along the balance direction
+    assert int(d36.region) == 1  # the far side lies along the balance direction
     safety = jnp.asarray([10.0, 0.0, 0.0, 0.0])
     heavy = F.step_params(safety_weight=1.0, dtype=jnp.float64)
     d37 = decide(jnp.int32(F.Strategy.FULL), st_, support(), regs, heavy, safety)
@@ -356,8 +392,11 @@ def test_world_frame_rotation_and_translation_commute():
     rect = cfg["rect"]
     corners = [(rect[0], rect[2]), (rect[1], rect[2]), (rect[1], rect[3]), (rect[0], rect[3])]
     regs = P.stack([P.from_points(tf(corners), 8, np.float64)], 4, 8, np.float64)
-    sup = P.from_points(tf([(SOLE[0], SOLE[2]), (SOLE[1], SOLE[2]), (SOLE[1], SOLE[3]),
-                            (SOLE[0], SOLE[3])]), 8, np.float64)
+    sup = P.from_points(
+        tf([(SOLE[0], SOLE[2]), (SOLE[1], SOLE[2]), (SOLE[1], SOLE[3]), (SOLE[0], SOLE[3])]),
+        8,
+        np.float64,
+    )
     st_ = state(tf(cfg["cp"]), tf(cfg["nominal"]), foot=shift, yaw=0.7)
     moved = decide(jnp.int32(F.Strategy.FULL), st_, sup, regs, params())
     ref = decide_case(cfg)
@@ -370,8 +409,12 @@ def test_world_frame_rotation_and_translation_commute():
 @pytest.mark.slow
 def test_padding_of_the_region_set_never_changes_a_result():
     small = regions(DITCH_NEAR, DITCH_FAR, m_max=2)
-    big = P.stack([P.rectangle(*r, n_max=12, dtype=np.float64) for r in (DITCH_NEAR, DITCH_FAR)],
-                  7, 12, np.float64)
+    big = P.stack(
+        [P.rectangle(*r, n_max=12, dtype=np.float64) for r in (DITCH_NEAR, DITCH_FAR)],
+        7,
+        12,
+        np.float64,
+    )
     for s in F.Strategy:
         a = run(s, PUSHED["cp"], PUSHED["nominal"], small)
         b = run(s, PUSHED["cp"], PUSHED["nominal"], big)
@@ -383,12 +426,21 @@ def test_padding_of_the_region_set_never_changes_a_result():
 def test_jit_and_vmap_equal_the_plain_call():
     regs = regions(DITCH_NEAR, DITCH_FAR)
     cps = jnp.asarray(np.random.default_rng(0).uniform([-0.1, -0.1], [0.4, 0.1], (32, 2)))
-    batch = jax.vmap(lambda cp: F.StepState(
-        cp_m=cp, omega_per_s=jnp.asarray(W), foot_pos_m=jnp.zeros(2), foot_yaw_rad=jnp.asarray(0.),
-        nominal_landing_m=jnp.asarray([0.0, 0.2]), time_to_liftoff_s=jnp.asarray(T0),
-        t_min_s=jnp.asarray(T_MIN), t_max_s=jnp.asarray(T_MAX)))(cps)
+    batch = jax.vmap(
+        lambda cp: F.StepState(
+            cp_m=cp,
+            omega_per_s=jnp.asarray(W),
+            foot_pos_m=jnp.zeros(2),
+            foot_yaw_rad=jnp.asarray(0.0),
+            nominal_landing_m=jnp.asarray([0.0, 0.2]),
+            time_to_liftoff_s=jnp.asarray(T0),
+            t_min_s=jnp.asarray(T_MIN),
+            t_max_s=jnp.asarray(T_MAX),
+        )
+    )(cps)
     out = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))(
-        jnp.int32(F.Strategy.FULL), batch, support(), regs, params())
+        jnp.int32(F.Strategy.FULL), batch, support(), regs, params()
+    )
     pick = lambda i: jax.tree_util.tree_map(lambda x: x[i], batch)  # noqa: E731
     plain = F.decide_footstep(F.Strategy.FULL, pick(3), support(), regs, params())  # eager
     np.testing.assert_allclose(out.landing_m[3], plain.landing_m, atol=1e-12)
@@ -409,8 +461,13 @@ def test_bad_inputs_give_status_codes_and_finite_outputs():
     d = run(F.Strategy.FULL, PUSHED["cp"], PUSHED["nominal"], empty)
     assert int(d.status) & F.STATUS_NO_REGION and int(d.region) == -1 and finite(d)
     degenerate = P.Polygon(jnp.zeros((8, 2)).at[1].set([1.0, 0.0]), jnp.int32(2))
-    d = decide(jnp.int32(F.Strategy.FULL), state(PUSHED["cp"], PUSHED["nominal"]), degenerate,
-               regs, params())
+    d = decide(
+        jnp.int32(F.Strategy.FULL),
+        state(PUSHED["cp"], PUSHED["nominal"]),
+        degenerate,
+        regs,
+        params(),
+    )
     assert int(d.status) & F.STATUS_BAD_SUPPORT and finite(d)
     # A degenerate region among good ones is skipped.
     mixed = P.Polygon(jnp.asarray(regs.vertices_m).at[0].set(0.0), regs.count)
@@ -437,8 +494,9 @@ def test_float32_in_float32_out():
     f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
     st32 = jax.tree_util.tree_map(f32, state(PUSHED["cp"], PUSHED["nominal"]))
     regs32 = P.stack([P.rectangle(*r, n_max=8) for r in (DITCH_NEAR, DITCH_FAR)], 4, 8)
-    d32 = decide(jnp.int32(F.Strategy.FULL), st32, P.rectangle(*SOLE, n_max=8), regs32,
-                 F.step_params())
+    d32 = decide(
+        jnp.int32(F.Strategy.FULL), st32, P.rectangle(*SOLE, n_max=8), regs32, F.step_params()
+    )
     d64 = run(F.Strategy.FULL, PUSHED["cp"], PUSHED["nominal"], regions(DITCH_NEAR, DITCH_FAR))
     assert d32.landing_m.dtype == jnp.float32
     np.testing.assert_allclose(d32.landing_m, d64.landing_m, atol=1e-5)

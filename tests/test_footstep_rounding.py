@@ -21,7 +21,7 @@ W = float(np.sqrt(9.80665))
 # The configuration of a decision where the balance point is clipped to the RCR's lower y bound
 # at the nominal time and projected onto the left edge (x = 0.443) of a region ahead.
 CP = (-0.085, 0.1177)
-SOLE = (-0.09, 0.124, -0.067, 0.072)      # x_min, x_max, y_min, y_max of the support sole
+SOLE = (-0.09, 0.124, -0.067, 0.072)  # x_min, x_max, y_min, y_max of the support sole
 T0, T_MIN, T_MAX = 0.2734, 0.2, 2.0
 EDGE_X = 0.443
 
@@ -62,17 +62,25 @@ def _decide(dtype, region_top_y):
     """The clipped-then-projected decision (full strategy) with the region's top edge at
     region_top_y: the landing's y is min(lo_y, region_top_y) up to rounding."""
     f = lambda v: jnp.asarray(v, dtype)  # noqa: E731
-    state = F.StepState(cp_m=f(CP), omega_per_s=f(W), foot_pos_m=f([0.0, 0.0]),
-                        foot_yaw_rad=f(0.0), nominal_landing_m=f([-0.2, 0.0]),
-                        time_to_liftoff_s=f(T0), t_min_s=f(T_MIN), t_max_s=f(T_MAX))
-    top = np.asarray(region_top_y).astype(np.float64)        # exact in either dtype
+    state = F.StepState(
+        cp_m=f(CP),
+        omega_per_s=f(W),
+        foot_pos_m=f([0.0, 0.0]),
+        foot_yaw_rad=f(0.0),
+        nominal_landing_m=f([-0.2, 0.0]),
+        time_to_liftoff_s=f(T0),
+        t_min_s=f(T_MIN),
+        t_max_s=f(T_MAX),
+    )
+    top = np.asarray(region_top_y).astype(np.float64)  # exact in either dtype
     corners = np.array([[EDGE_X, top - 0.3], [0.7, top - 0.3], [0.7, top], [EDGE_X, top]])
     verts = np.concatenate([corners, np.repeat(corners[-1:], 4, axis=0)])
     regions = P.Polygon(vertices_m=f(verts[None]), count=jnp.asarray([4], jnp.int32))
     support = P.rectangle(*SOLE, n_max=4, dtype=np.float64)
     support = P.Polygon(vertices_m=f(support.vertices_m), count=jnp.asarray(support.count))
-    return jax.jit(F.decide_footstep)(jnp.int32(F.Strategy.FULL), state, support, regions,
-                                      F.step_params(dtype=dtype))
+    return jax.jit(F.decide_footstep)(
+        jnp.int32(F.Strategy.FULL), state, support, regions, F.step_params(dtype=dtype)
+    )
 
 
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
@@ -85,8 +93,9 @@ def test_decision_is_continuous_across_the_rcr_bound(dtype):
     for k in range(-8, 9):
         d = _decide(dtype, _ulps(lo_y, k))
         np.testing.assert_allclose(d.landing_m, ref.landing_m, atol=1e-6)
-        assert float(d.time_to_liftoff_s) == pytest.approx(float(ref.time_to_liftoff_s),
-                                                           abs=1e-5), k
+        assert float(d.time_to_liftoff_s) == pytest.approx(
+            float(ref.time_to_liftoff_s), abs=1e-5
+        ), k
         np.testing.assert_allclose(d.cog_torque_nm, ref.cog_torque_nm, atol=1e-2, err_msg=str(k))
         assert int(d.case) == int(ref.case)
 
@@ -110,20 +119,33 @@ def random_decisions(n, seed=0, m_max=4, n_max=8):
     half = rng.uniform(0.03, 0.3, (n, m_max, 2))
     count = np.where(np.arange(m_max)[None] < rng.integers(1, m_max + 1, n)[:, None], 4, 0)
 
-    def rect(lo, hi, n_rows):   # CCW from the lowest-then-leftmost corner, padded
+    def rect(lo, hi, n_rows):  # CCW from the lowest-then-leftmost corner, padded
         x0, y0, x1, y1 = lo[..., 0], lo[..., 1], hi[..., 0], hi[..., 1]
-        c = np.stack([np.stack([x0, y0], -1), np.stack([x1, y0], -1), np.stack([x1, y1], -1),
-                      np.stack([x0, y1], -1)], axis=-2)
+        c = np.stack(
+            [
+                np.stack([x0, y0], -1),
+                np.stack([x1, y0], -1),
+                np.stack([x1, y1], -1),
+                np.stack([x0, y1], -1),
+            ],
+            axis=-2,
+        )
         pad = np.repeat(c[..., -1:, :], n_rows - 4, axis=-2)
         return np.concatenate([c, pad], axis=-2)
 
     r32 = lambda x: np.asarray(x, np.float32).astype(np.float64)  # noqa: E731
     support = (r32(rect(foot + sole_lo, foot + sole_hi, 4)), np.full(n, 4, np.int32))
     regions = (r32(rect(centre - half, centre + half, n_max)), count.astype(np.int32))
-    state = dict(cp_m=r32(cp), omega_per_s=r32(np.full(n, W)), foot_pos_m=r32(foot),
-                 foot_yaw_rad=np.zeros(n), nominal_landing_m=r32(nominal),
-                 time_to_liftoff_s=r32(t0), t_min_s=r32(np.full(n, 0.2)),
-                 t_max_s=r32(np.full(n, 1.5)))
+    state = dict(
+        cp_m=r32(cp),
+        omega_per_s=r32(np.full(n, W)),
+        foot_pos_m=r32(foot),
+        foot_yaw_rad=np.zeros(n),
+        nominal_landing_m=r32(nominal),
+        time_to_liftoff_s=r32(t0),
+        t_min_s=r32(np.full(n, 0.2)),
+        t_max_s=r32(np.full(n, 1.5)),
+    )
     return state, support, regions
 
 
@@ -137,8 +159,9 @@ def decide_random(decisions, dtype, strategy=F.Strategy.FULL):
     st = F.StepState(**{k: f(v) for k, v in state.items()})
     sup = P.Polygon(vertices_m=f(support[0]), count=jnp.asarray(support[1]))
     reg = P.Polygon(vertices_m=f(regions[0]), count=jnp.asarray(regions[1]))
-    return jax.device_get(_decide_batch(jnp.int32(strategy), st, sup, reg,
-                                        F.step_params(dtype=dtype)))
+    return jax.device_get(
+        _decide_batch(jnp.int32(strategy), st, sup, reg, F.step_params(dtype=dtype))
+    )
 
 
 def test_float32_decisions_agree_with_float64_on_random_decisions():
@@ -157,8 +180,11 @@ def test_float32_decisions_agree_with_float64_on_random_decisions():
     foot, t = state["foot_pos_m"], d64.time_to_liftoff_s
     cp, sole = state["cp_m"] - foot, support[0] - foot[:, None]
     zmin, zmax, u = sole.min(axis=1), sole.max(axis=1), np.exp(W * t)[:, None]
-    scale = (np.abs(d64.landing_m - foot) + np.maximum(np.abs(zmin), np.abs(zmax))
-             + (1 + W * t)[:, None] * u * np.maximum(np.abs(cp - zmin), np.abs(cp - zmax)))
+    scale = (
+        np.abs(d64.landing_m - foot)
+        + np.maximum(np.abs(zmin), np.abs(zmax))
+        + (1 + W * t)[:, None] * u * np.maximum(np.abs(cp - zmin), np.abs(cp - zmax))
+    )
     ulps = np.max(np.abs(d64.deficient_length_m) / (np.finfo(np.float32).eps * scale), axis=1)
     unresolved = (d64.case == F.Case.F_TORQUE) & (ulps < 64)
     differ = d32.case != d64.case

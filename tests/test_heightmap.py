@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from gaitlab import terrain
 from gaitlab.terrain import heightmap
 
-pytestmark = pytest.mark.slow   # compiled heightmaps at several shapes
+pytestmark = pytest.mark.slow  # compiled heightmaps at several shapes
 
 K = 3
 ORIGIN_M, CELL_M, SHAPE = (-1.0, -1.0), 0.01, (201, 201)
@@ -30,8 +30,12 @@ def one_stone(center, half, rpy):
 
 
 @settings(max_examples=15, deadline=None)
-@given(roll=st.floats(-0.35, 0.35), pitch=st.floats(-0.35, 0.35), yaw=st.floats(-3.1, 3.1),
-       height=st.floats(-0.2, 0.3))
+@given(
+    roll=st.floats(-0.35, 0.35),
+    pitch=st.floats(-0.35, 0.35),
+    yaw=st.floats(-3.1, 3.1),
+    height=st.floats(-0.2, 0.3),
+)
 def test_landing_on_a_tilted_stone_recovers_its_plane(fns, roll, pitch, yaw, height):
     build, land = fns
     lay = one_stone([0.05, -0.02, height], [0.5, 0.45, 0.1], [roll, pitch, yaw])
@@ -61,8 +65,9 @@ def test_landing_tilt_lays_the_sole_on_the_plane(fns):
 
 def test_sole_over_an_edge_takes_the_stone_plane_and_over_a_gap_the_floor(fns):
     build, land = fns
-    lay = terrain.make_layout([[0.0, 0.0, 0.1], [0.6, 0.0, 0.3]],
-                              [[0.2, 0.3, 0.1], [0.1, 0.3, 0.1]], k_stones=K)
+    lay = terrain.make_layout(
+        [[0.0, 0.0, 0.1], [0.6, 0.0, 0.3]], [[0.2, 0.3, 0.1], [0.1, 0.3, 0.1]], k_stones=K
+    )
     hm = build(lay)
     # Toe 0.115 m ahead of the ankle: at x = 0.15 the front of the sole hangs over the gap.
     points = jnp.array([[0.15, 0.0], [0.35, 0.0], [0.5, 0.0]])
@@ -78,9 +83,12 @@ def test_sole_over_an_edge_takes_the_stone_plane_and_over_a_gap_the_floor(fns):
 
 def test_heightmap_is_the_highest_surface_and_marks_stones(fns):
     build, _ = fns
-    lay = terrain.make_layout([[0.0, 0.0, 0.1], [0.5, 0.5, 0.25]],
-                              [[0.3, 0.3, 0.1], [0.2, 0.1, 0.1]], [[0, 0, 0], [0, 0, math.pi / 4]],
-                              k_stones=K)
+    lay = terrain.make_layout(
+        [[0.0, 0.0, 0.1], [0.5, 0.5, 0.25]],
+        [[0.3, 0.3, 0.1], [0.2, 0.1, 0.1]],
+        [[0, 0, 0], [0, 0, math.pi / 4]],
+        k_stones=K,
+    )
     hm = build(lay)
     xs = ORIGIN_M[0] + CELL_M * np.arange(SHAPE[0])
     ys = ORIGIN_M[1] + CELL_M * np.arange(SHAPE[1])
@@ -94,10 +102,10 @@ def test_heightmap_is_the_highest_surface_and_marks_stones(fns):
         return in0, in1
 
     (in0, in1), (out0, out1) = inside(-1e-4), inside(1e-4)
-    clear = (in0 == out0) & (in1 == out1)   # not within 1e-4 m of an edge
+    clear = (in0 == out0) & (in1 == out1)  # not within 1e-4 m of an edge
     want = np.where(in1, 0.25, np.where(in0, 0.1, terrain.PIT_FLOOR_Z_M))
     np.testing.assert_allclose(np.asarray(hm.height_m)[clear], want[clear], atol=1e-6)
     np.testing.assert_array_equal(np.asarray(hm.on_stone)[clear], (in0 | in1)[clear])
-    assert (~clear).sum() <= 4 * 61   # only the level stone's edges fall on grid lines
+    assert (~clear).sum() <= 4 * 61  # only the level stone's edges fall on grid lines
     h, on = heightmap.surface_height(lay, jnp.array([0.5, 0.5]))
     assert float(h) == pytest.approx(0.25) and bool(on)

@@ -12,7 +12,7 @@ from gaitlab.sweep import spec as sweep_spec
 @pytest.mark.slow
 def test_row_inputs_in_two_workers_equal_those_built_in_process():
     spec = sweep_spec.load("sweeps/field-push-cpu.toml")
-    cells = grid.cells(spec, np.arange(0, spec.n_rollouts, 3))    # 20 rows, fields and pushes
+    cells = grid.cells(spec, np.arange(0, spec.n_rollouts, 3))  # 20 rows, fields and pushes
     layouts, env = backend_mjx.row_inputs(spec, cells, workers=0)
     layouts2, env2 = backend_mjx.row_inputs(spec, cells, workers=2)
     leaves, leaves2 = jax.tree_util.tree_leaves(env), jax.tree_util.tree_leaves(env2)
@@ -26,7 +26,7 @@ def test_row_inputs_in_two_workers_equal_those_built_in_process():
 
 def test_workers_by_default_and_from_the_environment(monkeypatch):
     monkeypatch.delenv("GAITLAB_HOST_WORKERS", raising=False)
-    assert host_pool.workers_for(100_000) == 0          # a CPU backend: the cores run rollouts
+    assert host_pool.workers_for(100_000) == 0  # a CPU backend: the cores run rollouts
     monkeypatch.setenv("GAITLAB_HOST_WORKERS", "3")
     assert host_pool.workers_for(10) == 3
     monkeypatch.setenv("GAITLAB_HOST_WORKERS", "many")

@@ -24,16 +24,30 @@ def _random_configs(n, seed=0):
         d.qpos[:] = 0.0
         d.qpos[0:3] = rng.uniform(-0.2, 0.2, 3)
         d.qpos[3:7] = Rotation.from_euler("xyz", rng.uniform(-0.3, 0.3, 3)).as_quat(
-            scalar_first=True)
+            scalar_first=True
+        )
         for s in range(2):
-            d.qpos[robot.LEG_QPOS_ADR[s]] = [rng.uniform(-0.4, 0.4), rng.uniform(-0.3, 0.3),
-                                             rng.uniform(-1.2, 0.4), rng.uniform(0.2, 2.0),
-                                             rng.uniform(-0.8, 0.6), rng.uniform(-0.4, 0.4)]
+            d.qpos[robot.LEG_QPOS_ADR[s]] = [
+                rng.uniform(-0.4, 0.4),
+                rng.uniform(-0.3, 0.3),
+                rng.uniform(-1.2, 0.4),
+                rng.uniform(0.2, 2.0),
+                rng.uniform(-0.8, 0.6),
+                rng.uniform(-0.4, 0.4),
+            ]
         mujoco.mj_kinematics(m, d)
         for s in range(2):
             b = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.FOOT_BODIES[s])
-            out.append((d.xpos[1].copy(), d.xmat[1].reshape(3, 3).copy(), d.xpos[b].copy(),
-                        d.xmat[b].reshape(3, 3).copy(), s, d.qpos[robot.LEG_QPOS_ADR[s]].copy()))
+            out.append(
+                (
+                    d.xpos[1].copy(),
+                    d.xmat[1].reshape(3, 3).copy(),
+                    d.xpos[b].copy(),
+                    d.xmat[b].reshape(3, 3).copy(),
+                    s,
+                    d.qpos[robot.LEG_QPOS_ADR[s]].copy(),
+                )
+            )
     return out
 
 
@@ -41,8 +55,9 @@ def _random_configs(n, seed=0):
 def test_ik_inverts_mujoco_forward_kinematics():
     with jax.enable_x64(True):
         for pelvis, prot, ankle, frot, side, q in _random_configs(100):
-            qi = kinematics.leg_ik(jnp.asarray(pelvis), jnp.asarray(prot), jnp.asarray(ankle),
-                                   jnp.asarray(frot), side)
+            qi = kinematics.leg_ik(
+                jnp.asarray(pelvis), jnp.asarray(prot), jnp.asarray(ankle), jnp.asarray(frot), side
+            )
             np.testing.assert_allclose(np.asarray(qi), q, atol=1e-9)
 
 
@@ -50,8 +65,9 @@ def test_ik_inverts_mujoco_forward_kinematics():
 def test_ik_jit_vmap_equal_plain_call_float32():
     cfg = [c for c in _random_configs(16, seed=1) if c[4] == 0]
     args = [jnp.asarray(np.stack([c[i] for c in cfg]), jnp.float32) for i in range(4)]
-    plain = np.stack([np.asarray(kinematics.leg_ik(*(a[k] for a in args), 0))
-                      for k in range(len(cfg))])
+    plain = np.stack(
+        [np.asarray(kinematics.leg_ik(*(a[k] for a in args), 0)) for k in range(len(cfg))]
+    )
     batched = jax.jit(jax.vmap(lambda a, b, c, d: kinematics.leg_ik(a, b, c, d, 0)))(*args)
     np.testing.assert_allclose(np.asarray(batched), plain, atol=2e-5)
     np.testing.assert_allclose(plain, np.stack([c[5] for c in cfg]), atol=2e-3)
@@ -74,14 +90,16 @@ def test_arm_step_stays_within_limits_and_drives_in_torque_direction():
 
     # 2000 ticks in one jitted scan (as the controller runs it), every tick's state kept.
     _, states = jax.jit(lambda st: jax.lax.scan(tick, st, None, length=2000))(
-        arm_drive.ArmState.nominal())
-    q = np.asarray(states.q_rad)                                # (2000, 2, 4)
+        arm_drive.ArmState.nominal()
+    )
+    q = np.asarray(states.q_rad)  # (2000, 2, 4)
     assert np.all(q <= robot.ARM_RANGE[..., 1] - p.limit_margin_rad + 1e-6)
     assert np.all(q >= robot.ARM_RANGE[..., 0] + p.limit_margin_rad - 1e-6)
     # tick 24, 0.05 s in, before a joint reaches its range: the arms' momentum about y
     k = 24
     momentum = np.asarray(arm_drive.arm_momentum_matrix(states.q_rad[k])) @ np.asarray(
-        states.qd_rad_s[k]).reshape(-1)
+        states.qd_rad_s[k]
+    ).reshape(-1)
     assert momentum[1] > 0 and abs(momentum[0]) < 0.1 * momentum[1]
 
 
@@ -89,19 +107,27 @@ def _tilted_region(rpy_rad, top_z_m, dtype=np.float64):
     """Footholds of one 0.4 m square region centred at (0.3, -0.1) on a plane tilted by rpy."""
     normal = terrain.rotation_matrix(np.asarray(rpy_rad))[:, 2]
     sq = polygon.rectangle(0.1, 0.5, -0.3, 0.1, n_max=8, dtype=dtype)
-    return Footholds(regions=polygon.stack([sq], m_max=1, n_max=8, dtype=dtype),
-                                top_z_m=np.asarray([top_z_m], dtype),
-                                normal=normal[None].astype(dtype))
+    return Footholds(
+        regions=polygon.stack([sq], m_max=1, n_max=8, dtype=dtype),
+        top_z_m=np.asarray([top_z_m], dtype),
+        normal=normal[None].astype(dtype),
+    )
 
 
 @pytest.mark.slow
-@given(roll=st.floats(-0.18, 0.18), pitch=st.floats(-0.18, 0.18), yaw=st.floats(-np.pi, np.pi),
-       top_z=st.floats(-0.1, 0.3), dx=st.floats(-0.15, 0.15), dy=st.floats(-0.15, 0.15),
-       side=st.integers(0, 1))
+@given(
+    roll=st.floats(-0.18, 0.18),
+    pitch=st.floats(-0.18, 0.18),
+    yaw=st.floats(-np.pi, np.pi),
+    top_z=st.floats(-0.1, 0.3),
+    dx=st.floats(-0.15, 0.15),
+    dy=st.floats(-0.15, 0.15),
+    side=st.integers(0, 1),
+)
 @settings(max_examples=40)
-def test_landing_pose_through_ik_and_mujoco_fk_lays_the_sole_on_the_stone(roll, pitch, yaw, top_z,
-                                                                          dx, dy,
-                                                                           side):
+def test_landing_pose_through_ik_and_mujoco_fk_lays_the_sole_on_the_stone(
+    roll, pitch, yaw, top_z, dx, dy, side
+):
     """Stone tilted up to ~10 deg: the commanded foot, through leg_ik and MuJoCo's FK, has the
     stone's normal as sole normal, zero yaw, and its sole centre on the stone plane at the
     decided horizontal point."""

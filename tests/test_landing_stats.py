@@ -45,8 +45,9 @@ def reference(corners, normal, center, rot, half, active):
 
 
 def call(corners, normal, arrays):
-    out = statistics.sole_on_stone(np.float64(corners), np.float64(normal),
-                                   *(np.asarray(a) for a in arrays))
+    out = statistics.sole_on_stone(
+        np.float64(corners), np.float64(normal), *(np.asarray(a) for a in arrays)
+    )
     return float(out[0]), bool(out[1]), bool(out[2])
 
 
@@ -71,7 +72,7 @@ def test_the_tilt_error_is_the_angle_between_the_normals(tilted):
     rot = Rotation.from_euler("xyz", rpy) * Rotation.from_rotvec([0.0, 0.004, 0.0])
     corners, normal = sole(np.asarray(layout.top_center_m[0]), rot.as_euler("xyz"))
     tilt, _, on = call(corners, normal, arrays)
-    assert on and tilt == pytest.approx(0.004, rel=1e-6)      # exact near 0 (atan2)
+    assert on and tilt == pytest.approx(0.004, rel=1e-6)  # exact near 0 (atan2)
     level = sole(np.asarray(layout.top_center_m[0]), np.zeros(3))
     expected = np.arccos(Rotation.from_euler("xyz", rpy).as_matrix()[2, 2])
     assert call(*level, arrays)[0] == pytest.approx(expected, rel=1e-9)
@@ -119,4 +120,4 @@ def test_against_the_reference_on_random_fields(x64):
             seen["all_on"] += got[1]
             seen["edge"] += got[2] and not got[1]
             seen["gap"] += not got[2]
-    assert min(seen.values()) >= 20       # every case drawn often enough to be checked
+    assert min(seen.values()) >= 20  # every case drawn often enough to be checked

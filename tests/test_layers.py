@@ -12,8 +12,19 @@ import gaitlab
 
 PACKAGE = pathlib.Path(gaitlab.__file__).parent
 # Lowest first; a module may import its own layer and those before it.
-LAYERS = ("errors", "provenance", "core", "terrain", "humanoid", "sim", "scenarios", "sweep",
-          "analysis", "bench", "cli")
+LAYERS = (
+    "errors",
+    "provenance",
+    "core",
+    "terrain",
+    "humanoid",
+    "sim",
+    "scenarios",
+    "sweep",
+    "analysis",
+    "bench",
+    "cli",
+)
 
 
 def _layer(module: str) -> int:
@@ -21,7 +32,7 @@ def _layer(module: str) -> int:
     if len(parts) == 2 and parts[1] == "__version__":
         return 0
     if parts[0] != "gaitlab" or len(parts) == 1:
-        return len(LAYERS)     # the package root (its curated API) sits above every layer
+        return len(LAYERS)  # the package root (its curated API) sits above every layer
     return LAYERS.index(parts[1])
 
 

@@ -17,18 +17,32 @@ from gaitlab.sweep import backend_lipm
 from gaitlab.terrain import regions
 
 BATCH = 48
-PUSH_S = 0.01   # short pushes: the impulse J is what matters (closed form)
+PUSH_S = 0.01  # short pushes: the impulse J is what matters (closed form)
 ONE_STEP = pendulum.LipmConfig(
-    episode_s=2.0, foot_spacing_m=0.0, max_steps=1, velocity_noise_mps=0.0,
-    reach=regions.ReachableRect(x_min_m=-0.3, x_max_m=0.7, y_min_m=-0.1, y_max_m=0.1))
+    episode_s=2.0,
+    foot_spacing_m=0.0,
+    max_steps=1,
+    velocity_noise_mps=0.0,
+    reach=regions.ReachableRect(x_min_m=-0.3, x_max_m=0.7, y_min_m=-0.1, y_max_m=0.1),
+)
 STEPPING = pendulum.LipmConfig(episode_s=2.5, velocity_noise_mps=0.0)
 
 
-def run(cfg, strategy, impulse_ns, gap_m, onset_s=0.0, duration_s=PUSH_S, direction_rad=0.0,
-        key_ids=None):
+def run(
+    cfg,
+    strategy,
+    impulse_ns,
+    gap_m,
+    onset_s=0.0,
+    duration_s=PUSH_S,
+    direction_rad=0.0,
+    key_ids=None,
+):
     """Run len(impulse_ns) <= BATCH rollouts (padded to BATCH) and return the results."""
     n = len(impulse_ns)
-    pad = lambda x: np.concatenate([np.asarray(x, np.float64), np.full(BATCH - n, np.asarray(x)[-1])])  # noqa
+    pad = lambda x: np.concatenate(
+        [np.asarray(x, np.float64), np.full(BATCH - n, np.asarray(x)[-1])]
+    )  # noqa
     gaps = pad(np.broadcast_to(gap_m, (n,)))
     ids = np.arange(BATCH) if key_ids is None else pad(key_ids).astype(np.int64)
     env = LipmInputs(
@@ -38,12 +52,13 @@ def run(cfg, strategy, impulse_ns, gap_m, onset_s=0.0, duration_s=PUSH_S, direct
         push_duration_s=jnp.full(BATCH, duration_s, jnp.float32),
         push_direction_rad=jnp.asarray(pad(np.broadcast_to(direction_rad, (n,))), jnp.float32),
         push_onset_s=jnp.full(BATCH, onset_s, jnp.float32),
-        key=jax.vmap(lambda i: jax.random.fold_in(jax.random.PRNGKey(0), i))(jnp.asarray(ids)))
+        key=jax.vmap(lambda i: jax.random.fold_in(jax.random.PRNGKey(0), i))(jnp.asarray(ids)),
+    )
     out = jax.device_get(pendulum.batched_rollout(cfg)(env))
     return {k: np.asarray(v)[:n] for k, v in out.items()}
 
 
-GAPS = np.array([0.1, 0.3, 0.5])        # the far side is within reach for the first two only
+GAPS = np.array([0.1, 0.3, 0.5])  # the far side is within reach for the first two only
 IMPULSES = np.arange(30.0, 125.0, 6.0)  # 16 impulses [N s], grid step 6 N s
 
 
@@ -65,11 +80,11 @@ def boundaries():
 
 def analytic(step_time_s):
     w = float(np.sqrt(9.80665 / ONE_STEP.com_height_m))
-    shrink = regions.SHRINK_MARGIN_M + pendulum.SOLE_HALF_M[0]    # the regions hold the sole
-    reach = capturability.farthest_landing_m(GAPS, terrain.EDGE_X_M, shrink,
-                                             ONE_STEP.reach.x_max_m)
-    return capturability.max_impulse_ns(ONE_STEP.mass_kg, w, pendulum.SOLE_HALF_M[0], reach,
-                                        step_time_s)
+    shrink = regions.SHRINK_MARGIN_M + pendulum.SOLE_HALF_M[0]  # the regions hold the sole
+    reach = capturability.farthest_landing_m(GAPS, terrain.EDGE_X_M, shrink, ONE_STEP.reach.x_max_m)
+    return capturability.max_impulse_ns(
+        ONE_STEP.mass_kg, w, pendulum.SOLE_HALF_M[0], reach, step_time_s
+    )
 
 
 @pytest.mark.slow
@@ -78,7 +93,9 @@ def test_success_boundary_matches_one_step_capturability(boundaries):
     expected = analytic(ONE_STEP.min_step_time_s)
     step = IMPULSES[1] - IMPULSES[0]
     assert np.all(np.abs(boundaries["position+time"] - expected) <= step), (
-        boundaries["position+time"], expected)
+        boundaries["position+time"],
+        expected,
+    )
     # The ditch matters: beyond reach, the boundary drops to the near edge's.
     assert boundaries["position+time"][2] < boundaries["position+time"][0]
 
@@ -120,16 +137,18 @@ def test_each_failure_code_is_produced_by_its_scenario():
     assert nan["outcome"][0] == outcomes.NAN
     # NaN stops at the outcome code: every statistic stays finite (first_* are NaN only
     # because no landing happened; impulse_ns echoes the input).
-    assert all(np.isfinite(v[0]) for k, v in nan.items()
-               if k not in ("failure_time_s", "impulse_ns") and not k.startswith("first_"))
+    assert all(
+        np.isfinite(v[0])
+        for k, v in nan.items()
+        if k not in ("failure_time_s", "impulse_ns") and not k.startswith("first_")
+    )
 
 
 @pytest.mark.slow
 def test_a_rollout_does_not_depend_on_its_batch_neighbours():
     impulses = np.linspace(0.0, 90.0, 12)
     together = run(STEPPING, "full", impulses, 0.35, onset_s=0.2, duration_s=0.1)
-    alone = run(STEPPING, "full", impulses[5:6], 0.35, onset_s=0.2, duration_s=0.1,
-                key_ids=[5])
+    alone = run(STEPPING, "full", impulses[5:6], 0.35, onset_s=0.2, duration_s=0.1, key_ids=[5])
     for k in together:
         np.testing.assert_allclose(alone[k][0], together[k][5], rtol=1e-6, equal_nan=True)
 
@@ -141,7 +160,7 @@ def test_statistics_agree_with_the_decisions():
     assert np.all(out["steps_to_recover"][1:] >= 1)
     assert np.all(out["max_cog_torque_nm"] <= STEPPING.torque_max_nm + 1e-3)
     cases = np.stack([out[f"case_counts_{c}"] for c in footstep.CASE_LABELS], axis=1)
-    assert cases[0, 0] > 0 and cases[0, 1:].sum() == 0       # no push: case (a) only
+    assert cases[0, 0] > 0 and cases[0, 1:].sum() == 0  # no push: case (a) only
     np.testing.assert_allclose(out["impulse_ns"], [0.0, 60.0, 90.0], rtol=1e-6)
 
 

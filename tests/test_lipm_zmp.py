@@ -24,12 +24,22 @@ def test_omega_and_capture_point_closed_forms():
     np.testing.assert_allclose(lipm.cp_velocity(cp, jnp.array([0.0, 0.0]), 2.0), 2.0 * cp)
 
 
-@given(st.floats(-0.3, 0.3), st.floats(-1.0, 1.0), st.floats(-0.2, 0.2), st.floats(-0.5, 0.5),
-       st.floats(0.0, 1.0))
+@given(
+    st.floats(-0.3, 0.3),
+    st.floats(-1.0, 1.0),
+    st.floats(-0.2, 0.2),
+    st.floats(-0.5, 0.5),
+    st.floats(0.0, 1.0),
+)
 def test_com_propagation_matches_numerical_integration(x0, v0, z0, zdot, t):
     """Exact COM under constant and linear ZMP (Eq. 1) against scipy's RK45 in float64."""
-    sol = solve_ivp(lambda s, y: [y[1], W**2 * (y[0] - (z0 + zdot * s))], (0, t), [x0, v0],
-                    rtol=1e-11, atol=1e-12)
+    sol = solve_ivp(
+        lambda s, y: [y[1], W**2 * (y[0] - (z0 + zdot * s))],
+        (0, t),
+        [x0, v0],
+        rtol=1e-11,
+        atol=1e-12,
+    )
     x, v = lipm.propagate_com_linear_zmp(jnp.asarray(x0), jnp.asarray(v0), z0, zdot, W, t)
     assert float(x) == pytest.approx(sol.y[0, -1], abs=1e-8)
     assert float(v) == pytest.approx(sol.y[1, -1], abs=1e-8)
@@ -56,7 +66,7 @@ def _qp_reference_zmp(cp0, z_cur, z_next, x_f, t_s, t_d, k=40000):
     frac = np.clip((t_mid - t_s) / max(t_d - t_s, 1e-12), 0.0, 1.0) * (t_mid > t_s)
     zref = z_cur + frac * (z_next - z_cur)
     ends = (np.arange(k) + 1) * h
-    g = (1.0 - np.exp(W * h)) * np.exp(W * (t_d - ends))      # cp(T) = e^{wT} cp0 + g . z
+    g = (1.0 - np.exp(W * h)) * np.exp(W * (t_d - ends))  # cp(T) = e^{wT} cp0 + g . z
     b = x_f - np.exp(W * t_d) * cp0
     lam = (b - g @ zref) / (g @ g / h)
     return zref[0] + lam * g[0] / h
@@ -77,11 +87,22 @@ def test_cp_reaches_landing_point_at_liftoff_under_eq10(t_s, t_d):
     dt = 1e-4
     com, vel = np.array([0.0, 0.02]), np.array([0.35, -0.1])
     z_cur, z_next, x_f = np.array([0.0, 0.0]), np.array([0.2, -0.2]), np.array([0.28, -0.18])
-    step = jax.jit(lambda c, v, ts, td: lipm.propagate_com_constant_zmp(
-        c, v, zmp.analytic_zmp(lipm.capture_point(c, v, W), z_cur, z_next, x_f, ts, td, W), W, dt))
+    step = jax.jit(
+        lambda c, v, ts, td: lipm.propagate_com_constant_zmp(
+            c,
+            v,
+            zmp.analytic_zmp(lipm.capture_point(c, v, W), z_cur, z_next, x_f, ts, td, W),
+            W,
+            dt,
+        )
+    )
     n = int(round(t_d / dt))
-    c, v = jax.lax.fori_loop(0, n, lambda i, cv: step(*cv, t_s - i * dt, t_d - i * dt),
-                             (jnp.asarray(com), jnp.asarray(vel)))
+    c, v = jax.lax.fori_loop(
+        0,
+        n,
+        lambda i, cv: step(*cv, t_s - i * dt, t_d - i * dt),
+        (jnp.asarray(com), jnp.asarray(vel)),
+    )
     np.testing.assert_allclose(lipm.capture_point(c, v, W), x_f, atol=1e-6)
 
 
@@ -94,10 +115,23 @@ def test_analytic_zmp_is_finite_at_its_singular_limits():
 
 
 def test_float32_in_float32_out():
-    out = analytic_zmp(jnp.asarray([0.1, 0.0], jnp.float32), jnp.zeros(2, jnp.float32),
-                       jnp.asarray([0.2, 0.2], jnp.float32), jnp.asarray([0.3, 0.2], jnp.float32),
-                       jnp.float32(0.4), jnp.float32(0.5), jnp.float32(W))
+    out = analytic_zmp(
+        jnp.asarray([0.1, 0.0], jnp.float32),
+        jnp.zeros(2, jnp.float32),
+        jnp.asarray([0.2, 0.2], jnp.float32),
+        jnp.asarray([0.3, 0.2], jnp.float32),
+        jnp.float32(0.4),
+        jnp.float32(0.5),
+        jnp.float32(W),
+    )
     assert out.dtype == jnp.float32
-    ref = analytic_zmp(jnp.asarray([0.1, 0.0]), jnp.zeros(2), jnp.asarray([0.2, 0.2]),
-                       jnp.asarray([0.3, 0.2]), 0.4, 0.5, W)
+    ref = analytic_zmp(
+        jnp.asarray([0.1, 0.0]),
+        jnp.zeros(2),
+        jnp.asarray([0.2, 0.2]),
+        jnp.asarray([0.3, 0.2]),
+        0.4,
+        0.5,
+        W,
+    )
     np.testing.assert_allclose(out, ref, atol=1e-5)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from test_lipm_sim import IMPULSES, ONE_STEP, analytic, boundary
 
-pytestmark = pytest.mark.slow   # compiled pendulum rollouts
+pytestmark = pytest.mark.slow  # compiled pendulum rollouts
 
 
 @pytest.mark.parametrize("strategy", ["capture-region", "dcm-timing"])

@@ -23,10 +23,19 @@ def grid(k, n=64, strategies=("full",), forces=FORCES, gaps=GAPS, pushes=(PUSH,)
     cols = {c: [] for c in M.ROW_KEYS + ("n", "k")}
     for push, s, f, g in itertools.product(pushes, strategies, forces, gaps):
         nn = n(s, f, g, push) if callable(n) else n
-        for c, v in zip(M.ROW_KEYS + ("n", "k"), (s, f, g, push["push_direction_deg"],
-                                                   push["push_onset_s"],
-                                                   push["push_duration_s"], nn,
-                                                   k(s, f, g, push))):
+        for c, v in zip(
+            M.ROW_KEYS + ("n", "k"),
+            (
+                s,
+                f,
+                g,
+                push["push_direction_deg"],
+                push["push_onset_s"],
+                push["push_duration_s"],
+                nn,
+                k(s, f, g, push),
+            ),
+        ):
             cols[c].append(v)
     return {c: np.asarray(v) for c, v in cols.items()}
 
@@ -40,23 +49,36 @@ def reference_pairs(cells, along):
     """Brute force over all pairs with scipy's Wilson intervals: {(row key, lower, upper)}."""
     fixed = [c for c in M.ROW_KEYS if c != along]
     found = set()
-    ci = [scipy.stats.binomtest(int(k), int(n)).proportion_ci(method="wilson") if n else None
-          for k, n in zip(cells["k"], cells["n"])]
+    ci = [
+        scipy.stats.binomtest(int(k), int(n)).proportion_ci(method="wilson") if n else None
+        for k, n in zip(cells["k"], cells["n"])
+    ]
     for i, j in itertools.permutations(range(len(cells["n"])), 2):
         if any(cells[c][i] != cells[c][j] for c in fixed) or cells[along][i] >= cells[along][j]:
             continue
         if ci[i] is None or ci[j] is None:
             continue
         if cells["k"][j] / cells["n"][j] > cells["k"][i] / cells["n"][i] and ci[i].high < ci[j].low:
-            found.add((tuple(cells[c][i].item() for c in fixed), cells[along][i].item(),
-                       cells[along][j].item()))
+            found.add(
+                (
+                    tuple(cells[c][i].item() for c in fixed),
+                    cells[along][i].item(),
+                    cells[along][j].item(),
+                )
+            )
     return found
 
 
 def as_set(pairs, along):
     fixed = [c for c in M.ROW_KEYS if c != along]
-    return {(tuple(pairs[c][p].item() for c in fixed), pairs[along][p].item(),
-             pairs["upper_value"][p].item()) for p in range(len(pairs["along"]))}
+    return {
+        (
+            tuple(pairs[c][p].item() for c in fixed),
+            pairs[along][p].item(),
+            pairs["upper_value"][p].item(),
+        )
+        for p in range(len(pairs["along"]))
+    }
 
 
 @pytest.mark.parametrize("along", M.AXES)
@@ -67,10 +89,12 @@ def test_no_flag_on_monotone_data(along):
 
 
 def test_no_flag_on_monotone_rates_with_unequal_counts():
-    cells = grid(lambda s, f, g, p: round(monotone(s, f, g, p) * (1 + f / 100) / 2),
-                 n=lambda s, f, g, p: int(32 * (1 + f / 100)))
+    cells = grid(
+        lambda s, f, g, p: round(monotone(s, f, g, p) * (1 + f / 100) / 2),
+        n=lambda s, f, g, p: int(32 * (1 + f / 100)),
+    )
     rate = cells["k"] / cells["n"]
-    for g in GAPS:   # the rates are non-increasing along the force, though k grows
+    for g in GAPS:  # the rates are non-increasing along the force, though k grows
         row = cells["gap_width_m"] == g
         assert np.all(np.diff(rate[row]) <= 0) and np.any(np.diff(cells["k"][row]) > 0)
     assert len(M.all_pairs(cells)["along"]) == 0
@@ -89,15 +113,19 @@ def test_a_dip_in_force_is_flagged_against_every_harder_cell_that_beats_it():
     assert band.high == ((300.0, 46, 64), (400.0, 41, 64))
     # Along the gap width the dip is the narrowest gap of its column, beaten by both others.
     assert as_set(M.rising_pairs(cells, M.GAP), M.GAP) == {
-        (("full", 200.0, 0.0, 0.6, 0.1), 0.1, 0.2), (("full", 200.0, 0.0, 0.6, 0.1), 0.1, 0.3)}
+        (("full", 200.0, 0.0, 0.6, 0.1), 0.1, 0.2),
+        (("full", 200.0, 0.0, 0.6, 0.1), 0.1, 0.3),
+    }
 
 
 def test_a_rise_with_the_gap_width_is_flagged():
-    ks = {0.1: 20, 0.2: 10, 0.3: 38}      # at 400 N; monotone's 300 N cells: 46, 43, 40
+    ks = {0.1: 20, 0.2: 10, 0.3: 38}  # at 400 N; monotone's 300 N cells: 46, 43, 40
     rise = lambda s, f, g, p: ks[g] if f == 400.0 else monotone(s, f, g, p)  # noqa: E731
     cells = grid(rise)
     assert as_set(M.rising_pairs(cells, M.GAP), M.GAP) == {
-        (("full", 400.0, 0.0, 0.6, 0.1), 0.1, 0.3), (("full", 400.0, 0.0, 0.6, 0.1), 0.2, 0.3)}
+        (("full", 400.0, 0.0, 0.6, 0.1), 0.1, 0.3),
+        (("full", 400.0, 0.0, 0.6, 0.1), 0.2, 0.3),
+    }
     (band,) = M.bands(cells, M.GAP)
     assert band.low == ((0.1, 20, 64), (0.2, 10, 64)) and band.high == ((0.3, 38, 64),)
     assert len(M.rising_pairs(cells, M.FORCE)["along"]) == 0
@@ -125,22 +153,30 @@ def test_two_dips_in_a_row_are_two_bands_and_neighbours_one():
 def test_pushes_are_rows_of_their_own_and_empty_cells_never_flag():
     other = dict(PUSH, push_onset_s=1.0)
     k = lambda s, f, g, p: 64 if p is other else monotone(s, f, g, p) // 2  # noqa: E731
-    n = lambda s, f, g, p: 0 if (p is PUSH and f == 400.0) else 64          # noqa: E731
-    cells = grid(lambda s, f, g, p: 0 if n(s, f, g, p) == 0 else k(s, f, g, p), n=n,
-                 pushes=(PUSH, other))
+    n = lambda s, f, g, p: 0 if (p is PUSH and f == 400.0) else 64  # noqa: E731
+    cells = grid(
+        lambda s, f, g, p: 0 if n(s, f, g, p) == 0 else k(s, f, g, p), n=n, pushes=(PUSH, other)
+    )
     assert len(M.all_pairs(cells)["along"]) == 0
 
 
 @pytest.mark.slow
-@given(st.lists(st.integers(0, 8), min_size=24, max_size=24),
-       st.lists(st.integers(0, 8), min_size=24, max_size=24))
+@given(
+    st.lists(st.integers(0, 8), min_size=24, max_size=24),
+    st.lists(st.integers(0, 8), min_size=24, max_size=24),
+)
 def test_pairs_match_a_brute_force_reference(ks, extra):
     forces, gaps = (0.0, 100.0, 200.0, 300.0), (0.1, 0.2, 0.3)
     table = {}
     for idx, (s, f, g) in enumerate(itertools.product(("none", "full"), forces, gaps)):
-        table[s, f, g] = (ks[idx], ks[idx] + extra[idx])     # k, n (n = 0 possible)
-    cells = grid(lambda s, f, g, p: table[s, f, g][0], n=lambda s, f, g, p: table[s, f, g][1],
-                 strategies=("none", "full"), forces=forces, gaps=gaps)
+        table[s, f, g] = (ks[idx], ks[idx] + extra[idx])  # k, n (n = 0 possible)
+    cells = grid(
+        lambda s, f, g, p: table[s, f, g][0],
+        n=lambda s, f, g, p: table[s, f, g][1],
+        strategies=("none", "full"),
+        forces=forces,
+        gaps=gaps,
+    )
     for along in M.AXES:
         assert as_set(M.rising_pairs(cells, along), along) == reference_pairs(cells, along)
 
@@ -155,15 +191,22 @@ def test_bad_arguments_name_the_problem():
 
 
 def _spec():
-    return spec.from_dict(tiny_spec(replicates=64, axes={
-        **tiny_spec()["axes"], "push_force_n": list(FORCES), "gap_width_m": list(GAPS)}))
+    return spec.from_dict(
+        tiny_spec(
+            replicates=64,
+            axes={**tiny_spec()["axes"], "push_force_n": list(FORCES), "gap_width_m": list(GAPS)},
+        )
+    )
 
 
 def test_summary_lists_each_dip_and_the_csv_every_pair(tmp_path, toy_registered):  # noqa: F811
     dip = lambda s, f, g, p: 0 if (s, f) == ("full", 200.0) else monotone(s, f, g, p)  # noqa
     sp = _spec()
-    push = dict(push_direction_deg=sp.push_direction_deg[0], push_onset_s=sp.push_onset_s[0],
-                push_duration_s=sp.push_duration_s[0])
+    push = dict(
+        push_direction_deg=sp.push_direction_deg[0],
+        push_onset_s=sp.push_onset_s[0],
+        push_duration_s=sp.push_duration_s[0],
+    )
     cells = grid(dip, strategies=sp.strategies, pushes=(push,))
     cells["success_rate"] = cells["k"] / cells["n"]
     low, high = stats.wilson_interval(cells["k"], cells["n"])
@@ -175,8 +218,11 @@ def test_summary_lists_each_dip_and_the_csv_every_pair(tmp_path, toy_registered)
     text = summary.write(tmp_path).read_text()
     section = text.split(summary.MONOTONICITY_TITLE)[1].split("## ")[0]
     rows = [line for line in section.splitlines() if line.startswith("| full |")]
-    assert rows == [f"| full | force | {g:g} m | 200 N 0/64 | 300 N {monotone('', 300.0, g, 0)}"
-                    f"/64, 400 N {monotone('', 400.0, g, 0)}/64 |" for g in GAPS]
+    assert rows == [
+        f"| full | force | {g:g} m | 200 N 0/64 | 300 N {monotone('', 300.0, g, 0)}"
+        f"/64, 400 N {monotone('', 400.0, g, 0)}/64 |"
+        for g in GAPS
+    ]
     assert len([line for line in section.splitlines() if line.startswith("| ")]) == 1 + 3
     pairs = store.read_csv(tmp_path / store.FIGURES_DIR / M.CSV_FILE)
     assert len(pairs["along"]) == 6 and set(pairs["strategy"]) == {"full"}

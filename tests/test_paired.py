@@ -11,20 +11,34 @@ def _table(ids, outcomes, failure_s, landing_x_m):
     n = len(ids)
     t = {k: np.zeros(n) for k in GRID_KEYS}
     t["strategy"] = np.array(["full"] * n)
-    t.update(replicate=np.zeros(n, np.int64), rollout_id=np.asarray(ids),
-             outcome=np.asarray(outcomes), success=np.asarray(outcomes) == "success",
-             failure_time_s=np.asarray(failure_s, float),
-             first_landing_x_m=np.asarray(landing_x_m, float), first_landing_y_m=np.zeros(n),
-             contact_ticks=np.full(n, 10), contacts_dropped_at_cap=np.arange(n))
+    t.update(
+        replicate=np.zeros(n, np.int64),
+        rollout_id=np.asarray(ids),
+        outcome=np.asarray(outcomes),
+        success=np.asarray(outcomes) == "success",
+        failure_time_s=np.asarray(failure_s, float),
+        first_landing_x_m=np.asarray(landing_x_m, float),
+        first_landing_y_m=np.zeros(n),
+        contact_ticks=np.full(n, 10),
+        contacts_dropped_at_cap=np.arange(n),
+    )
     return t
 
 
 def test_agreement_pairs_by_rollout_and_measures_the_differences():
-    a = _table([0, 1, 2, 3], ["success", "tipped", "tipped", "success"],
-               [np.nan, 2.0, 3.0, np.nan], [0.6, 0.5, np.nan, 0.7])
+    a = _table(
+        [0, 1, 2, 3],
+        ["success", "tipped", "tipped", "success"],
+        [np.nan, 2.0, 3.0, np.nan],
+        [0.6, 0.5, np.nan, 0.7],
+    )
     # b lacks rollout 3 and holds one a lacks (7); its rows in another order.
-    b = _table([2, 7, 1, 0], ["fell_into_gap", "success", "tipped", "success"],
-               [2.5, np.nan, 2.25, np.nan], [0.4, 0.1, 0.5, 0.6])
+    b = _table(
+        [2, 7, 1, 0],
+        ["fell_into_gap", "success", "tipped", "success"],
+        [2.5, np.nan, 2.25, np.nan],
+        [0.4, 0.1, 0.5, 0.6],
+    )
     ia, ib = stats.match_rows(a, b, agreement.PAIR_KEYS)
     assert ia.tolist() == [0, 1, 2] and ib.tolist() == [3, 2, 0]
     agree = agreement.agreement(a, b)

@@ -16,7 +16,7 @@ from gaitlab.scenarios import push, runner
 from gaitlab.sim import outcomes
 from gaitlab.terrain import regions
 
-pytestmark = pytest.mark.slow   # an MJX compile and two 5 s rollouts
+pytestmark = pytest.mark.slow  # an MJX compile and two 5 s rollouts
 
 GAP_M = 0.15
 EARLY_S, LATE_S = 1.2, 1.45
@@ -24,8 +24,10 @@ EARLY_S, LATE_S = 1.2, 1.45
 
 def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_robot_stays_up():
     sc = push.get("paper-ditch")
-    cases = [runner.PushTrial("full", push.PAPER_PUSH_FORCE_N, None, None, onset, GAP_M, 0)
-             for onset in (EARLY_S, LATE_S)]
+    cases = [
+        runner.PushTrial("full", push.PAPER_PUSH_FORCE_N, None, None, onset, GAP_M, 0)
+        for onset in (EARLY_S, LATE_S)
+    ]
     _, res, (early, _) = runner.run_cases(sc, cases, record_every=5)
     assert np.all(res["outcome"] == outcomes.SUCCESS)
     # The first landing (sole centre) is across the ditch, in (or within 2 cm of) the far side's

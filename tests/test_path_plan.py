@@ -15,8 +15,9 @@ from gaitlab.terrain import regions
 
 def _landing(lengths, steps_done, num_steps=10):
     feet = jnp.asarray([[0.3, 0.09, 0.1], [0.2, -0.09, 0.1]], jnp.float32)
-    state = gait.GaitState.standing(feet).replace(steps_done=jnp.int32(steps_done),
-                                                  stance_side=jnp.int32(0))
+    state = gait.GaitState.standing(feet).replace(
+        steps_done=jnp.int32(steps_done), stance_side=jnp.int32(0)
+    )
     cmd = gait.Command.make(gait.MODE_STEP, lengths, num_steps)
     return np.asarray(jax.jit(gait.nominal_landing)(state, cmd, gait.GaitParams()))
 
@@ -25,8 +26,8 @@ def test_a_plan_gives_step_k_its_own_length_and_repeats_the_last():
     plan = (0.1, 0.5, 0.2)
     for k, want in [(0, 0.1), (1, 0.5), (2, 0.2), (3, 0.2), (7, 0.2)]:
         got = _landing(plan, k)
-        assert got[0] == pytest.approx(0.3 + want, abs=1e-6)      # ahead of the left stance
-        assert got[1] == pytest.approx(0.09 - 0.18, abs=1e-6)     # the right foot's side
+        assert got[0] == pytest.approx(0.3 + want, abs=1e-6)  # ahead of the left stance
+        assert got[1] == pytest.approx(0.09 - 0.18, abs=1e-6)  # the right foot's side
     # The closing step lands beside the stance foot whatever the plan says.
     assert _landing(plan, 9)[0] == pytest.approx(0.3, abs=1e-6)
     # A scalar is the same as a one-entry plan.
@@ -35,10 +36,10 @@ def test_a_plan_gives_step_k_its_own_length_and_repeats_the_last():
 
 def _sole_x(plan):
     """Sole-centre x of every planned landing: right, left, right, ... from x = 0.01 m."""
-    feet = [float(robot.SOLE_CENTER_M[0])] * 2     # left, right
+    feet = [float(robot.SOLE_CENTER_M[0])] * 2  # left, right
     out = []
     for k, step in enumerate(plan):
-        swing = 1 - k % 2                          # right first
+        swing = 1 - k % 2  # right first
         feet[swing] = feet[1 - swing] + step
         out.append((swing, feet[swing]))
     return out
@@ -48,8 +49,7 @@ def _sole_x(plan):
 def test_path_plan_puts_every_nominal_footstep_inside_a_region_with_margin():
     layout = push.path_layout()
     plan = push.path_step_plan(layout)
-    rs = regions.region_set(layout, m_max=layout.k_stones, n_max=8,
-                            sole_half_m=robot.SOLE_HALF_M)
+    rs = regions.region_set(layout, m_max=layout.k_stones, n_max=8, sole_half_m=robot.SOLE_HALF_M)
     back, front = push.PATH_BACK_MARGIN_M, push.PATH_FRONT_MARGIN_M
     # One step onto the platform front, then two per stone.
     assert len(plan) == 1 + 2 * push.PATH_STONES
@@ -61,7 +61,7 @@ def test_path_plan_puts_every_nominal_footstep_inside_a_region_with_margin():
                 continue
             region = polygon.Polygon(rs.vertices_m[i], rs.count[i])
             if bool(polygon.contains(region, jnp.asarray([x, y]))):
-                xs = np.asarray(rs.vertices_m[i, :int(rs.count[i])])[:, 0]
+                xs = np.asarray(rs.vertices_m[i, : int(rs.count[i])])[:, 0]
                 hits.append((x - xs.min(), xs.max() - x))
         assert len(hits) == 1, (k, x)
         behind, ahead = hits[0]
@@ -74,8 +74,13 @@ def test_path_plan_puts_every_nominal_footstep_inside_a_region_with_margin():
     # The gap crossing: gap + sole length + 2 x shrink + both margins.
     cross = push.PATH_GAP_M + 2 * robot.SOLE_HALF_M[0] + 2 * regions.SHRINK_MARGIN_M + back + front
     np.testing.assert_allclose(plan[1::2], cross, atol=1e-6)
-    on_stone = (push.PATH_STONE_LENGTH_M - 2 * robot.SOLE_HALF_M[0]
-                - 2 * regions.SHRINK_MARGIN_M - back - front)
+    on_stone = (
+        push.PATH_STONE_LENGTH_M
+        - 2 * robot.SOLE_HALF_M[0]
+        - 2 * regions.SHRINK_MARGIN_M
+        - back
+        - front
+    )
     np.testing.assert_allclose(plan[2::2], on_stone, atol=1e-6)
 
 

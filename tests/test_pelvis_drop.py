@@ -15,32 +15,32 @@ from gaitlab.humanoid.params import ControllerParams
 from gaitlab.humanoid.pelvis_drop import commanded_omega, pelvis_drop
 
 DT = robot.TIMESTEP_S
-PELVIS_Z = robot.NOMINAL_PELVIS_HEIGHT_M   # commanded pelvis height over a floor at z = 0
+PELVIS_Z = robot.NOMINAL_PELVIS_HEIGHT_M  # commanded pelvis height over a floor at z = 0
 REAR_X = 0.0
 
 
 def _double_support(front_x=0.6):
     """Left foot in front (the next support), right foot behind at REAR_X, double support."""
-    feet = jnp.asarray([[front_x, 0.09, robot.ANKLE_HEIGHT_M],
-                        [REAR_X, -0.09, robot.ANKLE_HEIGHT_M]],
-                       jnp.float32)
-    return gait.GaitState.standing(feet).replace(phase=jnp.int32(gait.PHASE_DOUBLE),
-                                                 stance_side=jnp.int32(0), steps_done=jnp.int32(1))
+    feet = jnp.asarray(
+        [[front_x, 0.09, robot.ANKLE_HEIGHT_M], [REAR_X, -0.09, robot.ANKLE_HEIGHT_M]], jnp.float32
+    )
+    return gait.GaitState.standing(feet).replace(
+        phase=jnp.int32(gait.PHASE_DOUBLE), stance_side=jnp.int32(0), steps_done=jnp.int32(1)
+    )
 
 
 @functools.cache
 def _drop_fn(**overrides):
     params = ControllerParams.make("full", **overrides)
-    return jax.jit(lambda xy, g, prev: pelvis_drop(
-        xy, jnp.float32(PELVIS_Z), g, prev, params, DT))
+    return jax.jit(lambda xy, g, prev: pelvis_drop(xy, jnp.float32(PELVIS_Z), g, prev, params, DT))
 
 
 def _need(pelvis_x, margin):
     """The lowering that puts the rear hip exactly thigh + shank - margin from its ankle."""
     reach = robot.THIGH_LENGTH_M + robot.SHANK_LENGTH_M - margin
-    dh = pelvis_x - REAR_X          # hip and foot at the same y
+    dh = pelvis_x - REAR_X  # hip and foot at the same y
     hip_z = PELVIS_Z + robot.HIP_OFFSET_M[1, 2]
-    return max(hip_z - robot.ANKLE_HEIGHT_M - np.sqrt(reach ** 2 - dh ** 2), 0.0)
+    return max(hip_z - robot.ANKLE_HEIGHT_M - np.sqrt(reach**2 - dh**2), 0.0)
 
 
 def test_disabled_by_default_gives_no_lowering():
@@ -59,8 +59,8 @@ def test_lowering_follows_the_rear_legs_need_at_the_bounded_rate():
     for _ in range(400):
         d = fn(xy, g, d)
         ds.append(float(d))
-    assert np.max(np.diff(np.r_[0.0, ds])) <= rate * DT * (1 + 1e-4)   # never faster than rate
-    assert ds[-1] == pytest.approx(need, abs=1e-5)                      # then exactly the need
+    assert np.max(np.diff(np.r_[0.0, ds])) <= rate * DT * (1 + 1e-4)  # never faster than rate
+    assert ds[-1] == pytest.approx(need, abs=1e-5)  # then exactly the need
     # Within reach (pelvis over the middle) it comes back up at the same rate.
     up = fn(jnp.asarray([0.25, 0.0], jnp.float32), g, d)
     assert float(d) - float(up) == pytest.approx(rate * DT, rel=1e-3)
@@ -81,13 +81,17 @@ def test_only_the_rear_foot_in_double_support_counts_and_the_lowering_is_bounded
 
 def test_commanded_omega_is_eq_2_at_the_lowered_com_height():
     params = ControllerParams.make("full")
-    np.testing.assert_allclose(float(commanded_omega(0.04, params)),
-                               np.sqrt(lipm.GRAVITY_MPS2 / (params.com_height_m - 0.04)), rtol=1e-6)
+    np.testing.assert_allclose(
+        float(commanded_omega(0.04, params)),
+        np.sqrt(lipm.GRAVITY_MPS2 / (params.com_height_m - 0.04)),
+        rtol=1e-6,
+    )
 
 
-@pytest.mark.parametrize("field, value", [("pelvis_reach_margin_m", -0.01),
-                                          ("pelvis_drop_max_m", -0.1),
-                                          ("pelvis_drop_rate_mps", 0.0)])
+@pytest.mark.parametrize(
+    "field, value",
+    [("pelvis_reach_margin_m", -0.01), ("pelvis_drop_max_m", -0.1), ("pelvis_drop_rate_mps", 0.0)],
+)
 def test_bad_pelvis_drop_fields_are_refused_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         ControllerParams.make("full", **{field: value}).check()

@@ -50,7 +50,7 @@ def shp(poly):
 def test_contains_matches_shapely(points, q):
     poly = convex(points)
     ref = shp(poly)
-    assume(ref.exterior.distance(sg.Point(q)) > 1e-9)   # exact boundary cases tested below
+    assume(ref.exterior.distance(sg.Point(q)) > 1e-9)  # exact boundary cases tested below
     assert bool(contains(poly, jnp.asarray(q))) == ref.contains(sg.Point(q))
 
 
@@ -63,13 +63,17 @@ def test_projection_matches_shapely(points, q):
     assert float(res.distance_m) == pytest.approx(ref.distance(sg.Point(q)), abs=1e-9)
     assert float(distance(poly, jnp.asarray(q))) == pytest.approx(float(res.distance_m), abs=1e-12)
     if not ref.contains(sg.Point(q)):
-        near = np.asarray(sg.Point(q).__class__(ref.exterior.interpolate(
-            ref.exterior.project(sg.Point(q)))).coords[0])
+        near = np.asarray(
+            sg.Point(q)
+            .__class__(ref.exterior.interpolate(ref.exterior.project(sg.Point(q))))
+            .coords[0]
+        )
         np.testing.assert_allclose(np.asarray(res.point_m), near, atol=1e-9)
         assert ref.exterior.distance(sg.Point(np.asarray(res.point_m))) < 1e-9
     # Idempotent (footstep's Fig. 5(b) projects the CCR centre once, relying on it).
-    np.testing.assert_allclose(np.asarray(project(poly, res.point_m).point_m),
-                               np.asarray(res.point_m), atol=1e-12)
+    np.testing.assert_allclose(
+        np.asarray(project(poly, res.point_m).point_m), np.asarray(res.point_m), atol=1e-12
+    )
 
 
 @given(cloud_st, point_st)
@@ -110,8 +114,13 @@ offset_st = st.just((0.0, 0.0)) | st.tuples(main_st, other_st) | st.tuples(other
 
 
 @pytest.mark.slow
-@given(st.lists(point_st, min_size=3, max_size=4), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0),
-       offset_st, st.booleans())
+@given(
+    st.lists(point_st, min_size=3, max_size=4),
+    st.floats(-5.0, 5.0),
+    st.floats(-5.0, 5.0),
+    offset_st,
+    st.booleans(),
+)
 def test_hull_of_translates_matches_scipy(points, x, y, offset, rectangle):
     """The closed-form hull of a convex polygon (a sole's rectangle, or up to 4 random
     vertices) and its translate against scipy's hull of all the points, in float32 as the
@@ -125,7 +134,7 @@ def test_hull_of_translates_matches_scipy(points, x, y, offset, rectangle):
         a = np.asarray([[x - hx, y - hy], [x + hx, y - hy], [x + hx, y + hy], [x - hx, y + hy]])
     else:
         poly = convex(points, 4)
-        a = np.asarray(poly.vertices_m[:int(poly.count)]) + [x, y]
+        a = np.asarray(poly.vertices_m[: int(poly.count)]) + [x, y]
     a = a.astype(np.float32)
     b = a + np.asarray(offset, np.float32)
     hull = hull_of_translates(jnp.asarray(a), jnp.asarray(b), N_MAX)
@@ -138,7 +147,7 @@ def test_hull_of_translates_matches_scipy(points, x, y, offset, rectangle):
     assert P._shoelace(v[:n]) == pytest.approx(ref.volume, rel=1e-4)
     assert int(P.validity(hull)) == P.POLY_OK
     assert all(np.any(np.all(points64 == p, axis=1)) for p in v)
-    np.testing.assert_array_equal(v[n:], np.repeat(v[n - 1:n], N_MAX - n, axis=0))
+    np.testing.assert_array_equal(v[n:], np.repeat(v[n - 1 : n], N_MAX - n, axis=0))
     e = np.roll(v[:n], -1, axis=0) - v[:n]
     f = np.roll(e, -1, axis=0)
     assert np.all(e[:, 0] * f[:, 1] - e[:, 1] * f[:, 0] > 0)
@@ -191,8 +200,9 @@ def test_shrink_matches_halfplane_reference(points, margin):
     # sliver of at most MERGE_EPS_M x diameter / 2 (e.g. a vertex 1e-7 m off a 1 m edge).
     diameter = max(np.linalg.norm(a - b) for a in verts for b in verts)
     merged = N_MAX * P.MERGE_EPS_M * diameter / 2
-    assert float(area(out)) == pytest.approx(_halfplane_reference_area(verts, margin),
-                                             abs=1e-8 + merged)
+    assert float(area(out)) == pytest.approx(
+        _halfplane_reference_area(verts, margin), abs=1e-8 + merged
+    )
     if int(out.count):
         pts = np.asarray(out.vertices_m)[: int(out.count)]
         # Every vertex of the eroded polygon is at least `margin` inside the original.
@@ -213,7 +223,8 @@ def test_padding_never_changes_a_result():
     big = P.from_points(pts, 12, np.float64)
     garbage = P.Polygon(
         vertices_m=jnp.asarray(big.vertices_m).at[5:].set(jnp.array([[50.0, -70.0]])),
-        count=big.count)
+        count=big.count,
+    )
     other = P.rectangle(-0.5, 0.6, 0.2, 2.0, 4, np.float64)
     for q in [(0.5, 0.5), (2.0, 0.4), (-1.0, -1.0), (0.2, 1.1), (5.0, 5.0)]:
         q = jnp.asarray(q)
@@ -226,7 +237,8 @@ def test_padding_never_changes_a_result():
     for poly in (big, garbage):
         assert float(area(poly)) == pytest.approx(float(area(small)))
         assert float(area(intersect(poly, other))) == pytest.approx(
-            float(area(intersect(small, other))))
+            float(area(intersect(small, other)))
+        )
         assert float(area(shrink(poly, 0.1))) == pytest.approx(float(area(shrink(small, 0.1))))
 
 
@@ -251,8 +263,14 @@ def test_boundary_points_edges_and_vertices():
 
 def test_vertical_and_horizontal_edges_project_exactly():
     poly = P.rectangle(0.0, 1.0, 0.0, 2.0, N_MAX, np.float64)
-    cases = {(1.5, 0.7): (1.0, 0.7), (-3.0, 1.9): (0.0, 1.9), (0.3, 5.0): (0.3, 2.0),
-             (0.3, -1.0): (0.3, 0.0), (2.0, 3.0): (1.0, 2.0), (-1.0, -1.0): (0.0, 0.0)}
+    cases = {
+        (1.5, 0.7): (1.0, 0.7),
+        (-3.0, 1.9): (0.0, 1.9),
+        (0.3, 5.0): (0.3, 2.0),
+        (0.3, -1.0): (0.3, 0.0),
+        (2.0, 3.0): (1.0, 2.0),
+        (-1.0, -1.0): (0.0, 0.0),
+    }
     for q, expected in cases.items():
         np.testing.assert_allclose(project(poly, jnp.asarray(q)).point_m, expected, atol=1e-15)
 
@@ -275,8 +293,9 @@ def test_index_wraparound_for_counts_not_powers_of_two(n):
 def test_nearest_edge_walk_goes_both_ways():
     """Pitfall: a walk in one direction only leaves the point unprojected."""
     # A long thin polygon: points off its far ends have wedge edges that are not the nearest.
-    poly = P.from_points([(0, 0), (10, 0), (10.5, 0.5), (10, 1), (0, 1), (-0.5, 0.5)], N_MAX,
-                         np.float64)
+    poly = P.from_points(
+        [(0, 0), (10, 0), (10.5, 0.5), (10, 1), (0, 1), (-0.5, 0.5)], N_MAX, np.float64
+    )
     ref = shp(poly)
     walked = 0
     for q in [(12.0, 3.0), (-2.0, 3.0), (12.0, -2.0), (-2.0, -2.0), (5.0, 3.0)]:
@@ -284,22 +303,28 @@ def test_nearest_edge_walk_goes_both_ways():
         res = project(poly, jnp.asarray(q))
         assert float(res.distance_m) == pytest.approx(ref.distance(sg.Point(q)), abs=1e-12)
         walked += int(wedge(poly, jnp.asarray(q))) != int(res.edge)
-    assert walked == 4   # the wedge edge was wrong in both directions and the walk fixed it
+    assert walked == 4  # the wedge edge was wrong in both directions and the walk fixed it
 
 
 def test_degenerate_polygons_give_status_not_nan():
     q = jnp.asarray([0.3, 0.2])
     bad = {
-        P.POLY_TOO_FEW_VERTICES: P.Polygon(jnp.zeros((N_MAX, 2)).at[1].set([1.0, 0.0]),
-                                           jnp.int32(2)),
+        P.POLY_TOO_FEW_VERTICES: P.Polygon(
+            jnp.zeros((N_MAX, 2)).at[1].set([1.0, 0.0]), jnp.int32(2)
+        ),
         P.POLY_ZERO_AREA: P.Polygon(
-            jnp.asarray([[0, 0], [1, 1], [2, 2], [2, 2], [2, 2], [2, 2], [2, 2], [2, 2]],
-                        jnp.float64), jnp.int32(3)),
+            jnp.asarray(
+                [[0, 0], [1, 1], [2, 2], [2, 2], [2, 2], [2, 2], [2, 2], [2, 2]], jnp.float64
+            ),
+            jnp.int32(3),
+        ),
         P.POLY_NON_FINITE: P.Polygon(
-            jnp.asarray([[0, 0], [1, 0], [jnp.nan, 1]] + [[0, 0]] * 5, jnp.float64), jnp.int32(3)),
+            jnp.asarray([[0, 0], [1, 0], [jnp.nan, 1]] + [[0, 0]] * 5, jnp.float64), jnp.int32(3)
+        ),
     }
-    dup = P.Polygon(jnp.asarray([[0, 0], [0, 0], [1, 0], [1, 0]] + [[1, 0]] * 4, jnp.float64),
-                    jnp.int32(4))
+    dup = P.Polygon(
+        jnp.asarray([[0, 0], [0, 0], [1, 0], [1, 0]] + [[1, 0]] * 4, jnp.float64), jnp.int32(4)
+    )
     bad[P.POLY_ZERO_AREA + 10] = dup
     good = P.rectangle(0.0, 1.0, 0.0, 1.0, N_MAX, np.float64)
     for code, poly in bad.items():
@@ -311,7 +336,7 @@ def test_degenerate_polygons_give_status_not_nan():
         assert not bool(contains(poly, q))
         assert int(intersect(poly, good).count) == 0 and int(intersect(good, poly).count) == 0
         assert int(shrink(poly, 0.01).count) == 0
-    assert int(shrink(good, 0.6).count) == 0       # margin beyond the inradius: empty
+    assert int(shrink(good, 0.6).count) == 0  # margin beyond the inradius: empty
 
 
 def test_duplicate_and_collinear_vertices_are_cleaned_by_the_constructor():
@@ -320,14 +345,17 @@ def test_duplicate_and_collinear_vertices_are_cleaned_by_the_constructor():
     assert float(area(poly)) == pytest.approx(1.0)
 
 
-@pytest.mark.parametrize("points, message", [
-    (np.zeros((3, 3)), "shape"),
-    ([(0, 0), (1, 0), (np.nan, 1)], "NaN"),
-    ([(0, 0), (1, 1), (2, 2)], "non-collinear"),
-    ([(0, 0), (0, 0), (0, 0)], "non-collinear"),
-    ([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1)], "convex position"),
-    ([(np.cos(a), np.sin(a)) for a in np.linspace(0, 6, 10)], "exceed n_max"),
-])
+@pytest.mark.parametrize(
+    "points, message",
+    [
+        (np.zeros((3, 3)), "shape"),
+        ([(0, 0), (1, 0), (np.nan, 1)], "NaN"),
+        ([(0, 0), (1, 1), (2, 2)], "non-collinear"),
+        ([(0, 0), (0, 0), (0, 0)], "non-collinear"),
+        ([(0, 0), (2, 0), (2, 2), (0, 2), (1, 1)], "convex position"),
+        ([(np.cos(a), np.sin(a)) for a in np.linspace(0, 6, 10)], "exceed n_max"),
+    ],
+)
 def test_constructor_errors_name_the_problem(points, message):
     with pytest.raises(ValueError, match=message):
         P.from_points(points, N_MAX)
@@ -358,16 +386,21 @@ def test_unrolled_loops_give_the_rolled_results(monkeypatch):
     rng = np.random.default_rng(7)
     clouds = [rng.uniform(-2, 2, (N_MAX, 2)) for _ in range(64)]
     polys = [P.from_points(c[ConvexHull(c).vertices], N_MAX, np.float64) for c in clouds]
-    polys.append(P.from_points([(0, 0), (10, 0), (10.5, 0.5), (10, 1), (0, 1), (-0.5, 0.5)],
-                               N_MAX, np.float64))   # the long walks of the test above
+    polys.append(
+        P.from_points(
+            [(0, 0), (10, 0), (10.5, 0.5), (10, 1), (0, 1), (-0.5, 0.5)], N_MAX, np.float64
+        )
+    )  # the long walks of the test above
     batch = P.stack(polys, len(polys), N_MAX, np.float64)
     others = P.Polygon(batch.vertices_m[::-1] * 0.7 + 0.3, batch.count[::-1])
     qs = jnp.asarray(rng.uniform(-13, 13, (len(polys), 2)))
 
     def run():
-        return (jax.jit(jax.vmap(P.project))(batch, qs),
-                jax.jit(jax.vmap(P.intersect))(batch, others),
-                jax.jit(jax.vmap(P.shrink, in_axes=(0, None)))(batch, 0.2))
+        return (
+            jax.jit(jax.vmap(P.project))(batch, qs),
+            jax.jit(jax.vmap(P.intersect))(batch, others),
+            jax.jit(jax.vmap(P.shrink, in_axes=(0, None)))(batch, 0.2),
+        )
 
     def loops():
         return jax.jit(jax.vmap(P.project)).lower(batch, qs).as_text().count("stablehlo.while")
@@ -375,7 +408,7 @@ def test_unrolled_loops_give_the_rolled_results(monkeypatch):
     rolled, rolled_loops = run(), loops()
     monkeypatch.setenv("GAITLAB_UNROLL_LOOPS", "1")
     unrolled = run()
-    assert rolled_loops == 1 and loops() == 0       # the walk (the wedge search always unrolls)
+    assert rolled_loops == 1 and loops() == 0  # the walk (the wedge search always unrolls)
     monkeypatch.setenv("GAITLAB_UNROLL_LOOPS", "yes")
     with pytest.raises(ValueError, match="GAITLAB_UNROLL_LOOPS='yes'"):
         P.unrolled_loops()

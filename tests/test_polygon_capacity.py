@@ -28,8 +28,9 @@ def ngon(n, seed):
     rng = np.random.default_rng(seed)
     for _ in range(100):
         ang = np.sort(rng.uniform(0, 2 * np.pi, n))
-        pts = np.stack([rng.uniform(0.5, 1.5) * np.cos(ang), rng.uniform(0.5, 1.5) * np.sin(ang)],
-                       axis=1) + rng.uniform(-1, 1, 2)
+        pts = np.stack(
+            [rng.uniform(0.5, 1.5) * np.cos(ang), rng.uniform(0.5, 1.5) * np.sin(ang)], axis=1
+        ) + rng.uniform(-1, 1, 2)
         try:
             poly = P.from_points(pts, n, np.float64)
         except ValueError:
@@ -51,10 +52,11 @@ def reference_area(verts, margin):
     shape = sg.Polygon(verts)
     for a, b in zip(verts, np.roll(verts, -1, axis=0)):
         e = (b - a) / np.linalg.norm(b - a)
-        n = np.array([e[1], -e[0]])                       # outward for a CCW polygon
+        n = np.array([e[1], -e[0]])  # outward for a CCW polygon
         a = a - margin * n
-        shape = shape.intersection(sg.Polygon([a - 100 * e, a + 100 * e, a + 100 * (e - n),
-                                               a - 100 * (e + n)]))
+        shape = shape.intersection(
+            sg.Polygon([a - 100 * e, a + 100 * e, a + 100 * (e - n), a - 100 * (e + n)])
+        )
     return shape.area
 
 
@@ -72,13 +74,18 @@ def test_shrink_by_zero_keeps_a_full_polygon(dtype, extra):
     for seed in range(100):
         verts = ngon(16, seed).astype(dtype).astype(np.float64)
         out = shrink(as_poly(verts, 16 + extra, dtype), 0.0)
-        assert float(area(out)) == pytest.approx(sg.Polygon(verts).area,
-                                                 abs=sliver_tol(verts, dtype)), seed
+        assert float(area(out)) == pytest.approx(
+            sg.Polygon(verts).area, abs=sliver_tol(verts, dtype)
+        ), seed
         assert int(out.count) <= 16 + extra
 
 
-@given(st.integers(3, 16), st.integers(0, 10**6), st.sampled_from([0.0, 1e-3, 0.05, 0.2]),
-       st.integers(0, 2))
+@given(
+    st.integers(3, 16),
+    st.integers(0, 10**6),
+    st.sampled_from([0.0, 1e-3, 0.05, 0.2]),
+    st.integers(0, 2),
+)
 def test_shrink_at_capacity_matches_shapely(n, seed, margin, extra):
     verts = ngon(n, seed)
     out = shrink(as_poly(verts, n + extra, np.float64), margin)
@@ -93,5 +100,6 @@ def test_intersection_with_itself_at_capacity_is_itself(n, seed):
     verts = ngon(n, seed)
     poly = as_poly(verts, n, np.float64)
     out = intersect(poly, poly)
-    assert float(area(out)) == pytest.approx(sg.Polygon(verts).area,
-                                             abs=1e-9 + sliver_tol(verts, np.float64))
+    assert float(area(out)) == pytest.approx(
+        sg.Polygon(verts).area, abs=1e-9 + sliver_tol(verts, np.float64)
+    )

@@ -22,18 +22,18 @@ from gaitlab.sim.mjx import rollout as mjx_rollout
 from gaitlab.sim.mjx import scene as mjx_scene
 from gaitlab.sim.mjx.scene import MjxConfig
 
-pytestmark = pytest.mark.slow   # MJX compiles
+pytestmark = pytest.mark.slow  # MJX compiles
 
 CFG = MjxConfig(k_stones=2, m_max=4, n_max=8, episode_s=2.0)
-RECORD = 5                       # ticks between trace samples (10 ms)
+RECORD = 5  # ticks between trace samples (10 ms)
 DT = robot.TIMESTEP_S
 FULL = int(footstep.Strategy.FULL)
-FALL_HEIGHT_M = 3.0              # the impulse rollout starts this high: free fall for 0.78 s
+FALL_HEIGHT_M = 3.0  # the impulse rollout starts this high: free fall for 0.78 s
 IMPULSE = dict(force_n=300.0, duration_s=0.1, direction_rad=math.radians(30.0), onset_s=0.1)
-STATS_PUSH = dict(force_n=250.0, onset_s=0.6)   # during the first swing (0.5-1.1 s)
-ALONE = 5                        # the rollout that is also run alone
-AGREE = 8                        # the unpushed rollout that MuJoCo C runs too
-AGREE_TICKS = 500                # compared over its first second
+STATS_PUSH = dict(force_n=250.0, onset_s=0.6)  # during the first swing (0.5-1.1 s)
+ALONE = 5  # the rollout that is also run alone
+AGREE = 8  # the unpushed rollout that MuJoCo C runs too
+AGREE_TICKS = 500  # compared over its first second
 # Tolerances of the MJX vs MuJoCo C comparison over 1 s of step-in-place (same scene, same
 # float32 controller; MJX float32 physics vs C float64). Measured on the plane floor: COM
 # 0.26 mm, qpos 1.6e-3; on the ditch's start stone (this test): COM 3e-7 m, qpos 1.8e-6.
@@ -43,8 +43,9 @@ QPOS_TOL = 2e-2
 
 def _layout_pillar():
     """A 2 cm pillar under the origin, between the feet: both feet stand over a gap."""
-    return terrain.make_layout([[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]],
-                               [[0.01, 0.01, 0.2], [0.5, 0.5, 0.2]], k_stones=2)
+    return terrain.make_layout(
+        [[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]], [[0.01, 0.01, 0.2], [0.5, 0.5, 0.2]], k_stones=2
+    )
 
 
 def _layout_wall():
@@ -57,31 +58,41 @@ def _layout_wall():
     feet = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in robot.FOOT_BODIES}
     y_max = max(d.xpos[i][1] for i in range(1, m.nbody) if i not in feet)
     face = y_max + 0.03
-    return terrain.make_layout([[0.0, face - 0.36, 0.0], [0.0, face + 0.15, 1.4]],
-                               [[0.5, 0.35, 0.2], [0.3, 0.15, 0.8]], k_stones=2)
+    return terrain.make_layout(
+        [[0.0, face - 0.36, 0.0], [0.0, face + 0.15, 1.4]],
+        [[0.5, 0.35, 0.2], [0.3, 0.15, 0.8]],
+        k_stones=2,
+    )
 
 
 def _envs():
     ditch = terrain.ditch(0.35, k_stones=2)
     env = lambda lay, strategy=FULL, f=0.0, dur=0.1, direction=0.0, onset=1.0: (  # noqa: E731
-        lay, mjx_inputs.env_inputs(lay, CFG, strategy, f, dur, direction, onset, seed=0))
+        lay,
+        mjx_inputs.env_inputs(lay, CFG, strategy, f, dur, direction, onset, seed=0),
+    )
     items = []
-    lay, e = env(ditch, f=IMPULSE["force_n"], dur=IMPULSE["duration_s"],
-                 direction=IMPULSE["direction_rad"], onset=IMPULSE["onset_s"])
+    lay, e = env(
+        ditch,
+        f=IMPULSE["force_n"],
+        dur=IMPULSE["duration_s"],
+        direction=IMPULSE["direction_rad"],
+        onset=IMPULSE["onset_s"],
+    )
     q = np.array(e.qpos0)
     q[2] += FALL_HEIGHT_M
-    items.append((lay, e.replace(qpos0=q)))                                          # 0 impulse
-    items.append(env(_layout_pillar()))                                              # 1 gap
+    items.append((lay, e.replace(qpos0=q)))  # 0 impulse
+    items.append(env(_layout_pillar()))  # 1 gap
     items.append(env(ditch, int(footstep.Strategy.NONE), 2000.0, 0.1, math.pi, 0.2))  # 2 tipped
-    items.append(env(_layout_wall()))                                                # 3 non-foot
+    items.append(env(_layout_wall()))  # 3 non-foot
     lay, e = env(ditch)
     v = np.array(e.qvel0)
     v[6] = np.nan
-    items.append((lay, e.replace(qvel0=v)))                                          # 4 NaN
+    items.append((lay, e.replace(qvel0=v)))  # 4 NaN
     items.append(env(ditch, FULL, STATS_PUSH["force_n"], 0.1, 0.0, STATS_PUSH["onset_s"]))  # 5
-    items.append(env(ditch, FULL, 378.0, 0.1, 0.0, 0.6))                             # 6
+    items.append(env(ditch, FULL, 378.0, 0.1, 0.0, 0.6))  # 6
     items.append(env(ditch, int(footstep.Strategy.POSITION), 378.0, 0.1, 0.0, 0.6))  # 7
-    items.append(env(ditch, f=0.0))                                                  # 8 C
+    items.append(env(ditch, f=0.0))  # 8 C
     return items
 
 
@@ -111,13 +122,16 @@ def test_push_delivers_its_impulse_to_the_falling_robot(batch):
 
     def velocity(lo, hi):
         k = (t >= lo) & (t <= hi)
-        return np.polyfit(t[k], com[k, :2], 1)[0]            # (2,) slope [m/s]
+        return np.polyfit(t[k], com[k, :2], 1)[0]  # (2,) slope [m/s]
 
     dv = velocity(end + 0.02, 0.45) - velocity(0.02, IMPULSE["onset_s"] - 0.01)
     mass = float(np.sum(mjx_scene.scene_model(2).body_mass))
     impulse = IMPULSE["force_n"] * IMPULSE["duration_s"]
-    expected = impulse / mass * np.array([math.cos(IMPULSE["direction_rad"]),
-                                          math.sin(IMPULSE["direction_rad"])])
+    expected = (
+        impulse
+        / mass
+        * np.array([math.cos(IMPULSE["direction_rad"]), math.sin(IMPULSE["direction_rad"])])
+    )
     np.testing.assert_allclose(mass * dv, mass * expected, atol=0.01 * impulse)
     assert res["impulse_ns"][0] == pytest.approx(impulse, rel=1e-6)
 
@@ -125,14 +139,13 @@ def test_push_delivers_its_impulse_to_the_falling_robot(batch):
 def test_each_outcome_code_comes_from_the_scenario_built_for_it(batch):
     _, (res, _, qpos), _ = batch
     expected = [outcomes.FELL_INTO_GAP, outcomes.TIPPED, outcomes.NON_FOOT_CONTACT, outcomes.NAN]
-    assert [outcomes.name(c) for c in res["outcome"][1:5]] == [outcomes.name(c)
-                                                                for c in expected]
+    assert [outcomes.name(c) for c in res["outcome"][1:5]] == [outcomes.name(c) for c in expected]
     fail = res["failure_time_s"]
-    assert fail[4] == pytest.approx(DT, rel=1e-3)              # NaN at the first step
-    assert fail[3] == pytest.approx(DT, rel=1e-3)              # the wall is there from the start
-    assert 0.05 < fail[1] < 0.5                                # free fall of 10 cm: ~0.14 s
+    assert fail[4] == pytest.approx(DT, rel=1e-3)  # NaN at the first step
+    assert fail[3] == pytest.approx(DT, rel=1e-3)  # the wall is there from the start
+    assert 0.05 < fail[1] < 0.5  # free fall of 10 cm: ~0.14 s
     assert 0.2 < fail[2] < CFG.episode_s
-    assert np.all(np.isfinite(qpos[4]))                        # frozen before the NaN
+    assert np.all(np.isfinite(qpos[4]))  # frozen before the NaN
 
 
 def test_statistics_agree_with_the_recorded_trajectory(batch):
@@ -157,12 +170,14 @@ def test_statistics_agree_with_the_recorded_trajectory(batch):
     side = 1 - int(np.asarray(tel.stance_side[i])[first - 1])
     ankle = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, robot.ANKLE_SITES[side])]
     sole = ankle[:2] + robot.SOLE_CENTER_M
-    np.testing.assert_allclose([res["first_landing_x_m"][i], res["first_landing_y_m"][i]],
-                               sole, atol=0.01)
+    np.testing.assert_allclose(
+        [res["first_landing_x_m"][i], res["first_landing_y_m"][i]], sole, atol=0.01
+    )
     torque = np.linalg.norm(np.asarray(tel.cog_torque_nm[i]), axis=-1)[t > onset]
     assert torque.max() <= res["max_cog_torque_nm"][i] + 1e-3
     assert res["cog_torque_integral_nms"][i] == pytest.approx(
-        RECORD * DT * torque.sum(), rel=0.15, abs=1.0)
+        RECORD * DT * torque.sum(), rel=0.15, abs=1.0
+    )
     ss = np.asarray(tel.phase[i]) == gait.PHASE_SINGLE
     cases = np.asarray(tel.case[i])[(t > onset) & ss]
     total = sum(int(res[f"case_counts_{lab}"][i]) for lab in footstep.CASE_LABELS)
@@ -172,11 +187,17 @@ def test_statistics_agree_with_the_recorded_trajectory(batch):
 def test_mjx_and_c_agree_over_one_second(batch):
     items, (res, tel, qpos), _ = batch
     lay, env = items[AGREE]
-    rc = mujoco_c.rollout_c(mjx_scene.layout_model(lay), np.asarray(env.qpos0, np.float64),
-                            np.asarray(env.qvel0, np.float64), CFG.command(),
-                            mjx_inputs.footholds_for(lay, CFG), ControllerParams.make("full"),
-                            AGREE_TICKS, record_every=RECORD)
-    n = AGREE_TICKS // RECORD                  # the same ticks' samples in both
+    rc = mujoco_c.rollout_c(
+        mjx_scene.layout_model(lay),
+        np.asarray(env.qpos0, np.float64),
+        np.asarray(env.qvel0, np.float64),
+        CFG.command(),
+        mjx_inputs.footholds_for(lay, CFG),
+        ControllerParams.make("full"),
+        AGREE_TICKS,
+        record_every=RECORD,
+    )
+    n = AGREE_TICKS // RECORD  # the same ticks' samples in both
     assert rc["outcome"] == res["outcome"][AGREE] == outcomes.SUCCESS
     assert np.max(np.abs(np.asarray(tel.com_m[AGREE])[:n] - rc["com_m"])) < COM_TOL_M
     assert np.max(np.abs(qpos[AGREE, :n] - rc["qpos"])) < QPOS_TOL
@@ -192,8 +213,9 @@ def test_a_rollout_alone_equals_the_same_rollout_in_a_batch_of_9(batch):
         # Contact-ticks count contacts at the penetration threshold, where float rounding
         # that differs with the batch flips one tick in thousands.
         rtol = 1e-3 if k == "contact_ticks" else 1e-4
-        np.testing.assert_allclose(res1[k][0], res[k][ALONE], rtol=rtol, atol=1e-4,
-                                   err_msg=k, equal_nan=True)
+        np.testing.assert_allclose(
+            res1[k][0], res[k][ALONE], rtol=rtol, atol=1e-4, err_msg=k, equal_nan=True
+        )
     # float32 rounding that differs with the batch's vectorization, over 2 s of a pushed
     # rollout: measured 1.1e-4 rad on a fresh clone (with the contact caps).
     np.testing.assert_allclose(qpos1[0], qpos[ALONE], atol=5e-4)

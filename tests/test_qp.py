@@ -45,7 +45,7 @@ def random_qp(rng, n, m, spread=3.0):
     h = (low @ low.T + 0.05 * np.eye(n)) * 10.0 ** rng.uniform(-1.0, spread)
     g = rng.normal(size=n) * 10.0
     a = rng.normal(size=(m, n))
-    b = a @ rng.normal(size=n) + rng.uniform(0.0, 2.0, m)    # feasible by construction
+    b = a @ rng.normal(size=n) + rng.uniform(0.0, 2.0, m)  # feasible by construction
     return h, g, a, b
 
 
@@ -70,8 +70,9 @@ def test_random_instances_match_the_kkt_enumeration_to_1e6():
             out = solve(*map(jnp.asarray, args))
             assert bool(out.converged)
             np.testing.assert_allclose(out.x, ref, atol=1e-6 * (1.0 + np.max(np.abs(ref))))
-            assert float(out.objective) == pytest.approx(0.5 * ref @ h @ ref + g @ ref,
-                                                         rel=1e-9, abs=1e-9)
+            assert float(out.objective) == pytest.approx(
+                0.5 * ref @ h @ ref + g @ ref, rel=1e-9, abs=1e-9
+            )
 
 
 @pytest.mark.slow
@@ -80,13 +81,17 @@ def test_random_instances_match_scipy_slsqp():
     for _ in range(40):
         h, g, a, b = random_qp(rng, 3, 12, spread=2.0)
         out = solve(*map(jnp.asarray, (h, g, a, b)))
-        scale = np.abs(h).max()    # SLSQP's line search wants an objective of order 1
+        scale = np.abs(h).max()  # SLSQP's line search wants an objective of order 1
         ref = scipy.optimize.minimize(
-            lambda x, h=h, g=g, s=scale: (0.5 * x @ h @ x + g @ x) / s, np.zeros(3),
-            jac=lambda x, h=h, g=g, s=scale: (h @ x + g) / s, method="SLSQP",
-            constraints=[dict(type="ineq", fun=lambda x, a=a, b=b: b - a @ x,
-                              jac=lambda x, a=a: -a)],
-            options=dict(ftol=1e-14, maxiter=1000))
+            lambda x, h=h, g=g, s=scale: (0.5 * x @ h @ x + g @ x) / s,
+            np.zeros(3),
+            jac=lambda x, h=h, g=g, s=scale: (h @ x + g) / s,
+            method="SLSQP",
+            constraints=[
+                dict(type="ineq", fun=lambda x, a=a, b=b: b - a @ x, jac=lambda x, a=a: -a)
+            ],
+            options=dict(ftol=1e-14, maxiter=1000),
+        )
         # (SLSQP may end on "positive directional derivative" at the optimum: check feasibility)
         assert np.all(a @ ref.x - b <= 1e-9)
         np.testing.assert_allclose(out.x, ref.x, atol=1e-6 * (1.0 + np.max(np.abs(ref.x))))
@@ -120,7 +125,7 @@ def test_inactive_rows_do_not_change_a_result(seed, extra):
     h, g, a, b = random_qp(rng, 3, 6)
     small = solve(*map(jnp.asarray, (h, g, a, b)))
     pad_a = np.concatenate([a, rng.normal(size=(extra, 3))])
-    pad_b = np.concatenate([b, rng.normal(size=extra) - 10.0])   # would be violated if active
+    pad_b = np.concatenate([b, rng.normal(size=extra) - 10.0])  # would be violated if active
     active = np.arange(6 + extra) < 6
     big = solve(*map(jnp.asarray, (h, g, pad_a, pad_b, active)))
     # Equal to the solver's accuracy (a reduction over more rows may sum in another order, so
@@ -134,7 +139,7 @@ def test_inactive_rows_do_not_change_a_result(seed, extra):
 def test_an_infeasible_problem_is_flagged_and_finite():
     h, g = np.eye(2), np.zeros(2)
     a = np.array([[1.0, 0.0], [-1.0, 0.0]])
-    b = np.array([-1.0, -1.0])                 # x <= -1 and x >= 1
+    b = np.array([-1.0, -1.0])  # x <= -1 and x >= 1
     out = solve(*map(jnp.asarray, (h, g, a, b)))
     assert not bool(out.converged) and float(out.max_violation) > 0.1
     assert np.all(np.isfinite(out.x)) and np.isfinite(float(out.objective))

@@ -29,13 +29,15 @@ SOLE = robot.SOLE_HALF_M
 
 
 def build(layouts, m_max=M_MAX, n_max=N_MAX):
-    return region_builder.region_sets(terrain.stack_layouts(layouts), m_max=m_max, n_max=n_max,
-                                      sole_half_m=SOLE)
+    return region_builder.region_sets(
+        terrain.stack_layouts(layouts), m_max=m_max, n_max=n_max, sole_half_m=SOLE
+    )
 
 
 def one_stone(top, half, rpy):
-    return terrain.make_layout([[-0.15, 0.0, 0.0], top], [[0.4, 0.4, 0.2], half],
-                               [[0.0, 0.0, 0.0], rpy], k_stones=K)
+    return terrain.make_layout(
+        [[-0.15, 0.0, 0.0], top], [[0.4, 0.4, 0.2], half], [[0.0, 0.0, 0.0], rpy], k_stones=K
+    )
 
 
 def offset_parallelogram(corners, inward_m):
@@ -66,10 +68,16 @@ def test_compare_script_passes_on_a_sample(capsys):
 
 @pytest.mark.slow
 @settings(max_examples=40)
-@given(roll=st.floats(-0.7, 0.7), pitch=st.floats(-0.7, 0.7), yaw=st.floats(-3.1, 3.1),
-       hx=st.floats(0.08, 0.4), hy=st.floats(0.08, 0.4))
-def test_separated_stone_is_its_foothold_offset_by_margin_and_sole_support(roll, pitch, yaw, hx,
-                                                                            hy):
+@given(
+    roll=st.floats(-0.7, 0.7),
+    pitch=st.floats(-0.7, 0.7),
+    yaw=st.floats(-3.1, 3.1),
+    hx=st.floats(0.08, 0.4),
+    hy=st.floats(0.08, 0.4),
+)
+def test_separated_stone_is_its_foothold_offset_by_margin_and_sole_support(
+    roll, pitch, yaw, hx, hy
+):
     lay = one_stone([1.2, 0.1, 0.05], [hx, hy, 0.1], [roll, pitch, yaw])
     built = build([lay])
     assert not built.host_layouts[0]
@@ -77,11 +85,15 @@ def test_separated_stone_is_its_foothold_offset_by_margin_and_sole_support(roll,
     np.testing.assert_array_equal(built.regions.count[0], ref.count)
     np.testing.assert_allclose(built.regions.vertices_m[0], ref.vertices_m, atol=1e-6)
     corners = terrain.footholds_m(lay)[1]
-    want = offset_parallelogram(corners, lambda n: regions.SHRINK_MARGIN_M
-                                + SOLE[0] * abs(n[0]) + SOLE[1] * abs(n[1]))
-    stone = [i for i in range(M_MAX) if built.regions.count[0, i]
-             and built.regions.vertices_m[0, i, 0, 0] > 0.5]
-    if stone:                           # the region is not eroded away
+    want = offset_parallelogram(
+        corners, lambda n: regions.SHRINK_MARGIN_M + SOLE[0] * abs(n[0]) + SOLE[1] * abs(n[1])
+    )
+    stone = [
+        i
+        for i in range(M_MAX)
+        if built.regions.count[0, i] and built.regions.vertices_m[0, i, 0, 0] > 0.5
+    ]
+    if stone:  # the region is not eroded away
         got = built.regions.vertices_m[0, stone[0], :4].astype(np.float64)
         assert shapely.Polygon(got).symmetric_difference(shapely.Polygon(want)).area < 1e-7
 
@@ -90,17 +102,26 @@ def diamond(gap_m):
     """The start platform and a square yawed 45 deg whose corner points at the platform's front
     edge from gap_m away: their mitred dilations meet when gap_m <= (1 + sqrt(2)) CLOSING_M."""
     tip = 0.2 * math.sqrt(2.0)
-    return terrain.make_layout([[-0.15, 0.0, 0.0], [terrain.EDGE_X_M + gap_m + tip, 0.0, 0.0]],
-                               [[0.4, 0.4, 0.2], [0.2, 0.2, 0.2]],
-                               [[0.0, 0.0, 0.0], [0.0, 0.0, math.pi / 4]], k_stones=K)
+    return terrain.make_layout(
+        [[-0.15, 0.0, 0.0], [terrain.EDGE_X_M + gap_m + tip, 0.0, 0.0]],
+        [[0.4, 0.4, 0.2], [0.2, 0.2, 0.2]],
+        [[0.0, 0.0, 0.0], [0.0, 0.0, math.pi / 4]],
+        k_stones=K,
+    )
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("layout, host", [
-    (terrain.ditch(0.2, k_stones=K), False), (terrain.ditch(0.061, k_stones=K), False),
-    (terrain.ditch(2 * regions.CLOSING_M, k_stones=K), True),     # dilations touch
-    (terrain.ditch(0.05, k_stones=K), True),
-    (diamond(0.0720), True), (diamond(0.0729), False)])
+@pytest.mark.parametrize(
+    "layout, host",
+    [
+        (terrain.ditch(0.2, k_stones=K), False),
+        (terrain.ditch(0.061, k_stones=K), False),
+        (terrain.ditch(2 * regions.CLOSING_M, k_stones=K), True),  # dilations touch
+        (terrain.ditch(0.05, k_stones=K), True),
+        (diamond(0.0720), True),
+        (diamond(0.0729), False),
+    ],
+)
 def test_stones_whose_dilated_footholds_meet_go_to_the_shapely_pipeline(layout, host):
     lay = layout
     built = build([lay])
@@ -115,11 +136,12 @@ def test_a_cluster_notches_a_separated_stone_so_its_layout_is_built_whole():
     """The mitred erosions of a merged pair leave spikes that cut a stone 0.23 m away: the
     region set is not the stones' sets taken apart, so the builder hands the layout over."""
     lay = terrain.stone_field(0.22265489941784755, 25, k_stones=K)
-    alone = terrain.Layout(lay.top_center_m[4:5], lay.half_size_m[4:5], lay.rpy_rad[4:5],
-                           np.ones(1, bool))
+    alone = terrain.Layout(
+        lay.top_center_m[4:5], lay.half_size_m[4:5], lay.rpy_rad[4:5], np.ones(1, bool)
+    )
     whole = regions.steppable_area(lay, sole_half_m=SOLE)
     single = regions.steppable_area(alone, sole_half_m=SOLE)
-    assert single.difference(whole).area > 1e-5                 # the notch
+    assert single.difference(whole).area > 1e-5  # the notch
     built = build([lay])
     assert built.host_layouts[0]
     ref = mjx_inputs.footholds_for(lay, MjxConfig(k_stones=K, m_max=M_MAX, n_max=N_MAX))
@@ -128,8 +150,12 @@ def test_a_cluster_notches_a_separated_stone_so_its_layout_is_built_whole():
 
 @pytest.mark.slow
 def test_surfaces_equal_footholds_for_on_tilted_fields():
-    lays = [terrain.stone_field(0.15, s, k_stones=K, max_tilt_rad=math.radians(20),
-                                height_range_m=(-0.1, 0.1)) for s in range(12)]
+    lays = [
+        terrain.stone_field(
+            0.15, s, k_stones=K, max_tilt_rad=math.radians(20), height_range_m=(-0.1, 0.1)
+        )
+        for s in range(12)
+    ]
     built = build(lays)
     cfg = MjxConfig(k_stones=K, m_max=M_MAX, n_max=N_MAX)
     for i, lay in enumerate(lays):
@@ -154,13 +180,22 @@ def test_too_small_a_region_set_is_refused_as_regions_refuses_it():
 def test_builder_in_float32_differs_from_float64_by_rounding_only():
     """stone_regions is dtype-generic: in float32 (a GPU's default) the regions move by float32
     rounding, not more."""
-    lays = [terrain.stone_field(0.3, s, k_stones=K, lateral_gap_range_m=(0.1, 0.2))
-            for s in range(8)]
+    lays = [
+        terrain.stone_field(0.3, s, k_stones=K, lateral_gap_range_m=(0.1, 0.2)) for s in range(8)
+    ]
     batch = terrain.stack_layouts(lays)
     fn = jax.jit(jax.vmap(lambda lay: region_builder.stone_regions(lay, sole_half_m=SOLE)))
-    f32 = jax.device_get(fn(terrain.Layout(*(np.asarray(getattr(batch, f), np.float32)
-                                              for f in ("top_center_m", "half_size_m",
-                                                        "rpy_rad")), active=batch.active)))
+    f32 = jax.device_get(
+        fn(
+            terrain.Layout(
+                *(
+                    np.asarray(getattr(batch, f), np.float32)
+                    for f in ("top_center_m", "half_size_m", "rpy_rad")
+                ),
+                active=batch.active,
+            )
+        )
+    )
     with jax.enable_x64(True):
         f64 = jax.device_get(fn(batch))
     np.testing.assert_array_equal(f32.pieces, f64.pieces)
@@ -173,8 +208,9 @@ def test_lipm_region_sets_are_the_reference_sets():
     gaps = [0.05, 0.15, 0.25, 0.35, 0.45, 0.55, 0.15]
     got = backend_lipm.region_sets(cfg, {"kind": "ditch"}, gaps, [0] * len(gaps))
     for i, gap in enumerate(gaps):
-        ref = regions.region_set(terrain.ditch(gap, k_stones=16), m_max=cfg.m_max,
-                                 n_max=cfg.n_max, sole_half_m=SOLE)
+        ref = regions.region_set(
+            terrain.ditch(gap, k_stones=16), m_max=cfg.m_max, n_max=cfg.n_max, sole_half_m=SOLE
+        )
         np.testing.assert_array_equal(got.vertices_m[i], ref.vertices_m)
         np.testing.assert_array_equal(got.count[i], ref.count)
 
@@ -184,21 +220,33 @@ def test_default_field_layouts_fit_both_backends():
     """With the field's defaults, 9 stones give 9 regions for some seeds (more than the old fixed
     8), and 4 stones per row give 17 stones (more than the old pool of 16)."""
 
-    data = dict(scenario="field", sim="lipm", strategies=["full"], replicates=1, episode_s=3.0,
-                terrain={"kind": "field"},
-                axes=dict(push_force_n=[0], gap_width_m=[0.1, 0.3], push_direction_deg=[0],
-                          push_onset_s=[1.0], push_duration_s=[0.1]))
+    data = dict(
+        scenario="field",
+        sim="lipm",
+        strategies=["full"],
+        replicates=1,
+        episode_s=3.0,
+        terrain={"kind": "field"},
+        axes=dict(
+            push_force_n=[0],
+            gap_width_m=[0.1, 0.3],
+            push_direction_deg=[0],
+            push_onset_s=[1.0],
+            push_duration_s=[0.1],
+        ),
+    )
     field = spec.from_dict(data)
     cfg, k = backend_lipm.spec_config(field)
     assert backend_lipm.compile_info(field)["m_max"] >= 9
     seeds = list(range(60))
     sets = backend_lipm.region_sets(cfg, field.terrain_config, [0.3] * 60, seeds, k_stones=k)
     assert np.max(np.sum(sets.count > 0, axis=1)) >= 9
-    wide = spec.from_dict({**data, "sim": "mjx",
-                           "terrain": {"kind": "field", "stones_per_row": 4}})
+    wide = spec.from_dict({**data, "sim": "mjx", "terrain": {"kind": "field", "stones_per_row": 4}})
     mcfg = backend_mjx.config_for(wide)
-    assert mcfg.k_stones == 17 and mcfg.m_max == terrain_budget.budget(
-        wide.terrain_config, wide.gap_width_m).m_max
+    assert (
+        mcfg.k_stones == 17
+        and mcfg.m_max == terrain_budget.budget(wide.terrain_config, wide.gap_width_m).m_max
+    )
     layouts = grid.row_layouts(wide.terrain_config, [0.1, 0.3], [5, 6], k_stones=mcfg.k_stones)
     assert all(int(lay.active.sum()) == 17 for lay in layouts)
 
@@ -206,18 +254,31 @@ def test_default_field_layouts_fit_both_backends():
 @pytest.mark.slow
 def test_mjx_row_inputs_carry_the_reference_footholds():
 
-    field = spec.from_dict(dict(
-        scenario="field", sim="mjx", strategies=["full"], replicates=3, episode_s=3.0,
-        terrain={"kind": "field", "n_rows": 2}, axes=dict(
-            push_force_n=[0], gap_width_m=[0.1, 0.3], push_direction_deg=[0],
-            push_onset_s=[1.0], push_duration_s=[0.1])))
+    field = spec.from_dict(
+        dict(
+            scenario="field",
+            sim="mjx",
+            strategies=["full"],
+            replicates=3,
+            episode_s=3.0,
+            terrain={"kind": "field", "n_rows": 2},
+            axes=dict(
+                push_force_n=[0],
+                gap_width_m=[0.1, 0.3],
+                push_direction_deg=[0],
+                push_onset_s=[1.0],
+                push_duration_s=[0.1],
+            ),
+        )
+    )
     cfg = backend_mjx.config_for(field)
     layouts, env = backend_mjx.row_inputs(field, grid.cells(field, np.arange(field.n_rollouts)))
-    assert len({id(lay) for lay in layouts}) == field.n_rollouts      # a layout per rollout
+    assert len({id(lay) for lay in layouts}) == field.n_rollouts  # a layout per rollout
     for i, lay in enumerate(layouts):
         ref = mjx_inputs.footholds_for(lay, cfg)
         np.testing.assert_array_equal(env.footholds.regions.count[i], ref.regions.count)
-        np.testing.assert_allclose(env.footholds.regions.vertices_m[i], ref.regions.vertices_m,
-                                   atol=1e-6)
+        np.testing.assert_allclose(
+            env.footholds.regions.vertices_m[i], ref.regions.vertices_m, atol=1e-6
+        )
         np.testing.assert_allclose(env.footholds.top_z_m[i], ref.top_z_m, atol=1e-6)
         np.testing.assert_allclose(env.footholds.normal[i], ref.normal, atol=1e-6)

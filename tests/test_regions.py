@@ -16,8 +16,9 @@ K = 24
 M_MAX, N_MAX = 16, 8
 
 L_SHAPE = shapely.Polygon([(0, 0), (0.6, 0), (0.6, 0.3), (0.3, 0.3), (0.3, 0.6), (0, 0.6)])
-U_SHAPE = shapely.Polygon([(0, 0), (0.9, 0), (0.9, 0.6), (0.6, 0.6), (0.6, 0.3), (0.3, 0.3),
-                           (0.3, 0.6), (0, 0.6)])
+U_SHAPE = shapely.Polygon(
+    [(0, 0), (0.9, 0), (0.9, 0.6), (0.6, 0.6), (0.6, 0.3), (0.3, 0.3), (0.3, 0.6), (0, 0.6)]
+)
 RING = shapely.box(0, 0, 0.9, 0.9).difference(shapely.box(0.3, 0.3, 0.6, 0.6))
 
 
@@ -45,9 +46,9 @@ def test_closing_merges_close_blocks_into_one_nonconvex_foothold():
     lay = terrain.merged_stones(0.2, k_stones=K, n_blocks=4, joint_m=0.02)
     merged = regions.steppable_area(lay)
     apart = regions.steppable_area(lay, closing_m=0.0)
-    assert len(merged.geoms) == 2 and len(apart.geoms) == 5     # platform + blocks
+    assert len(merged.geoms) == 2 and len(apart.geoms) == 5  # platform + blocks
     staircase = max(merged.geoms, key=lambda g: len(g.exterior.coords))
-    assert staircase.convex_hull.area > staircase.area + 0.01       # non-convex
+    assert staircase.convex_hull.area > staircase.area + 0.01  # non-convex
     pieces = regions.convex_partition(staircase)
     assert_exact_convex_cover(pieces, staircase)
     assert len(pieces) <= 5
@@ -57,25 +58,30 @@ def test_closing_merges_close_blocks_into_one_nonconvex_foothold():
 def test_shrink_moves_every_edge_in_by_the_margin():
     lay = terrain.ditch(0.35, k_stones=K, near_length_m=1.0, width_m=1.2)
     near = min(regions.steppable_area(lay, margin_m=0.03).geoms, key=lambda g: g.bounds[0])
-    np.testing.assert_allclose(near.bounds, [terrain.EDGE_X_M - 1.0 + 0.03, -0.57,
-                                             terrain.EDGE_X_M - 0.03, 0.57], atol=1e-12)
+    np.testing.assert_allclose(
+        near.bounds,
+        [terrain.EDGE_X_M - 1.0 + 0.03, -0.57, terrain.EDGE_X_M - 0.03, 0.57],
+        atol=1e-12,
+    )
 
 
 def test_shrunk_l_keeps_a_sharp_inner_corner():
     shrunk = L_SHAPE.buffer(-0.03, join_style="mitre")
-    lay = terrain.make_layout([[0.3, 0.15, 0], [0.15, 0.45, 0]],
-                              [[0.3, 0.15, 0.1], [0.15, 0.15, 0.1]], k_stones=2)
+    lay = terrain.make_layout(
+        [[0.3, 0.15, 0], [0.15, 0.45, 0]], [[0.3, 0.15, 0.1], [0.15, 0.15, 0.1]], k_stones=2
+    )
     area = regions.steppable_area(lay, closing_m=0.0)
     assert len(area.geoms) == 1
     assert area.symmetric_difference(shrunk).area < 1e-12
-    assert len(area.geoms[0].exterior.coords) == 7   # 6 straight-edged corners, no arcs
+    assert len(area.geoms[0].exterior.coords) == 7  # 6 straight-edged corners, no arcs
 
 
 @settings(max_examples=20, deadline=None)
 @given(gap=st.floats(0.0, 0.1), seed=st.integers(0, 2**31 - 1))
 def test_random_fields_partition_exactly_and_drop_only_slivers(gap, seed):
-    lay = terrain.stone_field(gap, seed, k_stones=K, n_rows=4, stones_per_row=3,
-                              lateral_gap_range_m=(0.0, 0.08))
+    lay = terrain.stone_field(
+        gap, seed, k_stones=K, n_rows=4, stones_per_row=3, lateral_gap_range_m=(0.0, 0.08)
+    )
     area = regions.steppable_area(lay)
     all_pieces = [p for part in area.geoms for p in regions.convex_partition(part)]
     assert_exact_convex_cover(all_pieces, area)
@@ -86,7 +92,8 @@ def test_random_fields_partition_exactly_and_drop_only_slivers(gap, seed):
     union = shapely.union_all([shapely.Polygon(p) for p in kept])
     assert union.difference(area).area < 1e-9
     assert area.area - union.area == pytest.approx(
-        sum(shapely.Polygon(p).area for p in dropped), abs=1e-9)
+        sum(shapely.Polygon(p).area for p in dropped), abs=1e-9
+    )
 
 
 def test_region_set_is_padded_and_ordered():
@@ -154,7 +161,7 @@ def test_reachable_rectangle_mirrors_for_the_right_foot(reachable):
     assert float(polygon.area(left)) == pytest.approx(0.9 * 0.3, rel=1e-6)
     assert float(jnp.min(left.vertices_m[:, 1])) == pytest.approx(0.15)
     assert float(jnp.max(right.vertices_m[:, 1])) == pytest.approx(-0.15)
-    assert float(polygon.area(right)) > 0   # still counter-clockwise
+    assert float(polygon.area(right)) > 0  # still counter-clockwise
 
 
 @pytest.mark.slow
@@ -173,9 +180,15 @@ def test_padding_does_not_change_the_reachable_regions():
 def test_sole_erosion_keeps_the_whole_sole_on_the_footholds():
     """erode_by_rectangle: a point is in the eroded area iff its sole rectangle is in the area."""
     import shapely as shp
+
     rng = np.random.default_rng(7)
-    area = shp.union_all([shp.box(0, 0, 1.0, 0.4), shp.box(0.6, 0.0, 0.9, 1.2),
-                          shp.Polygon([(1.2, 0), (1.8, 0.2), (1.5, 0.9)])])
+    area = shp.union_all(
+        [
+            shp.box(0, 0, 1.0, 0.4),
+            shp.box(0.6, 0.0, 0.9, 1.2),
+            shp.Polygon([(1.2, 0), (1.8, 0.2), (1.5, 0.9)]),
+        ]
+    )
     hx, hy = 0.105, 0.065
     eroded = regions.erode_by_rectangle(area, hx, hy)
     for x, y in rng.uniform([-0.1, -0.1], [1.9, 1.3], (400, 2)):
@@ -193,8 +206,9 @@ def test_ditch_regions_with_the_sole_end_a_half_sole_before_the_edge():
     pieces = regions.convex_pieces(layout, sole_half_m=(0.105, 0.065))
     xs = sorted((p[:, 0].min(), p[:, 0].max()) for p in pieces)
     assert xs[0][1] == pytest.approx(terrain.EDGE_X_M - regions.SHRINK_MARGIN_M - 0.105, abs=1e-6)
-    assert xs[1][0] == pytest.approx(terrain.EDGE_X_M + 0.35 + regions.SHRINK_MARGIN_M + 0.105,
-                                     abs=1e-6)
+    assert xs[1][0] == pytest.approx(
+        terrain.EDGE_X_M + 0.35 + regions.SHRINK_MARGIN_M + 0.105, abs=1e-6
+    )
 
 
 def test_a_gap_the_closing_joins_is_straddled_only_with_every_sole_corner_on_a_foothold():
@@ -208,16 +222,20 @@ def test_a_gap_the_closing_joins_is_straddled_only_with_every_sole_corner_on_a_f
     far_start = terrain.EDGE_X_M + gap + regions.SHRINK_MARGIN_M
     xs = sorted((p[:, 0].min(), p[:, 0].max()) for p in pieces)
     assert len(xs) == 3
-    np.testing.assert_allclose([xs[0][1], xs[1][0], xs[1][1], xs[2][0]],
-                               [near_end - hx, far_start - hx, near_end + hx, far_start + hx],
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        [xs[0][1], xs[1][0], xs[1][1], xs[2][0]],
+        [near_end - hx, far_start - hx, near_end + hx, far_start + hx],
+        atol=1e-6,
+    )
     ground = shapely.union_all(terrain.foothold_polygons(layout)).buffer(
-        -regions.SHRINK_MARGIN_M + 1e-9, join_style="mitre")
+        -regions.SHRINK_MARGIN_M + 1e-9, join_style="mitre"
+    )
     area = shapely.union_all([shapely.Polygon(p) for p in pieces])
     rng = np.random.default_rng(3)
     x0, y0, x1, y1 = area.bounds
     for x, y in rng.uniform([x0, y0], [x1, y1], (2000, 2)):
         if area.contains(shapely.Point(x, y)):
-            corners = shapely.MultiPoint([(x + sx * hx, y + sy * hy) for sx in (-1, 1)
-                                          for sy in (-1, 1)])
+            corners = shapely.MultiPoint(
+                [(x + sx * hx, y + sy * hy) for sx in (-1, 1) for sy in (-1, 1)]
+            )
             assert ground.contains(corners), (x, y)

@@ -10,12 +10,25 @@ from gaitlab.sweep import spec as spec_mod
 
 
 def _lipm_spec():
-    return spec_mod.from_dict({
-        "scenario": "rerun-test", "sim": "lipm", "strategies": ["position+time", "full"],
-        "replicates": 2, "episode_s": 2.0, "seed": 3, "batch_size": 8,
-        "terrain": {"kind": "ditch"},
-        "axes": {"push_force_n": [200.0, 500.0], "gap_width_m": [0.2, 0.4],
-                 "push_direction_deg": [0.0], "push_onset_s": [0.5], "push_duration_s": [0.1]}})
+    return spec_mod.from_dict(
+        {
+            "scenario": "rerun-test",
+            "sim": "lipm",
+            "strategies": ["position+time", "full"],
+            "replicates": 2,
+            "episode_s": 2.0,
+            "seed": 3,
+            "batch_size": 8,
+            "terrain": {"kind": "ditch"},
+            "axes": {
+                "push_force_n": [200.0, 500.0],
+                "gap_width_m": [0.2, 0.4],
+                "push_direction_deg": [0.0],
+                "push_onset_s": [0.5],
+                "push_duration_s": [0.1],
+            },
+        }
+    )
 
 
 @pytest.mark.slow
@@ -26,12 +39,13 @@ def test_rerun_gives_the_rows_of_a_full_run_for_the_same_ids():
     # The full run in batches of 2 in id order (the batch shape of the rerun below: one compile).
     parts = []
     for start in range(0, spec.n_rollouts, 2):
-        cells = grid.cells(spec, ids[start:start + 2])
-        parts.append(backends.check_results(spec.sim, module.run_batch(spec, cells),
-                                            cells["valid"]))
+        cells = grid.cells(spec, ids[start : start + 2])
+        parts.append(
+            backends.check_results(spec.sim, module.run_batch(spec, cells), cells["valid"])
+        )
     results = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     full = engine.rollouts_table(spec, {**results, "rollout_id": ids})
-    pick = np.array([13, 2, 7, 9, 0])                  # any order, batches of 2 (one padded)
+    pick = np.array([13, 2, 7, 9, 0])  # any order, batches of 2 (one padded)
     table = rerun.rerun(spec, pick, batch_size=2)
     np.testing.assert_array_equal(table["rollout_id"], pick)
     for name in ("strategy", "push_force_n", "gap_width_m", "replicate", "outcome"):
@@ -50,8 +64,10 @@ def test_controller_overrides_change_the_spec_and_are_validated():
         rerun.with_controller(spec, {"no_such_field": 1.0})
 
 
-@pytest.mark.parametrize("ids, match", [([], "at least one"), ([0, 0], "at most once"),
-                                        ([-1], "must lie"), ([10**6], "must lie")])
+@pytest.mark.parametrize(
+    "ids, match",
+    [([], "at least one"), ([0, 0], "at most once"), ([-1], "must lie"), ([10**6], "must lie")],
+)
 def test_bad_rollout_ids_are_refused(ids, match):
     with pytest.raises(GaitlabError, match=match):
         rerun.rerun(_lipm_spec(), ids)
@@ -62,7 +78,7 @@ def test_rerun_on_mjx_with_another_drive_keeps_the_cells():
     # The preview's cells, 1.5 s of each rollout: the push (0.6-0.7 s) and the swing that
     # answers it (to 1.1 s), where the drives act.
     spec = spec_mod.from_dict({**spec_mod.load("sweeps/preview.toml").to_dict(), "episode_s": 1.5})
-    ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])   # 800 N over 0.5 m, full
+    ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])  # 800 N over 0.5 m, full
     default = rerun.rerun(spec, ids)
     arms = rerun.rerun(spec, ids, {"arm_momentum_drive": 1})
     for name in ("strategy", "push_force_n", "gap_width_m", "replicate"):

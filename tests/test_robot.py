@@ -15,8 +15,11 @@ def test_jaxon_scale_mass_and_height():
     # straight legs
     d.qpos[2] = robot.ANKLE_HEIGHT_M + robot.THIGH_LENGTH_M + robot.SHANK_LENGTH_M + 0.1
     mujoco.mj_kinematics(m, d)
-    top = max(d.geom_xpos[i][2] + m.geom_rbound[i] for i in range(m.ngeom)
-              if m.geom_type[i] == mujoco.mjtGeom.mjGEOM_SPHERE)
+    top = max(
+        d.geom_xpos[i][2] + m.geom_rbound[i]
+        for i in range(m.ngeom)
+        if m.geom_type[i] == mujoco.mjtGeom.mjGEOM_SPHERE
+    )
     assert 1.8 <= top <= 1.95
 
 
@@ -32,8 +35,11 @@ def test_only_sole_spheres_collide_and_sit_on_the_sole_corners():
     d = mujoco.MjData(m)
     d.qpos[3] = 1.0
     mujoco.mj_kinematics(m, d)
-    colliding = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i) for i in range(m.ngeom)
-                 if m.geom_contype[i] or m.geom_conaffinity[i]}
+    colliding = {
+        mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, i)
+        for i in range(m.ngeom)
+        if m.geom_contype[i] or m.geom_conaffinity[i]
+    }
     assert colliding == {n for side in robot.SOLE_CONTACT_GEOMS for n in side}
     for side in range(2):
         ankle = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, robot.ANKLE_SITES[side])]
@@ -57,8 +63,9 @@ def test_actuators_are_position_servos_with_limits():
         assert mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j) == robot.ACTUATOR_NAMES[i]
         assert m.actuator_forcelimited[i] and 50.0 <= m.actuator_forcerange[i, 1] <= 600.0
         np.testing.assert_allclose(m.actuator_ctrlrange[i], m.jnt_range[j])
-        assert (m.actuator_gainprm[i, 0] > 0
-                and m.actuator_biasprm[i, 1] == -m.actuator_gainprm[i, 0])
+        assert (
+            m.actuator_gainprm[i, 0] > 0 and m.actuator_biasprm[i, 1] == -m.actuator_gainprm[i, 0]
+        )
 
 
 def test_nominal_posture_stands_on_flat_floor_in_c():

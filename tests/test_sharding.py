@@ -43,15 +43,24 @@ print(len(manifest["devices"]), "devices")
 
 @pytest.mark.slow
 def test_four_devices_split_the_batch_and_give_the_one_device_table(tmp_path):
-    env = {**os.environ, "JAX_PLATFORMS": "cpu",
-           "XLA_FLAGS": "--xla_force_host_platform_device_count=4",
-           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
-    four = subprocess.run([sys.executable, "-c", FOUR_DEVICES, str(tmp_path / "four")], env=env,
-                          capture_output=True, text=True, timeout=120)
+    env = {
+        **os.environ,
+        "JAX_PLATFORMS": "cpu",
+        "XLA_FLAGS": "--xla_force_host_platform_device_count=4",
+        "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+    }
+    four = subprocess.run(
+        [sys.executable, "-c", FOUR_DEVICES, str(tmp_path / "four")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert four.returncode == 0, four.stderr
     assert four.stdout.splitlines() == [
         "batch_size: 6 does not split over 4 local devices; use a multiple of 4 (e.g. 4 or 8)",
-        "4 devices"]
+        "4 devices",
+    ]
     engine.run(spec.from_dict(tiny_spec()), tmp_path / "one", progress=False)
     one = (tmp_path / "one" / store.ROLLOUTS_FILE).read_bytes()
     assert (tmp_path / "four" / store.ROLLOUTS_FILE).read_bytes() == one

@@ -26,8 +26,8 @@ STAND_IN = """
   <geom name="foot_br" type="sphere" size="0.02" pos="-0.1 -0.06 -0.07"/>
 </body></worldbody></mujoco>
 """
-FOOT_DROP_M = 0.09   # body height at which the feet touch a surface at z = 0
-SINK_M = 0.01        # the batched test sinks the feet this deep into a top at z = 0
+FOOT_DROP_M = 0.09  # body height at which the feet touch a surface at z = 0
+SINK_M = 0.01  # the batched test sinks the feet this deep into a top at z = 0
 
 
 def stand_in():
@@ -35,9 +35,11 @@ def stand_in():
 
 
 def layouts():
-    return [terrain.stone_field(0.1, 3, k_stones=K, n_rows=2, stones_per_row=2),
-            terrain.ditch(0.3, k_stones=K, top_height_m=0.05),
-            terrain.stone_path(0.2, k_stones=K, n_stones=3, lateral_stagger_m=0.3)]
+    return [
+        terrain.stone_field(0.1, 3, k_stones=K, n_rows=2, stones_per_row=2),
+        terrain.ditch(0.3, k_stones=K, top_height_m=0.05),
+        terrain.stone_path(0.2, k_stones=K, n_stones=3, lateral_stagger_m=0.3),
+    ]
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +60,9 @@ def test_stone_fields_equal_what_the_compiler_derives():
     ids = stones.stone_ids(model)
     fields = stones.stone_geom_fields(lay)
     for name in ("geom_pos", "geom_quat", "geom_size", "geom_rbound", "geom_aabb"):
-        np.testing.assert_allclose(getattr(model, name)[ids], fields[name], atol=1e-12,
-                                   err_msg=name)
+        np.testing.assert_allclose(
+            getattr(model, name)[ids], fields[name], atol=1e-12, err_msg=name
+        )
 
 
 @pytest.mark.slow
@@ -77,10 +80,10 @@ def test_batched_layouts_give_the_compiled_world_poses(batched):
 @pytest.mark.slow
 def test_only_geometry_fields_are_batched(batched):
     _, _, mx, in_axes, _ = batched
-    leaves = jax.tree_util.tree_leaves_with_path(in_axes)   # None marks a shared field
+    leaves = jax.tree_util.tree_leaves_with_path(in_axes)  # None marks a shared field
     assert {jax.tree_util.keystr(path): v for path, v in leaves} == {
-        f".{name}": 0 for name in ("geom_pos", "geom_quat", "geom_size", "geom_rbound",
-                                   "geom_aabb")}
+        f".{name}": 0 for name in ("geom_pos", "geom_quat", "geom_size", "geom_rbound", "geom_aabb")
+    }
     assert mx.geom_pos.shape == (3, mx.ngeom, 3)
 
 
@@ -91,8 +94,8 @@ def test_collisions_are_feet_against_terrain_only_and_see_the_batched_stones(bat
     floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, stones.FLOOR_NAME)
     stone_ids = stones.stone_ids(model)
     terrain_ids = {floor, *stone_ids.tolist()}
-    geom = np.asarray(out._impl.contact.geom)          # (B, ncon, 2)
-    dist = np.asarray(out._impl.contact.dist)          # (B, ncon)
+    geom = np.asarray(out._impl.contact.geom)  # (B, ncon, 2)
+    dist = np.asarray(out._impl.contact.dist)  # (B, ncon)
     assert geom.shape[1] == len(FEET) * (K + 1)
     for g1, g2 in geom[0]:
         assert {g1, g2} & feet and {g1, g2} & terrain_ids
@@ -134,13 +137,15 @@ def test_scene_sets_collision_bits_and_rejects_bad_input():
     bits = {g.name: (g.contype, g.conaffinity) for g in spec.geoms}
     assert bits["torso"] == (0, 0)
     assert all(bits[f] == (stones.FOOT_CONTYPE, stones.FOOT_CONAFFINITY) for f in FEET)
-    assert bits["stone_0"] == bits[stones.FLOOR_NAME] == (stones.TERRAIN_CONTYPE,
-                                                          stones.TERRAIN_CONAFFINITY)
+    assert (
+        bits["stone_0"]
+        == bits[stones.FLOOR_NAME]
+        == (stones.TERRAIN_CONTYPE, stones.TERRAIN_CONAFFINITY)
+    )
     with pytest.raises(ValueError, match=r"foot_geoms: \['toe'\] not among"):
         stones.scene_spec(stand_in(), k_stones=K, foot_geoms=["toe"])
     with pytest.raises(ValueError, match="layout: has 4 stone slots, the pool has k_stones=6"):
-        stones.scene_spec(stand_in(), k_stones=K, foot_geoms=FEET,
-                          layout=terrain.ditch(k_stones=4))
+        stones.scene_spec(stand_in(), k_stones=K, foot_geoms=FEET, layout=terrain.ditch(k_stones=4))
     with pytest.raises(ValueError, match="clash with the stone pool"):
         stones.scene_spec(spec, k_stones=K, foot_geoms=FEET)
     mx = mjx.put_model(spec.compile())
@@ -153,7 +158,8 @@ HUMANOID = Path(__file__).resolve().parents[1] / "envs" / "humanoid.xml"
 
 def test_pool_composes_with_the_humanoid():
     feet = [g for side in robot.SOLE_CONTACT_GEOMS for g in side]
-    model = stones.scene_spec(os.fspath(HUMANOID), k_stones=8, foot_geoms=feet,
-                              layout=terrain.stone_path(0.2, k_stones=8)).compile()
+    model = stones.scene_spec(
+        os.fspath(HUMANOID), k_stones=8, foot_geoms=feet, layout=terrain.stone_path(0.2, k_stones=8)
+    ).compile()
     data = mjx.make_data(model)
     assert data._impl.contact.geom.shape[0] == len(feet) * (8 + 1)

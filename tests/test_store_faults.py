@@ -23,7 +23,7 @@ from gaitlab.sweep import backends, engine, spec, store
 
 pytestmark = pytest.mark.usefixtures("toy_registered")
 TESTS = pathlib.Path(__file__).resolve().parent
-N = 72                                    # rollouts of the tiny spec
+N = 72  # rollouts of the tiny spec
 
 
 def tiny(**overrides) -> spec.SweepSpec:
@@ -40,8 +40,9 @@ def table(run_dir) -> bytes:
 
 def credited(run_dir) -> list[int]:
     """Every rollout id the writers' records credit, with repeats, sorted."""
-    return sorted(i for s in store.read_writers(run_dir)
-                  for a, b in s["rollout_ranges"] for i in range(a, b))
+    return sorted(
+        i for s in store.read_writers(run_dir) for a, b in s["rollout_ranges"] for i in range(a, b)
+    )
 
 
 def ran() -> list[int]:
@@ -97,13 +98,28 @@ app.main(sys.argv[1:])
 def sweep_process(tmp_path, out, *, fault="", delay_s=0.0, batch_size=16, wait=True):
     spec_path = tmp_path / "tiny.toml"
     spec_path.write_text(spec.to_toml(tiny(batch_size=batch_size)))
-    env = {**os.environ, "FAULT": fault, "TOY_CALL_DELAY_S": str(delay_s), "JAX_PLATFORMS": "cpu",
-           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
-    command = [sys.executable, "-c", RUNNER, "sweep", str(spec_path), "--out", str(out),
-               "--quiet", "--no-plots"]
+    env = {
+        **os.environ,
+        "FAULT": fault,
+        "TOY_CALL_DELAY_S": str(delay_s),
+        "JAX_PLATFORMS": "cpu",
+        "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+    }
+    command = [
+        sys.executable,
+        "-c",
+        RUNNER,
+        "sweep",
+        str(spec_path),
+        "--out",
+        str(out),
+        "--quiet",
+        "--no-plots",
+    ]
     if not wait:
-        return subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+        return subprocess.Popen(
+            command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+        )
     return subprocess.run(command, env=env, capture_output=True, text=True, timeout=180)
 
 
@@ -112,7 +128,7 @@ def sweep_process(tmp_path, out, *, fault="", delay_s=0.0, batch_size=16, wait=T
 
 def _cut_in_half(path):
     data = path.read_bytes()
-    path.write_bytes(data[:len(data) // 2])
+    path.write_bytes(data[: len(data) // 2])
 
 
 DAMAGE = {
@@ -123,8 +139,9 @@ DAMAGE = {
 
 
 @pytest.mark.parametrize("damage", list(DAMAGE))
-def test_a_damaged_chunk_is_named_moved_aside_and_run_again(reference, tmp_path, monkeypatch,
-                                                            damage):
+def test_a_damaged_chunk_is_named_moved_aside_and_run_again(
+    reference, tmp_path, monkeypatch, damage
+):
     interrupt(tmp_path, monkeypatch, after_calls=3)
     DAMAGE[damage](chunk(tmp_path, 16, 32))
     with pytest.warns(UserWarning, match=re.escape(str(chunk(tmp_path, 16, 32)))) as warned:
@@ -135,8 +152,7 @@ def test_a_damaged_chunk_is_named_moved_aside_and_run_again(reference, tmp_path,
     assert "run again" in message
     moved = list((tmp_path / store.CHUNKS_DIR / store.DAMAGED_DIR).iterdir())
     assert [p.name for p in moved] == ["rollouts-000000016-000000032.npz"]
-    assert store.finished_ranges(tmp_path) == [(0, 16), (16, 32), (32, 48), (48, 64),
-                                                    (64, 72)]
+    assert store.finished_ranges(tmp_path) == [(0, 16), (16, 32), (32, 48), (48, 64), (64, 72)]
 
 
 def _rows_of_another_range(run_dir):
@@ -156,8 +172,9 @@ def _of_another_spec(run_dir):
 
 
 @pytest.mark.parametrize("foreign", [_rows_of_another_range, _half_its_rows, _of_another_spec])
-def test_a_chunk_whose_content_does_not_match_its_name_is_moved_aside(reference, tmp_path,
-                                                                      monkeypatch, foreign):
+def test_a_chunk_whose_content_does_not_match_its_name_is_moved_aside(
+    reference, tmp_path, monkeypatch, foreign
+):
     run = tmp_path / "run"
     interrupt(run, monkeypatch, after_calls=3)
     foreign(run)
@@ -187,13 +204,18 @@ def test_the_final_table_must_hold_each_rollout_once(tmp_path, monkeypatch):
 
     def doubled(*args, **kwargs):
         columns = real(*args, **kwargs)
-        return {name: np.concatenate([values[:16], values[:-16]]) for name, values in
-                columns.items()}
+        return {
+            name: np.concatenate([values[:16], values[:-16]]) for name, values in columns.items()
+        }
 
     monkeypatch.setattr(store, "read_chunks", doubled)
-    with pytest.raises(errors.GaitlabError, match=re.escape(
+    with pytest.raises(
+        errors.GaitlabError,
+        match=re.escape(
             f"{tmp_path / store.ROLLOUTS_FILE}: rollouts: ids 0-15 more than once, ids "
-            "56-71 missing; expected each of 0-71 once")):
+            "56-71 missing; expected each of 0-71 once"
+        ),
+    ):
         engine.run(tiny(), tmp_path, progress=False)
     assert not (tmp_path / store.ROLLOUTS_FILE).exists()
 
@@ -203,8 +225,9 @@ def test_the_final_table_must_hold_each_rollout_once(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 def test_killed_between_writing_a_chunk_and_moving_it_into_place(reference, tmp_path):
-    killed = sweep_process(tmp_path, tmp_path / "run",
-                           fault="replace:rollouts-000000032-000000048.npz")
+    killed = sweep_process(
+        tmp_path, tmp_path / "run", fault="replace:rollouts-000000032-000000048.npz"
+    )
     assert killed.returncode == -signal.SIGKILL, killed.stderr
     chunks = tmp_path / "run" / store.CHUNKS_DIR
     assert len(list(chunks.glob("rollouts-000000032-000000048.npz*.tmp"))) == 1
@@ -225,8 +248,12 @@ def test_a_chunk_on_disk_but_not_in_the_record_is_credited(reference, tmp_path, 
     done = [(a, a + 16) for a in range(0, 16 * kill_at_record, 16)]
     assert store.finished_ranges(tmp_path / "run") == done
     assert credited(tmp_path / "run") == list(range(16 * (kill_at_record - 1)))
-    with pytest.warns(UserWarning, match=re.escape(
-            f"rollouts {16 * (kill_at_record - 1)}-{16 * kill_at_record - 1} of the writer")):
+    with pytest.warns(
+        UserWarning,
+        match=re.escape(
+            f"rollouts {16 * (kill_at_record - 1)}-{16 * kill_at_record - 1} of the writer"
+        ),
+    ):
         manifest = engine.run(tiny(), tmp_path / "run", progress=False)
     assert ran() == list(range(16 * kill_at_record, N))
     assert_whole(tmp_path / "run", reference)
@@ -247,9 +274,13 @@ def test_a_second_writer_is_refused_with_the_first_ones_pid_host_and_start(refer
         while not chunk(tmp_path / "run", 0, 16).exists():
             assert first.poll() is None and time.monotonic() < deadline, first.communicate()
             time.sleep(0.1)
-        with pytest.raises(errors.GaitlabError, match=re.escape(
+        with pytest.raises(
+            errors.GaitlabError,
+            match=re.escape(
                 f"out: {tmp_path / 'run'} is being written by another gaitlab sweep (pid "
-                f"{first.pid} on {platform.node()}, started ")) as refused:
+                f"{first.pid} on {platform.node()}, started "
+            ),
+        ) as refused:
             engine.run(tiny(), tmp_path / "run", progress=False)
         assert "\n" not in str(refused.value)
         assert first.wait(timeout=180) == 0, first.communicate()
@@ -268,8 +299,10 @@ def test_the_lock_is_held_for_the_whole_sweep_and_released_after(tmp_path):
     with store.writer_lock(run):
         text = (run / store.LOCK_FILE).read_text()
         assert f"pid {os.getpid()} on {platform.node()}" in text
-        with pytest.raises(errors.GaitlabError, match="is being written by another gaitlab "
-                                                      f"sweep \\(pid {os.getpid()}"):
+        with pytest.raises(
+            errors.GaitlabError,
+            match=f"is being written by another gaitlab sweep \\(pid {os.getpid()}",
+        ):
             engine.run(tiny(), run, progress=False)
     engine.run(tiny(), run, progress=False)
     assert credited(run) == list(range(N))
@@ -298,21 +331,24 @@ def test_temporary_names_are_unique_per_process(tmp_path):
 
 
 def test_faults_across_resumes_of_other_batch_sizes(reference, tmp_path, monkeypatch):
-    interrupt(tmp_path, monkeypatch, after_calls=2)                     # 0-16, 16-32
-    interrupt(tmp_path, monkeypatch, after_calls=2, batch_size=7)       # 32-39, 39-46
+    interrupt(tmp_path, monkeypatch, after_calls=2)  # 0-16, 16-32
+    interrupt(tmp_path, monkeypatch, after_calls=2, batch_size=7)  # 32-39, 39-46
     _cut_in_half(chunk(tmp_path, 32, 39))
-    (tmp_path / store.WRITERS_FILE).unlink()                       # the record is lost
+    (tmp_path / store.WRITERS_FILE).unlink()  # the record is lost
     with pytest.warns(UserWarning, match=re.escape(str(chunk(tmp_path, 32, 39)))):
         engine.run(tiny(batch_size=5), tmp_path, progress=False)
     assert ran() == list(range(32, 39)) + list(range(46, N))
     assert_whole(tmp_path, reference)
     assert [s["rollout_ranges"] for s in store.read_writers(tmp_path)] == [
-        [[0, 16], [16, 32]], [[39, 46]],
-        [[32, 37], [37, 39], [46, 51], [51, 56], [56, 61], [61, 66], [66, 71], [71, 72]]]
+        [[0, 16], [16, 32]],
+        [[39, 46]],
+        [[32, 37], [37, 39], [46, 51], [51, 56], [56, 61], [61, 66], [66, 71], [71, 72]],
+    ]
 
 
-def test_a_batch_whose_launch_fails_leaves_the_batch_before_it_written(reference, tmp_path,
-                                                                       monkeypatch):
+def test_a_batch_whose_launch_fails_leaves_the_batch_before_it_written(
+    reference, tmp_path, monkeypatch
+):
     # The engine launches batch k + 1 before it writes batch k: an error in that launch (a
     # layout the host cannot build, say) must not lose batch k.
     real = toy_backend.run_batch

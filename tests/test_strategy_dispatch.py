@@ -15,8 +15,10 @@ from gaitlab.core import polygon as P
 
 W = 3.13
 SOLE = (-0.095, 0.115, -0.065, 0.065)
-METHODS = {F.Strategy.CAPTURE_REGION: capture_region.decide,
-           F.Strategy.DCM_TIMING: dcm_timing.decide}
+METHODS = {
+    F.Strategy.CAPTURE_REGION: capture_region.decide,
+    F.Strategy.DCM_TIMING: dcm_timing.decide,
+}
 # decide_footstep on a batch of robots under one traced strategy code: one jitted function for
 # every call below (a compile per batch size, not per call).
 DECIDE = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))
@@ -28,15 +30,26 @@ def inputs(batch, seed=0):
     f = lambda v: jnp.asarray(v, jnp.float32)  # noqa: E731
     states = F.StepState(
         cp_m=f(rng.uniform([-0.1, -0.3], [0.6, 0.4], (batch, 2))),
-        omega_per_s=f(np.full(batch, W)), foot_pos_m=f(rng.uniform(-0.02, 0.02, (batch, 2))),
+        omega_per_s=f(np.full(batch, W)),
+        foot_pos_m=f(rng.uniform(-0.02, 0.02, (batch, 2))),
         foot_yaw_rad=f(rng.uniform(-0.3, 0.3, batch)),
         nominal_landing_m=f(rng.uniform([-0.1, 0.1], [0.4, 0.3], (batch, 2))),
-        time_to_liftoff_s=f(rng.uniform(0.2, 0.8, batch)), t_min_s=f(np.full(batch, 0.2)),
-        t_max_s=f(np.full(batch, 1.5)), swing_foot_m=f(rng.uniform(-0.3, 0.0, (batch, 2))),
-        swing_s_per_m=f(np.full(batch, 0.6)), lead_s=f(np.full(batch, 0.1)))
-    regs = P.stack([P.rectangle(-0.3, 0.2, 0.05, 0.35, n_max=8),
-                    P.rectangle(0.5, 1.2, 0.05, 0.35, n_max=8),
-                    P.from_points([(0.2, -0.4), (0.6, -0.3), (0.5, 0.0), (0.25, -0.05)], 8)], 4, 8)
+        time_to_liftoff_s=f(rng.uniform(0.2, 0.8, batch)),
+        t_min_s=f(np.full(batch, 0.2)),
+        t_max_s=f(np.full(batch, 1.5)),
+        swing_foot_m=f(rng.uniform(-0.3, 0.0, (batch, 2))),
+        swing_s_per_m=f(np.full(batch, 0.6)),
+        lead_s=f(np.full(batch, 0.1)),
+    )
+    regs = P.stack(
+        [
+            P.rectangle(-0.3, 0.2, 0.05, 0.35, n_max=8),
+            P.rectangle(0.5, 1.2, 0.05, 0.35, n_max=8),
+            P.from_points([(0.2, -0.4), (0.6, -0.3), (0.5, 0.0), (0.25, -0.05)], 8),
+        ],
+        4,
+        8,
+    )
     return states, P.rectangle(*SOLE, n_max=8), regs, F.step_params(torque_max_nm=(21.0, 130.0))
 
 
@@ -49,10 +62,12 @@ def assert_same(a, b):
 @pytest.mark.parametrize("code", sorted(METHODS))
 def test_the_switch_gives_the_method_s_own_decision(code):
     states, sole, regs, params = inputs(64)
-    own = jax.jit(jax.vmap(METHODS[code], in_axes=(0, None, None, None)))(states, sole, regs,
-                                                                          params)
+    own = jax.jit(jax.vmap(METHODS[code], in_axes=(0, None, None, None)))(
+        states, sole, regs, params
+    )
     by_int = jax.jit(jax.vmap(lambda s: F.decide_footstep(int(code), s, sole, regs, params)))(
-        states)
+        states
+    )
     traced = DECIDE(jnp.int32(code), states, sole, regs, params)
     assert_same(by_int, own)
     np.testing.assert_allclose(traced.landing_m, own.landing_m, atol=1e-6)
@@ -69,7 +84,8 @@ def test_a_batch_mixing_all_seven_strategies_decides_each_robot_as_alone():
     states, sole, regs, params = inputs(70, seed=1)
     codes = jnp.asarray(np.arange(70) % len(F.Strategy), jnp.int32)
     mixed = jax.jit(jax.vmap(F.decide_footstep, in_axes=(0, 0, None, None, None)))(
-        codes, states, sole, regs, params)
+        codes, states, sole, regs, params
+    )
     for code in F.Strategy:
         rows = np.flatnonzero(np.asarray(codes) == int(code))
         pick = functools.partial(lambda x, rows: x[rows], rows=rows)

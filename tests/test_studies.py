@@ -18,10 +18,14 @@ def test_there_are_studies():
 @pytest.mark.slow
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_study_script_answers_help(script):
-    out = subprocess.run([sys.executable, str(script), "--help"], cwd=ROOT, capture_output=True,
-                         text=True, timeout=300,
-                         env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin",
-                                                      "MUJOCO_GL": "disable"})
+    out = subprocess.run(
+        [sys.executable, str(script), "--help"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin", "MUJOCO_GL": "disable"},
+    )
     assert out.returncode == 0, out.stderr[-2000:]
     # mujoco.mjx prints a note on stdout when the optional warp package is missing
     assert any(line.startswith("usage:") for line in out.stdout.splitlines()), out.stdout[-2000:]

@@ -47,13 +47,26 @@ def reference(tmp_path_factory):
 
 
 def test_rollout_ids_enumerate_the_cartesian_product_with_replicates_fastest():
-    s = tiny(axes=dict(push_force_n=[0.0, 100.0], gap_width_m=[0.1, 0.3, 0.5],
-                       push_direction_deg=[0.0, 90.0], push_onset_s=[1.0], push_duration_s=[0.1]))
+    s = tiny(
+        axes=dict(
+            push_force_n=[0.0, 100.0],
+            gap_width_m=[0.1, 0.3, 0.5],
+            push_direction_deg=[0.0, 90.0],
+            push_onset_s=[1.0],
+            push_duration_s=[0.1],
+        )
+    )
     cells = grid.cells(s, np.arange(s.n_rollouts))
-    seen = list(zip(cells["push_force_n"], cells["gap_width_m"], cells["push_direction_deg"],
-                    cells["strategy"], cells["replicate"]))
-    expected = list(itertools.product([0.0, 100.0], [0.1, 0.3, 0.5], [0.0, 90.0], [0, 4],
-                                      range(4)))
+    seen = list(
+        zip(
+            cells["push_force_n"],
+            cells["gap_width_m"],
+            cells["push_direction_deg"],
+            cells["strategy"],
+            cells["replicate"],
+        )
+    )
+    expected = list(itertools.product([0.0, 100.0], [0.1, 0.3, 0.5], [0.0, 90.0], [0, 4], range(4)))
     assert seen == expected and s.n_rollouts == 96
     assert all(cells[name].dtype == dtype for name, dtype in backends.CELL_COLUMNS.items())
     some = np.array([95, 3, 40])
@@ -81,8 +94,9 @@ def test_rollout_key_is_fold_in_of_the_seed():
 @given(st.integers(1, 60), st.integers(1, 9), st.lists(st.booleans(), min_size=1, max_size=12))
 def test_missing_ranges_cover_the_rest_once(n, batch_size, pattern):
     # finished ranges: a pattern of done/not-done blocks of 5 ids
-    finished = [(a, min(a + 5, n)) for i, a in enumerate(range(0, n, 5))
-                if pattern[i % len(pattern)]]
+    finished = [
+        (a, min(a + 5, n)) for i, a in enumerate(range(0, n, 5)) if pattern[i % len(pattern)]
+    ]
     todo = store.missing_ranges(n, finished, batch_size)
     ids = sorted(i for a, b in finished + todo for i in range(a, b))
     assert ids == list(range(n))
@@ -97,13 +111,13 @@ def test_same_spec_twice_gives_the_same_table(reference, tmp_path):
     first = engine.run(tiny(), tmp_path / "again", progress=False)
     assert rollouts_csv(tmp_path / "again") == rollouts_csv(out)
     toy_backend.calls.clear()
-    assert engine.run(tiny(), tmp_path / "again", progress=False) == first   # finished: kept
+    assert engine.run(tiny(), tmp_path / "again", progress=False) == first  # finished: kept
     assert not toy_backend.calls
 
 
 def test_results_do_not_depend_on_batch_size(reference, tmp_path):
     out, _ = reference
-    engine.run(tiny(batch_size=5), tmp_path / "b5", progress=False)   # 15 calls, the last padded
+    engine.run(tiny(batch_size=5), tmp_path / "b5", progress=False)  # 15 calls, the last padded
     assert rollouts_csv(tmp_path / "b5") == rollouts_csv(out)
     assert sorted(np.concatenate(toy_backend.calls).tolist()) == list(range(72))
 
@@ -118,7 +132,7 @@ def test_tables_and_manifest(reference):
     assert np.array_equal(rows["outcome"], [outcomes.NAMES[c] for c in rows["outcome_code"]])
     assert np.array_equal(np.isnan(rows["failure_time_s"]), rows["success"])
     assert {"steps_to_recover", "max_cog_torque_nm", "case_counts_f", "env_steps"} <= set(rows)
-    assert 0 < rows["success"].mean() < 1                      # the toy grid has both outcomes
+    assert 0 < rows["success"].mean() < 1  # the toy grid has both outcomes
 
     cells = store.read_csv(out / store.GRID_FILE)
     assert len(cells["n"]) == 3 * 3 * 2 and np.all(cells["n"] == 4)
@@ -149,7 +163,8 @@ def test_interrupted_sweep_resumes_without_losing_or_repeating(reference, tmp_pa
     interrupt(tmp_path / "run", monkeypatch, after_calls=2)
     assert store.finished_ranges(tmp_path / "run") == [(0, 16), (16, 32)]
     (tmp_path / "run" / store.CHUNKS_DIR / "rollouts-000000032-000000048.npz.tmp").write_bytes(
-        b"half a file")
+        b"half a file"
+    )
     toy_backend.calls.clear()
     manifest = engine.run(tiny(), tmp_path / "run", progress=False)
     assert np.concatenate(toy_backend.calls).tolist() == list(range(32, 72))
@@ -168,15 +183,20 @@ def test_resuming_chunks_of_another_commit_warns_and_keeps_both_records(tmp_path
     monkeypatch.setattr(provenance, "git_state", lambda: {"commit": "a" * 40, "dirty": False})
     interrupt(tmp_path, monkeypatch, after_calls=1)
     monkeypatch.setattr(provenance, "git_state", lambda: {"commit": "b" * 40, "dirty": False})
-    with pytest.warns(UserWarning, match=re.escape(f"out: {tmp_path}: rollouts 0-15 ran at commit "
-                                                   f"{'a' * 40} (this writer: {'b' * 40})")):
+    with pytest.warns(
+        UserWarning,
+        match=re.escape(
+            f"out: {tmp_path}: rollouts 0-15 ran at commit {'a' * 40} (this writer: {'b' * 40})"
+        ),
+    ):
         manifest = engine.run(tiny(), tmp_path, progress=False)
     assert [s["git"]["commit"][0] for s in manifest["writers"]] == ["a", "b"]
     assert manifest["rollouts_resumed"] == 16
 
 
 def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier_writers(
-        reference, tmp_path, monkeypatch):
+    reference, tmp_path, monkeypatch
+):
     """A results folder committed without chunks/ (or a chunk deleted): the rollouts run again,
     and writers.json counts each rollout for one writer only."""
     out, _ = reference
@@ -184,9 +204,13 @@ def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier
     interrupt(tmp_path, monkeypatch, after_calls=2)
     (tmp_path / store.CHUNKS_DIR / "rollouts-000000000-000000016.npz").unlink()
     toy_backend.calls.clear()
-    with pytest.warns(UserWarning, match=re.escape(
+    with pytest.warns(
+        UserWarning,
+        match=re.escape(
             f"out: {tmp_path}: 16 rollouts of the writer at commit aaaaaaa have no chunk file in "
-            f"{store.CHUNKS_DIR}/")):
+            f"{store.CHUNKS_DIR}/"
+        ),
+    ):
         manifest = engine.run(tiny(), tmp_path, progress=False)
     assert np.concatenate(toy_backend.calls).tolist() == list(range(0, 16)) + list(range(32, 72))
     first, second = manifest["writers"]
@@ -195,34 +219,46 @@ def test_chunks_missing_from_a_folder_run_again_and_leave_the_records_of_earlier
     assert manifest["rollouts_resumed"] == 16
     assert rollouts_csv(tmp_path) == rollouts_csv(out)
     assert "chunks from 2 writers: 16 rollouts on 1 x cpu at aaaaaaa; 56 rollouts" in (
-        engine.describe(manifest, "run"))
+        engine.describe(manifest, "run")
+    )
 
 
-@pytest.mark.parametrize("text, why", [
-    ('[{"id": "x"', "not JSON"),
-    ('{"id": "x"}', "expected a list of writer records, got dict"),
-    ('[{"id": "x"}]', "record 0 lacks started_at, finished_at, host, devices, git, command, "
-                      "rollout_ranges"),
-    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
-     '"git": "a", "command": [], "rollout_ranges": []}]',
-     "record 0: git must hold commit and dirty"),
-    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
-     '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": [[16, 0]]}]',
-     "record 0: rollout_ranges must be [start, stop] pairs"),
-    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
-     '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": 16}]',
-     "record 0: rollout_ranges must be [start, stop] pairs"),
-    ('[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
-     '"git": {"commit": "a", "dirty": false}, "command": [], '
-     '"rollout_ranges": [[false, true]]}]',
-     "record 0: rollout_ranges must be [start, stop] pairs"),
-])
-def test_resuming_over_a_broken_writers_file_names_what_is_wrong(tmp_path, monkeypatch, text,
-                                                                  why):
+@pytest.mark.parametrize(
+    "text, why",
+    [
+        ('[{"id": "x"', "not JSON"),
+        ('{"id": "x"}', "expected a list of writer records, got dict"),
+        (
+            '[{"id": "x"}]',
+            "record 0 lacks started_at, finished_at, host, devices, git, command, rollout_ranges",
+        ),
+        (
+            '[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+            '"git": "a", "command": [], "rollout_ranges": []}]',
+            "record 0: git must hold commit and dirty",
+        ),
+        (
+            '[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+            '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": [[16, 0]]}]',
+            "record 0: rollout_ranges must be [start, stop] pairs",
+        ),
+        (
+            '[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+            '"git": {"commit": "a", "dirty": false}, "command": [], "rollout_ranges": 16}]',
+            "record 0: rollout_ranges must be [start, stop] pairs",
+        ),
+        (
+            '[{"id": "x", "started_at": "", "finished_at": "", "host": "", "devices": [], '
+            '"git": {"commit": "a", "dirty": false}, "command": [], '
+            '"rollout_ranges": [[false, true]]}]',
+            "record 0: rollout_ranges must be [start, stop] pairs",
+        ),
+    ],
+)
+def test_resuming_over_a_broken_writers_file_names_what_is_wrong(tmp_path, monkeypatch, text, why):
     interrupt(tmp_path, monkeypatch, after_calls=1)
     (tmp_path / store.WRITERS_FILE).write_text(text)
-    with pytest.raises(ValueError,
-                       match=re.escape(f"{tmp_path / store.WRITERS_FILE}: {why}")):
+    with pytest.raises(ValueError, match=re.escape(f"{tmp_path / store.WRITERS_FILE}: {why}")):
         engine.run(tiny(), tmp_path, progress=False)
     assert store.finished_ranges(tmp_path) == [(0, 16)]
 
@@ -232,15 +268,35 @@ def test_killed_sweep_resumes_with_another_batch_size(reference, tmp_path):
     out, _ = reference
     spec_path = tmp_path / "tiny.toml"
     spec_path.write_text(spec.to_toml(tiny()))
-    script = ("import sys; from gaitlab.sweep import backends; from gaitlab.cli import app; "
-              "backends.BACKENDS['toy'] = 'toy_backend'; app.main(sys.argv[1:])")
+    script = (
+        "import sys; from gaitlab.sweep import backends; from gaitlab.cli import app; "
+        "backends.BACKENDS['toy'] = 'toy_backend'; app.main(sys.argv[1:])"
+    )
     # Killed as it launches the fifth batch: the fourth, launched before the third was
     # written (engine._run_chunks), dies with the process; the first three are on disk.
-    env = {**os.environ, "TOY_KILL_AFTER_CALLS": "4", "JAX_PLATFORMS": "cpu",
-           "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
-    killed = subprocess.run([sys.executable, "-c", script, "sweep", str(spec_path), "--out",
-                             str(tmp_path / "run"), "--quiet", "--no-plots"], env=env,
-                            capture_output=True, text=True, timeout=120)
+    env = {
+        **os.environ,
+        "TOY_KILL_AFTER_CALLS": "4",
+        "JAX_PLATFORMS": "cpu",
+        "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+    }
+    killed = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            script,
+            "sweep",
+            str(spec_path),
+            "--out",
+            str(tmp_path / "run"),
+            "--quiet",
+            "--no-plots",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert killed.returncode == -9, killed.stderr
     assert store.finished_ranges(tmp_path / "run") == [(0, 16), (16, 32), (32, 48)]
     assert not (tmp_path / "run" / store.ROLLOUTS_FILE).exists()
@@ -254,10 +310,17 @@ def test_killed_sweep_resumes_with_another_batch_size(reference, tmp_path):
 
 def test_resuming_into_a_folder_of_another_spec_is_an_error(reference, tmp_path):
     out, _ = reference
-    with pytest.raises(ValueError, match=re.escape(f"out: {out} holds a sweep of another spec "
-                                                   "(differs in seed, axes.push_force_n)")):
-        engine.run(tiny(seed=1, axes={**tiny_spec()["axes"], "push_force_n": [0.0, 50.0]}), out,
-                  progress=False)
+    with pytest.raises(
+        ValueError,
+        match=re.escape(
+            f"out: {out} holds a sweep of another spec (differs in seed, axes.push_force_n)"
+        ),
+    ):
+        engine.run(
+            tiny(seed=1, axes={**tiny_spec()["axes"], "push_force_n": [0.0, 50.0]}),
+            out,
+            progress=False,
+        )
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(ValueError, match="is not empty and holds no spec.toml"):
         engine.run(tiny(), tmp_path, progress=False)
@@ -270,8 +333,10 @@ def test_backend_registry_errors(monkeypatch):
     with pytest.raises(ValueError, match="sim: unknown 'bullet'; allowed: lipm"):
         backends.load("bullet")
     monkeypatch.setitem(backends.BACKENDS, "gone", "gaitlab.no_such_backend")
-    with pytest.raises(ValueError, match=re.escape("sim: backend 'gone' (gaitlab.no_such_backend) "
-                                                   "cannot be imported")):
+    with pytest.raises(
+        ValueError,
+        match=re.escape("sim: backend 'gone' (gaitlab.no_such_backend) cannot be imported"),
+    ):
         backends.load("gone")
     monkeypatch.setitem(backends.BACKENDS, "nobatch", "json")
     with pytest.raises(ValueError, match="has no run_batch function"):
@@ -279,23 +344,32 @@ def test_backend_registry_errors(monkeypatch):
 
 
 def _good_results(n=4):
-    return {"outcome": np.array([0, 1, 2, 0]),
-            "failure_time_s": np.array([np.nan, 1.0, 2.0, np.nan]),
-            "steps_to_recover": np.arange(n)}
+    return {
+        "outcome": np.array([0, 1, 2, 0]),
+        "failure_time_s": np.array([np.nan, 1.0, 2.0, np.nan]),
+        "steps_to_recover": np.arange(n),
+    }
 
 
-@pytest.mark.parametrize("change, message", [
-    (lambda r: r.pop("failure_time_s"), "result column 'failure_time_s' missing"),
-    (lambda r: r.update(steps_to_recover=np.arange(3)), "has shape (3,), expected (4,)"),
-    (lambda r: r.update(outcome=np.array([0, 1, 9, 0])), "outcome 9 in row 2 is not a code"),
-    (lambda r: r.update(outcome=np.array([0, -1, 2, 0])), "outcome -1 in row 1 is not a code"),
-    (lambda r: r.update(outcome=np.array([0.0, 1, 2, 0])), "outcome must hold integer codes"),
-    (lambda r: r.update(failure_time_s=np.array([0.5, 1.0, 2.0, np.nan])),
-     "failure_time_s must be NaN exactly for successful rollouts; row 0 has outcome success"),
-    (lambda r: r.update(gap_width_m=np.zeros(4)), "result column 'gap_width_m' must be an "
-                                                  "identifier other than the cell columns"),
-    (lambda r: r.update(label=np.array(list("abcd"))), "'label' has dtype <U1"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (lambda r: r.pop("failure_time_s"), "result column 'failure_time_s' missing"),
+        (lambda r: r.update(steps_to_recover=np.arange(3)), "has shape (3,), expected (4,)"),
+        (lambda r: r.update(outcome=np.array([0, 1, 9, 0])), "outcome 9 in row 2 is not a code"),
+        (lambda r: r.update(outcome=np.array([0, -1, 2, 0])), "outcome -1 in row 1 is not a code"),
+        (lambda r: r.update(outcome=np.array([0.0, 1, 2, 0])), "outcome must hold integer codes"),
+        (
+            lambda r: r.update(failure_time_s=np.array([0.5, 1.0, 2.0, np.nan])),
+            "failure_time_s must be NaN exactly for successful rollouts; row 0 has outcome success",
+        ),
+        (
+            lambda r: r.update(gap_width_m=np.zeros(4)),
+            "result column 'gap_width_m' must be an identifier other than the cell columns",
+        ),
+        (lambda r: r.update(label=np.array(list("abcd"))), "'label' has dtype <U1"),
+    ],
+)
 def test_backend_results_are_checked(change, message):
     results = _good_results()
     change(results)
@@ -326,8 +400,10 @@ def test_cli_sweep_default_out_and_errors(tmp_path, monkeypatch, capsys):
     with pytest.raises(SystemExit) as exit_info:
         cli.main(["sweep", str(spec_path), "--batch-size", "0"])
     assert exit_info.value.code == 2
-    assert f"gaitlab sweep: error: {spec_path}: batch_size: must be an integer >= 1" in \
-        capsys.readouterr().err
+    assert (
+        f"gaitlab sweep: error: {spec_path}: batch_size: must be an integer >= 1"
+        in capsys.readouterr().err
+    )
 
 
 def test_cli_sweep_help_reads_well(capsys):

@@ -7,13 +7,24 @@ import pytest
 
 from gaitlab.sweep import engine, spec
 
-pytestmark = pytest.mark.slow   # compiled pendulum rollouts
+pytestmark = pytest.mark.slow  # compiled pendulum rollouts
 
 TINY = {
-    "scenario": "tiny", "sim": "lipm", "strategies": ["position", "full"], "replicates": 4,
-    "episode_s": 2.0, "seed": 3, "batch_size": 72, "terrain": {"kind": "ditch"},
-    "axes": {"push_force_n": [0, 600, 1200], "gap_width_m": [0.2, 0.4, 0.6],
-             "push_direction_deg": [0], "push_onset_s": [0.5], "push_duration_s": [0.1]},
+    "scenario": "tiny",
+    "sim": "lipm",
+    "strategies": ["position", "full"],
+    "replicates": 4,
+    "episode_s": 2.0,
+    "seed": 3,
+    "batch_size": 72,
+    "terrain": {"kind": "ditch"},
+    "axes": {
+        "push_force_n": [0, 600, 1200],
+        "gap_width_m": [0.2, 0.4, 0.6],
+        "push_direction_deg": [0],
+        "push_onset_s": [0.5],
+        "push_duration_s": [0.1],
+    },
 }
 
 

@@ -38,8 +38,7 @@ def test_ditch_and_path_have_the_exact_gap(gap):
 
 
 @settings(max_examples=25, deadline=None)
-@given(gap=st.floats(0.0, 0.6), seed=st.integers(0, 2**31 - 1),
-       per_row=st.integers(1, 3))
+@given(gap=st.floats(0.0, 0.6), seed=st.integers(0, 2**31 - 1), per_row=st.integers(1, 3))
 def test_field_narrowest_gap_is_exact_and_no_gap_is_narrower(gap, seed, per_row):
     lay = terrain.stone_field(gap, seed, k_stones=K, n_rows=4, stones_per_row=per_row)
     rows = [[0]] + [list(range(1 + r * per_row, 1 + (r + 1) * per_row)) for r in range(4)]
@@ -84,12 +83,14 @@ def test_rotation_matches_mujoco_xyz_euler():
 
 
 def test_footholds_of_a_tilted_stone_are_its_projected_top_face():
-    lay = terrain.make_layout([[1.0, 2.0, 0.3]], [[0.2, 0.1, 0.05]], [[0.0, 0.3, 0.0]],
-                              k_stones=2)
+    lay = terrain.make_layout([[1.0, 2.0, 0.3]], [[0.2, 0.1, 0.05]], [[0.0, 0.3, 0.0]], k_stones=2)
     corners = terrain.footholds_m(lay)[0]
     half_x = 0.2 * math.cos(0.3)
-    np.testing.assert_allclose(corners, [[1 - half_x, 1.9], [1 + half_x, 1.9],
-                                         [1 + half_x, 2.1], [1 - half_x, 2.1]], atol=1e-12)
+    np.testing.assert_allclose(
+        corners,
+        [[1 - half_x, 1.9], [1 + half_x, 1.9], [1 + half_x, 2.1], [1 - half_x, 2.1]],
+        atol=1e-12,
+    )
 
 
 def test_merged_blocks_are_separate_stones_close_together():
@@ -105,30 +106,41 @@ def test_from_config_dispatches_and_names_bad_keys():
     lay = terrain.from_config({"kind": "path", "gap_width_m": 0.3, "n_stones": 2}, k_stones=K)
     assert int(lay.active.sum()) == 3
     field = terrain.from_config({"kind": "field"}, k_stones=K, seed=5)
-    np.testing.assert_array_equal(field.top_center_m,
-                                  terrain.stone_field(k_stones=K, seed=5).top_center_m)
+    np.testing.assert_array_equal(
+        field.top_center_m, terrain.stone_field(k_stones=K, seed=5).top_center_m
+    )
     with pytest.raises(ValueError, match=r"kind: must be one of \['ditch', 'field'"):
         terrain.from_config({"kind": "maze"}, k_stones=K)
     with pytest.raises(ValueError, match=r"path: unknown keys \['gap'\]"):
         terrain.from_config({"kind": "path", "gap": 0.3}, k_stones=K)
 
 
-ONE = dict(top_center_m=[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]],
-           half_size_m=[[0.2, 0.2, 0.1], [0.2, 0.2, 0.1]])
+ONE = dict(
+    top_center_m=[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]], half_size_m=[[0.2, 0.2, 0.1], [0.2, 0.2, 0.1]]
+)
 
 
-@pytest.mark.parametrize("change, message", [
-    (dict(top_center_m=[[0.0, 0.0, 0.0], [0.3, 0.1, 0.2]]),
-     r"stones 0 and 1 overlap \(0\.03 m\^2"),
-    (dict(half_size_m=[[0.2, 0.2, 0.1], [0.2, -0.2, 0.1]]),
-     r"half_size_m: stone 1 has half sizes \[0\.2, -0\.2, 0\.1\]; all must be > 0"),
-    (dict(top_center_m=[[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]]),
-     r"top_center_m: stone 1 is not finite"),
-    (dict(rpy_rad=[[0.0, 0.0, 0.0], [0.0, 0.0, np.inf]]), r"rpy_rad: stone 1 is not finite"),
-    (dict(rpy_rad=[[0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]), r"rpy_rad: stone 0 has roll/pitch"),
-    (dict(k_stones=1), r"k_stones: layout has 2 stones but the pool holds k_stones=1"),
-    (dict(half_size_m=[[0.2, 0.2], [0.2, 0.2]]), r"half_size_m: expected shape \(2, 3\)"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        (
+            dict(top_center_m=[[0.0, 0.0, 0.0], [0.3, 0.1, 0.2]]),
+            r"stones 0 and 1 overlap \(0\.03 m\^2",
+        ),
+        (
+            dict(half_size_m=[[0.2, 0.2, 0.1], [0.2, -0.2, 0.1]]),
+            r"half_size_m: stone 1 has half sizes \[0\.2, -0\.2, 0\.1\]; all must be > 0",
+        ),
+        (
+            dict(top_center_m=[[0.0, 0.0, 0.0], [np.nan, 0.0, 0.0]]),
+            r"top_center_m: stone 1 is not finite",
+        ),
+        (dict(rpy_rad=[[0.0, 0.0, 0.0], [0.0, 0.0, np.inf]]), r"rpy_rad: stone 1 is not finite"),
+        (dict(rpy_rad=[[0.0, 1.0, 0.0], [0.0, 0.0, 0.0]]), r"rpy_rad: stone 0 has roll/pitch"),
+        (dict(k_stones=1), r"k_stones: layout has 2 stones but the pool holds k_stones=1"),
+        (dict(half_size_m=[[0.2, 0.2], [0.2, 0.2]]), r"half_size_m: expected shape \(2, 3\)"),
+    ],
+)
 def test_bad_layouts_raise_naming_the_problem(change, message):
     args = {**ONE, "k_stones": 4, **change}
     with pytest.raises(ValueError, match=message):
@@ -140,16 +152,24 @@ def test_touching_stones_are_allowed():
     assert lay.active.all()
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda: terrain.ditch(-0.1, k_stones=K), "gap_width_m: must be a finite number >= 0"),
-    (lambda: terrain.stone_path(np.nan, k_stones=K), "gap_width_m"),
-    (lambda: terrain.stone_path(0.2, k_stones=K, stone_length_m=-0.3), "stone_length_m"),
-    (lambda: terrain.stone_path(0.2, k_stones=4, n_stones=6),
-     "layout has 7 stones but the pool holds k_stones=4"),
-    (lambda: terrain.stone_field(0.2, 0, k_stones=K, width_range_m=(0.3, 0.2)), "width_range_m"),
-    (lambda: terrain.stone_field(0.2, 0, k_stones=K, max_tilt_rad=1.0), "max_tilt_rad"),
-    (lambda: terrain.merged_stones(k_stones=K, n_blocks=0), "n_blocks"),
-])
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: terrain.ditch(-0.1, k_stones=K), "gap_width_m: must be a finite number >= 0"),
+        (lambda: terrain.stone_path(np.nan, k_stones=K), "gap_width_m"),
+        (lambda: terrain.stone_path(0.2, k_stones=K, stone_length_m=-0.3), "stone_length_m"),
+        (
+            lambda: terrain.stone_path(0.2, k_stones=4, n_stones=6),
+            "layout has 7 stones but the pool holds k_stones=4",
+        ),
+        (
+            lambda: terrain.stone_field(0.2, 0, k_stones=K, width_range_m=(0.3, 0.2)),
+            "width_range_m",
+        ),
+        (lambda: terrain.stone_field(0.2, 0, k_stones=K, max_tilt_rad=1.0), "max_tilt_rad"),
+        (lambda: terrain.merged_stones(k_stones=K, n_blocks=0), "n_blocks"),
+    ],
+)
 def test_generators_validate_their_parameters(call, message):
     with pytest.raises(ValueError, match=message):
         call()

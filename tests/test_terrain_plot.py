@@ -14,8 +14,22 @@ def test_figure_from_a_name_and_from_a_toml_spec(tmp_path):
     spec = tmp_path / "spec.toml"
     spec.write_text('[terrain]\nkind = "field"\ngap_width_m = 0.1\nn_rows = 2\n')
     out2 = tmp_path / "field.png"
-    cli.main(["terrain", str(spec), "--out", str(out2), "--seed", "3",
-                       "--swing", "right", "--support", "0", "0.1", "0"])
+    cli.main(
+        [
+            "terrain",
+            str(spec),
+            "--out",
+            str(out2),
+            "--seed",
+            "3",
+            "--swing",
+            "right",
+            "--support",
+            "0",
+            "0.1",
+            "0",
+        ]
+    )
     assert out2.stat().st_size > 10_000
 
 

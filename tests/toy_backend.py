@@ -24,8 +24,8 @@ from gaitlab.sim import outcomes, sharding
 from gaitlab.sweep import backends, grid
 
 STEPS_PER_ROLLOUT = 100
-devices_used = set()   # devices holding the outcomes of the last batch
-calls = []             # rollout ids of each batch run in this process (valid rows only)
+devices_used = set()  # devices holding the outcomes of the last batch
+calls = []  # rollout ids of each batch run in this process (valid rows only)
 
 
 @functools.partial(jax.jit, static_argnames="seed")
@@ -38,8 +38,9 @@ def _rollouts(cells, seed):
     failed = jnp.where(cells["gap_width_m"] > 0.3, outcomes.FELL_INTO_GAP, outcomes.TIPPED)
     return {
         "outcome": jnp.where(success, outcomes.SUCCESS, failed).astype(jnp.int32),
-        "failure_time_s": jnp.where(success, jnp.nan,
-                                    cells["push_onset_s"] + 0.5 + 0.1 * jnp.abs(noise[:, 1])),
+        "failure_time_s": jnp.where(
+            success, jnp.nan, cells["push_onset_s"] + 0.5 + 0.1 * jnp.abs(noise[:, 1])
+        ),
         "steps_to_recover": jnp.where(success, 1 + (impulse_ns > 10.0), 0).astype(jnp.int32),
         "max_cog_torque_nm": jnp.abs(noise[:, 1]) * 100.0 * (cells["strategy"] == 4),
         "first_landing_x_m": jnp.where(impulse_ns > 0, 0.25 + 0.01 * impulse_ns, jnp.nan),
@@ -56,8 +57,9 @@ def run_batch(spec, cells):
         os.kill(os.getpid(), signal.SIGKILL)
     time.sleep(float(os.environ.get("TOY_CALL_DELAY_S", "0")))
     calls.append(cells["rollout_id"][cells["valid"]])
-    results = _rollouts(sharding.shard_rows({k: v for k, v in cells.items() if k != "valid"}),
-                        spec.seed)
+    results = _rollouts(
+        sharding.shard_rows({k: v for k, v in cells.items() if k != "valid"}), spec.seed
+    )
     devices_used.clear()
     devices_used.update(results["outcome"].sharding.device_set)
     return results
@@ -74,10 +76,23 @@ def gait_timing(spec):
 
 def tiny_spec(**overrides) -> dict:
     """A TOML-shaped spec for the toy backend: 3 forces x 3 gaps x 2 strategies x 4 replicates."""
-    data = dict(scenario="tiny", sim="toy", strategies=["none", "full"], replicates=4,
-                episode_s=3.0, seed=0, batch_size=16, terrain={"kind": "ditch"},
-                axes=dict(push_force_n=[0.0, 100.0, 200.0], gap_width_m=[0.1, 0.3, 0.5],
-                          push_direction_deg=[0.0], push_onset_s=[1.0], push_duration_s=[0.1]))
+    data = dict(
+        scenario="tiny",
+        sim="toy",
+        strategies=["none", "full"],
+        replicates=4,
+        episode_s=3.0,
+        seed=0,
+        batch_size=16,
+        terrain={"kind": "ditch"},
+        axes=dict(
+            push_force_n=[0.0, 100.0, 200.0],
+            gap_width_m=[0.1, 0.3, 0.5],
+            push_direction_deg=[0.0],
+            push_onset_s=[1.0],
+            push_duration_s=[0.1],
+        ),
+    )
     data.update(overrides)
     return data
 
@@ -107,4 +122,3 @@ def toy_registered(monkeypatch):
     """The toy backend registered as sim = "toy" for one test."""
     monkeypatch.setitem(backends.BACKENDS, "toy", "toy_backend")
     calls.clear()
-

@@ -36,8 +36,10 @@ def agreement(a, b) -> dict:
     fail_a = np.asarray(a["failure_time_s"], np.float64)[ia]
     fail_b = np.asarray(b["failure_time_s"], np.float64)[ib]
     both_failed = np.isfinite(fail_a) & np.isfinite(fail_b)
-    land = [np.stack([np.asarray(t[f"first_landing_{c}_m"], np.float64)[i] for c in "xy"], -1)
-            for t, i in ((a, ia), (b, ib))]
+    land = [
+        np.stack([np.asarray(t[f"first_landing_{c}_m"], np.float64)[i] for c in "xy"], -1)
+        for t, i in ((a, ia), (b, ib))
+    ]
     both_landed = np.all(np.isfinite(land[0]) & np.isfinite(land[1]), axis=-1)
     return {
         "paired": int(ia.size),
@@ -47,12 +49,17 @@ def agreement(a, b) -> dict:
         "failure_time_difference_s": _spread(np.abs(fail_a - fail_b)[both_failed]),
         "landed_in_both": int(both_landed.sum()),
         "first_landing_difference_m": _spread(
-            np.linalg.norm(land[0] - land[1], axis=-1)[both_landed]),
-        "differing": [{k: a[k][ia[i]].item() for k in PAIR_KEYS}
-                      | {"outcome_a": str(outcome_a[i]), "outcome_b": str(outcome_b[i])}
-                      for i in differ],
-        **{name: [int(np.sum(t[name])) if name in t else None for t in (a, b)]
-           for name in ("contact_ticks", "contacts_dropped_at_cap")},
+            np.linalg.norm(land[0] - land[1], axis=-1)[both_landed]
+        ),
+        "differing": [
+            {k: a[k][ia[i]].item() for k in PAIR_KEYS}
+            | {"outcome_a": str(outcome_a[i]), "outcome_b": str(outcome_b[i])}
+            for i in differ
+        ],
+        **{
+            name: [int(np.sum(t[name])) if name in t else None for t in (a, b)]
+            for name in ("contact_ticks", "contacts_dropped_at_cap")
+        },
     }
 
 
@@ -67,13 +74,17 @@ def describe(agree: dict, name_a: str, name_b: str) -> str:
         f"failure time |difference| over the {agree['failed_in_both']} failed in both: median "
         f"{f['median']:.3f} s, largest {f['max']:.3f} s",
         f"first landing |difference| over the {agree['landed_in_both']} landed in both: median "
-        f"{d['median']:.2e} m, largest {d['max']:.2e} m"]
-    for name, ticks, dropped in zip((name_a, name_b), agree["contact_ticks"],
-                                    agree["contacts_dropped_at_cap"]):
+        f"{d['median']:.2e} m, largest {d['max']:.2e} m",
+    ]
+    for name, ticks, dropped in zip(
+        (name_a, name_b), agree["contact_ticks"], agree["contacts_dropped_at_cap"]
+    ):
         if ticks is None or dropped is None:
-            continue                              # a run without contacts (the pendulum's)
-        lines.append(f"{name}: {ticks} penetrating contact-ticks, {dropped} of them dropped by "
-                     f"the caps (fraction {dropped / max(ticks, 1):.2e})")
+            continue  # a run without contacts (the pendulum's)
+        lines.append(
+            f"{name}: {ticks} penetrating contact-ticks, {dropped} of them dropped by "
+            f"the caps (fraction {dropped / max(ticks, 1):.2e})"
+        )
     for row in agree["differing"]:
         cell = ", ".join(f"{k} {v}" for k, v in row.items() if not k.startswith("outcome_"))
         lines.append(f"differs: {cell}: {row['outcome_a']} against {row['outcome_b']}")
@@ -86,13 +97,17 @@ def write(run_a, run_b) -> tuple[pathlib.Path | None, str]:
     run_a, run_b = pathlib.Path(run_a), pathlib.Path(run_b)
     seeds = store.read_spec(run_a).seed, store.read_spec(run_b).seed
     if seeds[0] != seeds[1]:
-        return None, (f"no rollout-by-rollout agreement: {run_a.name} ran seed {seeds[0]}, "
-                      f"{run_b.name} seed {seeds[1]} (their rollouts are not the same ones)\n")
+        return None, (
+            f"no rollout-by-rollout agreement: {run_a.name} ran seed {seeds[0]}, "
+            f"{run_b.name} seed {seeds[1]} (their rollouts are not the same ones)\n"
+        )
     a, b = store.read_rollouts(run_a), store.read_rollouts(run_b)
     agree = agreement(a, b)
     if agree["paired"] == 0:
-        return None, (f"no rollout-by-rollout agreement: {run_a.name} and {run_b.name} share no "
-                      "rollout (same cell, replicate and rollout id)\n")
+        return None, (
+            f"no rollout-by-rollout agreement: {run_a.name} and {run_b.name} share no "
+            "rollout (same cell, replicate and rollout id)\n"
+        )
     path = run_a / "figures" / f"compare-{run_b.name}.txt"
     path.parent.mkdir(exist_ok=True)
     text = describe(agree, run_a.name, run_b.name)

@@ -31,12 +31,16 @@ from gaitlab.sweep.spec import SweepSpec, Uniform
 FORCE = "push_force_n"
 ONSET = "push_onset_s"
 PHASE = "onset_phase"
-LABELS = {"push_force_n": "push force [N]", "push_direction_deg": "push direction [deg]",
-          "push_onset_s": "push onset [s]", "push_duration_s": "push duration [s]",
-          PHASE: "onset phase in the step cycle (0 = lift-off)"}
-MIN_PER_BIN = 30              # rollouts of a strategy per bin, on average, before adding a bin
+LABELS = {
+    "push_force_n": "push force [N]",
+    "push_direction_deg": "push direction [deg]",
+    "push_onset_s": "push onset [s]",
+    "push_duration_s": "push duration [s]",
+    PHASE: "onset phase in the step cycle (0 = lift-off)",
+}
+MIN_PER_BIN = 30  # rollouts of a strategy per bin, on average, before adding a bin
 MIN_BINS, MAX_BINS = 2, 12
-MAX_LABELLED = 30             # bins x strategies up to which each point is labelled k/n
+MAX_LABELLED = 30  # bins x strategies up to which each point is labelled k/n
 DPI = 120
 
 
@@ -48,8 +52,9 @@ def gait_timing(spec: SweepSpec) -> tuple[float, float, float] | None:
     return None if timing is None else tuple(float(t) for t in timing(spec))
 
 
-def onset_phase(onset_s, initial_shift_s: float, single_support_s: float,
-                double_support_s: float) -> np.ndarray:
+def onset_phase(
+    onset_s, initial_shift_s: float, single_support_s: float, double_support_s: float
+) -> np.ndarray:
     """Phase in [0, 1) of push onsets (...,) [s] in the nominal step cycle (module docstring);
     NaN for an onset before the first lift-off."""
     cycle = single_support_s + double_support_s
@@ -104,16 +109,33 @@ def plot(spec: SweepSpec, rollouts, out_dir, timing=None) -> list[pathlib.Path]:
     out_dir = pathlib.Path(out_dir)
     written = []
     for axis, dist in spec.drawn.items():
-        written += _figure(spec, rollouts, out_dir, axis, rollouts[axis], (dist.low, dist.high),
-                           f"success-vs-{axis}", LABELS[axis], "")
+        written += _figure(
+            spec,
+            rollouts,
+            out_dir,
+            axis,
+            rollouts[axis],
+            (dist.low, dist.high),
+            f"success-vs-{axis}",
+            LABELS[axis],
+            "",
+        )
         if axis == ONSET and timing is not None:
             phase = onset_phase(rollouts[axis], *timing)
             early = int(np.sum(np.isnan(phase)))
-            note = (f"; {early} onsets before the first lift-off left out" if early else "")
-            written += _figure(spec, rollouts, out_dir, PHASE, phase, (0.0, 1.0),
-                               "success-vs-onset-phase", LABELS[PHASE],
-                               f"; step cycle {timing[1]:g} s single + {timing[2]:g} s double "
-                               f"support, first lift-off at {timing[0]:g} s{note}")
+            note = f"; {early} onsets before the first lift-off left out" if early else ""
+            written += _figure(
+                spec,
+                rollouts,
+                out_dir,
+                PHASE,
+                phase,
+                (0.0, 1.0),
+                "success-vs-onset-phase",
+                LABELS[PHASE],
+                f"; step cycle {timing[1]:g} s single + {timing[2]:g} s double "
+                f"support, first lift-off at {timing[0]:g} s{note}",
+            )
     return written
 
 
@@ -133,11 +155,20 @@ def _figure(spec, rollouts, out_dir, name, values, limits, stem, xlabel, note):
     edges = np.linspace(limits[0], limits[1], n_bins(per_strategy) + 1)
     tables = []
     for title, mask in panels:
-        table = binned(np.asarray(values, np.float64)[mask],
-                       np.asarray(rollouts["success"], bool)[mask],
-                       np.asarray(rollouts["strategy"])[mask], spec.strategies, edges)
-        tables.append({"panel": np.full(len(table["n"]), title), "axis": np.full(
-            len(table["n"]), name), **table})
+        table = binned(
+            np.asarray(values, np.float64)[mask],
+            np.asarray(rollouts["success"], bool)[mask],
+            np.asarray(rollouts["strategy"])[mask],
+            spec.strategies,
+            edges,
+        )
+        tables.append(
+            {
+                "panel": np.full(len(table["n"]), title),
+                "axis": np.full(len(table["n"]), name),
+                **table,
+            }
+        )
     joined = {key: np.concatenate([t[key] for t in tables]) for key in tables[0]}
     csv_path = out_dir / f"{stem}.csv"
     store.write_csv(csv_path, joined)
@@ -148,22 +179,38 @@ def _figure(spec, rollouts, out_dir, name, values, limits, stem, xlabel, note):
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     width = edges[1] - edges[0]
     offsets = (np.arange(len(spec.strategies)) - (len(spec.strategies) - 1) / 2) * (
-        0.6 * width / max(len(spec.strategies), 1))
+        0.6 * width / max(len(spec.strategies), 1)
+    )
     labelled = (len(edges) - 1) * len(spec.strategies) <= MAX_LABELLED
     for ax, (title, _), table in zip(axes, panels, tables):
         for offset, strategy in zip(offsets, spec.strategies):
             mine = table["strategy"] == strategy
             centre = 0.5 * (table["bin_low"][mine] + table["bin_high"][mine]) + offset
             rate = table["success_rate"][mine]
-            err = np.stack([rate - table["success_ci_low"][mine],
-                            table["success_ci_high"][mine] - rate])
-            ax.errorbar(centre, rate, yerr=err, marker="o", markersize=3, capsize=2,
-                        linewidth=1, label=strategy)
+            err = np.stack(
+                [rate - table["success_ci_low"][mine], table["success_ci_high"][mine] - rate]
+            )
+            ax.errorbar(
+                centre,
+                rate,
+                yerr=err,
+                marker="o",
+                markersize=3,
+                capsize=2,
+                linewidth=1,
+                label=strategy,
+            )
             if labelled:
                 for x, y, k, n in zip(centre, rate, table["k"][mine], table["n"][mine]):
                     if n:
-                        ax.annotate(f"{k}/{n}", (x, y), fontsize=6, ha="center",
-                                    xytext=(0, 4), textcoords="offset points")
+                        ax.annotate(
+                            f"{k}/{n}",
+                            (x, y),
+                            fontsize=6,
+                            ha="center",
+                            xytext=(0, 4),
+                            textcoords="offset points",
+                        )
         ax.set_xlim(edges[0], edges[-1])
         ax.set_xticks(edges)
         ax.tick_params(axis="x", labelsize=7, rotation=45)
@@ -172,11 +219,14 @@ def _figure(spec, rollouts, out_dir, name, values, limits, stem, xlabel, note):
         ax.set_ylabel("success rate")
         ax.set_title(title, fontsize=9)
         ax.grid(alpha=0.3)
-    for ax in axes[len(panels):]:
+    for ax in axes[len(panels) :]:
         ax.set_visible(False)
     axes[0].legend(fontsize=7)
-    fig.suptitle(f"{spec.scenario} ({spec.sim}): success in bins of {xlabel}, Wilson 95 % "
-                 f"intervals, gap widths pooled{note}", fontsize=10)
+    fig.suptitle(
+        f"{spec.scenario} ({spec.sim}): success in bins of {xlabel}, Wilson 95 % "
+        f"intervals, gap widths pooled{note}",
+        fontsize=10,
+    )
     png_path = out_dir / f"{stem}.png"
     fig.savefig(png_path, dpi=DPI)
     return [png_path, csv_path]

@@ -29,7 +29,7 @@ FORCE, GAP = "push_force_n", "gap_width_m"
 AXES = (FORCE, GAP)
 ROW_KEYS = ("strategy", FORCE, GAP, "push_direction_deg", "push_onset_s", "push_duration_s")
 UNITS = {FORCE: "N", GAP: "m"}
-CSV_FILE = "monotonicity.csv"   # in RUN/figures/
+CSV_FILE = "monotonicity.csv"  # in RUN/figures/
 
 
 def rising_pairs(cells, along: str, confidence: float = 0.95) -> dict[str, np.ndarray]:
@@ -59,7 +59,7 @@ def rising_pairs(cells, along: str, confidence: float = 0.95) -> dict[str, np.nd
         members = np.flatnonzero(row_of == r)
         members = members[np.argsort(values[members], kind="stable")]
         for a, i in enumerate(members):
-            for j in members[a + 1:]:
+            for j in members[a + 1 :]:
                 if values[j] > values[i] and rate[j] > rate[i] and high[i] < low[j]:
                     found.append((i, j))
     lower = np.asarray([i for i, _ in found], np.int64)
@@ -107,7 +107,7 @@ def bands(cells, along: str, confidence: float = 0.95) -> list[Band]:
         in_row = np.ones(len(values), bool)
         for c, v in zip(fixed, key):
             in_row &= np.asarray(cells[c]) == v
-        grid_values = np.unique(values[in_row])                 # the row's cells, in order
+        grid_values = np.unique(values[in_row])  # the row's cells, in order
         cell = {}
         for c in np.flatnonzero(in_row):
             cell[float(values[c])] = (float(values[c]), int(cells["k"][c]), int(cells["n"][c]))
@@ -139,8 +139,12 @@ def _text(value) -> str:
 
 def _band(along, fixed, key, run, beaten, cell) -> Band:
     high = sorted(set().union(*(beaten[v] for v in run)))
-    return Band(along=along, row=dict(zip(fixed, key)), low=tuple(cell[v] for v in run),
-                high=tuple(cell[v] for v in high))
+    return Band(
+        along=along,
+        row=dict(zip(fixed, key)),
+        low=tuple(cell[v] for v in run),
+        high=tuple(cell[v] for v in high),
+    )
 
 
 def markdown(all_bands: list[Band], show_push: bool = False) -> list[str]:
@@ -152,13 +156,19 @@ def markdown(all_bands: list[Band], show_push: bool = False) -> list[str]:
     lines = [head, "|---" * (head.count("|") - 1) + "|"]
     for b in all_bands:
         other = GAP if b.along == FORCE else FORCE
-        low, high = (", ".join(f"{v:g} {UNITS[b.along]} {k}/{n}" for v, k, n in cells)
-                     for cells in (b.low, b.high))
-        line = (f"| {b.row['strategy']} | {'force' if b.along == FORCE else 'gap width'} | "
-                f"{_text(b.row[other])} {UNITS[other]} | {low} | {high} |")
+        low, high = (
+            ", ".join(f"{v:g} {UNITS[b.along]} {k}/{n}" for v, k, n in cells)
+            for cells in (b.low, b.high)
+        )
+        line = (
+            f"| {b.row['strategy']} | {'force' if b.along == FORCE else 'gap width'} | "
+            f"{_text(b.row[other])} {UNITS[other]} | {low} | {high} |"
+        )
         if show_push:
-            line += (f" {_text(b.row['push_direction_deg'])} deg at "
-                     f"{_text(b.row['push_onset_s'])} s for {_text(b.row['push_duration_s'])} s |")
+            line += (
+                f" {_text(b.row['push_direction_deg'])} deg at "
+                f"{_text(b.row['push_onset_s'])} s for {_text(b.row['push_duration_s'])} s |"
+            )
         lines.append(line)
     return lines
 

@@ -20,7 +20,7 @@ from gaitlab.sim.mjx import scene as mjx_scene
 from gaitlab.sweep import backend_mjx, grid, store
 from gaitlab.sweep import spec as spec_mod
 
-RECORD_EVERY = 20   # 2 ms steps per recorded frame: 25 frames per second
+RECORD_EVERY = 20  # 2 ms steps per recorded frame: 25 frames per second
 
 
 def recorded_row(run_dir: pathlib.Path, rollout_id: int) -> dict:
@@ -34,13 +34,16 @@ def recorded_row(run_dir: pathlib.Path, rollout_id: int) -> dict:
                 if int(row["rollout_id"]) == rollout_id:
                     return row
             except (KeyError, TypeError, ValueError):
-                raise ValueError(f"{path}: row {i + 1} has no integer rollout_id; not a sweep's "
-                                 "rollouts table, or one cut short") from None
+                raise ValueError(
+                    f"{path}: row {i + 1} has no integer rollout_id; not a sweep's "
+                    "rollouts table, or one cut short"
+                ) from None
     raise ValueError(f"rollout: {rollout_id} is not in {path}")
 
 
-def replay(run_dir, rollout_id: int, out=None,
-           progress: Callable[[str], None] | None = None) -> dict:
+def replay(
+    run_dir, rollout_id: int, out=None, progress: Callable[[str], None] | None = None
+) -> dict:
     """Re-simulate rollout_id of a sweep; returns {recorded, replayed, video}.
 
     Raises ValueError for a run that is not an mjx sweep, an unknown rollout, or a replayed
@@ -51,12 +54,13 @@ def replay(run_dir, rollout_id: int, out=None,
     run_dir = pathlib.Path(run_dir)
     spec = spec_mod.load(run_dir / store.SPEC_FILE)
     if spec.sim != "mjx":
-        raise ValueError(f"render: {run_dir} is a {spec.sim!r} sweep; only mjx sweeps have a "
-                         "humanoid to film")
+        raise ValueError(
+            f"render: {run_dir} is a {spec.sim!r} sweep; only mjx sweeps have a humanoid to film"
+        )
 
     row = recorded_row(run_dir, rollout_id)
     out = pathlib.Path(out) if out else run_dir / f"rollout-{rollout_id}.mp4"
-    if out.suffix.lower() != ".mp4":   # refused before the simulation, not after it
+    if out.suffix.lower() != ".mp4":  # refused before the simulation, not after it
         raise ValueError(f"video: expected a .mp4 file name, got {str(out)!r}")
     cells = grid.cells(spec, np.array([rollout_id]))
     say(f"compiling and simulating rollout {rollout_id} alone ({spec.episode_s:g} s)...")
@@ -66,12 +70,20 @@ def replay(run_dir, rollout_id: int, out=None,
     qpos = np.asarray(trace[1][0])
     fps = 1.0 / (RECORD_EVERY * robot.TIMESTEP_S)
     say(f"rendering {len(qpos)} frames into {out}...")
-    video.video(mjx_scene.layout_model(layouts[0]), qpos, fps, out,
-                 still_s=float(cells["push_onset_s"][0]), still_path=out.with_suffix(".png"))
+    video.video(
+        mjx_scene.layout_model(layouts[0]),
+        qpos,
+        fps,
+        out,
+        still_s=float(cells["push_onset_s"][0]),
+        still_path=out.with_suffix(".png"),
+    )
     summary = dict(recorded=row["outcome"], replayed=replayed, video=str(out))
     if replayed != row["outcome"]:
-        raise ValueError(f"render: rollout {rollout_id} replayed as {replayed}, recorded as "
-                         f"{row['outcome']} (video {out}); keys, layouts and pushes do not "
-                         "depend on the batch, but float rounding does, so a rollout on the "
-                         "edge of its cell's outcome can end the other way when simulated alone")
+        raise ValueError(
+            f"render: rollout {rollout_id} replayed as {replayed}, recorded as "
+            f"{row['outcome']} (video {out}); keys, layouts and pushes do not "
+            "depend on the batch, but float rounding does, so a rollout on the "
+            "edge of its cell's outcome can end the other way when simulated alone"
+        )
     return summary

@@ -38,22 +38,33 @@ def summarize(spec: SweepSpec, cells) -> str:
     """The markdown summary of a grid table (store.GRID_FILE's columns)."""
     lines = [f"# {spec.scenario} ({spec.sim}): {int(np.sum(cells['n']))} rollouts", ""]
     for _, title, rows in push_groups(cells):
-        lines += ["## " + title.lstrip("; ").capitalize(), "",
-                  "| strategy | successes | rate |", "|---|---|---|"]
+        lines += [
+            "## " + title.lstrip("; ").capitalize(),
+            "",
+            "| strategy | successes | rate |",
+            "|---|---|---|",
+        ]
         for s in spec.strategies:
             mine = rows & (cells["strategy"] == s)
             k, n = int(np.sum(cells["k"][mine])), int(np.sum(cells["n"][mine]))
             lines.append(f"| {s} | {k}/{n} | {k / max(n, 1):.2f} |")
         if spec.drawn.get("push_force_n"):
-            lines += ["", f"The push force is drawn per rollout "
-                      f"({spec.drawn['push_force_n'].text} N): no largest force withstood "
-                      f"(figures/success-vs-push_force_n.png bins it)."]
+            lines += [
+                "",
+                f"The push force is drawn per rollout "
+                f"({spec.drawn['push_force_n'].text} N): no largest force withstood "
+                f"(figures/success-vs-push_force_n.png bins it).",
+            ]
             gaps = []
         else:
-            lines += ["", f"Largest push force [N] with every force up to it recovered in at "
-                      f"least {THRESHOLD:.0%} of the rollouts (- : not even the smallest):", "",
-                      "| gap [m] | " + " | ".join(spec.strategies) + " |",
-                      "|---" * (len(spec.strategies) + 1) + "|"]
+            lines += [
+                "",
+                f"Largest push force [N] with every force up to it recovered in at "
+                f"least {THRESHOLD:.0%} of the rollouts (- : not even the smallest):",
+                "",
+                "| gap [m] | " + " | ".join(spec.strategies) + " |",
+                "|---" * (len(spec.strategies) + 1) + "|",
+            ]
             gaps = np.unique(cells["gap_width_m"])
         for gap in gaps:
             entries = []
@@ -63,9 +74,13 @@ def summarize(spec: SweepSpec, cells) -> str:
                 entries.append("-" if np.isnan(f) else f"{f:g}")
             lines.append(f"| {gap:g} | " + " | ".join(entries) + " |")
         if "full" in spec.strategies and len(spec.strategies) > 1:
-            lines += ["", "Against `full`, cell by cell (Wilson 95 % intervals disjoint):", "",
-                      "| strategy | cells above | cells below | mean difference |",
-                      "|---|---|---|---|"]
+            lines += [
+                "",
+                "Against `full`, cell by cell (Wilson 95 % intervals disjoint):",
+                "",
+                "| strategy | cells above | cells below | mean difference |",
+                "|---|---|---|---|",
+            ]
             lines += _against(spec, cells, rows, "full")
         lines += ["", MONOTONICITY_TITLE, ""]
         mine = {name: values[rows] for name, values in cells.items()}
@@ -75,10 +90,12 @@ def summarize(spec: SweepSpec, cells) -> str:
     return "\n".join(lines)
 
 
-MONOTONICITY_TITLE = ("Success rising with the push force or the gap width (a harder cell's "
-                      "Wilson 95 % interval wholly above an easier one's, every pair of a row "
-                      "compared; each dip once, every pair in "
-                      f"`{store.FIGURES_DIR}/{monotonicity.CSV_FILE}`):")
+MONOTONICITY_TITLE = (
+    "Success rising with the push force or the gap width (a harder cell's "
+    "Wilson 95 % interval wholly above an easier one's, every pair of a row "
+    "compared; each dip once, every pair in "
+    f"`{store.FIGURES_DIR}/{monotonicity.CSV_FILE}`):"
+)
 
 
 def _against(spec: SweepSpec, cells, rows, reference: str) -> list[str]:

@@ -9,12 +9,17 @@ from matplotlib.figure import Figure
 
 from gaitlab.bench import step as bench_step
 
-AXES = (("batch", "batch size (envs)", True), ("stones", "stones per env", False),
-        ("solver_iterations", "Newton iterations", False),
-        ("contact_cap", "contact cap per geom pair", False))
-SERIES = (("raw_steps_per_s", "(a) raw mjx.step", "tab:gray", "o--"),
-          ("raw_state_only_steps_per_s", "(a0) raw, sensors dropped", "silver", "^:"),
-          ("pipeline_steps_per_s", "(c) full rollout step", "tab:blue", "s-"))
+AXES = (
+    ("batch", "batch size (envs)", True),
+    ("stones", "stones per env", False),
+    ("solver_iterations", "Newton iterations", False),
+    ("contact_cap", "contact cap per geom pair", False),
+)
+SERIES = (
+    ("raw_steps_per_s", "(a) raw mjx.step", "tab:gray", "o--"),
+    ("raw_state_only_steps_per_s", "(a0) raw, sensors dropped", "silver", "^:"),
+    ("pipeline_steps_per_s", "(c) full rollout step", "tab:blue", "s-"),
+)
 
 
 def _base_row(rows):
@@ -44,8 +49,15 @@ def _along(rows, key):
 
 def _color(part: str) -> str:
     """A part's colour, the same in every figure."""
-    return ("tab:gray" if part.startswith("raw") else "silver" if "sensors" in part
-            else "tab:orange" if part.startswith("controller") else "tab:blue")
+    return (
+        "tab:gray"
+        if part.startswith("raw")
+        else "silver"
+        if "sensors" in part
+        else "tab:orange"
+        if part.startswith("controller")
+        else "tab:blue"
+    )
 
 
 def _plot_breakdown(ax, row):
@@ -54,10 +66,9 @@ def _plot_breakdown(ax, row):
     for name, ns in bench_step.breakdown_ns(row):
         ax.barh(0, ns, height=0.5, left=left, color=_color(name), label=f"{name}: {ns:.0f}")
         left += ns
-    ax.axvline(1e9 / row["raw_steps_per_s"] / 0.9, color="k", ls="--", lw=1,
-               label="(c)/(a) = 0.9")
+    ax.axvline(1e9 / row["raw_steps_per_s"] / 0.9, color="k", ls="--", lw=1, label="(c)/(a) = 0.9")
     ax.set_yticks([])
-    ax.set_ylim(-0.4, 1.5)                        # room for the legend above the bar
+    ax.set_ylim(-0.4, 1.5)  # room for the legend above the bar
     ax.set_xlim(0, 1.35 * left)
     ax.set_xlabel("ns per env-step")
     ax.set_title(f"base row: (c)/(a) {row['pipeline_over_raw']:.2f}", fontsize=8)
@@ -72,10 +83,13 @@ def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
     fig = Figure(figsize=(4.2 * len(panels) + 5.0, 3.6), layout="constrained")
     base = _base(rows)
     cap = {None: "contact cap not recorded", -1: "no contact cap"}.get(
-        base["contact_cap"], f"contact cap {base['contact_cap']}")
-    fig.suptitle(f"gaitlab bench step on {doc['device']}:\nbase batch {base['batch']}, "
-                 f"{base['stones']} stones, {base['solver_iterations']} Newton iterations, {cap}",
-                 fontsize=9)
+        base["contact_cap"], f"contact cap {base['contact_cap']}"
+    )
+    fig.suptitle(
+        f"gaitlab bench step on {doc['device']}:\nbase batch {base['batch']}, "
+        f"{base['stones']} stones, {base['solver_iterations']} Newton iterations, {cap}",
+        fontsize=9,
+    )
     grid = fig.add_gridspec(1, len(panels) + 1, width_ratios=[4.2] * len(panels) + [5.0])
     for i, (key, label, log) in enumerate(panels):
         ax = fig.add_subplot(grid[0, i])
@@ -84,12 +98,18 @@ def plot_step(doc: dict, path: pathlib.Path) -> pathlib.Path:
         # Caps are categories (16, none); the other axes are numbers.
         x = list(range(len(sel))) if key == "contact_cap" else values
         for field, name, color, style in SERIES:
-            if all(field in r for r in sel):     # rows before (a0) was timed lack it
+            if all(field in r for r in sel):  # rows before (a0) was timed lack it
                 ax.plot(x, [r[field] for r in sel], style, color=color, label=name)
         for xi, r in zip(x, sel):
-            ax.annotate(f"{r['pipeline_over_raw']:.2f}", (xi, r["pipeline_steps_per_s"]),
-                        textcoords="offset points", xytext=(0, -12), ha="center", fontsize=7,
-                        color="tab:blue")
+            ax.annotate(
+                f"{r['pipeline_over_raw']:.2f}",
+                (xi, r["pipeline_steps_per_s"]),
+                textcoords="offset points",
+                xytext=(0, -12),
+                ha="center",
+                fontsize=7,
+                color="tab:blue",
+            )
         if log:
             ax.set_xscale("log", base=2)
         ax.set_xticks(x, ["none" if key == "contact_cap" and v == -1 else str(v) for v in values])

@@ -35,11 +35,21 @@ from gaitlab.bench import step as bench_step
 from gaitlab.sim.mjx import rollout as mjx_rollout
 
 OTHER = "other"
-UNATTRIBUTED = "unattributed"   # a device's kernel that no HLO instruction of the module names
-TOP_KERNELS = 40        # the row keeps the kernels with the most time
+UNATTRIBUTED = "unattributed"  # a device's kernel that no HLO instruction of the module names
+TOP_KERNELS = 40  # the row keeps the kernels with the most time
 # Instructions whose trace events enclose other kernels' (on a CPU) or are none (a GPU's loops).
-CONTAINERS = frozenset({"while", "conditional", "call", "tuple", "get-tuple-element",
-                        "parameter", "constant", "bitcast"})
+CONTAINERS = frozenset(
+    {
+        "while",
+        "conditional",
+        "call",
+        "tuple",
+        "get-tuple-element",
+        "parameter",
+        "constant",
+        "bitcast",
+    }
+)
 _COMPUTATION = re.compile(r"^\s*(?:ENTRY\s+)?%?([\w.\-]+)\s.*->.*\{\s*$")
 _INSTRUCTION = re.compile(r"^\s*(?:ROOT\s+)?%?([\w.\-]+)\s*=\s*(.*)$")
 _OPCODE = re.compile(r"(?:^|[\s}\]])([a-z][a-z0-9\-]*)\(")
@@ -52,9 +62,9 @@ _FIELDS = re.compile(r"(\w+)=(\d+)")
 # whose parts the scopes already name (unless the path ends there), are left out of it.
 ROOT_FILE = "bench/step.py"
 PASS_FILES = frozenset({"core/batch_cond.py"})
-DECORATOR = ".<locals>.wrapper"       # a decorator's wrapper (MJX's named_scope): left out too
+DECORATOR = ".<locals>.wrapper"  # a decorator's wrapper (MJX's named_scope): left out too
 STEP_FRAME = ("mjx/rollout.py", "step")
-SOURCE_DEPTH = 2            # a kernel's source: the outermost frames of its path, this many
+SOURCE_DEPTH = 2  # a kernel's source: the outermost frames of its path, this many
 TOP_SOURCES = 40
 
 
@@ -86,8 +96,10 @@ def hlo_instructions(hlo_text: str) -> dict[str, tuple[str, tuple[str, ...]]]:
             calls[name] = called.group(1)
         if op_name and computation is not None:
             members[computation].append(op_name.group(1))
-    out = {name: (opcode, (op_name,) if op_name else tuple(members.get(calls.get(name), ())))
-           for name, (opcode, op_name) in own.items()}
+    out = {
+        name: (opcode, (op_name,) if op_name else tuple(members.get(calls.get(name), ())))
+        for name, (opcode, op_name) in own.items()
+    }
     return _with_aliases(out, calls)
 
 
@@ -115,14 +127,19 @@ def _frame_tables(hlo_text: str):
             tables[section][int(key)] = rest.strip()
     if not tables["StackFrames"]:
         return {}, {}
-    files = {k: "/".join(pathlib.PurePath(v.strip('"')).parts[-2:])
-             for k, v in tables["FileNames"].items()}
+    files = {
+        k: "/".join(pathlib.PurePath(v.strip('"')).parts[-2:])
+        for k, v in tables["FileNames"].items()
+    }
     functions = {k: v.strip('"') for k, v in tables["FunctionNames"].items()}
     locations = {}
     for k, v in tables["FileLocations"].items():
         f = dict(_FIELDS.findall(v))
-        locations[k] = (files[int(f["file_name_id"])], functions[int(f["function_name_id"])],
-                        int(f["line"]))
+        locations[k] = (
+            files[int(f["file_name_id"])],
+            functions[int(f["function_name_id"])],
+            int(f["line"]),
+        )
     frames = {}
     for k, v in tables["StackFrames"].items():
         f = dict(_FIELDS.findall(v))
@@ -141,8 +158,11 @@ def _source_path(frame, locations, frames) -> tuple[str, ...]:
         file, function, line = locations[location]
         if file == ROOT_FILE:
             break
-        if (file not in PASS_FILES and not function.endswith(DECORATOR)
-                and ((file, function) != STEP_FRAME or not path)):
+        if (
+            file not in PASS_FILES
+            and not function.endswith(DECORATOR)
+            and ((file, function) != STEP_FRAME or not path)
+        ):
             path.append(f"{file}:{function}:{line}")
     return tuple(reversed(path))
 
@@ -198,8 +218,11 @@ def kernels(trace_events, instructions, scopes=mjx_rollout.STEP_SCOPES, sources=
     most time first. From a device's process where the trace has one (a GPU's kernels, not the
     host's launches; there a kernel no instruction names, e.g. one of a command buffer, counts
     as UNATTRIBUTED under its own name), else from the process with the most kernel time."""
-    names = {e.get("pid"): str((e.get("args") or {}).get("name", "")) for e in trace_events
-             if e.get("ph") == "M" and e.get("name") == "process_name"}
+    names = {
+        e.get("pid"): str((e.get("args") or {}).get("name", ""))
+        for e in trace_events
+        if e.get("ph") == "M" and e.get("name") == "process_name"
+    }
     devices = {pid for pid, name in names.items() if "gpu" in name.lower()}
     per_process = collections.defaultdict(collections.Counter)
     calls = collections.defaultdict(collections.Counter)
@@ -222,12 +245,20 @@ def kernels(trace_events, instructions, scopes=mjx_rollout.STEP_SCOPES, sources=
         calls[pid][op] += 1
     if not per_process:
         return []
-    pid = max(devices & per_process.keys() or per_process,
-              key=lambda k: sum(per_process[k].values()))
+    pid = max(
+        devices & per_process.keys() or per_process, key=lambda k: sum(per_process[k].values())
+    )
     sources = sources or {}
-    return [{"op": op, "scope": scope[op], "path": sources.get(op, ()),
-             "seconds": seconds, "calls": calls[pid][op]}
-            for op, seconds in per_process[pid].most_common()]
+    return [
+        {
+            "op": op,
+            "scope": scope[op],
+            "path": sources.get(op, ()),
+            "seconds": seconds,
+            "calls": calls[pid][op],
+        }
+        for op, seconds in per_process[pid].most_common()
+    ]
 
 
 def by_scope(found) -> collections.Counter:
@@ -255,9 +286,16 @@ def by_source(found, n_steps: int, kernel_s: float, depth: int = SOURCE_DEPTH) -
         key = k["scope"], source_key(k["path"], depth)
         seconds[key] += k["seconds"]
         calls[key] += k["calls"]
-    return [{"scope": scope, "source": source, "seconds": s, "share": s / kernel_s,
-             "kernels_per_step": calls[scope, source] / n_steps}
-            for (scope, source), s in seconds.most_common()]
+    return [
+        {
+            "scope": scope,
+            "source": source,
+            "seconds": s,
+            "share": s / kernel_s,
+            "kernels_per_step": calls[scope, source] / n_steps,
+        }
+        for (scope, source), s in seconds.most_common()
+    ]
 
 
 def _trace_events(log_dir: pathlib.Path) -> list:
@@ -283,9 +321,11 @@ def traced_kernels(compiled, args, scopes=mjx_rollout.STEP_SCOPES) -> tuple[list
             jax.profiler.stop_trace()
         found = kernels(_trace_events(pathlib.Path(log_dir)), instructions, scopes, sources)
     if not found:
-        raise RuntimeError("bench profile: the trace holds no kernel event of the compiled "
-                           "module (on a CPU, XLA_FLAGS needs --xla_cpu_enable_xprof_traceme"
-                           "=true before JAX starts; the CLI sets it)")
+        raise RuntimeError(
+            "bench profile: the trace holds no kernel event of the compiled "
+            "module (on a CPU, XLA_FLAGS needs --xla_cpu_enable_xprof_traceme"
+            "=true before JAX starts; the CLI sets it)"
+        )
     return found, wall_s
 
 
@@ -298,8 +338,12 @@ def _timed_and_traced(fn, args, repeats):
     return found, wall_s, traced_s
 
 
-def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: int = 3,
-            source_depth: int = SOURCE_DEPTH) -> dict:
+def profile(
+    c: bench_step.Config,
+    n_steps: int = bench_step.N_STEPS,
+    repeats: int = 3,
+    source_depth: int = SOURCE_DEPTH,
+) -> dict:
     """One row: the pipeline function (c) of `bench step` for configuration c, timed as there
     (median of `repeats` calls, wall_s [s]; wall_per_env_step_s) and traced once (traced_s):
     kernel seconds, share and launches per scope, and per source (`by_source`, paths
@@ -316,42 +360,67 @@ def profile(c: bench_step.Config, n_steps: int = bench_step.N_STEPS, repeats: in
     kernel_s = sum(seconds.values())
     env_steps = c.batch * n_steps
     return dict(
-        batch=c.batch, stones=c.stones, solver_iterations=c.solver_iterations,
-        ls_iterations=c.ls_iterations, contact_cap=c.contact_cap, strategy=c.strategy,
-        controller=dict(c.controller), n_steps=n_steps, wall_s=wall_s,
-        wall_per_env_step_s=wall_s / env_steps, traced_s=traced_s, kernel_s=kernel_s,
+        batch=c.batch,
+        stones=c.stones,
+        solver_iterations=c.solver_iterations,
+        ls_iterations=c.ls_iterations,
+        contact_cap=c.contact_cap,
+        strategy=c.strategy,
+        controller=dict(c.controller),
+        n_steps=n_steps,
+        wall_s=wall_s,
+        wall_per_env_step_s=wall_s / env_steps,
+        traced_s=traced_s,
+        kernel_s=kernel_s,
         kernels_per_step=sum(calls.values()) / n_steps,
-        scopes={name: {"seconds": s, "share": s / kernel_s,
-                       "kernels_per_step": calls[name] / n_steps}
-                for name, s in seconds.most_common()},
-        raw=dict(wall_s=raw_wall_s, wall_per_env_step_s=raw_wall_s / env_steps,
-                 traced_s=raw_traced_s, kernel_s=sum(k["seconds"] for k in raw),
-                 kernels_per_step=sum(k["calls"] for k in raw) / n_steps),
+        scopes={
+            name: {"seconds": s, "share": s / kernel_s, "kernels_per_step": calls[name] / n_steps}
+            for name, s in seconds.most_common()
+        },
+        raw=dict(
+            wall_s=raw_wall_s,
+            wall_per_env_step_s=raw_wall_s / env_steps,
+            traced_s=raw_traced_s,
+            kernel_s=sum(k["seconds"] for k in raw),
+            kernels_per_step=sum(k["calls"] for k in raw) / n_steps,
+        ),
         source_depth=source_depth,
         sources=by_source(found, n_steps, kernel_s, source_depth)[:TOP_SOURCES],
-        top_kernels=found[:TOP_KERNELS])
+        top_kernels=found[:TOP_KERNELS],
+    )
 
 
 def format_row(row) -> str:
     raw = row["raw"]
-    lines = [f"batch {row['batch']}, {row['stones']} stones, Newton {row['solver_iterations']}, "
-             f"cap {row['contact_cap']}, {row['strategy']}{bench_step.controller_label(row)}, "
-             f"{row['n_steps']} steps: call "
-             f"{row['wall_s']:.3f} s ({row['traced_s']:.3f} s traced), kernels "
-             f"{row['kernel_s']:.3f} s; {row['wall_per_env_step_s']:.3e} s per env-step, "
-             f"{row['kernels_per_step']:.0f} kernels per step",
-             f"raw MJX: call {raw['wall_s']:.3f} s ({raw['traced_s']:.3f} s traced), kernels "
-             f"{raw['kernel_s']:.3f} s; {raw['wall_per_env_step_s']:.3e} s per env-step, "
-             f"{raw['kernels_per_step']:.0f} kernels per step",
-             f"{'scope':>11} {'share':>6} {'kernel s':>9} {'kernels/step':>12}"]
+    lines = [
+        f"batch {row['batch']}, {row['stones']} stones, Newton {row['solver_iterations']}, "
+        f"cap {row['contact_cap']}, {row['strategy']}{bench_step.controller_label(row)}, "
+        f"{row['n_steps']} steps: call "
+        f"{row['wall_s']:.3f} s ({row['traced_s']:.3f} s traced), kernels "
+        f"{row['kernel_s']:.3f} s; {row['wall_per_env_step_s']:.3e} s per env-step, "
+        f"{row['kernels_per_step']:.0f} kernels per step",
+        f"raw MJX: call {raw['wall_s']:.3f} s ({raw['traced_s']:.3f} s traced), kernels "
+        f"{raw['kernel_s']:.3f} s; {raw['wall_per_env_step_s']:.3e} s per env-step, "
+        f"{raw['kernels_per_step']:.0f} kernels per step",
+        f"{'scope':>11} {'share':>6} {'kernel s':>9} {'kernels/step':>12}",
+    ]
     for name, s in row["scopes"].items():
-        lines.append(f"{name:>11} {s['share']:>6.3f} {s['seconds']:>9.3f} "
-                     f"{s['kernels_per_step']:>12.1f}")
+        lines.append(
+            f"{name:>11} {s['share']:>6.3f} {s['seconds']:>9.3f} {s['kernels_per_step']:>12.1f}"
+        )
     controller = [k for k in row.get("sources", ()) if k["scope"] == "controller"][:5]
     if controller:
-        lines.append("the controller's sources with the most time: " + ", ".join(
-            f"{k['source'] or '?'} ({k['share']:.3f}, {k['kernels_per_step']:.1f}/step)"
-            for k in controller))
-    lines.append("kernels with the most time: " + ", ".join(
-        f"{k['op']} ({k['scope']}, {k['seconds']:.3f} s)" for k in row["top_kernels"][:5]))
+        lines.append(
+            "the controller's sources with the most time: "
+            + ", ".join(
+                f"{k['source'] or '?'} ({k['share']:.3f}, {k['kernels_per_step']:.1f}/step)"
+                for k in controller
+            )
+        )
+    lines.append(
+        "kernels with the most time: "
+        + ", ".join(
+            f"{k['op']} ({k['scope']}, {k['seconds']:.3f} s)" for k in row["top_kernels"][:5]
+        )
+    )
     return "\n".join(lines)

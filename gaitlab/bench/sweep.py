@@ -15,7 +15,7 @@ import pathlib
 from gaitlab.sweep import engine, store
 from gaitlab.sweep import spec as sweep_spec
 
-TWINS = {"ditch": {"kind": "ditch"}}   # the fixed terrains a spec can be compared with
+TWINS = {"ditch": {"kind": "ditch"}}  # the fixed terrains a spec can be compared with
 
 
 def twin_spec(spec: sweep_spec.SweepSpec, twin: str) -> sweep_spec.SweepSpec:
@@ -24,7 +24,7 @@ def twin_spec(spec: sweep_spec.SweepSpec, twin: str) -> sweep_spec.SweepSpec:
     data = spec.to_dict()
     data["terrain"] = dict(TWINS[twin])
     data["scenario"] = f"{spec.scenario}-{twin}"
-    data.get("mjx", {}).pop("plan", None)      # a fixed terrain has no field to plan on
+    data.get("mjx", {}).pop("plan", None)  # a fixed terrain has no field to plan on
     return sweep_spec.from_dict(data)
 
 
@@ -32,13 +32,19 @@ def row(manifest: dict, folder: pathlib.Path) -> dict:
     """One run's timing: rollouts, batches, compile, s per rollout and env-steps/s (steady,
     over the batches after the first), and its folder."""
     t = manifest["timing"]
-    return {"scenario": manifest["scenario"], "folder": str(folder),
-            "rollouts": manifest["rollouts_this_writer"], "batch_size": manifest["batch_size"],
-            "batches": t["calls"], "first_batch_s": t.get("first_call_s"),
-            "compile_s": t.get("compile_s"), "wall_s": t.get("run_s"),
-            "s_per_rollout": 1.0 / t["rollouts_per_s"] if t.get("rollouts_per_s") else None,
-            "env_steps_per_s": t.get("env_steps_per_s"),
-            "terrain": manifest.get("spec_terrain")}
+    return {
+        "scenario": manifest["scenario"],
+        "folder": str(folder),
+        "rollouts": manifest["rollouts_this_writer"],
+        "batch_size": manifest["batch_size"],
+        "batches": t["calls"],
+        "first_batch_s": t.get("first_call_s"),
+        "compile_s": t.get("compile_s"),
+        "wall_s": t.get("run_s"),
+        "s_per_rollout": 1.0 / t["rollouts_per_s"] if t.get("rollouts_per_s") else None,
+        "env_steps_per_s": t.get("env_steps_per_s"),
+        "terrain": manifest.get("spec_terrain"),
+    }
 
 
 def run(spec_path, twin: str, runs_dir, *, progress: bool = True) -> list[dict]:
@@ -51,27 +57,36 @@ def run(spec_path, twin: str, runs_dir, *, progress: bool = True) -> list[dict]:
         folder = pathlib.Path(runs_dir) / s.scenario
         finished = (folder / store.MANIFEST_FILE).exists()
         manifest = engine.run(s, folder, progress=progress)
-        rows.append({**row({**manifest, "spec_terrain": s.terrain_config}, folder),
-                     "read_from_folder": finished})
+        rows.append(
+            {
+                **row({**manifest, "spec_terrain": s.terrain_config}, folder),
+                "read_from_folder": finished,
+            }
+        )
     random_row, fixed_row = rows
     if random_row["s_per_rollout"] and fixed_row["s_per_rollout"]:
-        random_row["time_per_rollout_vs_twin"] = (random_row["s_per_rollout"]
-                                                  / fixed_row["s_per_rollout"])
+        random_row["time_per_rollout_vs_twin"] = (
+            random_row["s_per_rollout"] / fixed_row["s_per_rollout"]
+        )
     return rows
 
 
 def format_rows(rows: list[dict]) -> str:
-    lines = [f"{'scenario':<22} {'rollouts':>8} {'batch':>6} {'batches':>7} {'compile s':>9} "
-             f"{'ms/rollout':>10} {'env-steps/s':>11}"]
+    lines = [
+        f"{'scenario':<22} {'rollouts':>8} {'batch':>6} {'batches':>7} {'compile s':>9} "
+        f"{'ms/rollout':>10} {'env-steps/s':>11}"
+    ]
     for r in rows:
         ms = "n/a" if r["s_per_rollout"] is None else f"{1e3 * r['s_per_rollout']:.3f}"
         rate = "n/a" if r["env_steps_per_s"] is None else f"{r['env_steps_per_s']:.3g}"
         compile_s = "n/a" if r["compile_s"] is None else f"{r['compile_s']:.1f}"
-        lines.append(f"{r['scenario']:<22} {r['rollouts']:>8} {r['batch_size']:>6} "
-                     f"{r['batches']:>7} {compile_s:>9} {ms:>10} {rate:>11}")
+        lines.append(
+            f"{r['scenario']:<22} {r['rollouts']:>8} {r['batch_size']:>6} "
+            f"{r['batches']:>7} {compile_s:>9} {ms:>10} {rate:>11}"
+        )
     ratio = rows[0].get("time_per_rollout_vs_twin")
     if ratio is not None:
-        lines.append(f"time per rollout, {rows[0]['scenario']} / {rows[1]['scenario']}: "
-                     f"{ratio:.3f}")
+        lines.append(
+            f"time per rollout, {rows[0]['scenario']} / {rows[1]['scenario']}: {ratio:.3f}"
+        )
     return "\n".join(lines)
-

@@ -37,8 +37,11 @@ def _setup():
     d = mujoco.MjData(mc)
     d.qpos[:] = np.asarray(env.qpos0)
     mujoco.mj_forward(mc, d)
-    return (jnp.asarray(d.sensordata), jax.tree_util.tree_map(jnp.asarray, env.footholds),
-            cfg.command())
+    return (
+        jnp.asarray(d.sensordata),
+        jax.tree_util.tree_map(jnp.asarray, env.footholds),
+        cfg.command(),
+    )
 
 
 def _best_us(fn, arg, n_ticks, repeats):
@@ -67,17 +70,20 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False
 
         @jax.jit
         def cycle(st):
-            return jax.lax.scan(lambda st, _: (tick(st, sens)[1], None), st, None,
-                                length=n_ticks)[0]
+            return jax.lax.scan(lambda st, _: (tick(st, sens)[1], None), st, None, length=n_ticks)[
+                0
+            ]
 
         # Into single support with the decision open (a few ticks after the first lift-off).
         st = st0
         step = jax.jit(tick)
         for _ in range(2000):
             st = step(st, sens)[1]
-            if int(st.gait.phase) == gait.PHASE_SINGLE and bool(
-                    controller.decision_open(st.gait, params)) and (
-                        float(st.gait.phase_time_s) > 0.05):
+            if (
+                int(st.gait.phase) == gait.PHASE_SINGLE
+                and bool(controller.decision_open(st.gait, params))
+                and (float(st.gait.phase_time_s) > 0.05)
+            ):
                 break
         else:
             raise RuntimeError("bench tick: the gait never reached an open decision")
@@ -87,11 +93,17 @@ def run(n_ticks=2000, repeats=5, strategies=STRATEGIES, arm_momentum_drive=False
             def body(k, _):
                 ctrl, _, _ = tick(st, sens.at[3].add(1e-7 * k))
                 return k + 1.0, ctrl[0]
+
             return jax.lax.scan(body, 0.0, None, length=n_ticks)[1]
 
-        rows.append(dict(strategy=label, n_ticks=n_ticks,
-                         cycle_us=_best_us(cycle, st0, n_ticks, repeats),
-                         decision_us=_best_us(decision, st, n_ticks, repeats)))
+        rows.append(
+            dict(
+                strategy=label,
+                n_ticks=n_ticks,
+                cycle_us=_best_us(cycle, st0, n_ticks, repeats),
+                decision_us=_best_us(decision, st, n_ticks, repeats),
+            )
+        )
     return rows
 
 

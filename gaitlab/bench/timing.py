@@ -29,15 +29,25 @@ def timed(fn, *args, repeats=3, to_host=False):
 
 def device_name() -> str:
     dev = jax.devices()[0]
-    return getattr(dev, "device_kind", dev.platform) if dev.platform != "cpu" else (
-        f"cpu ({platform.processor() or platform.machine()}, {jax.local_device_count()} device)")
+    return (
+        getattr(dev, "device_kind", dev.platform)
+        if dev.platform != "cpu"
+        else (
+            f"cpu ({platform.processor() or platform.machine()}, {jax.local_device_count()} device)"
+        )
+    )
 
 
 def write(rows, out: pathlib.Path, benchmark: str = "math"):
     """Write {benchmark, device, jax, git (the commit and whether the code differed from it),
     rows} as JSON; returns the document."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    doc = dict(benchmark=benchmark, device=device_name(), jax=jax.__version__,
-               git=provenance.git_state(), rows=rows)
+    doc = dict(
+        benchmark=benchmark,
+        device=device_name(),
+        jax=jax.__version__,
+        git=provenance.git_state(),
+        rows=rows,
+    )
     out.write_text(json.dumps(doc, indent=2))
     return doc

@@ -4,5 +4,5 @@ import sys
 
 from gaitlab.cli.app import main
 
-if __name__ == "__main__":      # not when a worker process re-imports the main module
+if __name__ == "__main__":  # not when a worker process re-imports the main module
     sys.exit(main())

@@ -12,8 +12,11 @@ def _device_slug(jax) -> str:
     """The default device's name for a file name: the backend on a CPU ("cpu"), the device kind
     elsewhere (e.g. "NVIDIA H100 80GB HBM3")."""
     device = jax.devices()[0]
-    return device.platform if device.platform == "cpu" else getattr(device, "device_kind",
-                                                                    device.platform)
+    return (
+        device.platform
+        if device.platform == "cpu"
+        else getattr(device, "device_kind", device.platform)
+    )
 
 
 def _bench_base(args) -> dict:
@@ -45,14 +48,13 @@ def main(args) -> None:
     if args.out is not None:
         outputs.file("--out", args.out, (".json",))
     if args.what == "sweep" and args.spec is None:
-        raise GaitlabError("--spec: bench sweep needs the spec to run, e.g. "
-                           "sweeps/field-push.toml")
+        raise GaitlabError("--spec: bench sweep needs the spec to run, e.g. sweeps/field-push.toml")
     if args.strategies:
         from gaitlab.core import footstep
 
         for name in args.strategies:
             footstep.strategy_from_name(name)
-    if args.what == "step":     # its configurations run in processes of their own, one device
+    if args.what == "step":  # its configurations run in processes of their own, one device
         os.environ.setdefault("XLA_PYTHON_CLIENT_PREALLOCATE", "false")
     if args.what == "profile":  # XLA's CPU backend traces its kernels only when asked to
         flag = "--xla_cpu_enable_xprof_traceme=true"
@@ -82,17 +84,25 @@ def main(args) -> None:
         rows = bench_lipm.run(batches, repeats=min(args.repeats, 3))
         table = bench_lipm.format_rows(rows)
     elif args.what == "tick":
-        rows = bench_tick.run(repeats=min(args.repeats, 5),
-                              strategies=args.strategies or bench_tick.STRATEGIES,
-                              arm_momentum_drive=args.arm_momentum_drive)
+        rows = bench_tick.run(
+            repeats=min(args.repeats, 5),
+            strategies=args.strategies or bench_tick.STRATEGIES,
+            arm_momentum_drive=args.arm_momentum_drive,
+        )
         table = bench_tick.format_rows(rows)
     elif args.what == "profile":
         batches = args.batch or ([64] if cpu else [bench_step.BASE_BATCH])
-        rows = [bench_profile.profile(c, args.steps or bench_step.N_STEPS,
-                                     repeats=min(args.repeats, 3),
-                                     source_depth=args.source_depth or bench_profile.SOURCE_DEPTH)
-                for c in bench_step.configs(batches, base_batch=batches[-1],
-                                            strategy=args.strategy, **_bench_base(args))]
+        rows = [
+            bench_profile.profile(
+                c,
+                args.steps or bench_step.N_STEPS,
+                repeats=min(args.repeats, 3),
+                source_depth=args.source_depth or bench_profile.SOURCE_DEPTH,
+            )
+            for c in bench_step.configs(
+                batches, base_batch=batches[-1], strategy=args.strategy, **_bench_base(args)
+            )
+        ]
         table = "\n".join(bench_profile.format_row(r) for r in rows)
     elif args.what == "sweep":
         from gaitlab.bench import sweep as bench_sweep
@@ -103,11 +113,22 @@ def main(args) -> None:
     else:
         batches = args.batch or ([4] if cpu else [1024, 4096, 16384, 32768])
         base = args.base_batch or (batches[-1] if cpu else bench_step.BASE_BATCH)
-        cfgs = bench_step.configs(batches, args.stones, args.iterations, args.caps, base,
-                                  args.strategy, **_bench_base(args))
-        rows = bench_step.run(cfgs, args.steps or bench_step.N_STEPS,
-                              repeats=min(args.repeats, 3), workers=2 if cpu else 8,
-                              on_rows=lambda rows: timing.write(rows, out, "step"))
+        cfgs = bench_step.configs(
+            batches,
+            args.stones,
+            args.iterations,
+            args.caps,
+            base,
+            args.strategy,
+            **_bench_base(args),
+        )
+        rows = bench_step.run(
+            cfgs,
+            args.steps or bench_step.N_STEPS,
+            repeats=min(args.repeats, 3),
+            workers=2 if cpu else 8,
+            on_rows=lambda rows: timing.write(rows, out, "step"),
+        )
         table = bench_step.format_rows(rows) + "\n" + bench_step.format_breakdown(rows)
     print(f"device: {timing.device_name()}")
     print(table)

@@ -22,19 +22,26 @@ def file(option: str, path, suffixes=None, inside=None) -> pathlib.Path:
     suffixes (case-insensitive; None: any)."""
     path = pathlib.Path(path)
     if path.is_dir():
-        raise GaitlabError(f"{option}: {path} is a folder; expected a file name"
-                           + (f" ending in {', '.join(suffixes)}" if suffixes else ""))
+        raise GaitlabError(
+            f"{option}: {path} is a folder; expected a file name"
+            + (f" ending in {', '.join(suffixes)}" if suffixes else "")
+        )
     if suffixes is not None and path.suffix.lower() not in suffixes:
-        raise GaitlabError(f"{option}: expected a file name ending in {', '.join(suffixes)}, "
-                           f"got {str(path)!r}")
+        raise GaitlabError(
+            f"{option}: expected a file name ending in {', '.join(suffixes)}, got {str(path)!r}"
+        )
     folder = path.parent
     made = inside is not None and pathlib.Path(inside).resolve() in (
-        folder.resolve(), *folder.resolve().parents)
+        folder.resolve(),
+        *folder.resolve().parents,
+    )
     if not made and not folder.is_dir():
         what = "is a file" if folder.exists() else "does not exist"
-        raise GaitlabError(f"{option}: the folder {folder} {what}; expected a file in an "
-                           "existing folder (create the folder first)"
-                           + ("" if inside is None else f" or in the results folder {inside}"))
+        raise GaitlabError(
+            f"{option}: the folder {folder} {what}; expected a file in an "
+            "existing folder (create the folder first)"
+            + ("" if inside is None else f" or in the results folder {inside}")
+        )
     return path
 
 
@@ -44,6 +51,7 @@ def folder(option: str, path) -> pathlib.Path:
     path = pathlib.Path(path)
     for p in (path, *path.parents):
         if p.exists() and not p.is_dir():
-            raise GaitlabError(f"{option}: {p} is a file; expected a results folder (a new or "
-                               "existing folder)")
+            raise GaitlabError(
+                f"{option}: {p} is a file; expected a results folder (a new or existing folder)"
+            )
     return path

@@ -10,11 +10,13 @@ def main(args) -> None:
     import_mjx()
     from gaitlab.analysis import replay, video
 
-    if args.out is not None:   # the default, RUN/rollout-ID.mp4, is checked with RUN
+    if args.out is not None:  # the default, RUN/rollout-ID.mp4, is checked with RUN
         outputs.file("--out", args.out, outputs.VIDEO_SUFFIXES)
     video.check_renderer()
     progress = Phases()
     summary = replay.replay(args.run, args.rollout, args.out, progress=progress)
-    print(f"rollout {args.rollout}: recorded {summary['recorded']}, replayed "
-          f"{summary['replayed']}; wrote {summary['video']}")
+    print(
+        f"rollout {args.rollout}: recorded {summary['recorded']}, replayed "
+        f"{summary['replayed']}; wrote {summary['video']}"
+    )
     progress.done()

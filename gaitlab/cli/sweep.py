@@ -25,7 +25,8 @@ def main(args) -> None:
         manifest = engine.run(resolved, out, progress=not args.quiet)
     except KeyboardInterrupt:
         again = ["gaitlab", "sweep", str(path), "--out", str(out)] + (
-            ["--sim", args.sim] if args.sim else [])
+            ["--sim", args.sim] if args.sim else []
+        )
         raise KeyboardInterrupt(interrupted(out, resolved.n_rollouts, shlex.join(again))) from None
     print(engine.describe(manifest, out))
     print(f"wrote {summary.write(out)}")
@@ -41,7 +42,9 @@ def interrupted(out, n_rollouts: int, command: str) -> str:
 
     try:
         done = sum(stop - start for start, stop in store.finished_ranges(out))
-    except (OSError, ValueError):   # a folder not made yet, or chunks that overlap
+    except (OSError, ValueError):  # a folder not made yet, or chunks that overlap
         done = 0
-    return (f"interrupted: {done}/{n_rollouts} rollouts done in {out}; run the same command "
-            f"again to resume where it stopped: {command}")
+    return (
+        f"interrupted: {done}/{n_rollouts} rollouts done in {out}; run the same command "
+        f"again to resume where it stopped: {command}"
+    )

@@ -10,10 +10,17 @@ def run(args: argparse.Namespace) -> None:
     from gaitlab.cli import outputs
 
     out = outputs.file("--out", args.out, outputs.image_suffixes())
-    layout = terrain_figure.load_layout(args.spec_or_name, seed=args.seed,
-                                        gap_width_m=args.gap_width_m)
+    layout = terrain_figure.load_layout(
+        args.spec_or_name, seed=args.seed, gap_width_m=args.gap_width_m
+    )
     x, y, yaw = args.support
     title = f"{args.spec_or_name} (seed {args.seed}): {args.swing} foot swings"
-    terrain_figure.render(layout, out, title=title, support_xy_m=(x, y), support_yaw_rad=yaw,
-           swing_is_left=args.swing == "left")
+    terrain_figure.render(
+        layout,
+        out,
+        title=title,
+        support_xy_m=(x, y),
+        support_yaw_rad=yaw,
+        swing_is_left=args.swing == "left",
+    )
     print(f"wrote {out}")

@@ -23,9 +23,9 @@ import jax
 import jax.numpy as jnp
 from jax.custom_batching import custom_vmap
 
-try:    # private, for the compiled module's source lines only (see _live_source)
+try:  # private, for the compiled module's source lines only (see _live_source)
     from jax._src import source_info_util as _source_info
-except ImportError:       # a JAX without it: the branch's operations name `when`'s call instead
+except ImportError:  # a JAX without it: the branch's operations name `when`'s call instead
     _source_info = None
 
 
@@ -41,6 +41,7 @@ def when(pred, fn, otherwise, *operands, sparse: bool = False):
     fn must be a function of its operands alone (batched values closed over are not allowed by
     `custom_vmap`).
     """
+
     @custom_vmap
     def branch(p, other, *ops):
         return jax.lax.cond(p, lambda: fn(*ops), lambda: other)
@@ -48,8 +49,9 @@ def when(pred, fn, otherwise, *operands, sparse: bool = False):
     @branch.def_vmap
     def rule(axis_size, in_batched, p, other, *ops):
         p_batched, other_batched, *ops_batched = in_batched
-        other = jax.tree.map(lambda x, b: x if b else _broadcast(x, axis_size), other,
-                             other_batched)
+        other = jax.tree.map(
+            lambda x, b: x if b else _broadcast(x, axis_size), other, other_batched
+        )
         axes = jax.tree.map(lambda b: 0 if b else None, tuple(ops_batched))
 
         def taken():
@@ -68,8 +70,11 @@ def when(pred, fn, otherwise, *operands, sparse: bool = False):
             """fn on the envs taking the branch, gathered into `slots` lanes (an unused lane
             repeats the last env and is dropped on the way back)."""
             lanes = jnp.nonzero(p, size=slots, fill_value=axis_size)[0]
-            gathered = jax.tree.map(lambda x, b: jnp.take(x, lanes, axis=0, mode="clip") if b
-                                    else x, tuple(ops), tuple(ops_batched))
+            gathered = jax.tree.map(
+                lambda x, b: jnp.take(x, lanes, axis=0, mode="clip") if b else x,
+                tuple(ops),
+                tuple(ops_batched),
+            )
             with _live_source():
                 out = jax.vmap(fn, in_axes=axes, axis_size=slots)(*gathered)
             return jax.tree.map(lambda o, g: o.at[lanes].set(g, mode="drop"), other, out)
@@ -81,10 +86,11 @@ def when(pred, fn, otherwise, *operands, sparse: bool = False):
 
     try:
         return branch(pred, otherwise, *operands)
-    except AssertionError as e:      # custom_vmap's own check, which says no more than this
+    except AssertionError as e:  # custom_vmap's own check, which says no more than this
         raise TypeError(
             "batch_cond.when: custom_vmap refused fn, most often because fn closes over a value "
-            "that vmap batches; pass such values to fn as operands") from e
+            "that vmap batches; pass such values to fn as operands"
+        ) from e
 
 
 @contextlib.contextmanager

@@ -28,11 +28,11 @@ def farthest_landing_m(gap_width_m, edge_x_m, shrink_m, reach_x_m):
     """
     gap = np.asarray(gap_width_m, dtype=np.float64)
     far_start = edge_x_m + gap + shrink_m
-    return np.where(far_start <= reach_x_m, reach_x_m,
-                    np.minimum(edge_x_m - shrink_m, reach_x_m))
+    return np.where(far_start <= reach_x_m, reach_x_m, np.minimum(edge_x_m - shrink_m, reach_x_m))
 
 
 def max_impulse_ns(mass_kg, omega_per_s, sole_half_m, landing_max_m, step_time_s):
     """J*: the largest push impulse one step can recover (module docstring) [N s]."""
-    return mass_kg * omega_per_s * (sole_half_m + landing_max_m * np.exp(-omega_per_s *
-                                                                        step_time_s))
+    return (
+        mass_kg * omega_per_s * (sole_half_m + landing_max_m * np.exp(-omega_per_s * step_time_s))
+    )

@@ -71,11 +71,15 @@ class CaptureRegionConfig:
 
     def __post_init__(self):
         if not self.icp_error_threshold_m >= 0.0:
-            raise GaitlabError(f"capture_region.icp_error_threshold_m: must be >= 0, got "
-                               f"{self.icp_error_threshold_m}")
+            raise GaitlabError(
+                f"capture_region.icp_error_threshold_m: must be >= 0, got "
+                f"{self.icp_error_threshold_m}"
+            )
         if not (math.isfinite(self.min_speed_up_factor) and self.min_speed_up_factor >= 1.0):
-            raise GaitlabError(f"capture_region.min_speed_up_factor: must be a finite number "
-                               f">= 1, got {self.min_speed_up_factor}")
+            raise GaitlabError(
+                f"capture_region.min_speed_up_factor: must be a finite number "
+                f">= 1, got {self.min_speed_up_factor}"
+            )
 
 
 DEFAULT = CaptureRegionConfig()
@@ -124,30 +128,36 @@ def capture_region(cp_m, support: polygon.Polygon, omega_per_s, time_s) -> Captu
     count = jnp.maximum(support.count, 1)
     idx = jnp.arange(n)
     normals, offsets = jax.vmap(polygon.edge_line, in_axes=(None, 0))(support, idx)
-    violated = ((polygon.dot(normals, jnp.broadcast_to(cp_m, (n, 2))) - offsets > 0.0)
-                & (idx < support.count) & jnp.any(normals != 0.0, axis=1))
+    violated = (
+        (polygon.dot(normals, jnp.broadcast_to(cp_m, (n, 2))) - offsets > 0.0)
+        & (idx < support.count)
+        & jnp.any(normals != 0.0, axis=1)
+    )
     prev = jnp.mod(idx - 1, count)
     visible = (violated | violated[prev]) & (idx < support.count)
     outside = jnp.any(violated) & (polygon.validity(support) == polygon.POLY_OK)
-    start = jnp.argmax(visible & ~visible[prev])            # first vertex of the chain
+    start = jnp.argmax(visible & ~visible[prev])  # first vertex of the chain
     chain = jnp.maximum(jnp.sum(visible), 1).astype(jnp.int32)
 
     u = jnp.exp(jnp.minimum(omega_per_s * jnp.maximum(time_s, 0.0), footstep.MAX_OMEGA_T))
-    order = jnp.mod(start + jnp.minimum(idx, chain - 1), count)          # the chain, in order
+    order = jnp.mod(start + jnp.minimum(idx, chain - 1), count)  # the chain, in order
     verts = support.vertices_m[order]
-    away = jnp.broadcast_to(cp_m, (n, 2)) - verts                        # v -> x_CP
-    chain_m = verts + u * away                                            # Eq. 14
+    away = jnp.broadcast_to(cp_m, (n, 2)) - verts  # v -> x_CP
+    chain_m = verts + u * away  # Eq. 14
     rays = away / jnp.maximum(jnp.sqrt(polygon.dot(away, away)), 1e-30)[:, None]
     edge_n, edge_c = _line(chain_m[:-1], chain_m[1:])
     last, first = chain_m[chain - 1], chain_m[0]
-    last_n, last_c = _line(last, last + rays[chain - 1])     # from the last point, outwards
-    first_n, first_c = _line(first + rays[0], first)         # inwards, to the first point
+    last_n, last_c = _line(last, last + rays[chain - 1])  # from the last point, outwards
+    first_n, first_c = _line(first + rays[0], first)  # inwards, to the first point
     return CaptureRegion(
-        outside=outside, chain_m=chain_m, rays=rays, chain=chain,
+        outside=outside,
+        chain_m=chain_m,
+        rays=rays,
+        chain=chain,
         normals=jnp.concatenate([last_n[None], first_n[None], edge_n]),
         offsets=jnp.concatenate([last_c[None], first_c[None], edge_c]),
-        active=jnp.concatenate([outside[None], outside[None],
-                                (idx[:-1] < chain - 1) & outside]))
+        active=jnp.concatenate([outside[None], outside[None], (idx[:-1] < chain - 1) & outside]),
+    )
 
 
 def region_polygon(region: CaptureRegion, cp_m, far_m: float) -> polygon.Polygon:
@@ -164,12 +174,14 @@ def region_polygon(region: CaptureRegion, cp_m, far_m: float) -> polygon.Polygon
     pick = jnp.clip(jnp.where(near, rows, 2 * k - 1 - rows), 0, n - 1)
     out = jnp.where(near[:, None], region.chain_m[pick], far[pick])
     out = jnp.where((rows < 2 * k)[:, None], out, far[0])
-    return polygon.Polygon(vertices_m=out,
-                           count=jnp.where(region.outside, 2 * k, 0).astype(jnp.int32))
+    return polygon.Polygon(
+        vertices_m=out, count=jnp.where(region.outside, 2 * k, 0).astype(jnp.int32)
+    )
 
 
-def speed_up_time(cp_m, nominal_m, omega_per_s, time_s, t_min_s, config: CaptureRegionConfig,
-                  request=False):
+def speed_up_time(
+    cp_m, nominal_m, omega_per_s, time_s, t_min_s, config: CaptureRegionConfig, request=False
+):
     """Swing speed-up (module docstring, item 1), support-foot frame (p0 at the origin).
 
     cp_m, nominal_m (2,); omega_per_s, time_s (nominal T_d), t_min_s (its lower limit) ().
@@ -184,10 +196,11 @@ def speed_up_time(cp_m, nominal_m, omega_per_s, time_s, t_min_s, config: Capture
     seg2 = polygon.dot(segment, segment)
     degenerate = seg2 < 1e-20
     s = polygon.dot(cp_m - desired, segment) / jnp.where(degenerate, 1.0, seg2)
-    s = jnp.where(s < 0.0, s, jnp.minimum(s, 1.0))       # the line behind, the segment ahead
+    s = jnp.where(s < 0.0, s, jnp.minimum(s, 1.0))  # the line behind, the segment ahead
     projected = desired + s * segment
-    ratio = jnp.sqrt(polygon.dot(projected, projected)
-                     / jnp.maximum(polygon.dot(desired, desired), 1e-30))
+    ratio = jnp.sqrt(
+        polygon.dot(projected, projected) / jnp.maximum(polygon.dot(desired, desired), 1e-30)
+    )
     dt = jnp.where(ratio < 1e-3, 0.0, jnp.log(jnp.maximum(ratio, 1e-3)) / w)
     t_est = jnp.where(degenerate, 0.0, jnp.maximum(time_s - dt, 0.0))
     requested = (error > config.icp_error_threshold_m) | request
@@ -204,18 +217,20 @@ def intersect_region(region: CaptureRegion, poly: polygon.Polygon) -> polygon.Po
     lines = region.normals.shape[0]
     last = polygon.vertex(poly, -1)
     verts = jnp.concatenate([poly.vertices_m, jnp.broadcast_to(last, (lines, 2))])
-    n_active = jnp.sum(region.active)       # the active rows come first
+    n_active = jnp.sum(region.active)  # the active rows come first
 
     def body(state):
         j, verts, count = state
         verts, count = convex.clip(verts, count, region.normals[j], region.offsets[j])
         return j + 1, verts, count
 
-    _, verts, count = jax.lax.while_loop(lambda state: state[0] < n_active, body,
-                                         (jnp.int32(0), verts, poly.count.astype(jnp.int32)))
+    _, verts, count = jax.lax.while_loop(
+        lambda state: state[0] < n_active, body, (jnp.int32(0), verts, poly.count.astype(jnp.int32))
+    )
     out = polygon.Polygon(vertices_m=verts, count=count)
-    return polygon.Polygon(vertices_m=verts, count=jnp.where(
-        polygon.validity(out) == polygon.POLY_OK, count, 0))
+    return polygon.Polygon(
+        vertices_m=verts, count=jnp.where(polygon.validity(out) == polygon.POLY_OK, count, 0)
+    )
 
 
 def nearest_in_region(region: CaptureRegion, p):
@@ -228,17 +243,21 @@ def nearest_in_region(region: CaptureRegion, p):
     tol = 100.0 * jnp.finfo(p.dtype).eps * scale
 
     def feasible(x):
-        return jnp.all(jnp.where(
-            use, polygon.dot(n, jnp.broadcast_to(x, (lines, 2))) - c <= tol, True))
+        return jnp.all(
+            jnp.where(use, polygon.dot(n, jnp.broadcast_to(x, (lines, 2))) - c <= tol, True)
+        )
 
-    on_line = jnp.broadcast_to(p, (lines, 2)) - (
-        polygon.dot(n, jnp.broadcast_to(p, (lines, 2))) - c)[:, None] * n
+    on_line = (
+        jnp.broadcast_to(p, (lines, 2))
+        - (polygon.dot(n, jnp.broadcast_to(p, (lines, 2))) - c)[:, None] * n
+    )
     i, j = jnp.triu_indices(lines, 1)
     det = n[i, 0] * n[j, 1] - n[i, 1] * n[j, 0]
     ok_det = jnp.abs(det) > 1e-12
     det = jnp.where(ok_det, det, 1.0)
-    cross = jnp.stack([(c[i] * n[j, 1] - c[j] * n[i, 1]) / det,
-                       (n[i, 0] * c[j] - n[j, 0] * c[i]) / det], axis=1)
+    cross = jnp.stack(
+        [(c[i] * n[j, 1] - c[j] * n[i, 1]) / det, (n[i, 0] * c[j] - n[j, 0] * c[i]) / det], axis=1
+    )
     cand = jnp.concatenate([on_line, cross])
     cand_ok = jnp.concatenate([use, use[i] & use[j] & ok_det])
     cand_ok = cand_ok & jax.vmap(feasible)(cand)
@@ -264,15 +283,19 @@ def choose_landing(nominal_m, region: CaptureRegion, regions: polygon.Polygon, r
     nearest = jnp.argmin(jnp.where(region_valid, back_dist_k, jnp.inf))
     capturable = jnp.any(inter_ok)
     any_valid = jnp.any(region_valid)
-    landing = jnp.where(capturable, point_k[near],
-                        jnp.where(any_valid, back_k[nearest], target))
+    landing = jnp.where(capturable, point_k[near], jnp.where(any_valid, back_k[nearest], target))
     index = jnp.where(capturable, near, jnp.where(any_valid, nearest, -1))
     return landing, index.astype(jnp.int32), capturable
 
 
-def decide(state: footstep.StepState, support: polygon.Polygon, regions: polygon.Polygon,
-           params: footstep.StepParams, region_safety=None,
-           config: CaptureRegionConfig = DEFAULT) -> footstep.FootstepDecision:
+def decide(
+    state: footstep.StepState,
+    support: polygon.Polygon,
+    regions: polygon.Polygon,
+    params: footstep.StepParams,
+    region_safety=None,
+    config: CaptureRegionConfig = DEFAULT,
+) -> footstep.FootstepDecision:
     """Landing point and step time of strategy `capture-region` for one robot (world frame).
 
     Same inputs and outputs as footstep.decide_footstep (without its strategy); params and
@@ -283,11 +306,13 @@ def decide(state: footstep.StepState, support: polygon.Polygon, regions: polygon
     f = step_frame.prepare(state, support, regions)
     nominal = f.nominal_m
     # A nominal step outside every region has to move, which also requests a speed-up (IHMC).
-    in_region = jnp.any(jax.vmap(convex.nearest_point, in_axes=(0, None))(f.regions, nominal)[1]
-                        <= 0.0)
+    in_region = jnp.any(
+        jax.vmap(convex.nearest_point, in_axes=(0, None))(f.regions, nominal)[1] <= 0.0
+    )
     moves = jnp.any(f.region_valid) & ~in_region
-    t, sped_up, _ = speed_up_time(f.cp_m, nominal, f.omega_per_s, f.t0_s, f.t_min_s, config,
-                                  request=moves)
+    t, sped_up, _ = speed_up_time(
+        f.cp_m, nominal, f.omega_per_s, f.t0_s, f.t_min_s, config, request=moves
+    )
     region = capture_region(f.cp_m, f.support, f.omega_per_s, t)
     landing, index, capturable = choose_landing(nominal, region, f.regions, f.region_valid)
     # The swing must still reach the landing point: a sped-up T_d no shorter than the reach
@@ -296,8 +321,11 @@ def decide(state: footstep.StepState, support: polygon.Polygon, regions: polygon
     t = jnp.where(sped_up, jnp.minimum(jnp.maximum(t, low), f.t0_s), f.t0_s)
     at_min = sped_up & (t < f.t0_s) & (t <= low)
     any_valid = jnp.any(f.region_valid)
-    status = (jnp.where(at_min, footstep.STATUS_TIME_AT_MIN, 0)
-              | jnp.where(any_valid, 0, footstep.STATUS_NO_REGION)
-              | jnp.where(capturable | ~any_valid, 0, footstep.STATUS_NOT_CAPTURABLE))
-    return step_frame.finish(f, state, landing, t, index, step_frame.change_case(f, landing, t),
-                             status)
+    status = (
+        jnp.where(at_min, footstep.STATUS_TIME_AT_MIN, 0)
+        | jnp.where(any_valid, 0, footstep.STATUS_NO_REGION)
+        | jnp.where(capturable | ~any_valid, 0, footstep.STATUS_NOT_CAPTURABLE)
+    )
+    return step_frame.finish(
+        f, state, landing, t, index, step_frame.change_case(f, landing, t), status
+    )

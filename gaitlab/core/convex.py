@@ -28,8 +28,8 @@ def clip(verts, count, normal, offset, use=True):
     inside = (side <= 0.0) & valid
     inside_nxt = (side_nxt <= 0.0) & valid
     kept = jnp.sum(inside)
-    enter = jnp.argmax(valid & ~inside & inside_nxt)         # edge out -> in
-    leave = jnp.argmax(inside & ~inside_nxt)                 # edge in -> out
+    enter = jnp.argmax(valid & ~inside & inside_nxt)  # edge out -> in
+    leave = jnp.argmax(inside & ~inside_nxt)  # edge in -> out
 
     def crossing(i):
         den = side[i] - side_nxt[i]
@@ -37,8 +37,11 @@ def clip(verts, count, normal, offset, use=True):
         return verts[i] + t * (nxt[i] - verts[i])
 
     run = verts[jnp.mod(enter + idx, jnp.maximum(count, 1))]
-    out = jnp.where((idx == 0)[:, None], crossing(enter),
-                    jnp.where((idx <= kept)[:, None], run, crossing(leave)))
+    out = jnp.where(
+        (idx == 0)[:, None],
+        crossing(enter),
+        jnp.where((idx <= kept)[:, None], run, crossing(leave)),
+    )
     whole = (kept == count) | ~jnp.asarray(use, bool)
     verts_out = jnp.where(whole, verts, out)
     count_out = jnp.where(whole, count, jnp.where(kept == 0, 0, kept + 2))

@@ -71,17 +71,19 @@ class DcmTimingConfig:
 
     def __post_init__(self):
         if self.solver not in ("exact", "qp"):
-            raise GaitlabError(f"dcm_timing.solver: expected 'exact' or 'qp', got "
-                               f"{self.solver!r}")
+            raise GaitlabError(f"dcm_timing.solver: expected 'exact' or 'qp', got {self.solver!r}")
         for name in ("step_weight", "tau_weight", "offset_weight"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise GaitlabError(f"dcm_timing.{name}: must be finite and > 0, got {v}")
         if self.box_m is not None:
-            if len(self.box_m) != 4 or not (self.box_m[0] < self.box_m[1]
-                                            and self.box_m[2] < self.box_m[3]):
-                raise GaitlabError(f"dcm_timing.box_m: expected (l_min, l_max, w_min, w_max) "
-                                   f"with l_min < l_max and w_min < w_max, got {self.box_m}")
+            if len(self.box_m) != 4 or not (
+                self.box_m[0] < self.box_m[1] and self.box_m[2] < self.box_m[3]
+            ):
+                raise GaitlabError(
+                    f"dcm_timing.box_m: expected (l_min, l_max, w_min, w_max) "
+                    f"with l_min < l_max and w_min < w_max, got {self.box_m}"
+                )
         if self.iterations < 1:
             raise GaitlabError(f"dcm_timing.iterations: must be >= 1, got {self.iterations}")
 
@@ -89,8 +91,17 @@ class DcmTimingConfig:
 DEFAULT = DcmTimingConfig()
 
 
-def qp_problem(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s, region: polygon.Polygon,
-               use_region, config: DcmTimingConfig):
+def qp_problem(
+    cp_m,
+    nominal_m,
+    omega_per_s,
+    t0_s,
+    t_min_s,
+    t_max_s,
+    region: polygon.Polygon,
+    use_region,
+    config: DcmTimingConfig,
+):
     """The reduced QP of the module docstring for one region, in z = (u_x, u_y, theta).
 
     cp_m, nominal_m (2,), foot frame; omega_per_s, t0_s, t_min_s, t_max_s (); region: a
@@ -105,26 +116,44 @@ def qp_problem(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s, region: pol
     t_hi = jnp.maximum(t_max_s, t_min_s)
     theta_lo, theta_hi = jnp.exp(clamp(w * (t_min_s - t0_s))), jnp.exp(clamp(w * (t_hi - t0_s)))
     a_u, a_tau, a_b = config.step_weight, config.tau_weight, config.offset_weight
-    c = cp_m * tau_nom                       # the CP at touchdown per unit theta
+    c = cp_m * tau_nom  # the CP at touchdown per unit theta
     kt = a_tau * tau_nom * tau_nom
     eye2 = jnp.eye(2, dtype=dtype)
-    h = 2.0 * jnp.concatenate([
-        jnp.concatenate([(a_u + a_b) * eye2, -a_b * c[:, None]], axis=1),
-        jnp.concatenate([-a_b * c[None, :], (kt + a_b * jnp.sum(c * c))[None, None]], axis=1)])
+    h = 2.0 * jnp.concatenate(
+        [
+            jnp.concatenate([(a_u + a_b) * eye2, -a_b * c[:, None]], axis=1),
+            jnp.concatenate([-a_b * c[None, :], (kt + a_b * jnp.sum(c * c))[None, None]], axis=1),
+        ]
+    )
     g = 2.0 * jnp.concatenate([-a_u * nominal_m, -kt[None]])
     constant = a_u * jnp.sum(nominal_m * nominal_m) + kt
 
     n = region.n_max
     normals, offsets = jax.vmap(polygon.edge_line, in_axes=(None, 0))(region, jnp.arange(n))
     edge_rows = jnp.concatenate([normals, jnp.zeros((n, 1), dtype)], axis=1)
-    edge_active = ((jnp.arange(n) < region.count) & jnp.any(normals != 0.0, axis=1)
-                   & use_region)
+    edge_active = (jnp.arange(n) < region.count) & jnp.any(normals != 0.0, axis=1) & use_region
     box = (-jnp.inf, jnp.inf, -jnp.inf, jnp.inf) if config.box_m is None else config.box_m
-    box_rows = jnp.asarray([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0],
-                            [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]], dtype)
-    box_b = jnp.stack([jnp.asarray(box[1], dtype), -jnp.asarray(box[0], dtype),
-                       jnp.asarray(box[3], dtype), -jnp.asarray(box[2], dtype),
-                       theta_hi.astype(dtype), -theta_lo.astype(dtype)])
+    box_rows = jnp.asarray(
+        [
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ],
+        dtype,
+    )
+    box_b = jnp.stack(
+        [
+            jnp.asarray(box[1], dtype),
+            -jnp.asarray(box[0], dtype),
+            jnp.asarray(box[3], dtype),
+            -jnp.asarray(box[2], dtype),
+            theta_hi.astype(dtype),
+            -theta_lo.astype(dtype),
+        ]
+    )
     a = jnp.concatenate([edge_rows, box_rows])
     b = jnp.concatenate([offsets, jnp.where(jnp.isfinite(box_b), box_b, 0.0)])
     active = jnp.concatenate([edge_active, jnp.isfinite(box_b)])
@@ -135,8 +164,17 @@ def _piece_minimum(num, den):
     return num / jnp.where(den > 0.0, den, 1.0)
 
 
-def solve_exact(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s, region: polygon.Polygon,
-                use_region, config: DcmTimingConfig):
+def solve_exact(
+    cp_m,
+    nominal_m,
+    omega_per_s,
+    t0_s,
+    t_min_s,
+    t_max_s,
+    region: polygon.Polygon,
+    use_region,
+    config: DcmTimingConfig,
+):
     """The QP for one region by its structure (module docstring), foot frame.
 
     Same arguments as `qp_problem`. Returns (u_T (2,), theta (), cost ()): the cost of the
@@ -150,9 +188,9 @@ def solve_exact(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s, region: po
     a_u, a_tau, a_b = config.step_weight, config.tau_weight, config.offset_weight
     s = a_u + a_b
     k = a_u * a_b / s
-    c = cp_m * tau_nom                         # the CP at touchdown per unit theta
+    c = cp_m * tau_nom  # the CP at touchdown per unit theta
     kt = a_tau * tau_nom * tau_nom
-    u0, gv = a_u * nominal_m / s, a_b * c / s   # u_bar(theta) = u0 + theta gv
+    u0, gv = a_u * nominal_m / s, a_b * c / s  # u_bar(theta) = u0 + theta gv
     num = kt + k * jnp.sum(c * nominal_m)
     den = kt + k * jnp.sum(c * c)
 
@@ -175,34 +213,50 @@ def solve_exact(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s, region: po
     d = rep(u0) - verts
     theta_in = _piece_minimum(num, den)
     theta_edge = _piece_minimum(num - s * alpha * beta, den + s * beta * beta)
-    theta_vert = _piece_minimum(num - s * jnp.sum(d * rep(gv), axis=1),
-                                den + s * jnp.sum(gv * gv))
+    theta_vert = _piece_minimum(num - s * jnp.sum(d * rep(gv), axis=1), den + s * jnp.sum(gv * gv))
     # Does the piece hold its minimizer? (violations, 0 when it does)
     x_in = u0 + theta_in * gv
-    viol_in = jnp.maximum(jnp.max(jnp.where(rows, jnp.sum(normal * rep(x_in), axis=1) - offset,
-                                            -jnp.inf)), 0.0)
+    viol_in = jnp.maximum(
+        jnp.max(jnp.where(rows, jnp.sum(normal * rep(x_in), axis=1) - offset, -jnp.inf)), 0.0
+    )
     x_edge = rep(u0) + theta_edge[:, None] * rep(gv)
     along = jnp.sum((x_edge - verts) * unit, axis=1)
-    viol_edge = jnp.maximum(jnp.maximum(-(alpha + beta * theta_edge), -along),
-                            along - length)
+    viol_edge = jnp.maximum(jnp.maximum(-(alpha + beta * theta_edge), -along), along - length)
     x_vert = rep(u0) + theta_vert[:, None] * rep(gv)
     rel = x_vert - verts
     viol_vert = jnp.maximum(jnp.sum(rel * unit, axis=1), -jnp.sum(rel * prev_unit, axis=1))
-    viol = jnp.concatenate([viol_in[None], jnp.where(rows, jnp.maximum(viol_edge, 0.0), jnp.inf),
-                            jnp.where(rows, jnp.maximum(viol_vert, 0.0), jnp.inf)])
+    viol = jnp.concatenate(
+        [
+            viol_in[None],
+            jnp.where(rows, jnp.maximum(viol_edge, 0.0), jnp.inf),
+            jnp.where(rows, jnp.maximum(viol_vert, 0.0), jnp.inf),
+        ]
+    )
     theta_all = jnp.concatenate([theta_in[None], theta_edge, theta_vert])
     theta_free = jnp.where(use_region, theta_all[jnp.argmin(viol)], theta_in)
-    theta = jnp.clip(theta_free, theta_lo, theta_hi)     # V is convex in theta
+    theta = jnp.clip(theta_free, theta_lo, theta_hi)  # V is convex in theta
 
     x = u0 + theta * gv
     u = jnp.where(use_region, convex.nearest_point(region, x)[0], x)
-    cost = (kt * (theta - 1.0) ** 2 + k * jnp.sum((nominal_m - c * theta) ** 2)
-            + s * jnp.sum((x - u) ** 2))
+    cost = (
+        kt * (theta - 1.0) ** 2
+        + k * jnp.sum((nominal_m - c * theta) ** 2)
+        + s * jnp.sum((x - u) ** 2)
+    )
     return u, theta, cost
 
 
-def solve_regions(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s,
-                  regions: polygon.Polygon, region_valid, config: DcmTimingConfig = DEFAULT):
+def solve_regions(
+    cp_m,
+    nominal_m,
+    omega_per_s,
+    t0_s,
+    t_min_s,
+    t_max_s,
+    regions: polygon.Polygon,
+    region_valid,
+    config: DcmTimingConfig = DEFAULT,
+):
     """The QP for every region and once with no region (foot frame, one robot).
 
     Returns (landing (M + 1, 2), theta (M + 1,), cost (M + 1,), feasible (M + 1,),
@@ -211,11 +265,13 @@ def solve_regions(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s,
     """
     polys = polygon.Polygon(
         vertices_m=jnp.concatenate([regions.vertices_m, regions.vertices_m[:1]]),
-        count=jnp.concatenate([regions.count, regions.count[:1]]))
+        count=jnp.concatenate([regions.count, regions.count[:1]]),
+    )
     use = jnp.concatenate([region_valid, jnp.zeros((1,), bool)])
     args = (cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s)
 
     if config.solver == "qp":
+
         def one(region, use_region):
             h, g, a, b, active, constant, _ = qp_problem(*args, region, use_region, config)
             sol = qp.solve(h, g, a, b, active, iterations=config.iterations)
@@ -225,16 +281,22 @@ def solve_regions(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s,
 
         return jax.vmap(one)(polys, use)
 
-    if config.box_m is not None:     # each region cut to the box; the free problem: the box
+    if config.box_m is not None:  # each region cut to the box; the free problem: the box
         x0, x1, y0, y1 = config.box_m
         box_n = jnp.asarray([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0], [0.0, -1.0]], cp_m.dtype)
         box_c = jnp.asarray([x1, -x0, y1, -y0], cp_m.dtype)
         corners = jnp.asarray([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], cp_m.dtype)
         n = polys.n_max + 4
-        verts = jnp.concatenate([polys.vertices_m, jnp.broadcast_to(
-            polys.vertices_m[:, -1:], (polys.vertices_m.shape[0], 4, 2))], axis=1)
-        verts = verts.at[-1].set(jnp.concatenate([corners, jnp.broadcast_to(
-            corners[-1], (n - 4, 2))]))
+        verts = jnp.concatenate(
+            [
+                polys.vertices_m,
+                jnp.broadcast_to(polys.vertices_m[:, -1:], (polys.vertices_m.shape[0], 4, 2)),
+            ],
+            axis=1,
+        )
+        verts = verts.at[-1].set(
+            jnp.concatenate([corners, jnp.broadcast_to(corners[-1], (n - 4, 2))])
+        )
         count = polys.count.at[-1].set(4)
 
         def cut(v, cnt):
@@ -254,9 +316,14 @@ def solve_regions(cp_m, nominal_m, omega_per_s, t0_s, t_min_s, t_max_s,
     return jax.vmap(one)(polys, use)
 
 
-def decide(state: footstep.StepState, support: polygon.Polygon, regions: polygon.Polygon,
-           params: footstep.StepParams, region_safety=None,
-           config: DcmTimingConfig = DEFAULT) -> footstep.FootstepDecision:
+def decide(
+    state: footstep.StepState,
+    support: polygon.Polygon,
+    regions: polygon.Polygon,
+    params: footstep.StepParams,
+    region_safety=None,
+    config: DcmTimingConfig = DEFAULT,
+) -> footstep.FootstepDecision:
     """Landing point and step time of strategy `dcm-timing` for one robot (world frame).
 
     Same inputs and outputs as footstep.decide_footstep (without its strategy); params and
@@ -267,15 +334,24 @@ def decide(state: footstep.StepState, support: polygon.Polygon, regions: polygon
     f = step_frame.prepare(state, support, regions)
     m = regions.count.shape[0]
     landing_k, theta_k, cost_k, feasible_k, converged_k = solve_regions(
-        f.cp_m, f.nominal_m, f.omega_per_s, f.t0_s, f.t_min_s, f.t_max_s, f.regions,
-        f.region_valid, config)
+        f.cp_m,
+        f.nominal_m,
+        f.omega_per_s,
+        f.t0_s,
+        f.t_min_s,
+        f.t_max_s,
+        f.regions,
+        f.region_valid,
+        config,
+    )
     any_valid = jnp.any(f.region_valid)
     candidate = jnp.concatenate([f.region_valid, jnp.logical_not(any_valid)[None]])
     usable = candidate & feasible_k
     # Lowest cost among the feasible; were none feasible (a numerical failure), the one of the
     # candidates that violates its constraints least (kept finite, flagged).
-    best = jnp.where(jnp.any(usable), jnp.argmin(jnp.where(usable, cost_k, jnp.inf)),
-                     jnp.argmax(candidate))
+    best = jnp.where(
+        jnp.any(usable), jnp.argmin(jnp.where(usable, cost_k, jnp.inf)), jnp.argmax(candidate)
+    )
     landing = landing_k[best]
     theta = jnp.maximum(theta_k[best], jnp.finfo(theta_k.dtype).tiny)
     t_qp = f.t0_s + jnp.log(theta) / f.omega_per_s
@@ -284,10 +360,13 @@ def decide(state: footstep.StepState, support: polygon.Polygon, regions: polygon
     reach = jnp.minimum(step_frame.reach_time(f, landing), t_hi)
     t = jnp.maximum(t_qp, reach)
     tol = 1e-6 * (1.0 + jnp.abs(f.t0_s))
-    status = (jnp.where((t_qp <= f.t_min_s + tol) | (reach > t_qp), footstep.STATUS_TIME_AT_MIN, 0)
-              | jnp.where(t >= t_hi - tol, footstep.STATUS_TIME_AT_MAX, 0)
-              | jnp.where(any_valid, 0, footstep.STATUS_NO_REGION)
-              | jnp.where(converged_k[best] & usable[best], 0, footstep.STATUS_QP_INACCURATE))
+    status = (
+        jnp.where((t_qp <= f.t_min_s + tol) | (reach > t_qp), footstep.STATUS_TIME_AT_MIN, 0)
+        | jnp.where(t >= t_hi - tol, footstep.STATUS_TIME_AT_MAX, 0)
+        | jnp.where(any_valid, 0, footstep.STATUS_NO_REGION)
+        | jnp.where(converged_k[best] & usable[best], 0, footstep.STATUS_QP_INACCURATE)
+    )
     index = jnp.where(best < m, best, -1)
-    return step_frame.finish(f, state, landing, t, index, step_frame.change_case(f, landing, t),
-                             status)
+    return step_frame.finish(
+        f, state, landing, t, index, step_frame.change_case(f, landing, t), status
+    )

@@ -33,13 +33,13 @@ from gaitlab.core.lipm import GRAVITY_MPS2
 class Strategy(enum.IntEnum):
     """What the step modification may change (the strategy switch of the sweeps)."""
 
-    NONE = 0             # nominal landing point and time kept
-    POSITION = 1         # CP-based landing point (RCR at the nominal time), regions ignored
+    NONE = 0  # nominal landing point and time kept
+    POSITION = 1  # CP-based landing point (RCR at the nominal time), regions ignored
     POSITION_REGION = 2  # ... projected onto the best region, time fixed
-    POSITION_TIME = 3    # CCR + RCR: position and time, no COG torque
-    FULL = 4             # the paper: position, time and COG torque
-    CAPTURE_REGION = 5   # IHMC's one-step capture region and swing speed-up (capture_region)
-    DCM_TIMING = 6       # Khadiv et al.'s step location and timing QP (dcm_timing)
+    POSITION_TIME = 3  # CCR + RCR: position and time, no COG torque
+    FULL = 4  # the paper: position, time and COG torque
+    CAPTURE_REGION = 5  # IHMC's one-step capture region and swing speed-up (capture_region)
+    DCM_TIMING = 6  # Khadiv et al.'s step location and timing QP (dcm_timing)
 
 
 STRATEGY_NAMES = {
@@ -59,36 +59,36 @@ def strategy_from_name(name: str) -> Strategy:
         return STRATEGY_NAMES[name]
     except KeyError:
         raise ValueError(
-            f"strategy: unknown {name!r}; expected one of {', '.join(STRATEGY_NAMES)}") from None
+            f"strategy: unknown {name!r}; expected one of {', '.join(STRATEGY_NAMES)}"
+        ) from None
 
 
 class Case(enum.IntEnum):
     """Which parameters were modified, Fig. 5 (a)-(f)."""
 
-    A_NOTHING = 0          # landing point already in a region (Eq. 18)
-    B_POSITION = 1         # CCR meets the region at the nominal time (Eq. 21): position only
-    C_POSITION_TIME = 2    # CCR moved to touch the edge line (Eq. 25-28)
-    D_LIMITED = 3          # tangent point limited to the edge (Eq. 30)
-    E_RCR_TIME = 4         # RCR step time (Eq. 31-32), within its limits
-    F_TORQUE = 5           # time at its limit; deficient length compensated by torque (Eq. 33-35)
+    A_NOTHING = 0  # landing point already in a region (Eq. 18)
+    B_POSITION = 1  # CCR meets the region at the nominal time (Eq. 21): position only
+    C_POSITION_TIME = 2  # CCR moved to touch the edge line (Eq. 25-28)
+    D_LIMITED = 3  # tangent point limited to the edge (Eq. 30)
+    E_RCR_TIME = 4  # RCR step time (Eq. 31-32), within its limits
+    F_TORQUE = 5  # time at its limit; deficient length compensated by torque (Eq. 33-35)
 
 
 CASE_LABELS = ("a", "b", "c", "d", "e", "f")
 
 
-
 class StepStatus(enum.IntFlag):
     """Bit flags of a decision's status (int32 inside jit; 0 = nothing to report)."""
 
-    NO_REGION = 1         # no valid region: the balance landing point is kept
-    NO_TANGENT = 2        # Eq. 25 failed: Eq. 29 applied
-    TIME_AT_MIN = 4       # step time limited from below
-    TIME_AT_MAX = 8       # step time limited from above
-    TORQUE_CLAMPED = 16   # COG torque clamped to torque_max_nm
-    BAD_INPUT = 32        # non-finite state: nominal step returned
-    BAD_SUPPORT = 64      # degenerate support polygon: nominal step returned
+    NO_REGION = 1  # no valid region: the balance landing point is kept
+    NO_TANGENT = 2  # Eq. 25 failed: Eq. 29 applied
+    TIME_AT_MIN = 4  # step time limited from below
+    TIME_AT_MAX = 8  # step time limited from above
+    TORQUE_CLAMPED = 16  # COG torque clamped to torque_max_nm
+    BAD_INPUT = 32  # non-finite state: nominal step returned
+    BAD_SUPPORT = 64  # degenerate support polygon: nominal step returned
     NOT_CAPTURABLE = 128  # capture-region: no region meets the one-step capture region
-    QP_INACCURATE = 256   # dcm-timing: the chosen QP did not converge to its tolerance
+    QP_INACCURATE = 256  # dcm-timing: the chosen QP did not converge to its tolerance
 
 
 # The flags by their module names (the members themselves).
@@ -102,7 +102,7 @@ STATUS_BAD_SUPPORT = StepStatus.BAD_SUPPORT
 STATUS_NOT_CAPTURABLE = StepStatus.NOT_CAPTURABLE
 STATUS_QP_INACCURATE = StepStatus.QP_INACCURATE
 
-MAX_OMEGA_T = 30.0   # e^{w T} is evaluated with w T clamped here (float32-safe)
+MAX_OMEGA_T = 30.0  # e^{w T} is evaluated with w T clamped here (float32-safe)
 ROUNDING_ULPS = 16.0  # lengths closer than this many ulps of their scale count as equal
 
 
@@ -124,23 +124,38 @@ class StepParams:
     gravity_mps2: jax.Array
 
 
-def step_params(ccr_radius_m=0.055, mass_kg=paper.JAXON_MASS_KG, torque_max_nm=paper.TORQUE_MAX_NM,
-                safety_weight=0.0,
-                gravity_mps2=GRAVITY_MPS2, dtype=jnp.float32) -> StepParams:
+def step_params(
+    ccr_radius_m=0.055,
+    mass_kg=paper.JAXON_MASS_KG,
+    torque_max_nm=paper.TORQUE_MAX_NM,
+    safety_weight=0.0,
+    gravity_mps2=GRAVITY_MPS2,
+    dtype=jnp.float32,
+) -> StepParams:
     """StepParams with validation (host side). Defaults: JAXON's mass, the authors' clamp."""
-    for name, value in [("ccr_radius_m", ccr_radius_m), ("mass_kg", mass_kg),
-                        ("torque_max_nm", torque_max_nm), ("gravity_mps2", gravity_mps2)]:
+    for name, value in [
+        ("ccr_radius_m", ccr_radius_m),
+        ("mass_kg", mass_kg),
+        ("torque_max_nm", torque_max_nm),
+        ("gravity_mps2", gravity_mps2),
+    ]:
         if not (np.all(np.asarray(value, np.float64) > 0.0)):
             raise ValueError(f"{name}: must be > 0, got {value}")
     if np.shape(torque_max_nm) not in ((), (2,)):
-        raise ValueError(f"torque_max_nm: must be a number or (tau_x, tau_y), got shape "
-                         f"{np.shape(torque_max_nm)}")
+        raise ValueError(
+            f"torque_max_nm: must be a number or (tau_x, tau_y), got shape "
+            f"{np.shape(torque_max_nm)}"
+        )
     if not (float(safety_weight) >= 0.0):
         raise ValueError(f"safety_weight: must be >= 0, got {safety_weight}")
     arr = lambda v: jnp.asarray(v, dtype)  # noqa: E731
-    return StepParams(ccr_radius_m=arr(ccr_radius_m), mass_kg=arr(mass_kg),
-                      torque_max_nm=arr(torque_max_nm), safety_weight=arr(safety_weight),
-                      gravity_mps2=arr(gravity_mps2))
+    return StepParams(
+        ccr_radius_m=arr(ccr_radius_m),
+        mass_kg=arr(mass_kg),
+        torque_max_nm=arr(torque_max_nm),
+        safety_weight=arr(safety_weight),
+        gravity_mps2=arr(gravity_mps2),
+    )
 
 
 @flax.struct.dataclass
@@ -202,8 +217,9 @@ def rotate(x, cos, sin):
     product to a library call (YNNPACK), about 9 of one robot's 80 us decision tick on a
     2-core CPU; as products it fuses with its neighbours. The same products and sums in the
     same order (the controller's outputs bit-identical to the matrix product's, 2000 ticks)."""
-    return jnp.stack([cos * x[..., 0] - sin * x[..., 1], sin * x[..., 0] + cos * x[..., 1]],
-                     axis=-1)
+    return jnp.stack(
+        [cos * x[..., 0] - sin * x[..., 1], sin * x[..., 0] + cos * x[..., 1]], axis=-1
+    )
 
 
 def rcr_bounds(cp, zmp_min, zmp_max, u):
@@ -230,11 +246,11 @@ def ccr_tangent_u(n, c, cp, r, u0):
     b = 2.0 * s * c - 2.0 * r * r
     cc = r * r - c * c
     meets_now = a * u0 * u0 + b * u0 + cc >= 0.0
-    disc = b * b - 4.0 * a * cc                                    # Eq. 25
+    disc = b * b - 4.0 * a * cc  # Eq. 25
     has = disc >= 0.0
     sq = jnp.sqrt(jnp.maximum(disc, 0.0))
-    q = -0.5 * (b + jnp.where(b >= 0.0, sq, -sq))                   # stable quadratic roots
-    safe = lambda x: jnp.where(jnp.abs(x) > 1e-30, x, 1e-30)       # noqa: E731
+    q = -0.5 * (b + jnp.where(b >= 0.0, sq, -sq))  # stable quadratic roots
+    safe = lambda x: jnp.where(jnp.abs(x) > 1e-30, x, 1e-30)  # noqa: E731
     roots = jnp.stack([q / safe(a), cc / safe(q)])
     ok = (roots > 1.0) & jnp.isfinite(roots) & (jnp.abs(jnp.stack([a, q])) > 1e-30)
     gap = jnp.abs(jnp.log(jnp.where(ok, roots, 1.0)) - jnp.log(u0))
@@ -252,8 +268,11 @@ def rcr_rounding_m(p, cp, bound, u):
     """
     eps = jnp.finfo(jnp.result_type(p)).eps
     u = jnp.maximum(u, 1.0)
-    return ROUNDING_ULPS * eps * (jnp.abs(p) + jnp.abs(bound)
-                                  + (1.0 + jnp.log(u)) * u * jnp.abs(cp - bound))
+    return (
+        ROUNDING_ULPS
+        * eps
+        * (jnp.abs(p) + jnp.abs(bound) + (1.0 + jnp.log(u)) * u * jnp.abs(cp - bound))
+    )
 
 
 def rcr_step_time(p_hat, cp, zmin, zmax, w, u0):
@@ -270,11 +289,12 @@ def rcr_step_time(p_hat, cp, zmin, zmax, w, u0):
     above = p_hat > hi + rcr_rounding_m(p_hat, cp, zmin, u0)
     bound = jnp.where(below, zmax, zmin)
     denom = cp - bound
-    u_star = (p_hat - bound) / jnp.where(jnp.abs(denom) > 1e-12, denom, 1e-12)   # Eq. 32
+    u_star = (p_hat - bound) / jnp.where(jnp.abs(denom) > 1e-12, denom, 1e-12)  # Eq. 32
     # Needs a shorter time when the violated bound grows with u (cp beyond that bound).
     shorter = jnp.where(below, cp > zmax, cp < zmin)
-    t_axis = jnp.where(u_star > 1.0, jnp.log(jnp.maximum(u_star, 1.0)) / w,
-                       jnp.where(shorter, -jnp.inf, jnp.inf))
+    t_axis = jnp.where(
+        u_star > 1.0, jnp.log(jnp.maximum(u_star, 1.0)) / w, jnp.where(shorter, -jnp.inf, jnp.inf)
+    )
     modified_axis = below | above
     t_unlim = jnp.min(jnp.where(modified_axis, t_axis, jnp.inf))
     return jnp.any(modified_axis), t_unlim
@@ -286,21 +306,22 @@ def reach_time(landing, swing_foot, s_per_m, lead):
     return lead + s_per_m * jnp.sqrt(jnp.sum((landing - swing_foot) ** 2) + 1e-18)
 
 
-def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, use_time,
-                       swing_foot, s_per_m, lead):
+def _modify_one_region(
+    region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, use_time, swing_foot, s_per_m, lead
+):
     """Section V-A for one region (foot frame). Returns (landing, t, case, status, inside).
 
     T_d's lower limit is t_min raised to the reach_time of the candidate landing point
     (lead = -inf gives the paper's fixed limit)."""
     u0 = jnp.exp(jnp.minimum(w * t0, MAX_OMEGA_T))
     first = polygon.project(region, p_bal)
-    inside = first.inside                                           # Eq. 18, Fig. 5(a)
+    inside = first.inside  # Eq. 18, Fig. 5(a)
 
     # CCR (Eq. 19-29).
     n, c = polygon.edge_line(region, first.edge)
     meets_now, has_tangent, u_tan = ccr_tangent_u(n, c, cp, r, u0)
     centre_tan = u_tan * cp
-    foot_tan = centre_tan - (jnp.dot(n, centre_tan) - c) * n        # Eq. 27-28
+    foot_tan = centre_tan - (jnp.dot(n, centre_tan) - c) * n  # Eq. 27-28
     # Fig. 5(b): the CCR's centre u0 cp projected onto the region. The projection is
     # idempotent, so that case needs no second one: p_tmp holds the centre itself.
     p_tmp = jnp.where(meets_now, u0 * cp, jnp.where(has_tangent, foot_tan, p_bal))
@@ -308,8 +329,9 @@ def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, us
     # x and y range; off it (Eq. 29's point) it is the projection onto the region.
     p_hat = polygon.project(region, p_tmp).point_m
     limited = jnp.sum((p_hat - p_tmp) ** 2) > 1e-12
-    case = jnp.where(meets_now, Case.B_POSITION,
-                     jnp.where(limited, Case.D_LIMITED, Case.C_POSITION_TIME))
+    case = jnp.where(
+        meets_now, Case.B_POSITION, jnp.where(limited, Case.D_LIMITED, Case.C_POSITION_TIME)
+    )
     status = jnp.where(meets_now | has_tangent, 0, STATUS_NO_TANGENT)
 
     # RCR (Eq. 31-32) with limits; a nominal time too short for the swing is raised to its limit.
@@ -320,8 +342,9 @@ def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, us
     t_new = jnp.where(rcr_modified, jnp.clip(t_unlim, t_min_hat, t_max), jnp.maximum(t0, reach))
     modified = rcr_modified | too_soon
     case = jnp.where(modified, Case.E_RCR_TIME, case)
-    status = status | jnp.where((rcr_modified & (t_unlim < t_min_hat)) | too_soon,
-                                STATUS_TIME_AT_MIN, 0)
+    status = status | jnp.where(
+        (rcr_modified & (t_unlim < t_min_hat)) | too_soon, STATUS_TIME_AT_MIN, 0
+    )
     status = status | jnp.where(rcr_modified & (t_unlim > t_max), STATUS_TIME_AT_MAX, 0)
 
     # Strategy position+region: the projection, time kept.
@@ -341,9 +364,14 @@ def _modify_one_region(region, p_bal, cp, w, t0, t_min, t_max, zmin, zmax, r, us
     return landing, t_out, case.astype(jnp.int32), status.astype(jnp.int32), inside
 
 
-def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
-                    regions: polygon.Polygon, params: StepParams,
-                    region_safety=None) -> FootstepDecision:
+def decide_footstep(
+    strategy,
+    state: StepState,
+    support: polygon.Polygon,
+    regions: polygon.Polygon,
+    params: StepParams,
+    region_safety=None,
+) -> FootstepDecision:
     """Landing point, step time and COG torque for one robot (Section V).
 
     Args:
@@ -396,18 +424,32 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     # Each region in the foot frame (Section V-A), then the choice of Eq. 36-37.
     regions_foot = polygon.Polygon(vertices_m=to_foot(regions.vertices_m), count=regions.count)
     use_time = strategy >= Strategy.POSITION_TIME
-    if clean.swing_foot_m is None:   # no reach limit: the paper's fixed lower limit
+    if clean.swing_foot_m is None:  # no reach limit: the paper's fixed lower limit
         swing_foot, s_per_m, lead = cp, jnp.zeros((), dtype), jnp.asarray(-jnp.inf, dtype)
     else:
         swing_foot, s_per_m, lead = to_foot(clean.swing_foot_m), clean.swing_s_per_m, clean.lead_s
     per_region = jax.vmap(
         _modify_one_region,
         in_axes=(0,) + (None,) * 13,
-    )(regions_foot, p_bal, cp, w, t0, clean.t_min_s, clean.t_max_s, zmin, zmax,
-      params.ccr_radius_m, use_time, swing_foot, s_per_m, lead)
+    )(
+        regions_foot,
+        p_bal,
+        cp,
+        w,
+        t0,
+        clean.t_min_s,
+        clean.t_max_s,
+        zmin,
+        zmax,
+        params.ccr_radius_m,
+        use_time,
+        swing_foot,
+        s_per_m,
+        lead,
+    )
     land_k, t_k, case_k, status_k, inside_k = per_region
     valid_k = jax.vmap(polygon.validity)(regions_foot) == polygon.POLY_OK
-    score = land_k @ p_bal + params.safety_weight * safety            # Eq. 36-37
+    score = land_k @ p_bal + params.safety_weight * safety  # Eq. 36-37
     score = jnp.where(valid_k, score, -jnp.inf)
     first_inside = jnp.argmax(inside_k & valid_k)
     best = jnp.where(jnp.any(inside_k & valid_k), first_inside, jnp.argmax(score))
@@ -418,8 +460,9 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     t_out = jnp.where(use_regions, t_k[best], t0)
     case = jnp.where(use_regions, case_k[best], bal_case)
     status = jnp.where(use_regions, status_k[best], 0)
-    status = status | jnp.where((strategy >= Strategy.POSITION_REGION) & ~any_region,
-                                STATUS_NO_REGION, 0)
+    status = status | jnp.where(
+        (strategy >= Strategy.POSITION_REGION) & ~any_region, STATUS_NO_REGION, 0
+    )
     region = jnp.where(use_regions, best, -1)
 
     # Deficient length at the final time (Eq. 33-34), both axes; torque for it (Eq. 35).
@@ -427,14 +470,15 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     lo_t, hi_t = rcr_bounds(cp, zmin, zmax, u)
     deficient = jnp.where(use_regions & use_time, jnp.clip(landing, lo_t, hi_t) - landing, 0.0)
     mg = params.mass_kg * params.gravity_mps2
-    offset = deficient / jnp.maximum(u - 1.0, 1e-6)   # = -tau / (M g) with tau of Eq. 35
+    offset = deficient / jnp.maximum(u - 1.0, 1e-6)  # = -tau / (M g) with tau of Eq. 35
     # tau = M g (-offset_y, offset_x): tau_y's bound limits offset x, tau_x's offset y.
     limit = jnp.broadcast_to(params.torque_max_nm, (2,))[::-1] / mg
     clamped = jnp.any(jnp.abs(offset) > limit)
     offset = jnp.clip(offset, -limit, limit)
     # A deficient length within the rounding of the bound it comes from is none (case (e)).
-    rounding = jnp.where(deficient > 0, rcr_rounding_m(landing, cp, zmax, u),
-                         rcr_rounding_m(landing, cp, zmin, u))
+    rounding = jnp.where(
+        deficient > 0, rcr_rounding_m(landing, cp, zmax, u), rcr_rounding_m(landing, cp, zmin, u)
+    )
     use_torque = (strategy == Strategy.FULL) & jnp.any(jnp.abs(deficient) > rounding)
     offset = jnp.where(use_torque, offset, 0.0)
     case = jnp.where(use_torque, Case.F_TORQUE, case)
@@ -443,8 +487,9 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
     torque = mg * jnp.stack([-offset_world[1], offset_world[0]])
 
     ok = finite & support_ok
-    nominal = jnp.where(jnp.isfinite(state.nominal_landing_m), state.nominal_landing_m,
-                        clean.foot_pos_m)
+    nominal = jnp.where(
+        jnp.isfinite(state.nominal_landing_m), state.nominal_landing_m, clean.foot_pos_m
+    )
     status = status | jnp.where(finite, 0, STATUS_BAD_INPUT)
     status = status | jnp.where(support_ok, 0, STATUS_BAD_SUPPORT)
     zeros2 = jnp.zeros((2,), dtype)
@@ -458,13 +503,18 @@ def decide_footstep(strategy, state: StepState, support: polygon.Polygon,
         region=jnp.where(ok, region, -1).astype(jnp.int32),
         status=status.astype(jnp.int32),
     )
-    return _other_methods(chosen, paper_decision, state, support, regions, params,
-                          region_safety)
+    return _other_methods(chosen, paper_decision, state, support, regions, params, region_safety)
 
 
-def _other_methods(strategy, paper_decision: FootstepDecision, state: StepState,
-                   support: polygon.Polygon, regions: polygon.Polygon, params: StepParams,
-                   region_safety) -> FootstepDecision:
+def _other_methods(
+    strategy,
+    paper_decision: FootstepDecision,
+    state: StepState,
+    support: polygon.Polygon,
+    regions: polygon.Polygon,
+    params: StepParams,
+    region_safety,
+) -> FootstepDecision:
     """The decision of strategy capture-region or dcm-timing, else `paper_decision`.
 
     A Python int picks one method at trace time. A traced strategy picks by batch_cond.when,
@@ -474,8 +524,10 @@ def _other_methods(strategy, paper_decision: FootstepDecision, state: StepState,
     # Imported here: both modules build on this one's types.
     from gaitlab.core import capture_region, dcm_timing
 
-    methods = ((Strategy.CAPTURE_REGION, capture_region.decide),
-               (Strategy.DCM_TIMING, dcm_timing.decide))
+    methods = (
+        (Strategy.CAPTURE_REGION, capture_region.decide),
+        (Strategy.DCM_TIMING, dcm_timing.decide),
+    )
     operands = (state, support, regions, params, region_safety)
     if isinstance(strategy, (int, np.integer)):
         for code, fn in methods:

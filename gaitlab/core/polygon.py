@@ -36,8 +36,8 @@ POLY_TOO_FEW_VERTICES = PolygonStatus.TOO_FEW_VERTICES
 POLY_NON_FINITE = PolygonStatus.NON_FINITE
 POLY_ZERO_AREA = PolygonStatus.ZERO_AREA
 
-AREA_EPS_M2 = 1e-10   # polygons with less area are degenerate
-MERGE_EPS_M = 1e-7    # vertices closer than this are merged by the clipping routines
+AREA_EPS_M2 = 1e-10  # polygons with less area are degenerate
+MERGE_EPS_M = 1e-7  # vertices closer than this are merged by the clipping routines
 
 
 @flax.struct.dataclass
@@ -96,12 +96,13 @@ def from_points(points, n_max: int, dtype=np.float32) -> Polygon:
         if _outside_distance(hull, p) > 1e-9 * scale or _boundary_distance(hull, p) > 1e-9 * scale:
             raise ValueError(
                 f"points: not in convex position: point {i} ({p[0]:.6g}, {p[1]:.6g}) lies inside "
-                "the convex hull of the others; split the shape into convex pieces first")
+                "the convex hull of the others; split the shape into convex pieces first"
+            )
     if len(hull) > n_max:
         raise ValueError(f"points: {len(hull)} vertices exceed n_max={n_max}")
     verts = np.empty((n_max, 2), dtype=dtype)
     verts[: len(hull)] = hull
-    verts[len(hull):] = hull[-1]
+    verts[len(hull) :] = hull[-1]
     return Polygon(vertices_m=verts, count=np.asarray(len(hull), dtype=np.int32))
 
 
@@ -110,7 +111,8 @@ def rectangle(x_min_m, x_max_m, y_min_m, y_max_m, n_max: int = 4, dtype=np.float
     if not (x_max_m > x_min_m and y_max_m > y_min_m):
         raise ValueError(
             f"rectangle: need x_min < x_max and y_min < y_max, got x [{x_min_m}, {x_max_m}], "
-            f"y [{y_min_m}, {y_max_m}]")
+            f"y [{y_min_m}, {y_max_m}]"
+        )
     pts = [(x_min_m, y_min_m), (x_max_m, y_min_m), (x_max_m, y_max_m), (x_min_m, y_max_m)]
     return from_points(pts, n_max, dtype)
 
@@ -310,9 +312,10 @@ def wedge_edge(poly: Polygon, p):
         hi = jnp.where(active & ~go_right, mid, hi)
         return lo, hi
 
-    steps = math.ceil(math.log2(max(poly.n_max, 2))) + 1   # few and fixed: unrolled
-    lo, _ = jax.lax.fori_loop(0, steps, body, (jnp.int32(0), poly.count.astype(jnp.int32)),
-                              unroll=True)
+    steps = math.ceil(math.log2(max(poly.n_max, 2))) + 1  # few and fixed: unrolled
+    lo, _ = jax.lax.fori_loop(
+        0, steps, body, (jnp.int32(0), poly.count.astype(jnp.int32)), unroll=True
+    )
     return lo
 
 
@@ -353,7 +356,7 @@ def project(poly: Polygon, p) -> Projection:
     def keep_walking(d, ok):
         return ~ok | jnp.where(direction < 0, d < 0.0, d > 1.0)
 
-    def step(steps, state):   # one edge further; a no-op once done or after count steps
+    def step(steps, state):  # one edge further; a no-op once done or after count steps
         i, done = state
         walk = ~done & (steps < poly.count)
         i_next = i + direction
@@ -361,16 +364,19 @@ def project(poly: Polygon, p) -> Projection:
         return jnp.where(walk, i_next, i), done | (walk & ~keep_walking(d, ok))
 
     state0 = (start, inside | ~valid | ~keep_walking(d0, ok0))
-    if unrolled_loops():      # N_MAX masked steps
+    if unrolled_loops():  # N_MAX masked steps
         i, _ = jax.lax.fori_loop(0, poly.n_max, step, state0, unroll=True)
-    else:                     # until done
-        _, (i, _) = jax.lax.while_loop(lambda c: ~c[1][1] & (c[0] < poly.count),
-                                       lambda c: (c[0] + 1, step(*c)), (jnp.int32(0), state0))
+    else:  # until done
+        _, (i, _) = jax.lax.while_loop(
+            lambda c: ~c[1][1] & (c[0] < poly.count),
+            lambda c: (c[0] + 1, step(*c)),
+            (jnp.int32(0), state0),
+        )
     i = jnp.mod(i, _safe_count(poly))
 
     d, _ = _edge_param(poly, i, p)
     va, vb = vertex(poly, i), vertex(poly, i + 1)
-    proj = va + jnp.clip(d, 0.0, 1.0) * (vb - va)          # Eq. 16
+    proj = va + jnp.clip(d, 0.0, 1.0) * (vb - va)  # Eq. 16
     # At a vertex, report the adjacent edge whose line p violates most (the binding line).
     other = jnp.where(d <= 0.0, i - 1, i + 1)
     n_i, c_i = edge_line(poly, i)
@@ -415,8 +421,8 @@ def _compact(points, keep, capacity: int):
     (K, K) count was the controller's costliest GPU kernel: docs/performance.md).
     """
     k = points.shape[0]
-    running = jnp.cumsum(keep.astype(jnp.int32))                                # (K,)
-    row = jnp.sum(running[None, :] <= jnp.arange(capacity)[:, None], axis=1)   # (capacity,) j_r
+    running = jnp.cumsum(keep.astype(jnp.int32))  # (K,)
+    row = jnp.sum(running[None, :] <= jnp.arange(capacity)[:, None], axis=1)  # (capacity,) j_r
     out = points[jnp.minimum(row, k - 1)]
     count = jnp.minimum(jnp.sum(keep), capacity).astype(jnp.int32)
     last = out[jnp.maximum(count - 1, 0)]
@@ -452,7 +458,7 @@ def _previous_kept(keep):
     """Index of the previous kept row of each row of keep (K,), cyclic over the kept rows."""
     k = keep.shape[0]
     idx = jnp.arange(k)
-    last = jax.lax.cummax(jnp.where(keep, idx, -1))                     # last kept row <= i
+    last = jax.lax.cummax(jnp.where(keep, idx, -1))  # last kept row <= i
     prev = jnp.concatenate([jnp.full((1,), -1, last.dtype), last[:-1]])
     return jnp.clip(jnp.where(prev < 0, last[-1], prev), 0, k - 1)
 
@@ -502,8 +508,7 @@ def intersect(a: Polygon, b: Polygon) -> Polygon:
         use = (j < b.count) & jnp.any(n != 0)
         return jnp.where(use, v2, v), jnp.where(use, c2, c)
 
-    verts, count = jax.lax.fori_loop(0, b.n_max, body, (verts, count),
-                                     unroll=unrolled_loops())
+    verts, count = jax.lax.fori_loop(0, b.n_max, body, (verts, count), unroll=unrolled_loops())
     return _finish(verts, count)
 
 
@@ -523,8 +528,9 @@ def shrink(poly: Polygon, margin_m) -> Polygon:
         use = (j < poly.count) & jnp.any(n != 0)
         return jnp.where(use, v2, v), jnp.where(use, c2, c)
 
-    verts, count = jax.lax.fori_loop(0, poly.n_max, body, (poly.vertices_m, count),
-                                     unroll=unrolled_loops())
+    verts, count = jax.lax.fori_loop(
+        0, poly.n_max, body, (poly.vertices_m, count), unroll=unrolled_loops()
+    )
     return _finish(verts, count)
 
 
@@ -546,18 +552,19 @@ def hull_of_translates(a_m, b_m, n_max: int) -> Polygon:
     if 2 * n > n_max:
         raise ValueError(f"hull_of_translates: 2 x {n} vertices exceed n_max={n_max}")
     d = b_m[0] - a_m[0]
-    edge = jnp.roll(a_m, -1, axis=0) - a_m                       # edge i: a_i -> a_{i+1}
-    d_n = d[0] * edge[:, 1] - d[1] * edge[:, 0]                   # d . (outward normal x |e|)
+    edge = jnp.roll(a_m, -1, axis=0) - a_m  # edge i: a_i -> a_{i+1}
+    d_n = d[0] * edge[:, 1] - d[1] * edge[:, 0]  # d . (outward normal x |e|)
     tol = 1e-5 * jnp.sqrt(dot(d, d) * jnp.sum(edge * edge, axis=1))
     d_n = jnp.where(jnp.abs(d_n) <= tol, 0.0, d_n)
-    before = jnp.roll(d_n, 1)                                      # d . n_{i-1}
+    before = jnp.roll(d_n, 1)  # d . n_{i-1}
     lo, hi = jnp.minimum(before, d_n), jnp.maximum(before, d_n)
     use_a = (lo < 0) | ((lo == 0) & (hi == 0))
     use_b = hi > 0
     a_first = (before <= 0)[:, None]
     points = jnp.stack([jnp.where(a_first, a_m, b_m), jnp.where(a_first, b_m, a_m)], axis=1)
-    keep = jnp.stack([jnp.where(a_first[:, 0], use_a, use_b),
-                      jnp.where(a_first[:, 0], use_b, use_a)], axis=1)
+    keep = jnp.stack(
+        [jnp.where(a_first[:, 0], use_a, use_b), jnp.where(a_first[:, 0], use_b, use_a)], axis=1
+    )
     verts, count = _compact(points.reshape(2 * n, 2), keep.reshape(2 * n), n_max)
     idx = jnp.arange(n_max)
     start = jnp.argmin(jnp.where(idx < count, verts[:, 0] * 1e6 + verts[:, 1], jnp.inf))

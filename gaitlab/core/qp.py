@@ -27,11 +27,11 @@ import flax.struct
 import jax
 import jax.numpy as jnp
 
-ITERATIONS = 30        # Mehrotra steps; float64 reaches round-off well before this on our sizes
-STEP_FRACTION = 0.99   # fraction of the step to the boundary of s, z > 0
-TOLERANCE = 1e-6       # `converged`: residuals and mean complementarity below this (scaled;
-                       # float32: 1000 eps)
-MU_FLOOR = 1.0        # iterations stop once the mean complementarity is below this x eps (scaled)
+ITERATIONS = 30  # Mehrotra steps; float64 reaches round-off well before this on our sizes
+STEP_FRACTION = 0.99  # fraction of the step to the boundary of s, z > 0
+TOLERANCE = 1e-6  # `converged`: residuals and mean complementarity below this (scaled;
+# float32: 1000 eps)
+MU_FLOOR = 1.0  # iterations stop once the mean complementarity is below this x eps (scaled)
 
 
 @flax.struct.dataclass
@@ -56,8 +56,9 @@ def _cholesky_solve(k, r):
     low = [[None] * n for _ in range(n)]
     for j in range(n):
         d = k[j, j] - sum(low[j][p] * low[j][p] for p in range(j))
-        low[j][j] = jnp.sqrt(jnp.maximum(d, jnp.finfo(k.dtype).eps * jnp.abs(k[j, j])
-                                         + jnp.finfo(k.dtype).tiny))
+        low[j][j] = jnp.sqrt(
+            jnp.maximum(d, jnp.finfo(k.dtype).eps * jnp.abs(k[j, j]) + jnp.finfo(k.dtype).tiny)
+        )
         for i in range(j + 1, n):
             low[i][j] = (k[i, j] - sum(low[i][p] * low[j][p] for p in range(j))) / low[j][j]
     y = [None] * n
@@ -136,8 +137,9 @@ def solve(h, g, a, b, active=None, iterations: int = ITERATIONS) -> Solution:
         (x, s, z), best = carry
         r_d, r_p, mu = residuals(x, s, z)
         here = merit(r_d, r_p, mu)
-        best = jax.tree.map(lambda new, old: jnp.where(here < best[1], new, old),
-                            ((x, s, z), here), best)
+        best = jax.tree.map(
+            lambda new, old: jnp.where(here < best[1], new, old), ((x, s, z), here), best
+        )
         # Predictor (affine scaling), then the centring-corrector of Mehrotra.
         dx_a, ds_a, dz_a = newton(x, s, z, r_d, r_p, jnp.where(active, s * z, 0.0))
         alpha_a = jnp.minimum(_max_step(s, ds_a, active), _max_step(z, dz_a, active))
@@ -155,8 +157,9 @@ def solve(h, g, a, b, active=None, iterations: int = ITERATIONS) -> Solution:
         return (x + alpha * dx, s_new, z_new), best
 
     start = (x, s, z)
-    last, best = jax.lax.fori_loop(0, iterations, step,
-                                   (start, (start, jnp.asarray(jnp.inf, dtype))))
+    last, best = jax.lax.fori_loop(
+        0, iterations, step, (start, (start, jnp.asarray(jnp.inf, dtype)))
+    )
     final = merit(*residuals(*last))
     x, s, z = jax.tree.map(lambda new, old: jnp.where(final <= best[1], new, old), last, best[0])
     viol = jnp.max(jnp.where(active, _matvec(a, x) - b, -jnp.inf))
@@ -164,5 +167,10 @@ def solve(h, g, a, b, active=None, iterations: int = ITERATIONS) -> Solution:
     tol = jnp.maximum(TOLERANCE, 1000.0 * eps) * scale
     converged = (jnp.max(jnp.abs(r_d)) <= tol) & (viol <= tol) & (mu <= tol)
     objective = jnp.sum(x * (0.5 * _matvec(h, x) + g))
-    return Solution(x=x, z=z, objective=objective, converged=converged,
-                    max_violation=jnp.where(jnp.any(active), viol, 0.0))
+    return Solution(
+        x=x,
+        z=z,
+        objective=objective,
+        converged=converged,
+        max_violation=jnp.where(jnp.any(active), viol, 0.0),
+    )

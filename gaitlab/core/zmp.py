@@ -30,8 +30,9 @@ def _one_minus_exp_over(h):
     return jnp.where(small, 1.0 - 0.5 * h, -jnp.expm1(-h_safe) / h_safe)
 
 
-def analytic_zmp(cp_m, zmp_cur_m, zmp_next_m, landing_m, time_to_land_s, time_to_liftoff_s,
-                 omega_per_s):
+def analytic_zmp(
+    cp_m, zmp_cur_m, zmp_next_m, landing_m, time_to_land_s, time_to_liftoff_s, omega_per_s
+):
     """ZMP at t = 0 that sends the CP to the landing point at lift-off, Eq. 10-12 [m].
 
     Solves problem (5)-(7): the ZMP closest (in L2 over [0, T_d]) to the reference of Eq. 9 such
@@ -55,10 +56,10 @@ def analytic_zmp(cp_m, zmp_cur_m, zmp_next_m, landing_m, time_to_land_s, time_to
     step = zmp_next_m - zmp_cur_m
     # x_Z^ref(0): zmp_cur before landing, on the line of Eq. 3 after it.
     zmp_ref_now = zmp_cur_m + step * jnp.where(t_s < 0.0, -t_s / jnp.maximum(ds_s, 1e-9), 0.0)
-    cp_rel = cp_m - zmp_ref_now                       # Eq. 11
-    landing_rel = landing_m - zmp_next_m              # Eq. 12
+    cp_rel = cp_m - zmp_ref_now  # Eq. 11
+    landing_rel = landing_m - zmp_next_m  # Eq. 12
     e_d = jnp.exp(-w * t_d)
-    denom = -jnp.expm1(-2.0 * w * t_d)                # 1 - e^{-2 w T_d} > 0
+    denom = -jnp.expm1(-2.0 * w * t_d)  # 1 - e^{-2 w T_d} > 0
     # (2a/w)(e^{-w T_d} - e^{-w T_s+}) with a = step / ds, rewritten through (1-e^{-h})/h.
     h = w * (t_d - t_s_pos)
     span_ratio = jnp.where(ds_s > 1e-9, (t_d - t_s_pos) / jnp.maximum(ds_s, 1e-9), 1.0)

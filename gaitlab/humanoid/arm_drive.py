@@ -46,8 +46,8 @@ from gaitlab.humanoid import kinematics, robot
 class ArmDrive(enum.IntEnum):
     """How arm_step realizes the COG torque (ControllerParams.arm_momentum_drive)."""
 
-    ARMS = 1          # the 8 arm joints, through the arms' centroidal momentum matrix
-    ARMS_WAIST = 2    # the 8 arm joints and the waist pitch (torso_momentum_matrix)
+    ARMS = 1  # the 8 arm joints, through the arms' centroidal momentum matrix
+    ARMS_WAIST = 2  # the 8 arm joints and the waist pitch (torso_momentum_matrix)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -76,8 +76,10 @@ class Deliverable:
 # 8.1 kg m^2 of centroidal momentum per rad/s, -0.2..0.5 rad) adds about 100 N m and 10 N m s
 # about y and nothing about x.  The paper's authors clamp at 1000 N m, which this robot's
 # arms never approach.
-DELIVERABLE = {ArmDrive.ARMS: Deliverable(torque_nm=(19.5, 27.0), impulse_nms=(2.5, 3.5)),
-               ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(21.0, 130.0), impulse_nms=(2.7, 13.7))}
+DELIVERABLE = {
+    ArmDrive.ARMS: Deliverable(torque_nm=(19.5, 27.0), impulse_nms=(2.5, 3.5)),
+    ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(21.0, 130.0), impulse_nms=(2.7, 13.7)),
+}
 
 
 @struct.dataclass
@@ -103,8 +105,14 @@ class ArmState:
     def nominal(cls, dtype=jnp.float32) -> ArmState:
         q = jnp.asarray(robot.NOMINAL_ARM_Q, dtype)
         zero = jnp.zeros((), dtype)
-        return cls(q_rad=q, qd_rad_s=jnp.zeros_like(q), qdd_rad_s2=jnp.zeros_like(q),
-                   waist_q_rad=zero, waist_qd_rad_s=zero, waist_qdd_rad_s2=zero)
+        return cls(
+            q_rad=q,
+            qd_rad_s=jnp.zeros_like(q),
+            qdd_rad_s2=jnp.zeros_like(q),
+            waist_q_rad=zero,
+            waist_qd_rad_s=zero,
+            waist_qdd_rad_s2=zero,
+        )
 
 
 @struct.dataclass
@@ -168,28 +176,48 @@ def arm_tables() -> dict:
     d.qpos[:] = 0.0
     d.qpos[3] = 1.0
     pelvis = np.array([0.0, 0.0, robot.NOMINAL_PELVIS_HEIGHT_M])
-    for s in range(2):   # legs as scenarios.nominal_qpos, pelvis lifted to the nominal height
-        ankle = np.array([0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M,
-                          robot.ANKLE_HEIGHT_M])
-        with jax.ensure_compile_time_eval():   # may be first called while tracing
-            d.qpos[robot.LEG_QPOS_ADR[s]] = np.asarray(kinematics.leg_ik(
-                jnp.asarray(pelvis), jnp.eye(3), jnp.asarray(ankle), jnp.eye(3), s))
+    for s in range(2):  # legs as scenarios.nominal_qpos, pelvis lifted to the nominal height
+        ankle = np.array(
+            [0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M, robot.ANKLE_HEIGHT_M]
+        )
+        with jax.ensure_compile_time_eval():  # may be first called while tracing
+            d.qpos[robot.LEG_QPOS_ADR[s]] = np.asarray(
+                kinematics.leg_ik(
+                    jnp.asarray(pelvis), jnp.eye(3), jnp.asarray(ankle), jnp.eye(3), s
+                )
+            )
     mujoco.mj_kinematics(m, d)
     mujoco.mj_comPos(m, d)
     root = robot.ROOT_BODY_ID
     origin = d.xpos[root].copy()
     names = [(f"{p}_upper_arm", f"{p}_forearm") for p in ("l", "r")]
-    out = {k: [] for k in ("shoulder_m", "upper_rot", "upper_axes", "forearm_pos_m",
-                           "forearm_rot", "elbow_axis", "ipos_m", "inertia", "mass_kg")}
+    out = {
+        k: []
+        for k in (
+            "shoulder_m",
+            "upper_rot",
+            "upper_axes",
+            "forearm_pos_m",
+            "forearm_rot",
+            "elbow_axis",
+            "ipos_m",
+            "inertia",
+            "mass_kg",
+        )
+    }
     arm_moment = np.zeros(3)
     for s, (up, fo) in enumerate(names):
         bu, bf = bid(up), bid(fo)
         joints = robot.ARM_JOINTS[s]
-        if (m.body_parentid[bf] != bu or m.body_parentid[bu] != bid(robot.TORSO_BODY)
-                or m.body_jntnum[bu] != 3 or m.body_jntnum[bf] != 1
-                or [m.jnt_bodyid[jid(n)] for n in joints] != [bu, bu, bu, bf]
-                or any(np.any(m.jnt_pos[jid(n)] != 0) for n in joints)
-                or any(m.jnt_type[jid(n)] != mujoco.mjtJoint.mjJNT_HINGE for n in joints)):
+        if (
+            m.body_parentid[bf] != bu
+            or m.body_parentid[bu] != bid(robot.TORSO_BODY)
+            or m.body_jntnum[bu] != 3
+            or m.body_jntnum[bf] != 1
+            or [m.jnt_bodyid[jid(n)] for n in joints] != [bu, bu, bu, bf]
+            or any(np.any(m.jnt_pos[jid(n)] != 0) for n in joints)
+            or any(m.jnt_type[jid(n)] != mujoco.mjtJoint.mjJNT_HINGE for n in joints)
+        ):
             raise ValueError("humanoid.xml: arm chain differs from the one arm_tables assumes")
         xmat = lambda b: d.xmat[b].reshape(3, 3)  # noqa: E731
         out["shoulder_m"].append(d.xpos[bu] - origin)
@@ -214,12 +242,12 @@ def arm_tables() -> dict:
         out["mass_kg"].append(mass)
     tables = {k: np.asarray(v, np.float64) for k, v in out.items()}
     tables["axes"] = np.concatenate([tables["upper_axes"], tables["elbow_axis"][:, None]], 1)
-    cross = lambda a: np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]],
-                                [-a[1], a[0], 0.0]])  # noqa: E731
+    cross = lambda a: np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])  # noqa: E731
     tables["axis_k"] = np.array([[cross(a) for a in side] for side in tables["axes"]])
     tables["axis_k2"] = tables["axis_k"] @ tables["axis_k"]
-    tables["moves"] = np.array([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0],
-                                [0.0, 1.0]])  # joint k moves body b
+    tables["moves"] = np.array(
+        [[1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.0, 1.0]]
+    )  # joint k moves body b
     total = float(m.body_subtreemass[root])
     tables["total_mass_kg"] = total
     tables["rest_moment_kgm"] = total * (d.subtree_com[root] - origin) - arm_moment
@@ -231,8 +259,9 @@ def arm_tables() -> dict:
     mujoco.mj_fullM(m, d, full)
     dofs = robot.ACT_DOF_ADR[robot.ARM_ACT_ID].ravel()
     acts = robot.ARM_ACT_ID.ravel()
-    fmax = np.minimum(np.abs(m.actuator_forcerange[acts, 0]),
-                      np.abs(m.actuator_forcerange[acts, 1]))
+    fmax = np.minimum(
+        np.abs(m.actuator_forcerange[acts, 0]), np.abs(m.actuator_forcerange[acts, 1])
+    )
     tables["acc_max"] = fmax / full[dofs, dofs]
     tables.update(_servo(m, acts, dofs), inertia_kgm2=full[dofs, dofs].copy())
     return tables
@@ -242,12 +271,17 @@ def _servo(m, acts, dofs) -> dict:
     """kp, kv, damping of `position` actuators acts on dofs (MJCF: gain k_p, bias -k_p q -
     k_v qd); ValueError for any other actuator type."""
     kp = m.actuator_gainprm[acts, 0]
-    if (np.any(m.actuator_biasprm[acts, 1] != -kp) or np.any(m.actuator_gaintype[acts] != 0)
-            or np.any(m.actuator_biastype[acts] != 1)):
+    if (
+        np.any(m.actuator_biasprm[acts, 1] != -kp)
+        or np.any(m.actuator_gaintype[acts] != 0)
+        or np.any(m.actuator_biastype[acts] != 1)
+    ):
         raise ValueError("humanoid.xml: the arm and waist actuators must be position servos")
-    return dict(kp=np.asarray(kp, np.float64),
-                kv=-np.asarray(m.actuator_biasprm[acts, 2], np.float64),
-                damping=np.asarray(m.dof_damping[dofs], np.float64))
+    return dict(
+        kp=np.asarray(kp, np.float64),
+        kv=-np.asarray(m.actuator_biasprm[acts, 2], np.float64),
+        damping=np.asarray(m.dof_damping[dofs], np.float64),
+    )
 
 
 def arm_momentum_matrix(q_rad: jnp.ndarray) -> jnp.ndarray:
@@ -278,34 +312,42 @@ def _arm_bodies(q_rad, t, dtype):
     """The arm chains' joint axes (2, 4, 3), body COMs (2, 2, 3), inertias about them
     (2, 2, 3, 3), masses (2, 2) and joint anchors (2, 4, 3), pelvis frame, waist joints 0."""
     c_ = lambda x: jnp.asarray(x, dtype)  # noqa: E731
-    k_mat = c_(t["axis_k"])        # (2, 4, 3, 3) cross-product matrices of the joint axes
+    k_mat = c_(t["axis_k"])  # (2, 4, 3, 3) cross-product matrices of the joint axes
     k_sq = c_(t["axis_k2"])
     sin, cos = jnp.sin(q_rad), jnp.cos(q_rad)
-    rots = (jnp.eye(3, dtype=dtype) + sin[..., None, None] * k_mat
-            + (1.0 - cos)[..., None, None] * k_sq)                     # (2, 4, 3, 3)
-    axes_local = c_(t["axes"])                                         # (2, 4, 3)
+    rots = (
+        jnp.eye(3, dtype=dtype) + sin[..., None, None] * k_mat + (1.0 - cos)[..., None, None] * k_sq
+    )  # (2, 4, 3, 3)
+    axes_local = c_(t["axes"])  # (2, 4, 3)
     r0 = c_(t["upper_rot"])
     r1 = _mm(r0, rots[:, 0])
     r2 = _mm(r1, rots[:, 1])
     r_u = _mm(r2, rots[:, 2])
     r_f0 = _mm(r_u, c_(t["forearm_rot"]))
     r_f = _mm(r_f0, rots[:, 3])
-    ax = jnp.stack([_mv(r0, axes_local[:, 0]), _mv(r1, axes_local[:, 1]),
-                    _mv(r2, axes_local[:, 2]), _mv(r_f0, axes_local[:, 3])], 1)
+    ax = jnp.stack(
+        [
+            _mv(r0, axes_local[:, 0]),
+            _mv(r1, axes_local[:, 1]),
+            _mv(r2, axes_local[:, 2]),
+            _mv(r_f0, axes_local[:, 3]),
+        ],
+        1,
+    )
     p_u = c_(t["shoulder_m"])
     p_f = p_u + _mv(r_u, c_(t["forearm_pos_m"]))
-    rb = jnp.stack([r_u, r_f], 1)                                      # (2, 2, 3, 3)
-    com = jnp.stack([p_u, p_f], 1) + _mv(rb, c_(t["ipos_m"]))          # (2, 2, 3)
+    rb = jnp.stack([r_u, r_f], 1)  # (2, 2, 3, 3)
+    com = jnp.stack([p_u, p_f], 1) + _mv(rb, c_(t["ipos_m"]))  # (2, 2, 3)
     inert = _mm(_mm(rb, c_(t["inertia"])), jnp.swapaxes(rb, -1, -2))
     mass = c_(t["mass_kg"])
-    anchor = jnp.stack([p_u, p_u, p_u, p_f], 1)                        # (2, 4, 3)
+    anchor = jnp.stack([p_u, p_u, p_u, p_f], 1)  # (2, 4, 3)
     return ax, com, inert, mass, anchor
 
 
 def _arm_columns(ax, com, inert, mass, anchor, c, t, dtype):
     """(3, 8) arm columns of the centroidal momentum matrix about the whole-body COM c."""
     # per side s, joint k, body b: I_b a_k + m_b (c_b - c) x (a_k x (c_b - anchor_k))
-    spin = jnp.sum(inert[:, None] * ax[:, :, None, None, :], -1)       # (2, 4, 2, 3)
+    spin = jnp.sum(inert[:, None] * ax[:, :, None, None, :], -1)  # (2, 4, 2, 3)
     vel = jnp.cross(ax[:, :, None, :], com[:, None, :, :] - anchor[:, :, None, :])
     orbit = mass[:, None, :, None] * jnp.cross((com - c)[:, None, :, :], vel)
     cols = jnp.sum(jnp.asarray(t["moves"], dtype)[None, :, :, None] * (spin + orbit), 2)
@@ -330,10 +372,15 @@ def waist_tables() -> dict:
     bt = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, robot.TORSO_BODY)
     root = robot.ROOT_BODY_ID
     arm_mass = float(np.sum(t["mass_kg"]))
-    if (m.jnt_bodyid[jid] != bt or m.jnt_bodyid[jy] != bt or m.body_jntnum[bt] != 2
-            or np.any(m.jnt_pos[jid] != 0) or np.any(m.jnt_pos[jy] != 0)
-            or m.body_parentid[bt] != root
-            or abs(m.body_subtreemass[bt] - m.body_mass[bt] - arm_mass) > 1e-9):
+    if (
+        m.jnt_bodyid[jid] != bt
+        or m.jnt_bodyid[jy] != bt
+        or m.body_jntnum[bt] != 2
+        or np.any(m.jnt_pos[jid] != 0)
+        or np.any(m.jnt_pos[jy] != 0)
+        or m.body_parentid[bt] != root
+        or abs(m.body_subtreemass[bt] - m.body_mass[bt] - arm_mass) > 1e-9
+    ):
         raise ValueError("humanoid.xml: torso differs from the one waist_tables assumes")
     d.qpos[:] = 0.0
     d.qpos[3] = 1.0
@@ -344,10 +391,15 @@ def waist_tables() -> dict:
     joint = m.body_pos[bt].astype(np.float64)
     com = joint + m.body_ipos[bt]
     mass = float(m.body_mass[bt])
-    out = dict(joint_m=joint, axis=m.jnt_axis[jid].astype(np.float64), mass_kg=mass, com_m=com,
-               inertia=ri @ np.diag(m.body_inertia[bt]) @ ri.T,
-               fixed_moment_kgm=t["rest_moment_kgm"] - mass * com,
-               range_rad=m.jnt_range[jid].astype(np.float64))
+    out = dict(
+        joint_m=joint,
+        axis=m.jnt_axis[jid].astype(np.float64),
+        mass_kg=mass,
+        com_m=com,
+        inertia=ri @ np.diag(m.body_inertia[bt]) @ ri.T,
+        fixed_moment_kgm=t["rest_moment_kgm"] - mass * com,
+        range_rad=m.jnt_range[jid].astype(np.float64),
+    )
     # acceleration bound at the idle posture
     arm_adr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID]
     d.qpos[arm_adr] = robot.NOMINAL_ARM_Q
@@ -388,22 +440,25 @@ def torso_momentum_matrix(q_rad: jnp.ndarray, waist_q_rad: jnp.ndarray) -> jnp.n
     turn = lambda p: pw + jnp.sum(rw * (p - pw)[..., None, :], -1)  # noqa: E731
     ax = jnp.sum(rw * ax[..., None, :], -1)
     com, anchor = turn(com), turn(anchor)
-    inert = _mm(_mm(jnp.broadcast_to(rw, inert.shape), inert),
-                jnp.broadcast_to(rw.T, inert.shape))
+    inert = _mm(_mm(jnp.broadcast_to(rw, inert.shape), inert), jnp.broadcast_to(rw.T, inert.shape))
     com_t = turn(c_(w["com_m"]))
     inert_t = rw @ c_(w["inertia"]) @ rw.T
-    c = (c_(w["fixed_moment_kgm"]) + w["mass_kg"] * com_t
-         + jnp.sum(mass[..., None] * com, (0, 1))) / t["total_mass_kg"]
+    c = (
+        c_(w["fixed_moment_kgm"]) + w["mass_kg"] * com_t + jnp.sum(mass[..., None] * com, (0, 1))
+    ) / t["total_mass_kg"]
     arms = _arm_columns(ax, com, inert, mass, anchor, c, t, dtype)
-    a = c_(w["axis"])                                                  # waist_p axis (y)
+    a = c_(w["axis"])  # waist_p axis (y)
     col = inert_t @ a + w["mass_kg"] * jnp.cross(com_t - c, jnp.cross(a, com_t - pw))
-    col = col + jnp.sum(jnp.sum(inert * a, -1)
-                        + mass[..., None] * jnp.cross(com - c, jnp.cross(a, com - pw)), (0, 1))
+    col = col + jnp.sum(
+        jnp.sum(inert * a, -1) + mass[..., None] * jnp.cross(com - c, jnp.cross(a, com - pw)),
+        (0, 1),
+    )
     return jnp.concatenate([arms, col[:, None]], 1)
 
 
-def _momentum_qdd(matrix_fn, q0, acc_max, range_rad, q, qd, tau, params: ArmParams,
-                  dt_s: float, base_rot, dtype):
+def _momentum_qdd(
+    matrix_fn, q0, acc_max, range_rad, q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype
+):
     """Joint accelerations (n,) of a momentum drive (see arm_step) over the joints q (n,):
     matrix_fn(q) (3, n) their centroidal momentum matrix (pelvis frame), q0 (n,) the spring's
     rest posture, acc_max (n,) the force-limited accelerations, range_rad (n, 2) the ranges."""
@@ -412,8 +467,8 @@ def _momentum_qdd(matrix_fn, q0, acc_max, range_rad, q, qd, tau, params: ArmPara
     # The joints' momentum matrix (world x, y) and the rate at zero acceleration, dA/dt qd.
     a_loc, da_loc = jax.jvp(matrix_fn, (q,), (qd,))
     rot = jnp.asarray(base_rot, dtype)[:2]
-    a_mat = jnp.sum(rot[:, :, None] * a_loc[None], 1)                  # (2, n)
-    bias = jnp.sum(rot * jnp.sum(da_loc * qd, 1)[None], 1)             # (2,): R dA/dt qd
+    a_mat = jnp.sum(rot[:, :, None] * a_loc[None], 1)  # (2, n)
+    bias = jnp.sum(rot * jnp.sum(da_loc * qd, 1)[None], 1)  # (2,): R dA/dt qd
     acc = params.force_fraction * jnp.asarray(acc_max, dtype)
     lo = jnp.asarray(range_rad[:, 0], dtype) + params.limit_margin_rad
     hi = jnp.asarray(range_rad[:, 1], dtype) - params.limit_margin_rad
@@ -440,8 +495,9 @@ def _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params: ArmParams,
         y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
         drive = w * jnp.sum(an * y[:, None], 0)
         room = jnp.maximum(acc - jnp.abs(base), 0.0)
-        scale = jnp.min(jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12),
-                                  jnp.inf))
+        scale = jnp.min(
+            jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12), jnp.inf)
+        )
         return base + jnp.minimum(scale, 1.0) * drive
 
     # Joints that would pass their braking distance to a limit are braked to stop at it (or
@@ -483,8 +539,12 @@ def _integrate(q, qd, qdd, lo, hi, dt_s):
 
 
 def arm_step(
-    state: ArmState, cog_torque_nm: jnp.ndarray, params: ArmParams, dt_s: float,
-    drive: ArmDrive = ArmDrive.ARMS, base_rot=None,
+    state: ArmState,
+    cog_torque_nm: jnp.ndarray,
+    params: ArmParams,
+    dt_s: float,
+    drive: ArmDrive = ArmDrive.ARMS,
+    base_rot=None,
 ) -> ArmState:
     """Advance the arm (and waist) reference by one tick so that it produces a torque about the
     COG: a rate of change of the whole body's angular momentum about its COM (Eq. 35).
@@ -531,29 +591,53 @@ def arm_step(
     arm_q, arm_qd = state.q_rad.reshape(8), state.qd_rad_s.reshape(8)
     arm_range = robot.ARM_RANGE.reshape(8, 2)
     if drive == ArmDrive.ARMS:
-        qdd = _momentum_qdd(lambda x: arm_momentum_matrix(x.reshape(2, 4)),
-                            robot.NOMINAL_ARM_Q.ravel(), t["acc_max"], arm_range, arm_q, arm_qd,
-                            tau, params, dt_s, rot, dtype)
+        qdd = _momentum_qdd(
+            lambda x: arm_momentum_matrix(x.reshape(2, 4)),
+            robot.NOMINAL_ARM_Q.ravel(),
+            t["acc_max"],
+            arm_range,
+            arm_q,
+            arm_qd,
+            tau,
+            params,
+            dt_s,
+            rot,
+            dtype,
+        )
     else:
         w = waist_tables()
-        out = _momentum_qdd(lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8]),
-                            np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0],
-                            np.r_[t["acc_max"], w["acc_max"]],
-                            np.concatenate([arm_range, w["range_rad"][None]]),
-                            jnp.concatenate([arm_q, jnp.reshape(state.waist_q_rad, (1,))]),
-                            jnp.concatenate([arm_qd, jnp.reshape(state.waist_qd_rad_s, (1,))]),
-                            tau, params, dt_s, rot, dtype)
+        out = _momentum_qdd(
+            lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8]),
+            np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0],
+            np.r_[t["acc_max"], w["acc_max"]],
+            np.concatenate([arm_range, w["range_rad"][None]]),
+            jnp.concatenate([arm_q, jnp.reshape(state.waist_q_rad, (1,))]),
+            jnp.concatenate([arm_qd, jnp.reshape(state.waist_qd_rad_s, (1,))]),
+            tau,
+            params,
+            dt_s,
+            rot,
+            dtype,
+        )
         qdd, waist_qdd = out[:8], out[8]
     m = params.limit_margin_rad
-    q, qd, qdd = _integrate(arm_q, arm_qd, qdd, jnp.asarray(arm_range[:, 0], dtype) + m,
-                            jnp.asarray(arm_range[:, 1], dtype) - m, dt_s)
-    out = state.replace(q_rad=q.reshape(2, 4), qd_rad_s=qd.reshape(2, 4),
-                        qdd_rad_s2=qdd.reshape(2, 4))
+    q, qd, qdd = _integrate(
+        arm_q,
+        arm_qd,
+        qdd,
+        jnp.asarray(arm_range[:, 0], dtype) + m,
+        jnp.asarray(arm_range[:, 1], dtype) - m,
+        dt_s,
+    )
+    out = state.replace(
+        q_rad=q.reshape(2, 4), qd_rad_s=qd.reshape(2, 4), qdd_rad_s2=qdd.reshape(2, 4)
+    )
     if drive == ArmDrive.ARMS:
         return out
     wr = waist_tables()["range_rad"]
-    wq, wqd, wqdd = _integrate(state.waist_q_rad, state.waist_qd_rad_s, waist_qdd,
-                               wr[0] + m, wr[1] - m, dt_s)
+    wq, wqd, wqdd = _integrate(
+        state.waist_q_rad, state.waist_qd_rad_s, waist_qdd, wr[0] + m, wr[1] - m, dt_s
+    )
     return out.replace(waist_q_rad=wq, waist_qd_rad_s=wqd, waist_qdd_rad_s2=wqdd)
 
 
@@ -574,8 +658,15 @@ def servo_targets(state: ArmState) -> tuple[jnp.ndarray, jnp.ndarray]:
     t, w = arm_tables(), waist_tables()
     dtype = state.q_rad.dtype
     c_ = lambda x: jnp.asarray(x, dtype).reshape(2, 4)  # noqa: E731
-    arm = state.q_rad + (c_(t["inertia_kgm2"]) * state.qdd_rad_s2
-                         + c_(t["kv"] + t["damping"]) * state.qd_rad_s) / c_(t["kp"])
-    waist = state.waist_q_rad + (w["inertia_kgm2"] * state.waist_qdd_rad_s2
-                                 + (w["kv"] + w["damping"]) * state.waist_qd_rad_s) / w["kp"]
+    arm = state.q_rad + (
+        c_(t["inertia_kgm2"]) * state.qdd_rad_s2 + c_(t["kv"] + t["damping"]) * state.qd_rad_s
+    ) / c_(t["kp"])
+    waist = (
+        state.waist_q_rad
+        + (
+            w["inertia_kgm2"] * state.waist_qdd_rad_s2
+            + (w["kv"] + w["damping"]) * state.waist_qd_rad_s
+        )
+        / w["kp"]
+    )
     return arm, waist

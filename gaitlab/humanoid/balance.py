@@ -9,8 +9,8 @@ from gaitlab.core import polygon
 from gaitlab.humanoid import controller, gait
 from gaitlab.humanoid.support import support_polygon
 
-TRIGGER_MARGIN_M = 0.01     # a standing robot starts stepping when its CP is this near the edge
-RECOVERED_MARGIN_M = 0.03   # ... and stops when the CP is this deep inside the support polygon
+TRIGGER_MARGIN_M = 0.01  # a standing robot starts stepping when its CP is this near the edge
+RECOVERED_MARGIN_M = 0.03  # ... and stops when the CP is this deep inside the support polygon
 
 
 RECOVERED_SPEED_MPS = 0.15  # ... and the horizontal COM speed is below this
@@ -24,9 +24,11 @@ def balance_command(command: gait.Command, st: controller.ControllerState, cp_m,
     support = support_polygon(g)
     idle = g.phase == gait.PHASE_STAND
     start = idle & ~polygon.contains(polygon.shrink(support, TRIGGER_MARGIN_M), cp_m)
-    calm = (polygon.contains(polygon.shrink(support, RECOVERED_MARGIN_M), cp_m)
-            & (jnp.sum(com_vel_mps[:2] ** 2) < RECOVERED_SPEED_MPS ** 2))
+    calm = polygon.contains(polygon.shrink(support, RECOVERED_MARGIN_M), cp_m) & (
+        jnp.sum(com_vel_mps[:2] ** 2) < RECOVERED_SPEED_MPS**2
+    )
     stop = (g.phase == gait.PHASE_DOUBLE) & calm & (command.num_steps > g.steps_done + 1)
-    num = jnp.where(start, g.steps_done + _ENDLESS_STEPS,
-                    jnp.where(stop, g.steps_done + 1, command.num_steps))
+    num = jnp.where(
+        start, g.steps_done + _ENDLESS_STEPS, jnp.where(stop, g.steps_done + 1, command.num_steps)
+    )
     return command.replace(num_steps=num.astype(jnp.int32))

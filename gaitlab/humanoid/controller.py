@@ -89,18 +89,23 @@ class Telemetry:
     foot_force_n: jnp.ndarray
 
 
-def init_state(sensordata: jnp.ndarray, params: ControllerParams,
-               footholds: Footholds) -> ControllerState:
+def init_state(
+    sensordata: jnp.ndarray, params: ControllerParams, footholds: Footholds
+) -> ControllerState:
     """Controller state for a robot standing on both feet, from its sensors."""
     omega = lipm.omega(params.com_height_m)
     e = est_mod.estimate(sensordata, omega)
     dtype = e.com_m.dtype
     g = gait.GaitState.standing(e.ankle_pos_m)
     return ControllerState(
-        gait=g, arm=arm_drive.ArmState.nominal(dtype), com_ref_m=e.com_m[:2],
-        com_ref_vel_mps=jnp.zeros(2, dtype), com_offset_m=jnp.zeros(2, dtype),
+        gait=g,
+        arm=arm_drive.ArmState.nominal(dtype),
+        com_ref_m=e.com_m[:2],
+        com_ref_vel_mps=jnp.zeros(2, dtype),
+        com_offset_m=jnp.zeros(2, dtype),
         ground_z_m=jnp.min(e.ankle_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
-        nominal_landing_m=g.landing_m, nominal_duration_s=jnp.asarray(0.0, dtype),
+        nominal_landing_m=g.landing_m,
+        nominal_duration_s=jnp.asarray(0.0, dtype),
         reachable=reachable_regions(g, footholds, params),
         pelvis_drop_m=jnp.asarray(0.0, dtype),
     )
@@ -114,8 +119,14 @@ def decision_open(g: gait.GaitState, params: ControllerParams):
     return (g.phase == gait.PHASE_SINGLE) & (g.phase_duration_s - g.phase_time_s > frozen_s)
 
 
-def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omega,
-            footholds: Footholds, params: ControllerParams):
+def _decide(
+    state: ControllerState,
+    g: gait.GaitState,
+    e: est_mod.Estimate,
+    omega,
+    footholds: Footholds,
+    params: ControllerParams,
+):
     """Footstep decision of Section V for the current tick (single support, before freezing).
 
     Returns the gait state with the modified landing point, tilt and step time, the COG torque
@@ -129,36 +140,50 @@ def _decide(state: ControllerState, g: gait.GaitState, e: est_mod.Estimate, omeg
     stance = g.foot_pos_m[g.stance_side]
     support = stance_polygon(g)
     s = footstep.StepState(
-        cp_m=e.cp_m, omega_per_s=jnp.asarray(omega, dtype), foot_pos_m=gait.sole_center(stance),
+        cp_m=e.cp_m,
+        omega_per_s=jnp.asarray(omega, dtype),
+        foot_pos_m=gait.sole_center(stance),
         foot_yaw_rad=jnp.asarray(0.0, dtype),
         nominal_landing_m=gait.sole_center(state.nominal_landing_m),
         time_to_liftoff_s=jnp.maximum(state.nominal_duration_s - elapsed, 0.0) + ds,
         t_min_s=jnp.maximum(params.min_step_time_s - elapsed, params.min_remaining_s + ds),
         t_max_s=jnp.maximum(params.max_step_time_s - elapsed, params.min_remaining_s + ds),
         swing_foot_m=gait.sole_center(g.foot_pos_m[gait.swing_side(g)]),
-        swing_s_per_m=jnp.where(params.swing_speed_max_mps > 0,
-                                1.0 / jnp.maximum(params.swing_speed_max_mps, 1e-6),
-                                0.0).astype(dtype),
+        swing_s_per_m=jnp.where(
+            params.swing_speed_max_mps > 0, 1.0 / jnp.maximum(params.swing_speed_max_mps, 1e-6), 0.0
+        ).astype(dtype),
         lead_s=jnp.asarray(ds + params.landing_tail_s, dtype),
     )
     d = footstep.decide_footstep(params.strategy, s, support, state.reachable, params.step)
     on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)
     nominal_z = state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M
-    off_region = jnp.concatenate([d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
-                                  (nominal_z + robot.ANKLE_HEIGHT_M)[None]])
+    off_region = jnp.concatenate(
+        [
+            d.landing_m - jnp.asarray(robot.SOLE_CENTER_M, dtype),
+            (nominal_z + robot.ANKLE_HEIGHT_M)[None],
+        ]
+    )
     in_region = d.region >= 0
     landing = jnp.where(in_region, on_plane, off_region)
     tilt = jnp.where(in_region, tilt, 0.0)
     new_duration = elapsed + d.time_to_liftoff_s - ds
-    g = g.replace(landing_m=jnp.where(active, landing, g.landing_m),
-                  landing_tilt_rad=jnp.where(active, tilt, g.landing_tilt_rad),
-                  phase_duration_s=jnp.where(active, new_duration, g.phase_duration_s))
+    g = g.replace(
+        landing_m=jnp.where(active, landing, g.landing_m),
+        landing_tilt_rad=jnp.where(active, tilt, g.landing_tilt_rad),
+        phase_duration_s=jnp.where(active, new_duration, g.phase_duration_s),
+    )
     torque = jnp.where(active, d.cog_torque_nm, 0.0)
     return g, torque, jnp.where(active, d.case, -1)
 
 
-def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
-         footholds: Footholds, params: ControllerParams, dt_s: float = robot.TIMESTEP_S):
+def tick(
+    state: ControllerState,
+    sensordata: jnp.ndarray,
+    command: gait.Command,
+    footholds: Footholds,
+    params: ControllerParams,
+    dt_s: float = robot.TIMESTEP_S,
+):
     """One control tick.
 
     Args:
@@ -175,9 +200,11 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     # tick's command, which the robot is tracking now; used for the CP (Eq. 8), the step
     # decision, the ZMP of Eq. 10 and the COM reference alike. Disabled, the constant of
     # com_height_m as before (a select, so that a constant margin folds it away).
-    omega = jnp.where(params.pelvis_reach_margin_m > 0,
-                      commanded_omega(state.pelvis_drop_m, params),
-                      lipm.omega(params.com_height_m))
+    omega = jnp.where(
+        params.pelvis_reach_margin_m > 0,
+        commanded_omega(state.pelvis_drop_m, params),
+        lipm.omega(params.com_height_m),
+    )
     e = est_mod.estimate(sensordata, omega)
     dtype = e.com_m.dtype
 
@@ -188,22 +215,38 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     nominal_duration = jnp.where(lifted, g.phase_duration_s, state.nominal_duration_s)
     # Fig. 4's clip once per lift-off (under vmap: on ticks where some env lifts off, for
     # those envs alone where they are few).
-    reachable = batch_cond.when(lifted, reachable_regions, state.reachable, g, footholds, params,
-                                sparse=True)
-    state = state.replace(nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration,
-                          reachable=reachable)
+    reachable = batch_cond.when(
+        lifted, reachable_regions, state.reachable, g, footholds, params, sparse=True
+    )
+    state = state.replace(
+        nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration, reachable=reachable
+    )
 
     # Footstep decision (Sec. V), every tick of single support (skipped outside it; under
     # vmap, skipped on ticks where no env of the batch decides).
     g, cog_torque, case = batch_cond.when(
-        decision_open(g, params), _decide, (g, jnp.zeros(2, dtype), jnp.asarray(-1, jnp.int32)),
-        state, g, e, omega, footholds, params)
+        decision_open(g, params),
+        _decide,
+        (g, jnp.zeros(2, dtype), jnp.asarray(-1, jnp.int32)),
+        state,
+        g,
+        e,
+        omega,
+        footholds,
+        params,
+    )
 
     # ZMP of Eq. 10 from the measured CP, projected onto the support polygon (Sec. III-B).
     pat = gait.zmp_pattern(g, command, params.gait)
-    zmp_raw = zmp.analytic_zmp(e.cp_m, pat.zmp_cur_m, pat.zmp_next_m, pat.landing_m,
-                               pat.time_to_land_s,
-                               jnp.maximum(pat.time_to_liftoff_s, params.min_horizon_s), omega)
+    zmp_raw = zmp.analytic_zmp(
+        e.cp_m,
+        pat.zmp_cur_m,
+        pat.zmp_next_m,
+        pat.landing_m,
+        pat.time_to_land_s,
+        jnp.maximum(pat.time_to_liftoff_s, params.min_horizon_s),
+        omega,
+    )
     zmp_des = polygon.project(support_polygon(g), zmp_raw).point_m
 
     # COM reference: its acceleration is the LIPM's (Eq. 1) evaluated at the measured COM under
@@ -211,13 +254,16 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     # reference is pulled towards the measured state so that it adopts disturbances.
     acc = omega**2 * (e.com_m[:2] - zmp_des)
     com_ref_vel = state.com_ref_vel_mps + dt_s * (
-        acc + params.sync_vel_per_s * (e.com_vel_mps[:2] - state.com_ref_vel_mps))
+        acc + params.sync_vel_per_s * (e.com_vel_mps[:2] - state.com_ref_vel_mps)
+    )
     com_ref = state.com_ref_m + dt_s * (
-        com_ref_vel + params.sync_pos_per_s * (e.com_m[:2] - state.com_ref_m))
+        com_ref_vel + params.sync_pos_per_s * (e.com_m[:2] - state.com_ref_m)
+    )
     # COM compliance: integrate the ZMP tracking error into a COM offset.
     offset = state.com_offset_m + dt_s * (
         params.zmp_feedback_gain_per_s * (e.zmp_m - zmp_des)
-        - params.zmp_feedback_leak_per_s * state.com_offset_m)
+        - params.zmp_feedback_leak_per_s * state.com_offset_m
+    )
     offset = jnp.clip(offset, -params.zmp_feedback_limit_m, params.zmp_feedback_limit_m)
     com_cmd = com_ref + offset
 
@@ -226,11 +272,12 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
 
     # Support height followed by the pelvis.
     support_z = g.foot_pos_m[g.stance_side, 2] - robot.ANKLE_HEIGHT_M
-    support_z = jnp.where(g.phase == gait.PHASE_STAND,
-                          jnp.min(g.foot_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M,
-                          support_z)
+    support_z = jnp.where(
+        g.phase == gait.PHASE_STAND, jnp.min(g.foot_pos_m[:, 2]) - robot.ANKLE_HEIGHT_M, support_z
+    )
     ground_z = state.ground_z_m + (dt_s / (params.ground_filter_s + dt_s)) * (
-        support_z - state.ground_z_m)
+        support_z - state.ground_z_m
+    )
 
     # Whole body: pelvis placed so that the COM goes to com_cmd, legs by IK (feet at their
     # tilts: the swing foot's towards the landing surface's, the stance foot's as it landed),
@@ -246,33 +293,64 @@ def tick(state: ControllerState, sensordata: jnp.ndarray, command: gait.Command,
     w = params.swing_pelvis_feedback
     pelvis_rot_meas = est_mod.quat_to_mat(e.pelvis_quat)
     lean = gait.foot_rotation(w * gait.tilt_from_normal(pelvis_rot_meas[:, 2]))
-    swinging = ((g.phase == gait.PHASE_SINGLE) & (gait.swing_side(g) == jnp.arange(2))
-                & (w > 0))   # at 0 the reference exactly, whatever the measured pose holds
-    pelvis_at = [jnp.where(swinging[s], pelvis + w * (e.pelvis_pos_m - pelvis), pelvis)
-                 for s in range(2)]
+    swinging = (
+        (g.phase == gait.PHASE_SINGLE) & (gait.swing_side(g) == jnp.arange(2)) & (w > 0)
+    )  # at 0 the reference exactly, whatever the measured pose holds
+    pelvis_at = [
+        jnp.where(swinging[s], pelvis + w * (e.pelvis_pos_m - pelvis), pelvis) for s in range(2)
+    ]
     pelvis_rot = [jnp.where(swinging[s], lean, eye) for s in range(2)]
-    legs = [kinematics.leg_ik(pelvis_at[s], pelvis_rot[s], g.foot_pos_m[s],
-                             gait.foot_rotation(g.foot_tilt_rad[s]), s) for s in range(2)]
-    arm = arm_drive.arm_step(state.arm, cog_torque, params.arm, dt_s,
-                             drive=params.arm_momentum_drive, base_rot=pelvis_rot_meas)
+    legs = [
+        kinematics.leg_ik(
+            pelvis_at[s], pelvis_rot[s], g.foot_pos_m[s], gait.foot_rotation(g.foot_tilt_rad[s]), s
+        )
+        for s in range(2)
+    ]
+    arm = arm_drive.arm_step(
+        state.arm,
+        cog_torque,
+        params.arm,
+        dt_s,
+        drive=params.arm_momentum_drive,
+        base_rot=pelvis_rot_meas,
+    )
     arm_targets, waist_target = arm_drive.servo_targets(arm)
 
     ctrl = jnp.zeros(robot.NU, dtype)
     ctrl = ctrl.at[robot.LEG_ACT_ID[0]].set(legs[0]).at[robot.LEG_ACT_ID[1]].set(legs[1])
     ctrl = ctrl.at[robot.ARM_ACT_ID].set(arm_targets)
-    if params.arm_momentum_drive == arm_drive.ArmDrive.ARMS_WAIST:   # else the waist upright
+    if params.arm_momentum_drive == arm_drive.ArmDrive.ARMS_WAIST:  # else the waist upright
         ctrl = ctrl.at[robot.WAIST_ACT_ID[1]].set(waist_target)
-    lo, hi = (jnp.asarray(robot.ACT_CTRL_RANGE[:, 0], dtype),
-              jnp.asarray(robot.ACT_CTRL_RANGE[:, 1], dtype))
+    lo, hi = (
+        jnp.asarray(robot.ACT_CTRL_RANGE[:, 0], dtype),
+        jnp.asarray(robot.ACT_CTRL_RANGE[:, 1], dtype),
+    )
     ctrl = jnp.clip(ctrl, lo, hi)
 
-    new_state = state.replace(gait=g, arm=arm, com_ref_m=com_ref, com_ref_vel_mps=com_ref_vel,
-                              com_offset_m=offset, ground_z_m=ground_z, pelvis_drop_m=drop)
+    new_state = state.replace(
+        gait=g,
+        arm=arm,
+        com_ref_m=com_ref,
+        com_ref_vel_mps=com_ref_vel,
+        com_offset_m=offset,
+        ground_z_m=ground_z,
+        pelvis_drop_m=drop,
+    )
     telemetry = Telemetry(
-        com_m=e.com_m, cp_m=e.cp_m, zmp_des_m=zmp_des, zmp_raw_m=zmp_raw, zmp_meas_m=e.zmp_m,
-        landing_m=g.landing_m, time_to_land_s=jnp.where(g.phase == gait.PHASE_SINGLE,
-                                                        g.phase_duration_s - g.phase_time_s, 0.0),
-        phase=g.phase, stance_side=g.stance_side, steps_done=g.steps_done, cog_torque_nm=cog_torque,
-        case=case, foot_force_n=e.foot_force_n,
+        com_m=e.com_m,
+        cp_m=e.cp_m,
+        zmp_des_m=zmp_des,
+        zmp_raw_m=zmp_raw,
+        zmp_meas_m=e.zmp_m,
+        landing_m=g.landing_m,
+        time_to_land_s=jnp.where(
+            g.phase == gait.PHASE_SINGLE, g.phase_duration_s - g.phase_time_s, 0.0
+        ),
+        phase=g.phase,
+        stance_side=g.stance_side,
+        steps_done=g.steps_done,
+        cog_torque_nm=cog_torque,
+        case=case,
+        foot_force_n=e.foot_force_n,
     )
     return ctrl, new_state, telemetry

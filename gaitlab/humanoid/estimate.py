@@ -51,17 +51,19 @@ class Estimate:
 
 def _sensor(sensordata: jnp.ndarray, key: str, side: int | None = None) -> jnp.ndarray:
     sl = robot.SENSOR_SLICES[key] if side is None else robot.SENSOR_SLICES[key][side]
-    return sensordata[sl[0]:sl[1]]
+    return sensordata[sl[0] : sl[1]]
 
 
 def quat_to_mat(quat: jnp.ndarray) -> jnp.ndarray:
     """Rotation matrix (3, 3) of a unit quaternion (w, x, y, z)."""
     w, x, y, z = quat[0], quat[1], quat[2], quat[3]
-    return jnp.stack([
-        jnp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)]),
-        jnp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)]),
-        jnp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]),
-    ])
+    return jnp.stack(
+        [
+            jnp.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)]),
+            jnp.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)]),
+            jnp.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]),
+        ]
+    )
 
 
 def estimate(sensordata: jnp.ndarray, omega_per_s: jnp.ndarray) -> Estimate:
@@ -91,16 +93,28 @@ def estimate(sensordata: jnp.ndarray, omega_per_s: jnp.ndarray) -> Estimate:
         px_fz = torque_s[1] - h * force_g[0]
         py_fz = -torque_s[0] - h * force_g[1]
         fz.append(f)
-        zmp_num.append(jnp.stack([ankle[s, 0] * f + jnp.where(f > 0, px_fz, 0.0),
-                                  ankle[s, 1] * f + jnp.where(f > 0, py_fz, 0.0)]))
+        zmp_num.append(
+            jnp.stack(
+                [
+                    ankle[s, 0] * f + jnp.where(f > 0, px_fz, 0.0),
+                    ankle[s, 1] * f + jnp.where(f > 0, py_fz, 0.0),
+                ]
+            )
+        )
     fz = jnp.stack(fz)
     total = fz[0] + fz[1]
     mid = 0.5 * (ankle[0, :2] + ankle[1, :2])
-    zmp = jnp.where(total > CONTACT_FORCE_N,
-                    (zmp_num[0] + zmp_num[1]) / jnp.maximum(total, 1e-6), mid)
+    zmp = jnp.where(
+        total > CONTACT_FORCE_N, (zmp_num[0] + zmp_num[1]) / jnp.maximum(total, 1e-6), mid
+    )
     return Estimate(
-        com_m=com, com_vel_mps=com_vel, cp_m=cp,
+        com_m=com,
+        com_vel_mps=com_vel,
+        cp_m=cp,
         pelvis_pos_m=_sensor(sensordata, "pelvis_pos"),
         pelvis_quat=_sensor(sensordata, "pelvis_quat"),
-        ankle_pos_m=ankle, foot_force_n=fz, contact=fz > CONTACT_FORCE_N, zmp_m=zmp,
+        ankle_pos_m=ankle,
+        foot_force_n=fz,
+        contact=fz > CONTACT_FORCE_N,
+        zmp_m=zmp,
     )

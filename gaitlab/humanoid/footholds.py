@@ -28,11 +28,15 @@ class Footholds:
     @classmethod
     def flat(cls, half_extent_m: float = 50.0, n_max: int = 8, dtype=np.float32) -> Footholds:
         """One square region around the origin at height 0 (a flat floor)."""
-        sq = polygon.rectangle(-half_extent_m, half_extent_m, -half_extent_m, half_extent_m,
-                               n_max=n_max, dtype=dtype)
+        sq = polygon.rectangle(
+            -half_extent_m, half_extent_m, -half_extent_m, half_extent_m, n_max=n_max, dtype=dtype
+        )
         regions = polygon.stack([sq], m_max=1, n_max=n_max, dtype=dtype)
-        return cls(regions=regions, top_z_m=jnp.zeros((1,), dtype),
-                   normal=jnp.asarray([[0.0, 0.0, 1.0]], dtype))
+        return cls(
+            regions=regions,
+            top_z_m=jnp.zeros((1,), dtype),
+            normal=jnp.asarray([[0.0, 0.0, 1.0]], dtype),
+        )
 
 
 def landing_pose(footholds: Footholds, region, sole_xy_m: jnp.ndarray):
@@ -51,7 +55,8 @@ def landing_pose(footholds: Footholds, region, sole_xy_m: jnp.ndarray):
     d = sole_xy_m - centroid
     sole_z = footholds.top_z_m[region] - (n[0] * d[0] + n[1] * d[1]) / n[2]
     tilt = gait.tilt_from_normal(n)
-    sole_in_foot = jnp.asarray([robot.SOLE_CENTER_M[0], robot.SOLE_CENTER_M[1],
-                                -robot.ANKLE_HEIGHT_M], dtype)
+    sole_in_foot = jnp.asarray(
+        [robot.SOLE_CENTER_M[0], robot.SOLE_CENTER_M[1], -robot.ANKLE_HEIGHT_M], dtype
+    )
     ankle = jnp.concatenate([sole_xy_m, sole_z[None]]) - gait.foot_rotation(tilt) @ sole_in_foot
     return ankle, tilt

@@ -40,7 +40,7 @@ class Mode(enum.IntEnum):
     """What a Command asks for (Command.mode, int32 inside jit)."""
 
     STAND = 0  # keep standing
-    STEP = 1   # take num_steps steps of step_length_m (0 = step in place), the last closes the feet
+    STEP = 1  # take num_steps steps of step_length_m (0 = step in place), the last closes the feet
 
 
 # The codes by their module names (the members themselves).
@@ -67,10 +67,20 @@ class Command:
     first_swing_side: jnp.ndarray
 
     @classmethod
-    def make(cls, mode: int, step_length_m: float = 0.0, num_steps: int = 0,
-             first_swing_side: int = 1, dtype=jnp.float32) -> Command:
-        return cls(mode=jnp.int32(mode), step_length_m=jnp.asarray(step_length_m, dtype),
-                   num_steps=jnp.int32(num_steps), first_swing_side=jnp.int32(first_swing_side))
+    def make(
+        cls,
+        mode: int,
+        step_length_m: float = 0.0,
+        num_steps: int = 0,
+        first_swing_side: int = 1,
+        dtype=jnp.float32,
+    ) -> Command:
+        return cls(
+            mode=jnp.int32(mode),
+            step_length_m=jnp.asarray(step_length_m, dtype),
+            num_steps=jnp.int32(num_steps),
+            first_swing_side=jnp.int32(first_swing_side),
+        )
 
 
 @struct.dataclass
@@ -141,12 +151,20 @@ class GaitState:
         dtype = ankle_pos_m.dtype
         z3, z2 = jnp.zeros(3, dtype), jnp.zeros(2, dtype)
         return cls(
-            phase=jnp.int32(PHASE_STAND), phase_time_s=jnp.asarray(0.0, dtype),
-            phase_duration_s=jnp.asarray(0.0, dtype), stance_side=jnp.int32(0),
-            steps_done=jnp.int32(0), foot_pos_m=ankle_pos_m, swing_vel_mps=z3, swing_acc_mps2=z3,
-            landing_m=ankle_pos_m[0], foot_tilt_rad=jnp.zeros((2, 2), dtype),
+            phase=jnp.int32(PHASE_STAND),
+            phase_time_s=jnp.asarray(0.0, dtype),
+            phase_duration_s=jnp.asarray(0.0, dtype),
+            stance_side=jnp.int32(0),
+            steps_done=jnp.int32(0),
+            foot_pos_m=ankle_pos_m,
+            swing_vel_mps=z3,
+            swing_acc_mps2=z3,
+            landing_m=ankle_pos_m[0],
+            foot_tilt_rad=jnp.zeros((2, 2), dtype),
             swing_tilt_vel_rad_s=z2,
-            swing_tilt_acc_rad_s2=z2, landing_tilt_rad=z2, liftoff_z_m=ankle_pos_m[0, 2],
+            swing_tilt_acc_rad_s2=z2,
+            landing_tilt_rad=z2,
+            liftoff_z_m=ankle_pos_m[0, 2],
             zmp_from_m=sole_center(ankle_pos_m).mean(axis=0),
         )
 
@@ -159,8 +177,9 @@ def sole_center(ankle_pos_m: jnp.ndarray) -> jnp.ndarray:
 def foot_rotation(tilt_rad: jnp.ndarray) -> jnp.ndarray:
     """(3, 3) world-from-foot rotation Ry(pitch) Rx(roll) of a foot tilt (2,) = (roll, pitch) [rad]
     (terrain.rotation_matrix with zero yaw, the stones' convention)."""
-    return terrain.rotation_matrix(jnp.concatenate([tilt_rad, jnp.zeros_like(tilt_rad[:1])]),
-                                   xp=jnp)
+    return terrain.rotation_matrix(
+        jnp.concatenate([tilt_rad, jnp.zeros_like(tilt_rad[:1])]), xp=jnp
+    )
 
 
 def tilt_from_normal(normal: jnp.ndarray) -> jnp.ndarray:
@@ -175,8 +194,9 @@ def tilt_from_normal(normal: jnp.ndarray) -> jnp.ndarray:
 def zmp_point(ankle_pos_m: jnp.ndarray, side, params: GaitParams) -> jnp.ndarray:
     """(2,) ZMP reference point of one foot: the sole centre moved zmp_inward_m inwards [m]."""
     inward = jnp.where(side == 0, -1.0, 1.0) * params.zmp_inward_m
-    return sole_center(ankle_pos_m) + jnp.stack(
-        [jnp.zeros_like(inward), inward]).astype(ankle_pos_m.dtype)
+    return sole_center(ankle_pos_m) + jnp.stack([jnp.zeros_like(inward), inward]).astype(
+        ankle_pos_m.dtype
+    )
 
 
 def swing_side(state: GaitState) -> jnp.ndarray:
@@ -228,28 +248,41 @@ def advance(state: GaitState, command: Command, params: GaitParams, dt_s: float)
     landed_side = swing_side(s)
     foot_landed = s.foot_pos_m.at[landed_side].set(s.landing_m)
     feet = jnp.where(land, foot_landed, s.foot_pos_m)
-    tilts = jnp.where(land, s.foot_tilt_rad.at[landed_side].set(s.landing_tilt_rad),
-                      s.foot_tilt_rad)
+    tilts = jnp.where(
+        land, s.foot_tilt_rad.at[landed_side].set(s.landing_tilt_rad), s.foot_tilt_rad
+    )
     z3, z2 = jnp.zeros(3, dtype), jnp.zeros(2, dtype)
 
-    phase = jnp.select([start, liftoff, last, land],
-                       [PHASE_DOUBLE, PHASE_SINGLE, PHASE_STAND, PHASE_DOUBLE],
-                       s.phase).astype(jnp.int32)
-    stance = jnp.select([start, land], [1 - command.first_swing_side, landed_side],
-                        s.stance_side).astype(jnp.int32)
+    phase = jnp.select(
+        [start, liftoff, last, land],
+        [PHASE_DOUBLE, PHASE_SINGLE, PHASE_STAND, PHASE_DOUBLE],
+        s.phase,
+    ).astype(jnp.int32)
+    stance = jnp.select(
+        [start, land], [1 - command.first_swing_side, landed_side], s.stance_side
+    ).astype(jnp.int32)
     duration = jnp.select(
         [start, liftoff, land],
-        [jnp.asarray(params.initial_shift_s, dtype), jnp.asarray(params.single_support_s, dtype),
-         jnp.asarray(params.double_support_s, dtype)],
-        s.phase_duration_s)
-    zmp_from = jnp.select([start, land],
-                          [mid_zmp, zmp_point(s.foot_pos_m[s.stance_side], s.stance_side, params)],
-                          s.zmp_from_m)
+        [
+            jnp.asarray(params.initial_shift_s, dtype),
+            jnp.asarray(params.single_support_s, dtype),
+            jnp.asarray(params.double_support_s, dtype),
+        ],
+        s.phase_duration_s,
+    )
+    zmp_from = jnp.select(
+        [start, land],
+        [mid_zmp, zmp_point(s.foot_pos_m[s.stance_side], s.stance_side, params)],
+        s.zmp_from_m,
+    )
     new = s.replace(
-        phase=phase, phase_time_s=jnp.where(start | liftoff | land, 0.0, t).astype(dtype),
-        phase_duration_s=duration, stance_side=stance,
+        phase=phase,
+        phase_time_s=jnp.where(start | liftoff | land, 0.0, t).astype(dtype),
+        phase_duration_s=duration,
+        stance_side=stance,
         steps_done=s.steps_done + land.astype(jnp.int32),
-        foot_pos_m=feet, foot_tilt_rad=tilts,
+        foot_pos_m=feet,
+        foot_tilt_rad=tilts,
         swing_tilt_vel_rad_s=jnp.where(land | liftoff, z2, s.swing_tilt_vel_rad_s),
         swing_tilt_acc_rad_s2=jnp.where(land | liftoff, z2, s.swing_tilt_acc_rad_s2),
         swing_vel_mps=jnp.where(land | liftoff, z3, s.swing_vel_mps),
@@ -298,8 +331,9 @@ def zmp_pattern(state: GaitState, command: Command, params: GaitParams) -> ZmpPa
     stance_zmp = zmp_point(state.foot_pos_m[state.stance_side], state.stance_side, params)
     landing_zmp = zmp_point(state.landing_m, swing_side(state), params)
     last = is_last_step(state, command)
-    landing_mid = 0.5 * (sole_center(state.foot_pos_m[state.stance_side])
-                         + sole_center(state.landing_m))
+    landing_mid = 0.5 * (
+        sole_center(state.foot_pos_m[state.stance_side]) + sole_center(state.landing_m)
+    )
     next_ss = jnp.where(last, landing_mid, landing_zmp)
 
     is_ss = state.phase == PHASE_SINGLE
@@ -307,11 +341,18 @@ def zmp_pattern(state: GaitState, command: Command, params: GaitParams) -> ZmpPa
     cur = jnp.where(is_ss, stance_zmp, jnp.where(is_ds, state.zmp_from_m, mid))
     nxt = jnp.where(is_ss, next_ss, jnp.where(is_ds, stance_zmp, mid))
     t_s = jnp.where(is_ss, remaining, jnp.where(is_ds, -state.phase_time_s, 0.0))
-    t_d = jnp.where(is_ss, remaining + params.double_support_s,
-                    jnp.where(is_ds, remaining, jnp.asarray(params.stand_horizon_s, dtype)))
-    return ZmpPattern(zmp_cur_m=cur, zmp_next_m=nxt, landing_m=nxt,
-                      time_to_land_s=t_s.astype(dtype),
-                      time_to_liftoff_s=t_d.astype(dtype))
+    t_d = jnp.where(
+        is_ss,
+        remaining + params.double_support_s,
+        jnp.where(is_ds, remaining, jnp.asarray(params.stand_horizon_s, dtype)),
+    )
+    return ZmpPattern(
+        zmp_cur_m=cur,
+        zmp_next_m=nxt,
+        landing_m=nxt,
+        time_to_land_s=t_s.astype(dtype),
+        time_to_liftoff_s=t_d.astype(dtype),
+    )
 
 
 def quintic_step(pos, vel, acc, target, time_left_s, dt_s):
@@ -337,8 +378,9 @@ def quintic_step(pos, vel, acc, target, time_left_s, dt_s):
     return jnp.where(snap, target, p), jnp.where(snap, zero, v), jnp.where(snap, zero, a)
 
 
-def swing_update(state: GaitState, params: GaitParams, dt_s: float,
-                 landing_tail_s: float = 0.0) -> GaitState:
+def swing_update(
+    state: GaitState, params: GaitParams, dt_s: float, landing_tail_s: float = 0.0
+) -> GaitState:
     """Move the swing foot's reference one tick towards landing_m at the end of the step time.
 
     Horizontal: quintic to the landing point landing_tail_s [s] before the end of the step time
@@ -356,13 +398,25 @@ def swing_update(state: GaitState, params: GaitParams, dt_s: float,
     apex = jnp.maximum(state.liftoff_z_m, state.landing_m[2]) + params.swing_height_m
     z_target = jnp.where(going_up, apex, state.landing_m[2])
     z_time = jnp.where(going_up, half - elapsed, remaining)
-    p_xy, v_xy, a_xy = quintic_step(pos[:2], state.swing_vel_mps[:2], state.swing_acc_mps2[:2],
-                                    state.landing_m[:2], remaining - landing_tail_s, dt_s)
-    p_z, v_z, a_z = quintic_step(pos[2], state.swing_vel_mps[2], state.swing_acc_mps2[2],
-                                 z_target, z_time, dt_s)
-    tilt, tilt_v, tilt_a = quintic_step(state.foot_tilt_rad[side], state.swing_tilt_vel_rad_s,
-                                        state.swing_tilt_acc_rad_s2, state.landing_tilt_rad,
-                                        remaining, dt_s)
+    p_xy, v_xy, a_xy = quintic_step(
+        pos[:2],
+        state.swing_vel_mps[:2],
+        state.swing_acc_mps2[:2],
+        state.landing_m[:2],
+        remaining - landing_tail_s,
+        dt_s,
+    )
+    p_z, v_z, a_z = quintic_step(
+        pos[2], state.swing_vel_mps[2], state.swing_acc_mps2[2], z_target, z_time, dt_s
+    )
+    tilt, tilt_v, tilt_a = quintic_step(
+        state.foot_tilt_rad[side],
+        state.swing_tilt_vel_rad_s,
+        state.swing_tilt_acc_rad_s2,
+        state.landing_tilt_rad,
+        remaining,
+        dt_s,
+    )
     p = jnp.concatenate([p_xy, p_z[None]])
     v = jnp.concatenate([v_xy, v_z[None]])
     a = jnp.concatenate([a_xy, a_z[None]])

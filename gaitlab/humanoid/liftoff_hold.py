@@ -11,8 +11,9 @@ from gaitlab.humanoid.params import ControllerParams
 from gaitlab.humanoid.support import SAFE_SOLE_HALF_M, support_polygon
 
 
-def hold_liftoff(g: gait.GaitState, cp_m: jnp.ndarray, params: ControllerParams,
-                 dt_s: float) -> gait.GaitState:
+def hold_liftoff(
+    g: gait.GaitState, cp_m: jnp.ndarray, params: ControllerParams, dt_s: float
+) -> gait.GaitState:
     """Delay the support foot's lift-off while the CP has not yet reached the next support foot.
 
     The ZMP pattern (Eq. 3-12) and the step decision (Sec. V) both assume that at T_d, the
@@ -32,9 +33,15 @@ def hold_liftoff(g: gait.GaitState, cp_m: jnp.ndarray, params: ControllerParams,
     room = g.phase_duration_s < params.gait.double_support_s + params.liftoff_hold_max_s
     candidate = due & behind & room & (g.steps_done > 0)
     # The support polygon (a convex hull) only when it can matter (under vmap: for some env).
-    inside = batch_cond.when(candidate, lambda g, cp: polygon.contains(support_polygon(g), cp),
-                             jnp.asarray(False), g, cp_m)
+    inside = batch_cond.when(
+        candidate,
+        lambda g, cp: polygon.contains(support_polygon(g), cp),
+        jnp.asarray(False),
+        g,
+        cp_m,
+    )
     hold = candidate & inside
     # advance() lifts off once phase_time + dt >= duration; two ticks ahead keeps the phase.
-    return g.replace(phase_duration_s=jnp.where(hold, g.phase_time_s + 2 * dt_s,
-                                                g.phase_duration_s))
+    return g.replace(
+        phase_duration_s=jnp.where(hold, g.phase_time_s + 2 * dt_s, g.phase_duration_s)
+    )

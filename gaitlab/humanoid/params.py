@@ -101,12 +101,14 @@ class ControllerParams:
     pelvis_reach_margin_m: float = 0.0
     pelvis_drop_max_m: float = 0.1
     pelvis_drop_rate_mps: float = 0.1
-    arm_momentum_drive: arm_drive.ArmDrive = struct.field(pytree_node=False,
-                                                          default=arm_drive.ArmDrive.ARMS_WAIST)
+    arm_momentum_drive: arm_drive.ArmDrive = struct.field(
+        pytree_node=False, default=arm_drive.ArmDrive.ARMS_WAIST
+    )
 
     @classmethod
-    def make(cls, strategy: str = "full", dtype=jnp.float32, preset: str = "map",
-             **overrides) -> ControllerParams:
+    def make(
+        cls, strategy: str = "full", dtype=jnp.float32, preset: str = "map", **overrides
+    ) -> ControllerParams:
         """The parameters of a named preset (PRESETS) with a named strategy
         (footstep.STRATEGY_NAMES), then `overrides` (field=value; `gait` a GaitParams).
 
@@ -117,16 +119,23 @@ class ControllerParams:
         gait_fields = fields.pop("gait", {})
         crouch_m = fields.pop("crouch_m", 0.0)
         if crouch_m:
-            fields.update(pelvis_height_m=cls.pelvis_height_m - crouch_m,
-                          com_height_m=cls.com_height_m - crouch_m)
+            fields.update(
+                pelvis_height_m=cls.pelvis_height_m - crouch_m,
+                com_height_m=cls.com_height_m - crouch_m,
+            )
         fields.update(overrides)
         drive = arm_drive_from(fields.pop("arm_momentum_drive", cls.arm_momentum_drive))
         return cls(
             gait=fields.pop("gait", gait.GaitParams(**gait_fields)),
             arm=fields.pop("arm", arm_drive.ArmParams()),
-            step=fields.pop("step", footstep.step_params(
-                mass_kg=robot.MASS_KG, torque_max_nm=arm_drive.DELIVERABLE[drive].torque_nm,
-                dtype=dtype)),
+            step=fields.pop(
+                "step",
+                footstep.step_params(
+                    mass_kg=robot.MASS_KG,
+                    torque_max_nm=arm_drive.DELIVERABLE[drive].torque_nm,
+                    dtype=dtype,
+                ),
+            ),
             arm_momentum_drive=drive,
             strategy=jnp.int32(footstep.strategy_from_name(strategy)),
             **fields,
@@ -142,52 +151,70 @@ class ControllerParams:
         ds_s = float(self.gait.double_support_s)
         min_s, max_s = float(self.min_step_time_s), float(self.max_step_time_s)
         if min_s <= ds_s:
-            raise ValueError(f"min_step_time_s: must be > gait.double_support_s = {ds_s:g} s "
-                             f"(the step time includes the double support), got {min_s:g}")
+            raise ValueError(
+                f"min_step_time_s: must be > gait.double_support_s = {ds_s:g} s "
+                f"(the step time includes the double support), got {min_s:g}"
+            )
         if max_s < min_s:
-            raise ValueError(f"max_step_time_s: must be >= min_step_time_s = {min_s:g} s, "
-                             f"got {max_s:g}")
+            raise ValueError(
+                f"max_step_time_s: must be >= min_step_time_s = {min_s:g} s, got {max_s:g}"
+            )
         if not 0.0 <= float(self.swing_pelvis_feedback) <= 1.0:
-            raise ValueError(f"swing_pelvis_feedback: must be in [0, 1], got "
-                             f"{float(self.swing_pelvis_feedback):g}")
+            raise ValueError(
+                f"swing_pelvis_feedback: must be in [0, 1], got "
+                f"{float(self.swing_pelvis_feedback):g}"
+            )
         for name in ("pelvis_reach_margin_m", "pelvis_drop_max_m"):
             if not float(getattr(self, name)) >= 0.0:
                 raise ValueError(f"{name}: must be >= 0, got {float(getattr(self, name)):g}")
         if not float(self.pelvis_drop_rate_mps) > 0.0:
-            raise ValueError(f"pelvis_drop_rate_mps: must be > 0, got "
-                             f"{float(self.pelvis_drop_rate_mps):g}")
+            raise ValueError(
+                f"pelvis_drop_rate_mps: must be > 0, got {float(self.pelvis_drop_rate_mps):g}"
+            )
         if not isinstance(self.arm_momentum_drive, arm_drive.ArmDrive):
-            arm_drive_from(self.arm_momentum_drive)     # names what is allowed
-            raise GaitlabError("arm_momentum_drive: must be an arm_drive.ArmDrive, got "
-                               f"{self.arm_momentum_drive!r}")
+            arm_drive_from(self.arm_momentum_drive)  # names what is allowed
+            raise GaitlabError(
+                "arm_momentum_drive: must be an arm_drive.ArmDrive, got "
+                f"{self.arm_momentum_drive!r}"
+            )
         if float(self.landing_tail_s) >= min_s - ds_s:
-            raise ValueError(f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
-                             f"gait.double_support_s = {min_s - ds_s:g} s, got "
-                             f"{float(self.landing_tail_s):g}")
+            raise ValueError(
+                f"landing_tail_s: must be < the shortest swing, min_step_time_s - "
+                f"gait.double_support_s = {min_s - ds_s:g} s, got "
+                f"{float(self.landing_tail_s):g}"
+            )
         return self
 
 
 # The controller without the additions that carry the map across the ditch (no lift-off hold,
 # no swing-speed limit on the step time, no vertical landing tail, the swing leg placed from the
 # reference pelvis): the configuration of the flat-floor walks and the stepping-stone scenarios.
-_PLAIN = dict(liftoff_hold_max_s=0.0, swing_speed_max_mps=0.0, landing_tail_s=0.0,
-              swing_pelvis_feedback=0.0)
+_PLAIN = dict(
+    liftoff_hold_max_s=0.0, swing_speed_max_mps=0.0, landing_tail_s=0.0, swing_pelvis_feedback=0.0
+)
 
 # Named configurations: overrides of ControllerParams' defaults. `gait` holds GaitParams fields;
 # `crouch_m` lowers the pelvis and the COM height together [m].
 PRESETS: dict[str, dict] = {
-    "map": {},                                        # the defaults: the force-gap maps
-    "paper-ditch": dict(swing_pelvis_feedback=0.0),   # `gaitlab run paper-ditch`
-    "plain": _PLAIN,                                  # flat floor, stones-push
+    "map": {},  # the defaults: the force-gap maps
+    "paper-ditch": dict(swing_pelvis_feedback=0.0),  # `gaitlab run paper-ditch`
+    "plain": _PLAIN,  # flat floor, stones-push
     # stones-path: a slower cycle for 0.58 m crossings from rest, a 5 cm crouch for reach, and a
     # softer COM compliance, which rocked the robot between feet 0.58 m apart at 15/s.
-    "stones-path": dict(_PLAIN, gait=dict(single_support_s=0.8, double_support_s=0.3),
-                        crouch_m=0.05, zmp_feedback_gain_per_s=5.0),
+    "stones-path": dict(
+        _PLAIN,
+        gait=dict(single_support_s=0.8, double_support_s=0.3),
+        crouch_m=0.05,
+        zmp_feedback_gain_per_s=5.0,
+    ),
 }
 
 # The scalar fields a [controller] table or a preset may set.
-SCALAR_FIELDS = tuple(f.name for f in dataclasses.fields(ControllerParams)
-                      if f.name not in ("gait", "arm", "step", "strategy", "reach"))
+SCALAR_FIELDS = tuple(
+    f.name
+    for f in dataclasses.fields(ControllerParams)
+    if f.name not in ("gait", "arm", "step", "strategy", "reach")
+)
 
 
 def arm_drive_from(value) -> arm_drive.ArmDrive:

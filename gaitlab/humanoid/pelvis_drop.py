@@ -18,8 +18,14 @@ def commanded_omega(drop_m, params: ControllerParams):
     return lipm.omega(params.com_height_m - drop_m)
 
 
-def pelvis_drop(pelvis_xy_m: jnp.ndarray, pelvis_z_m: jnp.ndarray, g: gait.GaitState,
-                drop_prev_m: jnp.ndarray, params: ControllerParams, dt_s: float) -> jnp.ndarray:
+def pelvis_drop(
+    pelvis_xy_m: jnp.ndarray,
+    pelvis_z_m: jnp.ndarray,
+    g: gait.GaitState,
+    drop_prev_m: jnp.ndarray,
+    params: ControllerParams,
+    dt_s: float,
+) -> jnp.ndarray:
     """How far to lower the commanded pelvis below pelvis_z_m [m] (0 when disabled).
 
     With the pelvis at a fixed height, a leg reaches a foot on the ground at most
@@ -40,7 +46,7 @@ def pelvis_drop(pelvis_xy_m: jnp.ndarray, pelvis_z_m: jnp.ndarray, g: gait.GaitS
     reach = robot.THIGH_LENGTH_M + robot.SHANK_LENGTH_M - params.pelvis_reach_margin_m
     rear = (g.phase == gait.PHASE_DOUBLE) & (jnp.arange(2) == gait.swing_side(g))
     dh = jnp.linalg.norm(pelvis_xy_m[None] + hip[:, :2] - g.foot_pos_m[:, :2], axis=1)
-    z_max = g.foot_pos_m[:, 2] + jnp.sqrt(jnp.maximum(reach ** 2 - dh ** 2, 0.0)) - hip[:, 2]
+    z_max = g.foot_pos_m[:, 2] + jnp.sqrt(jnp.maximum(reach**2 - dh**2, 0.0)) - hip[:, 2]
     need = jnp.max(jnp.where(rear, jnp.maximum(pelvis_z_m - z_max, 0.0), 0.0))
     need = jnp.minimum(need, params.pelvis_drop_max_m)
     step = params.pelvis_drop_rate_mps * dt_s

@@ -69,8 +69,12 @@ HIP_OFFSET_M = np.array([[0.0, 0.09, -0.1], [0.0, -0.09, -0.1]])  # hip point in
 # Sole rectangle relative to the ankle, in the foot frame [m] (JAXON's sole).
 SOLE_X_M, SOLE_Y_M = paper.SOLE_X_M, paper.SOLE_Y_M
 SOLE_CORNERS_M = np.array(  # CCW seen from above
-    [[SOLE_X_M[0], SOLE_Y_M[0]], [SOLE_X_M[1], SOLE_Y_M[0]],
-     [SOLE_X_M[1], SOLE_Y_M[1]], [SOLE_X_M[0], SOLE_Y_M[1]]]
+    [
+        [SOLE_X_M[0], SOLE_Y_M[0]],
+        [SOLE_X_M[1], SOLE_Y_M[0]],
+        [SOLE_X_M[1], SOLE_Y_M[1]],
+        [SOLE_X_M[0], SOLE_Y_M[1]],
+    ]
 )
 SOLE_CENTER_M = np.array([0.5 * (SOLE_X_M[0] + SOLE_X_M[1]), 0.0])  # sole centre offset [m]
 SOLE_HALF_M = paper.SOLE_HALF_M  # [m]
@@ -109,14 +113,20 @@ def _resolve() -> dict:
             raise KeyError(f"sensor {name!r} not in {MJCF_PATH.name}")
         return int(m.sensor_adr[i]), int(m.sensor_adr[i] + m.sensor_dim[i])
 
-    if tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i)
-             for i in range(m.nu)) != ACTUATOR_NAMES:
+    if (
+        tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu))
+        != ACTUATOR_NAMES
+    ):
         raise ValueError("actuator order in humanoid.xml differs from robot.ACTUATOR_NAMES")
     act_joint = np.array([m.actuator_trnid[aid(n), 0] for n in ACTUATOR_NAMES])
     return dict(
-        nq=int(m.nq), nv=int(m.nv), nu=int(m.nu), nsensordata=int(m.nsensordata),
+        nq=int(m.nq),
+        nv=int(m.nv),
+        nu=int(m.nu),
+        nsensordata=int(m.nsensordata),
         mass_kg=float(
-            m.body_subtreemass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY)]),
+            m.body_subtreemass[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY)]
+        ),
         root_body_id=mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, ROOT_BODY),
         act_qpos_adr=np.array([m.jnt_qposadr[j] for j in act_joint]),
         act_dof_adr=np.array([m.jnt_dofadr[j] for j in act_joint]),
@@ -128,7 +138,8 @@ def _resolve() -> dict:
         leg_range=np.array([[m.jnt_range[jid(n)] for n in side] for side in LEG_JOINTS]),
         arm_range=np.array([[m.jnt_range[jid(n)] for n in side] for side in ARM_JOINTS]),
         sensor=dict(
-            com_pos=sensor_slice(SENSOR_COM_POS), com_vel=sensor_slice(SENSOR_COM_VEL),
+            com_pos=sensor_slice(SENSOR_COM_POS),
+            com_vel=sensor_slice(SENSOR_COM_VEL),
             com_angmom=sensor_slice(SENSOR_COM_ANGMOM),
             ankle_force=tuple(sensor_slice(n) for n in SENSOR_ANKLE_FORCE),
             ankle_torque=tuple(sensor_slice(n) for n in SENSOR_ANKLE_TORQUE),

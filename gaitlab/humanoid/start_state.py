@@ -32,10 +32,12 @@ def _nominal_qpos(pelvis_height_m: float) -> np.ndarray:
     qpos[3] = 1.0
     eye = np.eye(3)
     for s in range(2):
-        ankle = np.array([0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M,
-                          robot.ANKLE_HEIGHT_M])
-        q = kinematics.leg_ik(jnp.asarray(pelvis), jnp.asarray(eye), jnp.asarray(ankle),
-                              jnp.asarray(eye), s)
+        ankle = np.array(
+            [0.0, robot.SIDE_SIGN[s] * 0.5 * robot.NOMINAL_FOOT_SPACING_M, robot.ANKLE_HEIGHT_M]
+        )
+        q = kinematics.leg_ik(
+            jnp.asarray(pelvis), jnp.asarray(eye), jnp.asarray(ankle), jnp.asarray(eye), s
+        )
         qpos[robot.LEG_QPOS_ADR[s]] = np.asarray(q)
     arm_adr = robot.ACT_QPOS_ADR[robot.ARM_ACT_ID]
     qpos[arm_adr] = robot.NOMINAL_ARM_Q
@@ -43,8 +45,9 @@ def _nominal_qpos(pelvis_height_m: float) -> np.ndarray:
     return qpos
 
 
-def initial_state(seed: int, pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def initial_state(
+    seed: int, pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGHT_M
+) -> tuple[np.ndarray, np.ndarray]:
     """(qpos, qvel) of the nominal posture (nominal_qpos(pelvis_height_m)) with a small random
     perturbation for a seed.
 
@@ -59,15 +62,19 @@ def initial_state(seed: int, pelvis_height_m: float = robot.NOMINAL_PELVIS_HEIGH
     return qpos, qvel
 
 
-def settle_height(model: mujoco.MjModel, qpos: np.ndarray,
-                  data: mujoco.MjData | None = None) -> np.ndarray:
+def settle_height(
+    model: mujoco.MjModel, qpos: np.ndarray, data: mujoco.MjData | None = None
+) -> np.ndarray:
     """qpos shifted vertically so the lowest sole-contact sphere just touches z = 0.
     data: a scratch MjData of model to reuse (allocating one costs more than the kinematics)."""
     d = mujoco.MjData(model) if data is None else data
     d.qpos[:] = qpos
     mujoco.mj_kinematics(model, d)
-    ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
-           for side in robot.SOLE_CONTACT_GEOMS for n in side]
+    ids = [
+        mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n)
+        for side in robot.SOLE_CONTACT_GEOMS
+        for n in side
+    ]
     lowest = min(d.geom_xpos[i][2] - robot.SOLE_CONTACT_RADIUS_M for i in ids)
     out = qpos.copy()
     out[2] -= lowest

@@ -29,13 +29,13 @@ def support_polygon(g: gait.GaitState) -> polygon.Polygon:
     """Support polygon for the ZMP projection: the stance safe sole in single support, the
     hull of both safe soles otherwise (skipped in single support, under vmap when no env of the
     batch is in double support: batch_cond)."""
-    return batch_cond.when(g.phase != gait.PHASE_SINGLE, _double_support_hull,
-                           stance_polygon(g), g)
+    return batch_cond.when(g.phase != gait.PHASE_SINGLE, _double_support_hull, stance_polygon(g), g)
 
 
 def _double_support_hull(g: gait.GaitState) -> polygon.Polygon:
-    return polygon.hull_of_translates(sole_polygon(g.foot_pos_m[0]), sole_polygon(g.foot_pos_m[1]),
-                                      SUPPORT_N_MAX)
+    return polygon.hull_of_translates(
+        sole_polygon(g.foot_pos_m[0]), sole_polygon(g.foot_pos_m[1]), SUPPORT_N_MAX
+    )
 
 
 def stance_polygon(g: gait.GaitState) -> polygon.Polygon:
@@ -43,11 +43,13 @@ def stance_polygon(g: gait.GaitState) -> polygon.Polygon:
     sole = sole_polygon(g.foot_pos_m[g.stance_side])
     return polygon.Polygon(
         vertices_m=jnp.concatenate([sole, jnp.repeat(sole[-1:], SUPPORT_N_MAX - 4, axis=0)]),
-        count=jnp.int32(4))
+        count=jnp.int32(4),
+    )
 
 
 def reachable_regions(g: gait.GaitState, footholds: Footholds, params: ControllerParams):
     """Steppable regions = regions within the reachable rectangle of g's support foot (Fig. 4)."""
     stance = g.foot_pos_m[g.stance_side]
-    return regions.reachable_regions(footholds.regions, gait.sole_center(stance), 0.0,
-                                     gait.swing_side(g) == 0, params.reach)
+    return regions.reachable_regions(
+        footholds.regions, gait.sole_center(stance), 0.0, gait.swing_side(g) == 0, params.reach
+    )

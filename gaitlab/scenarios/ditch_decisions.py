@@ -29,11 +29,11 @@ class DitchScenario:
     push_duration_s: float = 0.1
     mass_kg: float = paper.JAXON_MASS_KG
     com_height_m: float = 1.0
-    time_to_liftoff_s: float = 0.35     # remaining single support when the push ends
-    t_min_s: float = 0.2                # authors' code: minimum remaining time
-    t_max_s: float = 2.0                # authors' code: maximum step time
+    time_to_liftoff_s: float = 0.35  # remaining single support when the push ends
+    t_min_s: float = 0.2  # authors' code: minimum remaining time
+    t_max_s: float = 2.0  # authors' code: maximum step time
     foot_spacing_m: float = robot.NOMINAL_FOOT_SPACING_M
-    reach_x_max_m: float = 0.7          # reachable rectangle, forward limit (Fig. 4)
+    reach_x_max_m: float = 0.7  # reachable rectangle, forward limit (Fig. 4)
 
     def __post_init__(self):
         """GaitlabError naming the field unless every field is positive, finite and fits
@@ -42,26 +42,37 @@ class DitchScenario:
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if not (np.isfinite(value) and 0 < value <= limits.FLOAT32_MAX):
-                raise GaitlabError(f"{f.name}: must be a positive finite number that fits "
-                                   f"float32, got {value}")
+                raise GaitlabError(
+                    f"{f.name}: must be a positive finite number that fits float32, got {value}"
+                )
         if self.gap_width_m > limits.MAX_GAP_WIDTH_M:
-            raise GaitlabError(f"gap_width_m: must be <= {limits.MAX_GAP_WIDTH_M:g} m, got "
-                               f"{self.gap_width_m:g}")
+            raise GaitlabError(
+                f"gap_width_m: must be <= {limits.MAX_GAP_WIDTH_M:g} m, got {self.gap_width_m:g}"
+            )
         if self.t_min_s > self.t_max_s:
             raise GaitlabError(f"t_min_s: {self.t_min_s} exceeds t_max_s {self.t_max_s}")
         if self.time_to_liftoff_s > self.t_max_s:
-            raise GaitlabError(f"time_to_liftoff_s: must be <= t_max_s ({self.t_max_s:g} s, the "
-                               f"longest step time), got {self.time_to_liftoff_s:g}")
+            raise GaitlabError(
+                f"time_to_liftoff_s: must be <= t_max_s ({self.t_max_s:g} s, the "
+                f"longest step time), got {self.time_to_liftoff_s:g}"
+            )
 
 
 def check_forces(forces_n) -> np.ndarray:
     """forces_n as a (F,) float64 array [N]; GaitlabError unless it holds at least one force,
     each finite, >= 0 and within gaitlab.sim.limits' bound (that of a sweep spec)."""
     forces = np.asarray(forces_n, dtype=np.float64)
-    if (forces.ndim != 1 or forces.size == 0 or not np.all(np.isfinite(forces))
-            or np.any(forces < 0) or np.any(forces > limits.MAX_PUSH_FORCE_N)):
-        raise GaitlabError(f"forces_n: need at least one force, each finite, >= 0 and <= "
-                           f"{limits.MAX_PUSH_FORCE_N:g} N, got {forces_n}")
+    if (
+        forces.ndim != 1
+        or forces.size == 0
+        or not np.all(np.isfinite(forces))
+        or np.any(forces < 0)
+        or np.any(forces > limits.MAX_PUSH_FORCE_N)
+    ):
+        raise GaitlabError(
+            f"forces_n: need at least one force, each finite, >= 0 and <= "
+            f"{limits.MAX_PUSH_FORCE_N:g} N, got {forces_n}"
+        )
     return forces
 
 
@@ -74,7 +85,7 @@ def decision_table(forces_n, scenario: DitchScenario = DitchScenario(), strategi
     layout = terrain.ditch(scenario.gap_width_m, k_stones=2)
     region_set = regions.region_set(layout, m_max=4, n_max=8, sole_half_m=robot.SOLE_HALF_M)
     half = scenario.foot_spacing_m / 2
-    support_xy = jnp.asarray([0.0, -half], jnp.float32)          # right foot supports
+    support_xy = jnp.asarray([0.0, -half], jnp.float32)  # right foot supports
     reach = regions.ReachableRect(x_max_m=scenario.reach_x_max_m)
     reachable = regions.reachable_regions(region_set, support_xy, 0.0, True, reach)
     sole = robot.SOLE_CORNERS_M + np.asarray(support_xy)
@@ -88,8 +99,8 @@ def decision_table(forces_n, scenario: DitchScenario = DitchScenario(), strategi
     landing = np.array([0.0, half])
     cp0 = zmp + (landing - zmp) * np.exp(-float(w) * scenario.time_to_liftoff_s)
     impulse = forces * scenario.push_duration_s
-    cp_x = cp0[0] + impulse / scenario.mass_kg / float(w)        # Eq. 8 with a velocity kick
-    f32 = lambda v: jnp.asarray(v, jnp.float32)                  # noqa: E731
+    cp_x = cp0[0] + impulse / scenario.mass_kg / float(w)  # Eq. 8 with a velocity kick
+    f32 = lambda v: jnp.asarray(v, jnp.float32)  # noqa: E731
     states = footstep.StepState(
         cp_m=f32(np.stack([cp_x, np.full_like(cp_x, cp0[1])], axis=1)),
         omega_per_s=f32(np.full_like(cp_x, w)),
@@ -98,21 +109,29 @@ def decision_table(forces_n, scenario: DitchScenario = DitchScenario(), strategi
         nominal_landing_m=f32(np.tile(landing, (len(cp_x), 1))),
         time_to_liftoff_s=f32(np.full_like(cp_x, scenario.time_to_liftoff_s)),
         t_min_s=f32(np.full_like(cp_x, scenario.t_min_s)),
-        t_max_s=f32(np.full_like(cp_x, scenario.t_max_s)))
+        t_max_s=f32(np.full_like(cp_x, scenario.t_max_s)),
+    )
     decide = jax.jit(jax.vmap(footstep.decide_footstep, in_axes=(None, 0, None, None, None)))
     rows = []
     for name, code in zip(strategies, codes):
         d = jax.device_get(decide(jnp.int32(code), states, support, reachable, params))
         for i, force in enumerate(forces):
-            rows.append(dict(
-                push_force_n=float(force), impulse_ns=float(impulse[i]), cp_x_m=float(cp_x[i]),
-                strategy=name, landing_x_m=float(d.landing_m[i, 0]),
-                landing_y_m=float(d.landing_m[i, 1]),
-                time_to_liftoff_s=float(d.time_to_liftoff_s[i]),
-                cog_torque_y_nm=float(d.cog_torque_nm[i, 1]),
-                case=footstep.CASE_LABELS[int(d.case[i])], region=int(d.region[i]),
-                in_region=bool(_in_any(region_set, d.landing_m[i])),
-                status=int(d.status[i])))
+            rows.append(
+                dict(
+                    push_force_n=float(force),
+                    impulse_ns=float(impulse[i]),
+                    cp_x_m=float(cp_x[i]),
+                    strategy=name,
+                    landing_x_m=float(d.landing_m[i, 0]),
+                    landing_y_m=float(d.landing_m[i, 1]),
+                    time_to_liftoff_s=float(d.time_to_liftoff_s[i]),
+                    cog_torque_y_nm=float(d.cog_torque_nm[i, 1]),
+                    case=footstep.CASE_LABELS[int(d.case[i])],
+                    region=int(d.region[i]),
+                    in_region=bool(_in_any(region_set, d.landing_m[i])),
+                    status=int(d.status[i]),
+                )
+            )
     return rows
 
 
@@ -123,13 +142,35 @@ def _in_any(region_set: polygon.Polygon, point) -> bool:
 
 def format_table(rows, scenario: DitchScenario) -> str:
     """A plain-text table of `decision_table` rows, one block per strategy."""
-    head = (f"Ditch {scenario.gap_width_m:.2f} m wide from x = {terrain.EDGE_X_M:.2f} m; "
-            f"push {scenario.push_duration_s:.2f} s on a {scenario.mass_kg:.0f} kg robot, "
-            f"COM height {scenario.com_height_m:.2f} m, T_d = {scenario.time_to_liftoff_s:.2f} s")
-    cols = ("push_force_n", "impulse_ns", "cp_x_m", "strategy", "landing_x_m", "landing_y_m",
-            "time_to_liftoff_s", "cog_torque_y_nm", "case", "in_region")
-    titles = ("force N", "impulse Ns", "CP x m", "strategy", "land x m", "land y m", "T_d s",
-              "torque y Nm", "Fig.5", "on ground")
+    head = (
+        f"Ditch {scenario.gap_width_m:.2f} m wide from x = {terrain.EDGE_X_M:.2f} m; "
+        f"push {scenario.push_duration_s:.2f} s on a {scenario.mass_kg:.0f} kg robot, "
+        f"COM height {scenario.com_height_m:.2f} m, T_d = {scenario.time_to_liftoff_s:.2f} s"
+    )
+    cols = (
+        "push_force_n",
+        "impulse_ns",
+        "cp_x_m",
+        "strategy",
+        "landing_x_m",
+        "landing_y_m",
+        "time_to_liftoff_s",
+        "cog_torque_y_nm",
+        "case",
+        "in_region",
+    )
+    titles = (
+        "force N",
+        "impulse Ns",
+        "CP x m",
+        "strategy",
+        "land x m",
+        "land y m",
+        "T_d s",
+        "torque y Nm",
+        "Fig.5",
+        "on ground",
+    )
     widths = [max(len(t), 15 if c == "strategy" else 9) for c, t in zip(cols, titles)]
     fmt = lambda v: f"{v:.3f}" if isinstance(v, float) else str(v)  # noqa: E731
     lines = [head, "  ".join(t.rjust(w) for t, w in zip(titles, widths))]

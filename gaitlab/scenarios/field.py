@@ -24,10 +24,17 @@ def plan_steps(n_rows: int) -> int:
     return 1 + 2 * n_rows
 
 
-def walk_plan(layout: terrain.Layout, region_vertices_m, region_count, *, n_rows: int,
-              stones_per_row: int, back_margin_m: float = PATH_BACK_MARGIN_M,
-              front_margin_m: float = PATH_FRONT_MARGIN_M,
-              start_sole_x_m: float = float(robot.SOLE_CENTER_M[0])) -> tuple[np.ndarray, float]:
+def walk_plan(
+    layout: terrain.Layout,
+    region_vertices_m,
+    region_count,
+    *,
+    n_rows: int,
+    stones_per_row: int,
+    back_margin_m: float = PATH_BACK_MARGIN_M,
+    front_margin_m: float = PATH_FRONT_MARGIN_M,
+    start_sole_x_m: float = float(robot.SOLE_CENTER_M[0]),
+) -> tuple[np.ndarray, float]:
     """(step lengths (plan_steps(n_rows),) [m], goal x [m]) of a walk across one field.
 
     layout: a stone_field layout (slot 0 the start platform, then n_rows rows of stones_per_row
@@ -41,10 +48,12 @@ def walk_plan(layout: terrain.Layout, region_vertices_m, region_count, *, n_rows
     start_sole_x_m: sole centre x of both feet at the start (ankles at x = 0).
     """
     footholds = terrain.footholds_m(layout)
-    slots = [[0]] + [list(range(1 + r * stones_per_row, 1 + (r + 1) * stones_per_row))
-                     for r in range(n_rows)]
-    extents = [(float(footholds[s][..., 0].min()), float(footholds[s][..., 0].max()))
-               for s in slots]
+    slots = [[0]] + [
+        list(range(1 + r * stones_per_row, 1 + (r + 1) * stones_per_row)) for r in range(n_rows)
+    ]
+    extents = [
+        (float(footholds[s][..., 0].min()), float(footholds[s][..., 0].max())) for s in slots
+    ]
     vertices, count = np.asarray(region_vertices_m), np.asarray(region_count)
     spans = [[] for _ in slots]
     for v, c in zip(vertices, count):
@@ -56,12 +65,12 @@ def walk_plan(layout: terrain.Layout, region_vertices_m, region_count, *, n_rows
             if lo <= centroid <= hi:
                 spans[row].append((float(x.min()), float(x.max())))
                 break
-    inset = float(robot.SOLE_HALF_M[0]) + regions.SHRINK_MARGIN_M   # sole centre to stone edge
+    inset = float(robot.SOLE_HALF_M[0]) + regions.SHRINK_MARGIN_M  # sole centre to stone edge
     row_spans = []
     for (lo, hi), found in zip(extents, spans):
         if found:
             row_spans.append((min(a for a, _ in found), max(b for _, b in found)))
-        else:   # no region built: the footholds less the sole and the shrink
+        else:  # no region built: the footholds less the sole and the shrink
             a, b = lo + inset, hi - inset
             row_spans.append((a, b) if a <= b else ((lo + hi) / 2,) * 2)
     targets = [row_spans[0][1] - front_margin_m]

@@ -30,12 +30,18 @@ class Scenario:
 
 _WALK_STEPS = 20
 SCENARIOS = {
-    s.name: s for s in [
+    s.name: s
+    for s in [
         Scenario("stand", 10.0, gait.MODE_STAND, 0.0, 0, "stand still for 10 s"),
         Scenario("step-in-place", 30.0, gait.MODE_STEP, 0.0, 1_000_000, "step in place for 30 s"),
-        Scenario("walk-flat", 0.5 + 0.7 * (_WALK_STEPS + 1) + 3.0, gait.MODE_STEP, 0.15,
-                 _WALK_STEPS + 1,
-                 "20 steps of 0.15 m, a closing step, then stand"),
+        Scenario(
+            "walk-flat",
+            0.5 + 0.7 * (_WALK_STEPS + 1) + 3.0,
+            gait.MODE_STEP,
+            0.15,
+            _WALK_STEPS + 1,
+            "20 steps of 0.15 m, a closing step, then stand",
+        ),
     ]
 }
 
@@ -45,16 +51,22 @@ def get(name: str) -> Scenario:
     try:
         return SCENARIOS[name]
     except KeyError:
-        raise ValueError(f"scenario: unknown {name!r}; expected one of "
-                         f"{', '.join(SCENARIOS)}") from None
+        raise ValueError(
+            f"scenario: unknown {name!r}; expected one of {', '.join(SCENARIOS)}"
+        ) from None
 
 
 def flat_model() -> mujoco.MjModel:
     """The humanoid on an infinite floor plane (contype 0, conaffinity 1, friction 1)."""
     spec = mujoco.MjSpec.from_file(str(robot.MJCF_PATH))
-    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
-                            contype=robot.GROUND_CONTYPE, conaffinity=robot.GROUND_CONAFFINITY,
-                            material="grid")
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        contype=robot.GROUND_CONTYPE,
+        conaffinity=robot.GROUND_CONAFFINITY,
+        material="grid",
+    )
     return spec.compile()
 
 
@@ -67,7 +79,10 @@ def final_outcome(latched: int, steps_done: int, scenario: Scenario) -> int:
     """Success only if upright throughout and, for a finite walk, every step was taken."""
     if latched != outcomes.SUCCESS:
         return latched
-    if (scenario.mode == gait.MODE_STEP and scenario.num_steps < 1000
-            and steps_done < scenario.num_steps):
+    if (
+        scenario.mode == gait.MODE_STEP
+        and scenario.num_steps < 1000
+        and steps_done < scenario.num_steps
+    ):
         return outcomes.INCOMPLETE
     return outcomes.SUCCESS

@@ -24,7 +24,7 @@ from gaitlab.humanoid.params import ControllerParams, preset_fields
 from gaitlab.sim.mjx.scene import MjxConfig
 from gaitlab.terrain import regions
 
-PAPER_PUSH_FORCE_N = paper.scaled_push_force_n(robot.MASS_KG)   # the paper's push, scaled by mass
+PAPER_PUSH_FORCE_N = paper.scaled_push_force_n(robot.MASS_KG)  # the paper's push, scaled by mass
 
 
 # The stepping-stone path of stones-push and stones-path: stones wide enough for both feet side
@@ -46,14 +46,22 @@ PATH_FRONT_MARGIN_M = 0.015
 def path_layout(gap_width_m: float = PATH_GAP_M, k_stones: int = PATH_STONES + 1):
     """The stepping-stone path of stones-push and stones-path: start platform, PATH_STONES
     level stones PATH_STONE_LENGTH_M x PATH_STONE_WIDTH_M, gaps gap_width_m, in a straight line."""
-    return terrain.stone_path(gap_width_m, k_stones=k_stones, n_stones=PATH_STONES,
-                              stone_length_m=PATH_STONE_LENGTH_M,
-                              stone_width_m=PATH_STONE_WIDTH_M, lateral_stagger_m=0.0)
+    return terrain.stone_path(
+        gap_width_m,
+        k_stones=k_stones,
+        n_stones=PATH_STONES,
+        stone_length_m=PATH_STONE_LENGTH_M,
+        stone_width_m=PATH_STONE_WIDTH_M,
+        lateral_stagger_m=0.0,
+    )
 
 
-def path_step_plan(layout: terrain.Layout, back_margin_m: float = PATH_BACK_MARGIN_M,
-                   front_margin_m: float = PATH_FRONT_MARGIN_M,
-                   start_sole_x_m: float = float(robot.SOLE_CENTER_M[0])) -> tuple:
+def path_step_plan(
+    layout: terrain.Layout,
+    back_margin_m: float = PATH_BACK_MARGIN_M,
+    front_margin_m: float = PATH_FRONT_MARGIN_M,
+    start_sole_x_m: float = float(robot.SOLE_CENTER_M[0]),
+) -> tuple:
     """Nominal step lengths [m] (gait.Command.step_length_m) that put every nominal footstep
     on a stone of a straight path, both feet on each stone, and a closing step on the last.
 
@@ -67,16 +75,20 @@ def path_step_plan(layout: terrain.Layout, back_margin_m: float = PATH_BACK_MARG
     margins. The footstep decision (Sec. V) still modifies every step from the measured CP.
     start_sole_x_m: sole centre x of both feet at the start (ankles at x = 0).
     """
-    rs = regions.region_set(layout, m_max=layout.k_stones, n_max=8,
-                            sole_half_m=robot.SOLE_HALF_M)
-    spans = sorted((float(v[:c, 0].min()), float(v[:c, 0].max()))
-                   for v, c in zip(np.asarray(rs.vertices_m), np.asarray(rs.count)) if c > 0)
+    rs = regions.region_set(layout, m_max=layout.k_stones, n_max=8, sole_half_m=robot.SOLE_HALF_M)
+    spans = sorted(
+        (float(v[:c, 0].min()), float(v[:c, 0].max()))
+        for v, c in zip(np.asarray(rs.vertices_m), np.asarray(rs.count))
+        if c > 0
+    )
     targets = [spans[0][1] - front_margin_m]
     for lo, hi in spans[1:]:
         if hi - lo < back_margin_m + front_margin_m:
-            raise ValueError(f"back_margin_m, front_margin_m: a region {hi - lo:.3f} m long "
-                             f"leaves no room for two footsteps {back_margin_m} m and "
-                             f"{front_margin_m} m inside its edges")
+            raise ValueError(
+                f"back_margin_m, front_margin_m: a region {hi - lo:.3f} m long "
+                f"leaves no room for two footsteps {back_margin_m} m and "
+                f"{front_margin_m} m inside its edges"
+            )
         targets += [lo + back_margin_m, hi - front_margin_m]
     xs = [start_sole_x_m, *targets]
     return tuple(round(b - a, 6) for a, b in zip(xs[:-1], xs[1:]))
@@ -124,8 +136,9 @@ class PushScenario:
         gait_fields = preset_fields(self.preset).get("gait", {})
         if self.initial_shift_s is not None:
             gait_fields["initial_shift_s"] = self.initial_shift_s
-        return ControllerParams.make(strategy, preset=self.preset,
-                                     gait=gait.GaitParams(**gait_fields))
+        return ControllerParams.make(
+            strategy, preset=self.preset, gait=gait.GaitParams(**gait_fields)
+        )
 
 
 # stones-path: the plan's steps (one onto the platform front, two per stone), then a closing
@@ -134,26 +147,56 @@ _PATH_PLAN = path_step_plan(path_layout())
 _PATH_WALK_STEPS = len(_PATH_PLAN) + 1
 _PATH_GAIT = gait.GaitParams(**preset_fields("stones-path")["gait"])
 _PATH_CYCLE_S = _PATH_GAIT.single_support_s + _PATH_GAIT.double_support_s
-SCENARIOS = {s.name: s for s in [
-    PushScenario("paper-ditch",
-                 "step in place before a ditch (paper: 0.35 m), pushed forward (Sec. V-C)",
-                 "ditch", paper.PAPER_DITCH_WIDTH_M, MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
-                 PAPER_PUSH_FORCE_N, paper.PAPER_PUSH_DURATION_S, 0.0, 1.2, preset="paper-ditch"),
-    PushScenario("stones-push", "stand on stepping stones, pushed from behind (Sec. VII-C)",
-                 "path", PATH_GAP_M,
-                 MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1, episode_s=5.0,
-                           stand=True),
-                 PAPER_PUSH_FORCE_N, paper.PAPER_PUSH_DURATION_S, 0.0, 0.5, preset="plain",
-                 initial_shift_s=0.1),
-    PushScenario("stones-path", "walk forward on stones with 0.25 m gaps",
-                 "path", PATH_GAP_M,
-                 MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1,
-                           episode_s=0.5 + _PATH_CYCLE_S * _PATH_WALK_STEPS + 2.0,
-                           step_length_m=_PATH_PLAN, num_steps=_PATH_WALK_STEPS),
-                 0.0, paper.PAPER_PUSH_DURATION_S, 0.0, 1.0, preset="stones-path",
-                 # halfway through the swing across the second gap
-                 still_s=0.5 + 3 * _PATH_CYCLE_S + 0.5 * _PATH_GAIT.single_support_s),
-]}
+SCENARIOS = {
+    s.name: s
+    for s in [
+        PushScenario(
+            "paper-ditch",
+            "step in place before a ditch (paper: 0.35 m), pushed forward (Sec. V-C)",
+            "ditch",
+            paper.PAPER_DITCH_WIDTH_M,
+            MjxConfig(k_stones=2, m_max=4, episode_s=5.0),
+            PAPER_PUSH_FORCE_N,
+            paper.PAPER_PUSH_DURATION_S,
+            0.0,
+            1.2,
+            preset="paper-ditch",
+        ),
+        PushScenario(
+            "stones-push",
+            "stand on stepping stones, pushed from behind (Sec. VII-C)",
+            "path",
+            PATH_GAP_M,
+            MjxConfig(k_stones=PATH_STONES + 1, m_max=PATH_STONES + 1, episode_s=5.0, stand=True),
+            PAPER_PUSH_FORCE_N,
+            paper.PAPER_PUSH_DURATION_S,
+            0.0,
+            0.5,
+            preset="plain",
+            initial_shift_s=0.1,
+        ),
+        PushScenario(
+            "stones-path",
+            "walk forward on stones with 0.25 m gaps",
+            "path",
+            PATH_GAP_M,
+            MjxConfig(
+                k_stones=PATH_STONES + 1,
+                m_max=PATH_STONES + 1,
+                episode_s=0.5 + _PATH_CYCLE_S * _PATH_WALK_STEPS + 2.0,
+                step_length_m=_PATH_PLAN,
+                num_steps=_PATH_WALK_STEPS,
+            ),
+            0.0,
+            paper.PAPER_PUSH_DURATION_S,
+            0.0,
+            1.0,
+            preset="stones-path",
+            # halfway through the swing across the second gap
+            still_s=0.5 + 3 * _PATH_CYCLE_S + 0.5 * _PATH_GAIT.single_support_s,
+        ),
+    ]
+}
 
 
 def get(name: str) -> PushScenario:
@@ -161,5 +204,6 @@ def get(name: str) -> PushScenario:
     try:
         return SCENARIOS[name]
     except KeyError:
-        raise ValueError(f"scenario: unknown {name!r}; expected one of "
-                         f"{', '.join(SCENARIOS)}") from None
+        raise ValueError(
+            f"scenario: unknown {name!r}; expected one of {', '.join(SCENARIOS)}"
+        ) from None

@@ -46,28 +46,38 @@ class PushTrial:
         never happen, and the rollout would report a success), a seed outside uint32."""
         footstep.strategy_from_name(self.strategy)
         pick = lambda v, d: d if v is None else float(v)  # noqa: E731
-        c = PushTrial(self.strategy, pick(self.push_force_n, sc.push_force_n),
-                 pick(self.push_duration_s, sc.push_duration_s),
-                 pick(self.push_direction_rad, sc.push_direction_rad),
-                 pick(self.push_onset_s, sc.push_onset_s), pick(self.gap_width_m, sc.gap_width_m),
-                 int(self.seed))
+        c = PushTrial(
+            self.strategy,
+            pick(self.push_force_n, sc.push_force_n),
+            pick(self.push_duration_s, sc.push_duration_s),
+            pick(self.push_direction_rad, sc.push_direction_rad),
+            pick(self.push_onset_s, sc.push_onset_s),
+            pick(self.gap_width_m, sc.gap_width_m),
+            int(self.seed),
+        )
         for name in ("push_force_n", "push_duration_s", "push_onset_s", "gap_width_m"):
             v = getattr(c, name)
             if not (math.isfinite(v) and v >= 0):
                 raise GaitlabError(f"{name}: must be a finite number >= 0, got {v}")
-        for name, (high, unit) in (("push_force_n", (limits.MAX_PUSH_FORCE_N, "N")),
-                                   ("gap_width_m", (limits.MAX_GAP_WIDTH_M, "m"))):
+        for name, (high, unit) in (
+            ("push_force_n", (limits.MAX_PUSH_FORCE_N, "N")),
+            ("gap_width_m", (limits.MAX_GAP_WIDTH_M, "m")),
+        ):
             if getattr(c, name) > high:
                 raise GaitlabError(f"{name}: must be <= {high:g} {unit}, got {getattr(c, name):g}")
         if not (math.isfinite(c.push_direction_rad) and abs(c.push_direction_rad) <= 2 * math.pi):
-            raise GaitlabError(f"push_direction_rad: must be in [-2 pi, 2 pi] (one turn either "
-                               f"way), got {c.push_direction_rad:g}")
+            raise GaitlabError(
+                f"push_direction_rad: must be in [-2 pi, 2 pi] (one turn either "
+                f"way), got {c.push_direction_rad:g}"
+            )
         end_s = c.push_onset_s + c.push_duration_s
         if end_s > sc.cfg.episode_s:
-            raise GaitlabError(f"push_onset_s: the push ({c.push_onset_s:g} s + "
-                               f"{c.push_duration_s:g} s) ends at {end_s:g} s, after the "
-                               f"{sc.cfg.episode_s:g} s episode of {sc.name}; a push must end "
-                               "within the episode")
+            raise GaitlabError(
+                f"push_onset_s: the push ({c.push_onset_s:g} s + "
+                f"{c.push_duration_s:g} s) ends at {end_s:g} s, after the "
+                f"{sc.cfg.episode_s:g} s episode of {sc.name}; a push must end "
+                "within the episode"
+            )
         if not 0 <= c.seed <= limits.MAX_SEED:
             raise GaitlabError(f"seed: must be in [0, {limits.MAX_SEED}], got {c.seed}")
         return c
@@ -79,15 +89,20 @@ def crouched_start(sc: push.PushScenario, env: MjxInputs, seed: int) -> MjxInput
     model = mjx_scene.scene_model(sc.cfg.k_stones)
     nominal, _ = start_state.initial_state(seed)
     crouched, _ = start_state.initial_state(
-        seed, pelvis_height_m=robot.NOMINAL_PELVIS_HEIGHT_M - sc.crouch_m)
+        seed, pelvis_height_m=robot.NOMINAL_PELVIS_HEIGHT_M - sc.crouch_m
+    )
     top = float(env.qpos0[2]) - start_state.settle_height(model, nominal)[2]
     qpos = start_state.settle_height(model, crouched)
     qpos[2] += top
     return env.replace(qpos0=np.asarray(qpos, np.float32))
 
 
-def run_cases(sc: push.PushScenario, cases, record_every: int = 5,
-              progress: Callable[[str], None] | None = None):
+def run_cases(
+    sc: push.PushScenario,
+    cases,
+    record_every: int = 5,
+    progress: Callable[[str], None] | None = None,
+):
     """Run cases of one scenario in one batch. Returns (cases resolved, results, traces).
 
     results: dict of (B,) NumPy arrays (gaitlab.sim.mjx.rollout's columns). traces: one dict per
@@ -101,13 +116,24 @@ def run_cases(sc: push.PushScenario, cases, record_every: int = 5,
     say = progress or (lambda text: None)
     say(f"building {len(cases)} {sc.name} scene{'s' * (len(cases) > 1)}...")
     layouts = [sc.layout(c.gap_width_m) for c in cases]
-    envs = [mjx_inputs.env_inputs(lay, sc.cfg, int(footstep.strategy_from_name(c.strategy)),
-                               c.push_force_n, c.push_duration_s, c.push_direction_rad,
-                               c.push_onset_s, c.seed) for lay, c in zip(layouts, cases)]
+    envs = [
+        mjx_inputs.env_inputs(
+            lay,
+            sc.cfg,
+            int(footstep.strategy_from_name(c.strategy)),
+            c.push_force_n,
+            c.push_duration_s,
+            c.push_direction_rad,
+            c.push_onset_s,
+            c.seed,
+        )
+        for lay, c in zip(layouts, cases)
+    ]
     if sc.crouch_m:
         envs = [crouched_start(sc, env, c.seed) for env, c in zip(envs, cases)]
-    fn = mjx_rollout.batched_rollout(sc.cfg, terrain.stack_layouts(layouts),
-                                 sc.params(cases[0].strategy), record_every)
+    fn = mjx_rollout.batched_rollout(
+        sc.cfg, terrain.stack_layouts(layouts), sc.params(cases[0].strategy), record_every
+    )
     inputs = mjx_inputs.stack_inputs(envs)
     say(f"compiling the rollout (batch {len(cases)})...")
     fn = compiled(fn, inputs)
@@ -139,17 +165,20 @@ def describe(case: PushTrial, results: dict, i: int) -> str:
     """One line for case i: outcome, failure time, first landing and capture statistics."""
     out = outcomes.name(results["outcome"][i])
     fail = results["failure_time_s"][i]
-    cases = "".join(f"{lab}{int(results[f'case_counts_{lab}'][i])} "
-                    for lab in footstep.CASE_LABELS)
-    return (f"{case.strategy:>15} F={case.push_force_n:6.1f} N x {case.push_duration_s:.2f} s "
-            f"at {case.push_onset_s:.2f} s, gap {case.gap_width_m:.2f} m, seed {case.seed}: "
-            f"{out}{'' if np.isnan(fail) else f' at {fail:.2f} s'}; first landing x "
-            f"{results['first_landing_x_m'][i]:+.3f} m at "
-            f"{results['first_landing_time_s'][i]:.2f} s,"
-            f" landings {int(results['landings_total'][i])} "
-            f"({int(results['landings_in_region'][i])}"
-            f" in a region), step-time change {results['max_step_time_change_s'][i]:.2f} s, "
-            f"torque peak {results['max_cog_torque_nm'][i]:.0f} N m; Fig. 5 cases {cases.strip()}")
+    cases = "".join(
+        f"{lab}{int(results[f'case_counts_{lab}'][i])} " for lab in footstep.CASE_LABELS
+    )
+    return (
+        f"{case.strategy:>15} F={case.push_force_n:6.1f} N x {case.push_duration_s:.2f} s "
+        f"at {case.push_onset_s:.2f} s, gap {case.gap_width_m:.2f} m, seed {case.seed}: "
+        f"{out}{'' if np.isnan(fail) else f' at {fail:.2f} s'}; first landing x "
+        f"{results['first_landing_x_m'][i]:+.3f} m at "
+        f"{results['first_landing_time_s'][i]:.2f} s,"
+        f" landings {int(results['landings_total'][i])} "
+        f"({int(results['landings_in_region'][i])}"
+        f" in a region), step-time change {results['max_step_time_change_s'][i]:.2f} s, "
+        f"torque peak {results['max_cog_torque_nm'][i]:.0f} N m; Fig. 5 cases {cases.strip()}"
+    )
 
 
 def largest_survived(forces_n, success) -> float:
@@ -162,8 +191,13 @@ def largest_survived(forces_n, success) -> float:
     return best
 
 
-def compare_strategies(sc: push.PushScenario, forces_n, seed: int = 0, log=print,
-                       progress: Callable[[str], None] | None = None):
+def compare_strategies(
+    sc: push.PushScenario,
+    forces_n,
+    seed: int = 0,
+    log=print,
+    progress: Callable[[str], None] | None = None,
+):
     """The strategy comparison: every strategy at every force (other push fields at
     the scenario's defaults), one batch. Returns (cases, results, rows) with one row per
     strategy: largest force survived below the first failure [N] and that failure.
@@ -174,17 +208,23 @@ def compare_strategies(sc: push.PushScenario, forces_n, seed: int = 0, log=print
     for s in footstep.STRATEGY_NAMES:
         idx = sorted((c.push_force_n, i) for i, c in enumerate(cases) if c.strategy == s)
         ok = [results["outcome"][i] == outcomes.SUCCESS for _, i in idx]
-        first = next(((f, outcomes.name(results["outcome"][i])) for (f, i), k in zip(idx, ok)
-                      if not k), None)
-        rows.append(dict(strategy=s, largest_survived_n=largest_survived(
-            [f for f, _ in idx], ok), first_failure_n=None if first is None else first[0],
-            first_failure=None if first is None else first[1]))
+        first = next(
+            ((f, outcomes.name(results["outcome"][i])) for (f, i), k in zip(idx, ok) if not k), None
+        )
+        rows.append(
+            dict(
+                strategy=s,
+                largest_survived_n=largest_survived([f for f, _ in idx], ok),
+                first_failure_n=None if first is None else first[0],
+                first_failure=None if first is None else first[1],
+            )
+        )
     for i, c in enumerate(cases):
         log(describe(c, results, i))
     return cases, results, rows
 
 
-FLAT_HALF_M = 20.0   # half size of the level stone a flat-floor scenario runs on in MJX [m]
+FLAT_HALF_M = 20.0  # half size of the level stone a flat-floor scenario runs on in MJX [m]
 
 
 def flat_layout() -> terrain.Layout:
@@ -195,8 +235,14 @@ def flat_layout() -> terrain.Layout:
 def flat_config(sc: flat.Scenario) -> MjxConfig:
     """MJX configuration of a flat-floor scenario (standing: a walk of no steps)."""
     steps = sc.num_steps if sc.mode == gait.MODE_STEP else 0
-    return MjxConfig(k_stones=1, m_max=1, n_max=8, episode_s=sc.duration_s,
-                             step_length_m=sc.step_length_m, num_steps=steps)
+    return MjxConfig(
+        k_stones=1,
+        m_max=1,
+        n_max=8,
+        episode_s=sc.duration_s,
+        step_length_m=sc.step_length_m,
+        num_steps=steps,
+    )
 
 
 def flat_model() -> mujoco.MjModel:
@@ -204,9 +250,15 @@ def flat_model() -> mujoco.MjModel:
     return mjx_scene.layout_model(flat_layout())
 
 
-def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx",
-                 record_every: int = 5,
-                 log=print, progress: Callable[[str], None] | None = None) -> list[dict]:
+def run_scenario(
+    name: str,
+    seeds: int,
+    strategy: str = "full",
+    sim: str = "mjx",
+    record_every: int = 5,
+    log=print,
+    progress: Callable[[str], None] | None = None,
+) -> list[dict]:
     """Run a named flat-floor scenario for seeds 0..seeds-1; print and return each seed's result
     dict (Telemetry fields, time_s, qpos every record_every ticks; outcome, fail_time_s,
     steps_done). progress: as for run_cases."""
@@ -222,22 +274,36 @@ def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx"
         model = flat_model()
         params = flat.default_params(strategy)
         footholds = mjx_inputs.footholds_for(layout, cfg)
-        say(f"simulating {seeds} seed{'s' * (seeds > 1)} of {sc.duration_s:.1f} s on MuJoCo C, "
-            "one after another...")
+        say(
+            f"simulating {seeds} seed{'s' * (seeds > 1)} of {sc.duration_s:.1f} s on MuJoCo C, "
+            "one after another..."
+        )
         for s in range(seeds):
             q, v = start_state.initial_state(s)
-            r = mujoco_c.rollout_c(model, start_state.settle_height(model, q), v, sc.command(),
-                                   footholds,
-                          params, cfg.n_ticks, record_every)
+            r = mujoco_c.rollout_c(
+                model,
+                start_state.settle_height(model, q),
+                v,
+                sc.command(),
+                footholds,
+                params,
+                cfg.n_ticks,
+                record_every,
+            )
             r["outcome"] = flat.final_outcome(r["outcome"], r["steps_done"], sc)
             results.append(r)
             _log_seed(log, s, r)
     elif sim == "mjx":
         code = int(footstep.strategy_from_name(strategy))
-        envs = [mjx_inputs.env_inputs(layout, cfg, code, 0.0, 0.0, 0.0, 0.0, s)
-                for s in range(seeds)]
-        fn = mjx_rollout.batched_rollout(cfg, terrain.stack_layouts([layout] * seeds),
-                                     flat.default_params(strategy), record_every)
+        envs = [
+            mjx_inputs.env_inputs(layout, cfg, code, 0.0, 0.0, 0.0, 0.0, s) for s in range(seeds)
+        ]
+        fn = mjx_rollout.batched_rollout(
+            cfg,
+            terrain.stack_layouts([layout] * seeds),
+            flat.default_params(strategy),
+            record_every,
+        )
         inputs = mjx_inputs.stack_inputs(envs)
         say(f"compiling the rollout (batch {seeds})...")
         fn = compiled(fn, inputs)
@@ -245,18 +311,23 @@ def run_scenario(name: str, seeds: int, strategy: str = "full", sim: str = "mjx"
         res, (tel, qpos) = jax.device_get(fn(inputs))
         times = record_every * robot.TIMESTEP_S * np.arange(1, qpos.shape[1] + 1)
         for s in range(seeds):
-            r = {f: np.asarray(getattr(tel, f)[s])
-                 for f in controller.Telemetry.__dataclass_fields__}
-            r.update(outcome=flat.final_outcome(int(res["outcome"][s]), int(res["steps_done"][s]),
-                                                sc),
-                     fail_time_s=float(res["failure_time_s"][s]),
-                     steps_done=int(res["steps_done"][s]),
-                     time_s=times, qpos=np.asarray(qpos[s]))
+            r = {
+                f: np.asarray(getattr(tel, f)[s]) for f in controller.Telemetry.__dataclass_fields__
+            }
+            r.update(
+                outcome=flat.final_outcome(int(res["outcome"][s]), int(res["steps_done"][s]), sc),
+                fail_time_s=float(res["failure_time_s"][s]),
+                steps_done=int(res["steps_done"][s]),
+                time_s=times,
+                qpos=np.asarray(qpos[s]),
+            )
             results.append(r)
             _log_seed(log, s, r)
     ok = sum(r["outcome"] == outcomes.SUCCESS for r in results)
-    log(f"scenario {name}, strategy {strategy}, sim {sim}: {sc.duration_s:.1f} s each, "
-        f"wall {time.perf_counter() - t0:.1f} s")
+    log(
+        f"scenario {name}, strategy {strategy}, sim {sim}: {sc.duration_s:.1f} s each, "
+        f"wall {time.perf_counter() - t0:.1f} s"
+    )
     log(f"outcomes: success {ok}/{seeds}")
     return results
 

@@ -21,18 +21,23 @@ import numpy as np
 
 from gaitlab.humanoid import arm_drive, robot, start_state
 
-SETTLE_S = 0.2          # standing still before the command
-SHARE = 0.8             # the share of the commanded impulse the drive must keep
-HOLD_S = 0.1            # how long it must keep it, for the torque bound
-RUN_S = 0.6             # the longest held command
+SETTLE_S = 0.2  # standing still before the command
+SHARE = 0.8  # the share of the commanded impulse the drive must keep
+HOLD_S = 0.1  # how long it must keep it, for the torque bound
+RUN_S = 0.6  # the longest held command
 
 
 @functools.cache
 def _model() -> mujoco.MjModel:
     """The humanoid on an infinite floor (as scenarios.flat.flat_model)."""
     spec = mujoco.MjSpec.from_file(str(robot.MJCF_PATH))
-    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[0, 0, 0.05],
-                            contype=robot.GROUND_CONTYPE, conaffinity=robot.GROUND_CONAFFINITY)
+    spec.worldbody.add_geom(
+        name="floor",
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        contype=robot.GROUND_CONTYPE,
+        conaffinity=robot.GROUND_CONAFFINITY,
+    )
     return spec.compile()
 
 
@@ -59,8 +64,9 @@ def held_command(drive: arm_drive.ArmDrive, torque_nm, duration_s: float = RUN_S
     d.qpos[:] = qpos
     ctrl0 = qpos[robot.ACT_QPOS_ADR].copy()
     names = [n for side in robot.ARM_JOINTS for n in side] + ["waist_p"]
-    dofs = np.array([m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
-                     for n in names])
+    dofs = np.array(
+        [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in names]
+    )
     torque = np.asarray(torque_nm, np.float64)
     unit = torque / np.linalg.norm(torque)
     state = arm_drive.ArmState.nominal()
@@ -90,8 +96,9 @@ def held_command(drive: arm_drive.ArmDrive, torque_nm, duration_s: float = RUN_S
     return out - out[0]
 
 
-def kept_s(drive: arm_drive.ArmDrive, torque_nm, share: float = SHARE,
-           duration_s: float = RUN_S) -> float:
+def kept_s(
+    drive: arm_drive.ArmDrive, torque_nm, share: float = SHARE, duration_s: float = RUN_S
+) -> float:
     """How long [s] a held torque_nm's drive impulse stays at or above `share` of the
     commanded impulse |torque_nm| t (from 10 ms on: the first ticks are the servos' delay)."""
     impulse = held_command(drive, torque_nm, duration_s)
@@ -100,8 +107,14 @@ def kept_s(drive: arm_drive.ArmDrive, torque_nm, share: float = SHARE,
     return float(t[below[0]]) if len(below) else float(t[-1])
 
 
-def deliverable(drive: arm_drive.ArmDrive, direction, hold_s: float = HOLD_S,
-                share: float = SHARE, hi_nm: float = 1000.0, tol_nm: float = 2.5) -> dict:
+def deliverable(
+    drive: arm_drive.ArmDrive,
+    direction,
+    hold_s: float = HOLD_S,
+    share: float = SHARE,
+    hi_nm: float = 1000.0,
+    tol_nm: float = 2.5,
+) -> dict:
     """For a unit direction (2,): torque_nm, the largest held torque (bisection to tol_nm) the
     drive keeps at `share` for hold_s; impulse_nms, the largest commanded impulse |tau| t it
     keeps at that share, over held torques from half to four times that bound."""
@@ -110,6 +123,7 @@ def deliverable(drive: arm_drive.ArmDrive, direction, hold_s: float = HOLD_S,
     while hi - lo > tol_nm:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if kept_s(drive, mid * direction, share) >= hold_s else (lo, mid)
-    impulse = max(f * lo * kept_s(drive, f * lo * direction, share)
-                  for f in (0.5, 0.75, 1.0, 1.5, 2.0, 4.0))
+    impulse = max(
+        f * lo * kept_s(drive, f * lo * direction, share) for f in (0.5, 0.75, 1.0, 1.5, 2.0, 4.0)
+    )
     return dict(torque_nm=lo, impulse_nms=impulse)

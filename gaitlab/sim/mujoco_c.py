@@ -26,8 +26,9 @@ def outcome_now(qpos, pelvis_up_z, finite, xp=jnp):
     finite: whether the whole state is finite.
     """
     fell = (qpos[2] < FALL_PELVIS_HEIGHT_M) | (pelvis_up_z < np.cos(FALL_TILT_RAD))
-    return xp.where(xp.logical_not(finite), outcomes.NAN,
-                    xp.where(fell, outcomes.TIPPED, outcomes.SUCCESS))
+    return xp.where(
+        xp.logical_not(finite), outcomes.NAN, xp.where(fell, outcomes.TIPPED, outcomes.SUCCESS)
+    )
 
 
 def pelvis_up_z(quat):
@@ -40,9 +41,16 @@ def jit_tick(dt_s: float):
     return jax.jit(functools.partial(controller.tick, dt_s=dt_s))
 
 
-def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, command: gait.Command,
-              footholds: Footholds, params: ControllerParams, n_ticks: int,
-              record_every: int = 5) -> dict:
+def rollout_c(
+    model: mujoco.MjModel,
+    qpos: np.ndarray,
+    qvel: np.ndarray,
+    command: gait.Command,
+    footholds: Footholds,
+    params: ControllerParams,
+    n_ticks: int,
+    record_every: int = 5,
+) -> dict:
     """Run the jitted controller tick on MuJoCo C. Returns a dict of numpy arrays:
     outcome, fail_time_s, steps_done, time_s (T,), qpos (T, NQ) and each Telemetry field
     (T, ...)."""
@@ -68,8 +76,14 @@ def rollout_c(model: mujoco.MjModel, qpos: np.ndarray, qvel: np.ndarray, command
         if now != outcomes.SUCCESS:
             outcome, fail_t = now, d.time
             break
-    out = {f: np.stack([getattr(r, f) for r in rec])
-           for f in controller.Telemetry.__dataclass_fields__}
-    out.update(outcome=outcome, fail_time_s=fail_t, steps_done=int(st.gait.steps_done),
-               time_s=np.array(times), qpos=np.array(qposes))
+    out = {
+        f: np.stack([getattr(r, f) for r in rec]) for f in controller.Telemetry.__dataclass_fields__
+    }
+    out.update(
+        outcome=outcome,
+        fail_time_s=fail_t,
+        steps_done=int(st.gait.steps_done),
+        time_s=np.array(times),
+        qpos=np.array(qposes),
+    )
     return out

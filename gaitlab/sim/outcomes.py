@@ -4,7 +4,6 @@ The first failure ends a rollout's story: codes are latched with `latch`, so a l
 overwrites an earlier one, and a NaN state becomes NAN instead of spreading into statistics.
 """
 
-
 import enum
 
 import jax.numpy as jnp
@@ -13,14 +12,14 @@ import jax.numpy as jnp
 class Outcome(enum.IntEnum):
     """A rollout's outcome (int32 inside jit; the code in every result table)."""
 
-    SUCCESS = 0            # upright (standing or walking) at the end of the episode
-    FELL_INTO_GAP = 1      # a foot (or any body) reached the pit floor between footholds
-    TIPPED = 2             # torso too low or too tilted
-    NON_FOOT_CONTACT = 3   # a body other than a sole touched a stone
-    NAN = 4                # the simulator state became non-finite
-    INCOMPLETE = 5         # upright at the end, but short of the walk's goal (a sweep's walk
-                           # that did not reach the far side; a finite walk short of its steps)
-    RUNNING = -1           # not failed yet (inside a rollout only; never in a result table)
+    SUCCESS = 0  # upright (standing or walking) at the end of the episode
+    FELL_INTO_GAP = 1  # a foot (or any body) reached the pit floor between footholds
+    TIPPED = 2  # torso too low or too tilted
+    NON_FOOT_CONTACT = 3  # a body other than a sole touched a stone
+    NAN = 4  # the simulator state became non-finite
+    INCOMPLETE = 5  # upright at the end, but short of the walk's goal (a sweep's walk
+    # that did not reach the far side; a finite walk short of its steps)
+    RUNNING = -1  # not failed yet (inside a rollout only; never in a result table)
 
 
 # The codes by their module names (the members themselves).
@@ -38,8 +37,10 @@ def latch(outcome, failure_time_s, event_code, event, time_s):
     outcome: () int32, RUNNING until the first failure. Returns (outcome, failure_time_s).
     """
     first = (outcome == RUNNING) & event
-    return (jnp.where(first, event_code, outcome).astype(jnp.int32),
-            jnp.where(first, time_s, failure_time_s))
+    return (
+        jnp.where(first, event_code, outcome).astype(jnp.int32),
+        jnp.where(first, time_s, failure_time_s),
+    )
 
 
 def finish(outcome):

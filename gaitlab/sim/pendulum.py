@@ -62,10 +62,21 @@ class LipmConfig:
             v = getattr(self, f.name)
             if isinstance(v, float) and not np.isfinite(v):
                 raise ValueError(f"{f.name}: must be finite, got {v}")
-        positive = ("com_height_m", "mass_kg", "dt_s", "episode_s", "step_time_s",
-                    "min_step_time_s", "max_step_time_s", "torque_max_nm",
-                    "flywheel_inertia_kgm2", "flywheel_angle_max_rad", "ccr_radius_m",
-                    "tip_cp_distance_m", "capture_cp_distance_m")
+        positive = (
+            "com_height_m",
+            "mass_kg",
+            "dt_s",
+            "episode_s",
+            "step_time_s",
+            "min_step_time_s",
+            "max_step_time_s",
+            "torque_max_nm",
+            "flywheel_inertia_kgm2",
+            "flywheel_angle_max_rad",
+            "ccr_radius_m",
+            "tip_cp_distance_m",
+            "capture_cp_distance_m",
+        )
         for name in positive:
             if not getattr(self, name) > 0:
                 raise ValueError(f"{name}: must be > 0, got {getattr(self, name)}")
@@ -73,9 +84,11 @@ class LipmConfig:
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must be >= 0, got {getattr(self, name)}")
         if not self.min_step_time_s <= self.step_time_s <= self.max_step_time_s:
-            raise ValueError(f"step_time_s: must lie in [min_step_time_s, max_step_time_s] = "
-                             f"[{self.min_step_time_s}, {self.max_step_time_s}], got "
-                             f"{self.step_time_s}")
+            raise ValueError(
+                f"step_time_s: must lie in [min_step_time_s, max_step_time_s] = "
+                f"[{self.min_step_time_s}, {self.max_step_time_s}], got "
+                f"{self.step_time_s}"
+            )
         if self.max_steps < 0:
             raise ValueError(f"max_steps: must be >= 0, got {self.max_steps}")
         if self.m_max < 1 or self.n_max < 3:
@@ -106,51 +119,53 @@ class LipmInputs:
 
 @flax.struct.dataclass
 class _State:
-    com_m: jax.Array            # (2,)
-    vel_mps: jax.Array          # (2,)
-    support_m: jax.Array        # (2,) sole centre of the support foot
-    swing_left: jax.Array       # () bool, the swing foot is the left one
-    phase_s: jax.Array          # time since the last support exchange
-    nominal_m: jax.Array        # (2,) nominal landing point of the current step
-    landing_m: jax.Array        # (2,) decided landing point of the current step
-    liftoff_s: jax.Array        # () decided phase time of the support exchange
-    cog_torque_nm: jax.Array    # (2,) decided COG torque
-    responded: jax.Array        # () bool, this step was decided after the push onset
-    flywheel_rad: jax.Array     # (2,) flywheel angles about x and y
+    com_m: jax.Array  # (2,)
+    vel_mps: jax.Array  # (2,)
+    support_m: jax.Array  # (2,) sole centre of the support foot
+    swing_left: jax.Array  # () bool, the swing foot is the left one
+    phase_s: jax.Array  # time since the last support exchange
+    nominal_m: jax.Array  # (2,) nominal landing point of the current step
+    landing_m: jax.Array  # (2,) decided landing point of the current step
+    liftoff_s: jax.Array  # () decided phase time of the support exchange
+    cog_torque_nm: jax.Array  # (2,) decided COG torque
+    responded: jax.Array  # () bool, this step was decided after the push onset
+    flywheel_rad: jax.Array  # (2,) flywheel angles about x and y
     flywheel_momentum: jax.Array  # (2,) its angular momentum [kg m^2/s]
     outcome: jax.Array
     failure_time_s: jax.Array
     # statistics
-    landings: jax.Array         # () int32
+    landings: jax.Array  # () int32
     landings_before_push: jax.Array
     landings_in_region: jax.Array
-    landing_xy_m: jax.Array     # (MAX_LANDINGS, 2) landings of steps decided after the push
-    landing_time_s: jax.Array   # (MAX_LANDINGS,)
-    modified_steps: jax.Array   # landings after the push away from the nominal point
+    landing_xy_m: jax.Array  # (MAX_LANDINGS, 2) landings of steps decided after the push
+    landing_time_s: jax.Array  # (MAX_LANDINGS,)
+    modified_steps: jax.Array  # landings after the push away from the nominal point
     max_step_time_change_s: jax.Array
     max_torque_nm: jax.Array
     torque_integral_nms: jax.Array
     max_landing_cp_error_m: jax.Array
-    case_counts: jax.Array      # (6,) Fig. 5 cases over decision ticks after the push
+    case_counts: jax.Array  # (6,) Fig. 5 cases over decision ticks after the push
 
 
 def _sole(center):
     hx, hy = SOLE_HALF_M
     corners = jnp.asarray([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]], center.dtype)
-    return polygon.Polygon(vertices_m=corners + jnp.broadcast_to(center, (4, 2)),
-                           count=jnp.asarray(4, jnp.int32))
+    return polygon.Polygon(
+        vertices_m=corners + jnp.broadcast_to(center, (4, 2)), count=jnp.asarray(4, jnp.int32)
+    )
 
 
 def _nominal_landing(cfg: LipmConfig, support, swing_left):
     side = jnp.where(swing_left, 1.0, -1.0)
-    return support + jnp.stack([jnp.asarray(cfg.step_length_m, support.dtype),
-                                side * cfg.foot_spacing_m])
+    return support + jnp.stack(
+        [jnp.asarray(cfg.step_length_m, support.dtype), side * cfg.foot_spacing_m]
+    )
 
 
 def _initial_state(cfg: LipmConfig, key, dtype):
     support = jnp.asarray([0.0, -0.5 * cfg.foot_spacing_m], dtype)
     nominal = _nominal_landing(cfg, support, jnp.asarray(True))
-    w = float(np.sqrt(lipm.GRAVITY_MPS2 / cfg.com_height_m))   # Eq. 2, host side
+    w = float(np.sqrt(lipm.GRAVITY_MPS2 / cfg.com_height_m))  # Eq. 2, host side
     # Steady stepping: the CP that reaches the next foot at lift-off (Eq. 14 backwards), with
     # the COM at rest laterally offset so that it has that CP.
     cp = support + (nominal - support) * np.exp(-w * cfg.step_time_s)
@@ -159,18 +174,32 @@ def _initial_state(cfg: LipmConfig, key, dtype):
     z2 = jnp.zeros(2, dtype)
     zi = jnp.asarray(0, jnp.int32)
     return _State(
-        com_m=com, vel_mps=vel, support_m=support, swing_left=jnp.asarray(True),
-        phase_s=jnp.asarray(0.0, dtype), nominal_m=nominal, landing_m=nominal,
-        liftoff_s=jnp.asarray(cfg.step_time_s, dtype), cog_torque_nm=z2,
-        responded=jnp.asarray(False), flywheel_rad=z2,
-        flywheel_momentum=z2, outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
-        failure_time_s=jnp.asarray(jnp.nan, dtype), landings=zi, landings_before_push=zi,
+        com_m=com,
+        vel_mps=vel,
+        support_m=support,
+        swing_left=jnp.asarray(True),
+        phase_s=jnp.asarray(0.0, dtype),
+        nominal_m=nominal,
+        landing_m=nominal,
+        liftoff_s=jnp.asarray(cfg.step_time_s, dtype),
+        cog_torque_nm=z2,
+        responded=jnp.asarray(False),
+        flywheel_rad=z2,
+        flywheel_momentum=z2,
+        outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
+        failure_time_s=jnp.asarray(jnp.nan, dtype),
+        landings=zi,
+        landings_before_push=zi,
         landings_in_region=zi,
         landing_xy_m=jnp.full((MAX_LANDINGS, 2), jnp.nan, dtype),
-        landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype), modified_steps=zi,
-        max_step_time_change_s=jnp.asarray(0.0, dtype), max_torque_nm=jnp.asarray(0.0, dtype),
+        landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype),
+        modified_steps=zi,
+        max_step_time_change_s=jnp.asarray(0.0, dtype),
+        max_torque_nm=jnp.asarray(0.0, dtype),
         torque_integral_nms=jnp.asarray(0.0, dtype),
-        max_landing_cp_error_m=jnp.asarray(0.0, dtype), case_counts=jnp.zeros(6, jnp.int32))
+        max_landing_cp_error_m=jnp.asarray(0.0, dtype),
+        case_counts=jnp.zeros(6, jnp.int32),
+    )
 
 
 def _flywheel(cfg: LipmConfig, angle, momentum, torque, dt):
@@ -186,11 +215,13 @@ def _flywheel(cfg: LipmConfig, angle, momentum, torque, dt):
     stopping = momentum**2 / (2.0 * inertia * tau_max)
     outward = angle * momentum > 0
     brake = outward & (jnp.abs(angle) + stopping >= cfg.flywheel_angle_max_rad)
-    torque = jnp.where(brake, -jnp.sign(momentum) * jnp.minimum(tau_max, jnp.abs(momentum) / dt),
-                       torque)
+    torque = jnp.where(
+        brake, -jnp.sign(momentum) * jnp.minimum(tau_max, jnp.abs(momentum) / dt), torque
+    )
     momentum = momentum + torque * dt
-    angle = jnp.clip(angle + dt * momentum / inertia, -cfg.flywheel_angle_max_rad,
-                     cfg.flywheel_angle_max_rad)
+    angle = jnp.clip(
+        angle + dt * momentum / inertia, -cfg.flywheel_angle_max_rad, cfg.flywheel_angle_max_rad
+    )
     return angle, momentum, torque
 
 
@@ -206,11 +237,15 @@ def _tick(cfg: LipmConfig, env: LipmInputs, params: footstep.StepParams, s: _Sta
     # Footstep decision (Section V), each tick until the step is frozen (min_remaining_s).
     reachable = regions.reachable_regions(env.regions, s.support_m, 0.0, s.swing_left, cfg.reach)
     state = footstep.StepState(
-        cp_m=cp, omega_per_s=w, foot_pos_m=s.support_m, foot_yaw_rad=jnp.asarray(0.0, dtype),
+        cp_m=cp,
+        omega_per_s=w,
+        foot_pos_m=s.support_m,
+        foot_yaw_rad=jnp.asarray(0.0, dtype),
         nominal_landing_m=s.nominal_m,
         time_to_liftoff_s=jnp.maximum(cfg.step_time_s - s.phase_s, 0.0),
         t_min_s=jnp.maximum(cfg.min_step_time_s - s.phase_s, cfg.min_remaining_s),
-        t_max_s=jnp.maximum(cfg.max_step_time_s - s.phase_s, cfg.min_remaining_s))
+        t_max_s=jnp.maximum(cfg.max_step_time_s - s.phase_s, cfg.min_remaining_s),
+    )
     d = footstep.decide_footstep(env.strategy, state, sole, reachable, params)
     active = s.liftoff_s - s.phase_s > cfg.min_remaining_s
     landing = jnp.where(active, d.landing_m, s.landing_m)
@@ -253,8 +288,9 @@ def _tick(cfg: LipmConfig, env: LipmInputs, params: footstep.StepParams, s: _Sta
     nominal = jnp.where(exchange, _nominal_landing(cfg, landing, new_swing_left), s.nominal_m)
 
     alive = s.outcome == outcomes.RUNNING
-    out, fail_t = outcomes.latch(s.outcome, s.failure_time_s, outcomes.FELL_INTO_GAP,
-                                 exchange & ~on_region, t + dt)
+    out, fail_t = outcomes.latch(
+        s.outcome, s.failure_time_s, outcomes.FELL_INTO_GAP, exchange & ~on_region, t + dt
+    )
     far = jnp.sqrt(jnp.sum((new_cp - new_support) ** 2)) > cfg.tip_cp_distance_m
     out, fail_t = outcomes.latch(out, fail_t, outcomes.TIPPED, far, t + dt)
     finite = jnp.all(jnp.isfinite(com)) & jnp.all(jnp.isfinite(vel))
@@ -263,41 +299,62 @@ def _tick(cfg: LipmConfig, env: LipmInputs, params: footstep.StepParams, s: _Sta
     count = alive & after_push
     decided = alive & active & ~standing
     new = _State(
-        com_m=jnp.where(finite, com, s.com_m), vel_mps=jnp.where(finite, vel, s.vel_mps),
-        support_m=new_support, swing_left=new_swing_left,
-        phase_s=jnp.where(exchange, 0.0, s.phase_s + dt), nominal_m=nominal,
+        com_m=jnp.where(finite, com, s.com_m),
+        vel_mps=jnp.where(finite, vel, s.vel_mps),
+        support_m=new_support,
+        swing_left=new_swing_left,
+        phase_s=jnp.where(exchange, 0.0, s.phase_s + dt),
+        nominal_m=nominal,
         landing_m=jnp.where(exchange, nominal, landing),
-        liftoff_s=jnp.where(exchange, cfg.step_time_s, liftoff), cog_torque_nm=cog_torque,
+        liftoff_s=jnp.where(exchange, cfg.step_time_s, liftoff),
+        cog_torque_nm=cog_torque,
         responded=responded & ~exchange,
-        flywheel_rad=angle, flywheel_momentum=momentum, outcome=out, failure_time_s=fail_t,
+        flywheel_rad=angle,
+        flywheel_momentum=momentum,
+        outcome=out,
+        failure_time_s=fail_t,
         landings=s.landings + (exchange & alive),
         landings_before_push=s.landings_before_push + (exchange & alive & ~responded),
         landings_in_region=s.landings_in_region + (exchange & alive & on_region),
-        landing_xy_m=s.landing_xy_m.at[k].set(jnp.where(record & alive, landing,
-                                                        s.landing_xy_m[k])),
-        landing_time_s=s.landing_time_s.at[k].set(jnp.where(record & alive, t + dt,
-                                                            s.landing_time_s[k])),
+        landing_xy_m=s.landing_xy_m.at[k].set(
+            jnp.where(record & alive, landing, s.landing_xy_m[k])
+        ),
+        landing_time_s=s.landing_time_s.at[k].set(
+            jnp.where(record & alive, t + dt, s.landing_time_s[k])
+        ),
         modified_steps=s.modified_steps + (exchange & count & modified),
-        max_step_time_change_s=jnp.where(exchange & count, jnp.maximum(
-            s.max_step_time_change_s, step_time_change), s.max_step_time_change_s),
-        max_torque_nm=jnp.where(count, jnp.maximum(s.max_torque_nm,
-                                                   jnp.sqrt(jnp.sum(torque**2))), s.max_torque_nm),
-        torque_integral_nms=s.torque_integral_nms + jnp.where(
-            count, dt * jnp.sqrt(jnp.sum(torque**2)), 0.0),
-        max_landing_cp_error_m=jnp.where(exchange & count, jnp.maximum(
-            s.max_landing_cp_error_m, jnp.sqrt(jnp.sum((new_cp - landing) ** 2))),
-            s.max_landing_cp_error_m),
-        case_counts=s.case_counts + jnp.where(
-            count & decided, jax.nn.one_hot(d.case, 6, dtype=jnp.int32), 0))
+        max_step_time_change_s=jnp.where(
+            exchange & count,
+            jnp.maximum(s.max_step_time_change_s, step_time_change),
+            s.max_step_time_change_s,
+        ),
+        max_torque_nm=jnp.where(
+            count, jnp.maximum(s.max_torque_nm, jnp.sqrt(jnp.sum(torque**2))), s.max_torque_nm
+        ),
+        torque_integral_nms=s.torque_integral_nms
+        + jnp.where(count, dt * jnp.sqrt(jnp.sum(torque**2)), 0.0),
+        max_landing_cp_error_m=jnp.where(
+            exchange & count,
+            jnp.maximum(s.max_landing_cp_error_m, jnp.sqrt(jnp.sum((new_cp - landing) ** 2))),
+            s.max_landing_cp_error_m,
+        ),
+        case_counts=s.case_counts
+        + jnp.where(count & decided, jax.nn.one_hot(d.case, 6, dtype=jnp.int32), 0),
+    )
     # A failed rollout is frozen where it failed.
-    return jax.tree_util.tree_map(lambda a, b: jnp.where(alive, a, b), new, s.replace(
-        outcome=out, failure_time_s=fail_t))
+    return jax.tree_util.tree_map(
+        lambda a, b: jnp.where(alive, a, b), new, s.replace(outcome=out, failure_time_s=fail_t)
+    )
 
 
 def rollout(cfg: LipmConfig, env: LipmInputs, dtype=jnp.float32):
     """One episode of cfg.n_ticks ticks; returns the dict of per-rollout results (scalars)."""
-    params = footstep.step_params(ccr_radius_m=cfg.ccr_radius_m, mass_kg=cfg.mass_kg,
-                                  torque_max_nm=cfg.torque_max_nm, dtype=dtype)
+    params = footstep.step_params(
+        ccr_radius_m=cfg.ccr_radius_m,
+        mass_kg=cfg.mass_kg,
+        torque_max_nm=cfg.torque_max_nm,
+        dtype=dtype,
+    )
     s0 = _initial_state(cfg, env.key, dtype)
     times = jnp.arange(cfg.n_ticks, dtype=dtype) * cfg.dt_s
 
@@ -307,19 +364,26 @@ def rollout(cfg: LipmConfig, env: LipmInputs, dtype=jnp.float32):
     s, _ = jax.lax.scan(body, s0, times)
     end_cp = lipm.capture_point(s.com_m, s.vel_mps, lipm.omega(cfg.com_height_m))
     captured = jnp.sqrt(jnp.sum((end_cp - s.support_m) ** 2)) <= cfg.capture_cp_distance_m
-    out, fail_t = outcomes.latch(s.outcome, s.failure_time_s, outcomes.TIPPED, ~captured,
-                                 jnp.asarray(cfg.episode_s, dtype))
+    out, fail_t = outcomes.latch(
+        s.outcome, s.failure_time_s, outcomes.TIPPED, ~captured, jnp.asarray(cfg.episode_s, dtype)
+    )
     first = s.landing_xy_m[0]
     result = dict(
-        outcome=outcomes.finish(out), failure_time_s=fail_t,
-        landings_total=s.landings, landings_in_region=s.landings_in_region,
-        steps_to_recover=s.modified_steps, max_step_time_change_s=s.max_step_time_change_s,
-        max_cog_torque_nm=s.max_torque_nm, cog_torque_integral_nms=s.torque_integral_nms,
+        outcome=outcomes.finish(out),
+        failure_time_s=fail_t,
+        landings_total=s.landings,
+        landings_in_region=s.landings_in_region,
+        steps_to_recover=s.modified_steps,
+        max_step_time_change_s=s.max_step_time_change_s,
+        max_cog_torque_nm=s.max_torque_nm,
+        cog_torque_integral_nms=s.torque_integral_nms,
         max_landing_cp_error_m=s.max_landing_cp_error_m,
-        first_landing_x_m=first[0], first_landing_y_m=first[1],
+        first_landing_x_m=first[0],
+        first_landing_y_m=first[1],
         first_landing_time_s=s.landing_time_s[0],
         impulse_ns=env.push_force_n * env.push_duration_s,
-        env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
+        env_steps=jnp.asarray(cfg.n_ticks, jnp.int32),
+    )
     for i, label in enumerate(footstep.CASE_LABELS):
         result[f"case_counts_{label}"] = s.case_counts[i]
     return result

@@ -25,8 +25,10 @@ def check_batch_size(batch_size: int, mesh: Mesh | None = None) -> None:
     n = (mesh or local_mesh()).size
     if batch_size % n:
         lower, upper = max(n, batch_size // n * n), (batch_size // n + 1) * n
-        raise ValueError(f"batch_size: {batch_size} does not split over {n} local devices; use a "
-                         f"multiple of {n} (e.g. {lower} or {upper})")
+        raise ValueError(
+            f"batch_size: {batch_size} does not split over {n} local devices; use a "
+            f"multiple of {n} (e.g. {lower} or {upper})"
+        )
 
 
 def shard_rows(tree, mesh: Mesh | None = None):

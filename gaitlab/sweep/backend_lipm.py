@@ -17,8 +17,9 @@ from gaitlab.terrain import budget as terrain_budget
 from gaitlab.terrain import region_builder
 
 
-def region_sets(cfg: pendulum.LipmConfig, layout_config: dict, gap_widths_m, seeds,
-                k_stones: int = 16) -> polygon.Polygon:
+def region_sets(
+    cfg: pendulum.LipmConfig, layout_config: dict, gap_widths_m, seeds, k_stones: int = 16
+) -> polygon.Polygon:
     """Padded region sets (B, M, N, 2) for each rollout's layout (host side, cached per layout).
 
     The regions are those of the humanoid (`regions.region_set` eroded by the sole), so the two
@@ -31,8 +32,12 @@ def region_sets(cfg: pendulum.LipmConfig, layout_config: dict, gap_widths_m, see
     for layout in layouts:
         index.setdefault(id(layout), (len(index), layout))
     built = region_builder.region_sets(
-        terrain.stack_layouts([lay for _, lay in index.values()]), m_max=cfg.m_max,
-        n_max=cfg.n_max, sole_half_m=pendulum.SOLE_HALF_M, with_surfaces=False).regions
+        terrain.stack_layouts([lay for _, lay in index.values()]),
+        m_max=cfg.m_max,
+        n_max=cfg.n_max,
+        sole_half_m=pendulum.SOLE_HALF_M,
+        with_surfaces=False,
+    ).regions
     rows = np.array([index[id(layout)][0] for layout in layouts], np.int64)
     return polygon.Polygon(vertices_m=built.vertices_m[rows], count=built.count[rows])
 
@@ -55,15 +60,23 @@ def run_batch(spec, cells) -> dict:
     results."""
     cfg, k_stones = spec_config(spec)
     ids = cells["rollout_id"]
-    regs = region_sets(cfg, spec.terrain_config, cells["gap_width_m"],
-                       grid.layout_seeds(spec.seed, ids), k_stones=k_stones)
+    regs = region_sets(
+        cfg,
+        spec.terrain_config,
+        cells["gap_width_m"],
+        grid.layout_seeds(spec.seed, ids),
+        k_stones=k_stones,
+    )
     f32 = lambda x: jnp.asarray(x, jnp.float32)  # noqa: E731
     env = LipmInputs(
-        regions=regs, strategy=jnp.asarray(cells["strategy"], jnp.int32),
-        push_force_n=f32(cells["push_force_n"]), push_duration_s=f32(cells["push_duration_s"]),
+        regions=regs,
+        strategy=jnp.asarray(cells["strategy"], jnp.int32),
+        push_force_n=f32(cells["push_force_n"]),
+        push_duration_s=f32(cells["push_duration_s"]),
         push_direction_rad=f32(np.deg2rad(cells["push_direction_deg"])),
         push_onset_s=f32(cells["push_onset_s"]),
-        key=jax.vmap(grid.rollout_key, in_axes=(None, 0))(spec.seed, jnp.asarray(ids)))
+        key=jax.vmap(grid.rollout_key, in_axes=(None, 0))(spec.seed, jnp.asarray(ids)),
+    )
     return pendulum.batched_rollout(cfg)(sharding.shard_rows(env))
 
 

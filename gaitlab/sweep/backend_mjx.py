@@ -35,7 +35,7 @@ from gaitlab.terrain import region_builder
 
 # [mjx] names that differ from MjxConfig's
 _CONFIG_FIELDS = {"stones": "k_stones", "regions": "m_max", "region_vertices": "n_max"}
-MIN_STAND_S = 0.5   # a planned walk's episode lasts this long at least after its last step
+MIN_STAND_S = 0.5  # a planned walk's episode lasts this long at least after its last step
 
 
 def plan(spec) -> str:
@@ -45,8 +45,9 @@ def plan(spec) -> str:
 
 def field_rows(spec) -> tuple[int, int]:
     """(n_rows, stones_per_row) of the spec's random field, its generator's defaults filled in."""
-    defaults = {name: p.default for name, p in
-                inspect.signature(terrain.stone_field).parameters.items()}
+    defaults = {
+        name: p.default for name, p in inspect.signature(terrain.stone_field).parameters.items()
+    }
     config = {**defaults, **spec.terrain_config}
     return int(config["n_rows"]), int(config["stones_per_row"])
 
@@ -57,15 +58,20 @@ def config_for(spec) -> MjxConfig:
     where the spec's layouts fit them); for plan = "regions" the walk's number of steps (its
     step lengths come with each rollout's inputs)."""
     given = {_CONFIG_FIELDS.get(k, k): v for k, v in spec.mjx if k != "plan"}
-    if plan(spec) == "regions":   # the plan's steps and the closing step
+    if plan(spec) == "regions":  # the plan's steps and the closing step
         given["num_steps"] = field.plan_steps(field_rows(spec)[0]) + 1
     default = MjxConfig()
-    sizes = terrain_budget.sizes(spec.terrain_config, spec.gap_width_m,
-                                 k_stones=given.pop("k_stones", None),
-                                 m_max=given.pop("m_max", None), n_max=given.pop("n_max", None),
-                                 defaults=(default.k_stones, default.m_max, default.n_max))
-    return MjxConfig(episode_s=spec.episode_s, **given,
-                             **dict(zip(("k_stones", "m_max", "n_max"), sizes)))
+    sizes = terrain_budget.sizes(
+        spec.terrain_config,
+        spec.gap_width_m,
+        k_stones=given.pop("k_stones", None),
+        m_max=given.pop("m_max", None),
+        n_max=given.pop("n_max", None),
+        defaults=(default.k_stones, default.m_max, default.n_max),
+    )
+    return MjxConfig(
+        episode_s=spec.episode_s, **given, **dict(zip(("k_stones", "m_max", "n_max"), sizes))
+    )
 
 
 def controller_params(controller_fields=(), strategy: str = "full") -> ControllerParams:
@@ -107,36 +113,60 @@ def row_inputs(spec, cells, workers: int | None = None):
 def _row_inputs(cells, spec):
     cfg = config_for(spec)
     seeds = grid.layout_seeds(spec.seed, cells["rollout_id"])
-    layouts = grid.row_layouts(spec.terrain_config, cells["gap_width_m"], seeds,
-                               k_stones=cfg.k_stones)
-    shared = {}   # rows on one layout (row_layouts shares the object) share its inputs
+    layouts = grid.row_layouts(
+        spec.terrain_config, cells["gap_width_m"], seeds, k_stones=cfg.k_stones
+    )
+    shared = {}  # rows on one layout (row_layouts shares the object) share its inputs
     # Region builder: the footholds of the distinct layouts at once (gaitlab.region_builder,
     # their regions and surfaces; separated stones built in JAX on the CPU device).
     unique = list({id(layout): layout for layout in layouts}.values())
-    built = region_builder.region_sets(terrain.stack_layouts(unique), m_max=cfg.m_max,
-                                       n_max=cfg.n_max, sole_half_m=robot.SOLE_HALF_M)
-    footholds = {id(layout): Footholds(
-        regions=polygon.Polygon(vertices_m=built.regions.vertices_m[j],
-                                count=built.regions.count[j]),
-        top_z_m=built.top_z_m[j], normal=built.normal[j]) for j, layout in enumerate(unique)}
-    walks = {}    # layout -> (step lengths, goal x) of its planned walk
+    built = region_builder.region_sets(
+        terrain.stack_layouts(unique),
+        m_max=cfg.m_max,
+        n_max=cfg.n_max,
+        sole_half_m=robot.SOLE_HALF_M,
+    )
+    footholds = {
+        id(layout): Footholds(
+            regions=polygon.Polygon(
+                vertices_m=built.regions.vertices_m[j], count=built.regions.count[j]
+            ),
+            top_z_m=built.top_z_m[j],
+            normal=built.normal[j],
+        )
+        for j, layout in enumerate(unique)
+    }
+    walks = {}  # layout -> (step lengths, goal x) of its planned walk
     if plan(spec) == "regions":
         n_rows, per_row = field_rows(spec)
         for j, layout in enumerate(unique):
             walks[id(layout)] = field.walk_plan(
-                layout, built.regions.vertices_m[j], built.regions.count[j], n_rows=n_rows,
-                stones_per_row=per_row)
+                layout,
+                built.regions.vertices_m[j],
+                built.regions.count[j],
+                n_rows=n_rows,
+                stones_per_row=per_row,
+            )
     envs = []
     for i, layout in enumerate(layouts):
         if id(layout) not in shared:
             shared[id(layout)] = mjx_inputs.layout_inputs(layout, cfg, footholds[id(layout)])
         step_plan_m, goal_x_m = walks.get(id(layout), (None, None))
         # The initial perturbation's seed: 1 + the rollout's layout seed (0 is unperturbed).
-        envs.append(mjx_inputs.rollout_inputs(
-            shared[id(layout)], cfg, int(cells["strategy"][i]), float(cells["push_force_n"][i]),
-            float(cells["push_duration_s"][i]), np.deg2rad(float(cells["push_direction_deg"][i])),
-            float(cells["push_onset_s"][i]), seed=1 + int(seeds[i]), step_plan_m=step_plan_m,
-            goal_x_m=goal_x_m))
+        envs.append(
+            mjx_inputs.rollout_inputs(
+                shared[id(layout)],
+                cfg,
+                int(cells["strategy"][i]),
+                float(cells["push_force_n"][i]),
+                float(cells["push_duration_s"][i]),
+                np.deg2rad(float(cells["push_direction_deg"][i])),
+                float(cells["push_onset_s"][i]),
+                seed=1 + int(seeds[i]),
+                step_plan_m=step_plan_m,
+                goal_x_m=goal_x_m,
+            )
+        )
     return layouts, mjx_inputs.stack_inputs(envs)
 
 
@@ -146,9 +176,10 @@ def simulate(spec, cells, record_every: int = 0):
     m, fn = _compiled(cfg, spec.controller, record_every)
     layouts, env = row_inputs(spec, cells)
     batched_m, _ = stones.randomize(m, terrain.stack_layouts(layouts))
-    batched_fields = {name: sharding.shard_rows(getattr(batched_m, name))
-                      for name in ("geom_pos", "geom_quat", "geom_size", "geom_rbound",
-                                   "geom_aabb")}
+    batched_fields = {
+        name: sharding.shard_rows(getattr(batched_m, name))
+        for name in ("geom_pos", "geom_quat", "geom_size", "geom_rbound", "geom_aabb")
+    }
     return fn(batched_m.tree_replace(batched_fields), sharding.shard_rows(env))
 
 
@@ -169,10 +200,12 @@ def check_spec(spec) -> None:
     except ValueError as e:
         raise ValueError(f"controller.{e}") from None
     if plan(spec) == "regions" and spec.episode_s < walk_s(spec) + MIN_STAND_S:
-        raise ValueError(f"episode_s: the walk across the field (mjx.plan = \"regions\", "
-                         f"{config_for(spec).num_steps} steps) ends at {walk_s(spec):g} s; "
-                         f"episode_s must be at least {walk_s(spec) + MIN_STAND_S:g} s, got "
-                         f"{spec.episode_s:g}")
+        raise ValueError(
+            f'episode_s: the walk across the field (mjx.plan = "regions", '
+            f"{config_for(spec).num_steps} steps) ends at {walk_s(spec):g} s; "
+            f"episode_s must be at least {walk_s(spec) + MIN_STAND_S:g} s, got "
+            f"{spec.episode_s:g}"
+        )
 
 
 def gait_timing(spec) -> tuple[float, float, float]:
@@ -191,7 +224,15 @@ def run_batch(spec, cells) -> dict:
 def compile_info(spec) -> dict:
     cfg = config_for(spec)
     mc = cfg.model()
-    return dict(dataclasses.asdict(cfg), n_ticks=cfg.n_ticks, timestep_s=float(mc.opt.timestep),
-                solver_iterations=int(mc.opt.iterations), ls_iterations=int(mc.opt.ls_iterations),
-                nbody=int(mc.nbody), ngeom=int(mc.ngeom), nu=int(mc.nu),
-                controller=dict(spec.controller), plan=plan(spec))
+    return dict(
+        dataclasses.asdict(cfg),
+        n_ticks=cfg.n_ticks,
+        timestep_s=float(mc.opt.timestep),
+        solver_iterations=int(mc.opt.iterations),
+        ls_iterations=int(mc.opt.ls_iterations),
+        nbody=int(mc.nbody),
+        ngeom=int(mc.ngeom),
+        nu=int(mc.nu),
+        controller=dict(spec.controller),
+        plan=plan(spec),
+    )

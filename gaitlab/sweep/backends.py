@@ -48,8 +48,10 @@ import numpy as np
 
 from gaitlab.sim import outcomes
 
-BACKENDS = {"lipm": "gaitlab.sweep.backend_lipm",
-            "mjx": "gaitlab.sweep.backend_mjx"}   # `sim` name -> module
+BACKENDS = {
+    "lipm": "gaitlab.sweep.backend_lipm",
+    "mjx": "gaitlab.sweep.backend_mjx",
+}  # `sim` name -> module
 
 CELL_COLUMNS = {
     "rollout_id": np.int64,
@@ -86,24 +88,32 @@ def check_results(sim: str, results: Mapping, valid: np.ndarray) -> dict[str, np
     """
     where = f"backend {sim!r}"
     if not isinstance(results, Mapping):
-        raise ValueError(f"{where}: run_batch must return a dict of arrays, got "
-                         f"{type(results).__name__}")
+        raise ValueError(
+            f"{where}: run_batch must return a dict of arrays, got {type(results).__name__}"
+        )
     missing = [name for name in REQUIRED_RESULTS if name not in results]
     if missing:
-        raise ValueError(f"{where}: result column {missing[0]!r} missing; required: "
-                         f"{', '.join(REQUIRED_RESULTS)}")
+        raise ValueError(
+            f"{where}: result column {missing[0]!r} missing; required: "
+            f"{', '.join(REQUIRED_RESULTS)}"
+        )
     host = {}
     for name, value in results.items():
         if not (isinstance(name, str) and name.isidentifier()) or name in CELL_COLUMNS:
-            raise ValueError(f"{where}: result column {name!r} must be an identifier other than "
-                             f"the cell columns {', '.join(CELL_COLUMNS)}")
+            raise ValueError(
+                f"{where}: result column {name!r} must be an identifier other than "
+                f"the cell columns {', '.join(CELL_COLUMNS)}"
+            )
         array = np.asarray(value)
         if array.shape != valid.shape:
-            raise ValueError(f"{where}: result column {name!r} has shape {array.shape}, "
-                             f"expected {valid.shape}")
+            raise ValueError(
+                f"{where}: result column {name!r} has shape {array.shape}, expected {valid.shape}"
+            )
         if not (np.issubdtype(array.dtype, np.number) or array.dtype == np.bool_):
-            raise ValueError(f"{where}: result column {name!r} has dtype {array.dtype}; "
-                             "expected numbers or booleans")
+            raise ValueError(
+                f"{where}: result column {name!r} has dtype {array.dtype}; "
+                "expected numbers or booleans"
+            )
         host[name] = array
     outcome, failure_time_s = host["outcome"][valid], host["failure_time_s"][valid]
     if not np.issubdtype(host["outcome"].dtype, np.integer):
@@ -111,12 +121,16 @@ def check_results(sim: str, results: Mapping, valid: np.ndarray) -> dict[str, np
     unknown = ~np.isin(outcome, list(outcomes.NAMES))
     if unknown.any():
         row = np.flatnonzero(valid)[np.argmax(unknown)]
-        raise ValueError(f"{where}: outcome {outcome[unknown][0]} in row {row} is not a code of "
-                         f"gaitlab.outcomes; allowed: {outcomes.NAMES}")
+        raise ValueError(
+            f"{where}: outcome {outcome[unknown][0]} in row {row} is not a code of "
+            f"gaitlab.outcomes; allowed: {outcomes.NAMES}"
+        )
     wrong = np.isnan(failure_time_s) != (outcome == outcomes.SUCCESS)
     if wrong.any():
         row = np.flatnonzero(valid)[np.argmax(wrong)]
-        raise ValueError(f"{where}: failure_time_s must be NaN exactly for successful rollouts; "
-                         f"row {row} has outcome {outcomes.name(outcome[np.argmax(wrong)])} and "
-                         f"failure_time_s {failure_time_s[np.argmax(wrong)]}")
+        raise ValueError(
+            f"{where}: failure_time_s must be NaN exactly for successful rollouts; "
+            f"row {row} has outcome {outcomes.name(outcome[np.argmax(wrong)])} and "
+            f"failure_time_s {failure_time_s[np.argmax(wrong)]}"
+        )
     return host

@@ -52,4 +52,5 @@ def check(spec) -> None:
                 f"batch_size: {spec.batch_size} rollouts per call need about {_gib(need)} of "
                 f"{where} memory ({per_rollout} B a rollout for sim = {spec.sim!r}), more than "
                 f"the {_gib(have[where])} here; use a batch_size of at most "
-                f"{have[where] // per_rollout}")
+                f"{have[where] // per_rollout}"
+            )

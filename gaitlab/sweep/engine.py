@@ -39,8 +39,11 @@ from gaitlab.sim import outcomes, sharding
 from gaitlab.sweep import backends, batch_memory, grid, stats, store
 from gaitlab.sweep.spec import AXES, SweepSpec
 
-ROLLOUT_COLUMNS = ("rollout_id", "strategy", "strategy_code") + AXES + (
-    "replicate", "outcome", "outcome_code", "success", "failure_time_s")
+ROLLOUT_COLUMNS = (
+    ("rollout_id", "strategy", "strategy_code")
+    + AXES
+    + ("replicate", "outcome", "outcome_code", "success", "failure_time_s")
+)
 GRID_KEYS = ("strategy",) + AXES
 
 
@@ -63,12 +66,19 @@ class Timing:
             return {"calls": 0}
         steady = slice(1, None) if len(self.call_s) > 1 else slice(None)
         run_s = sum(self.call_s[steady])
-        out = {"calls": len(self.call_s), "first_call_s": self.call_s[0],
-               "compile_s": (max(0.0, self.call_s[0] - float(np.mean(self.call_s[1:])))
-                             if len(self.call_s) > 1 else None),
-               "run_s": sum(self.call_s), "rates_exclude_first_call": len(self.call_s) > 1,
-               "rollouts_per_s": sum(self.rollouts[steady]) / run_s,
-               "padding_rows": sum(self.padding)}
+        out = {
+            "calls": len(self.call_s),
+            "first_call_s": self.call_s[0],
+            "compile_s": (
+                max(0.0, self.call_s[0] - float(np.mean(self.call_s[1:])))
+                if len(self.call_s) > 1
+                else None
+            ),
+            "run_s": sum(self.call_s),
+            "rates_exclude_first_call": len(self.call_s) > 1,
+            "rollouts_per_s": sum(self.rollouts[steady]) / run_s,
+            "padding_rows": sum(self.padding),
+        }
         if self.env_steps and all(s is not None for s in self.env_steps):
             out["env_steps_per_s"] = sum(self.env_steps[steady]) / run_s
         return out
@@ -100,8 +110,11 @@ def fit_batch_size(spec: SweepSpec, n_devices: int) -> SweepSpec:
     fit = -(-spec.n_rollouts // n_devices) * n_devices
     if spec.batch_size <= fit:
         return spec
-    warnings.warn(f"batch_size: {spec.batch_size} is more than the sweep's {spec.n_rollouts} "
-                  f"rollouts; running batches of {fit}", stacklevel=3)
+    warnings.warn(
+        f"batch_size: {spec.batch_size} is more than the sweep's {spec.n_rollouts} "
+        f"rollouts; running batches of {fit}",
+        stacklevel=3,
+    )
     return spec.with_batch_size(fit)
 
 
@@ -113,23 +126,39 @@ def _run_locked(spec, module, run_dir, started, progress) -> dict:
     todo = store.missing_ranges(spec.n_rollouts, sorted(chunks), spec.batch_size)
     n_before = spec.n_rollouts - sum(stop - start for start, stop in todo)
     manifest_path = run_dir / store.MANIFEST_FILE
-    if not todo and manifest_path.exists() and (run_dir / store.GRID_FILE).exists() and (
-            store.rollouts_path(run_dir).exists()):   # finished earlier: nothing to do
+    if (
+        not todo
+        and manifest_path.exists()
+        and (run_dir / store.GRID_FILE).exists()
+        and (store.rollouts_path(run_dir).exists())
+    ):  # finished earlier: nothing to do
         return json.loads(manifest_path.read_text())
     lost, credited = store.reconcile_writers(run_dir, chunks)
     if lost:
-        warnings.warn(f"out: {run_dir}: {'; '.join(lost)} (a folder committed or copied "
-                      "without them, or a chunk deleted or moved aside): they run again, and "
-                      "writers.json no longer counts them", stacklevel=3)
+        warnings.warn(
+            f"out: {run_dir}: {'; '.join(lost)} (a folder committed or copied "
+            "without them, or a chunk deleted or moved aside): they run again, and "
+            "writers.json no longer counts them",
+            stacklevel=3,
+        )
     if credited:
-        warnings.warn(f"out: {run_dir}: {'; '.join(credited)} (a writer stopped between "
-                      "writing a chunk and recording it): writers.json now counts them",
-                      stacklevel=3)
+        warnings.warn(
+            f"out: {run_dir}: {'; '.join(credited)} (a writer stopped between "
+            "writing a chunk and recording it): writers.json now counts them",
+            stacklevel=3,
+        )
     timing = Timing()
     writer = _start_writer(run_dir, started)
     spec_hash = store.spec_hash(spec)
-    with tqdm(total=spec.n_rollouts, initial=n_before, unit="rollout", disable=not progress,
-              desc=spec.scenario, dynamic_ncols=True) as bar:
+    with tqdm(
+        total=spec.n_rollouts,
+        initial=n_before,
+        unit="rollout",
+        disable=not progress,
+        desc=spec.scenario,
+        dynamic_ncols=True,
+    ) as bar:
+
         def landed(start, stop):
             writer["rollout_ranges"].append([start, stop])
             writer["finished_at"] = _now()
@@ -140,8 +169,9 @@ def _run_locked(spec, module, run_dir, started, progress) -> dict:
 
         _run_chunks(spec, module, run_dir, todo, timing, spec_hash, writer, landed)
     rollouts = rollouts_table(spec, store.read_chunks(run_dir, spec))
-    store.check_rollout_ids(rollouts["rollout_id"], spec.n_rollouts,
-                                 f"{run_dir / store.ROLLOUTS_FILE}: rollouts")
+    store.check_rollout_ids(
+        rollouts["rollout_id"], spec.n_rollouts, f"{run_dir / store.ROLLOUTS_FILE}: rollouts"
+    )
     store.write_csv(run_dir / store.ROLLOUTS_FILE, rollouts)
     store.write_csv(run_dir / store.GRID_FILE, grid_table(rollouts, spec))
     manifest = _manifest(spec, module, run_dir, writer, timing, n_before)
@@ -155,18 +185,30 @@ def _start_writer(run_dir, started: str) -> dict:
     git = provenance.git_state()
     mismatched = store.other_commits(store.read_writers(run_dir), git)
     if mismatched:
-        warnings.warn(f"out: {run_dir}: {'; '.join(mismatched)}. The tables join those chunks "
-                      "with this writer's: they agree only if the rollout code is the same "
-                      "(the manifest lists each writer)", stacklevel=4)
-    devices = [{"id": d.id, "platform": d.platform, "kind": d.device_kind}
-               for d in jax.local_devices()]
-    return {"id": uuid.uuid4().hex, "started_at": started, "finished_at": None,
-            "host": platform.node(), "devices": devices, "git": git, "command": sys.argv,
-            "rollout_ranges": []}
+        warnings.warn(
+            f"out: {run_dir}: {'; '.join(mismatched)}. The tables join those chunks "
+            "with this writer's: they agree only if the rollout code is the same "
+            "(the manifest lists each writer)",
+            stacklevel=4,
+        )
+    devices = [
+        {"id": d.id, "platform": d.platform, "kind": d.device_kind} for d in jax.local_devices()
+    ]
+    return {
+        "id": uuid.uuid4().hex,
+        "started_at": started,
+        "finished_at": None,
+        "host": platform.node(),
+        "devices": devices,
+        "git": git,
+        "command": sys.argv,
+        "rollout_ranges": [],
+    }
 
 
-def _run_chunks(spec, module, run_dir, todo, timing: Timing, spec_hash: str, writer: dict,
-                landed) -> None:
+def _run_chunks(
+    spec, module, run_dir, todo, timing: Timing, spec_hash: str, writer: dict, landed
+) -> None:
     """Run the batches of `todo` ((start, stop) ranges), each written as a chunk as it lands,
     then landed(start, stop).
 
@@ -200,8 +242,18 @@ def _run_chunks(spec, module, run_dir, todo, timing: Timing, spec_hash: str, wri
         write_pending(clock)
 
 
-def _write_chunk(spec, run_dir, start, stop, cells, launched, timing: Timing, since: float,
-                 spec_hash: str, writer: dict) -> float:
+def _write_chunk(
+    spec,
+    run_dir,
+    start,
+    stop,
+    cells,
+    launched,
+    timing: Timing,
+    since: float,
+    spec_hash: str,
+    writer: dict,
+) -> float:
     """Fetch and check a launched batch's results, time it from `since`, write its chunk;
     returns the time its results arrived."""
     results = backends.check_results(spec.sim, launched, cells["valid"])
@@ -211,10 +263,17 @@ def _write_chunk(spec, run_dir, start, stop, cells, launched, timing: Timing, si
     timing.rollouts.append(n)
     timing.padding.append(spec.batch_size - n)
     timing.env_steps.append(int(results["env_steps"][:n].sum()) if "env_steps" in results else None)
-    store.write_chunk(run_dir, start, stop,
-                      {"rollout_id": cells["rollout_id"][:n],
-                       **{name: values[:n] for name, values in results.items()}},
-                      spec_hash=spec_hash, writer=writer)
+    store.write_chunk(
+        run_dir,
+        start,
+        stop,
+        {
+            "rollout_id": cells["rollout_id"][:n],
+            **{name: values[:n] for name, values in results.items()},
+        },
+        spec_hash=spec_hash,
+        writer=writer,
+    )
     return arrived
 
 
@@ -234,8 +293,13 @@ def rollouts_table(spec: SweepSpec, results: dict[str, np.ndarray]) -> dict[str,
         "success": code == outcomes.SUCCESS,
         "failure_time_s": results["failure_time_s"],
     }
-    table.update({name: values for name, values in results.items()
-                  if name not in table and name != "outcome"})
+    table.update(
+        {
+            name: values
+            for name, values in results.items()
+            if name not in table and name != "outcome"
+        }
+    )
     return table
 
 
@@ -244,8 +308,9 @@ def stat_columns(rollouts: dict[str, np.ndarray]) -> list[str]:
     return ["failure_time_s"] + [name for name in rollouts if name not in ROLLOUT_COLUMNS]
 
 
-def grid_table(rollouts: dict[str, np.ndarray],
-               spec: SweepSpec | None = None) -> dict[str, np.ndarray]:
+def grid_table(
+    rollouts: dict[str, np.ndarray], spec: SweepSpec | None = None
+) -> dict[str, np.ndarray]:
     """rollouts aggregated per strategy and cell of the axes (see gaitlab.stats.aggregate).
 
     A drawn axis of spec (spec.drawn) is aggregated over: its column holds the distribution's
@@ -282,33 +347,46 @@ def _manifest(spec, module, run_dir, writer: dict, timing: Timing, n_before: int
         "grid_order": list(grid.ORDER),
         "outcome_codes": {str(c): n for c, n in outcomes.NAMES.items()},
         "strategy_codes": {s: int(footstep.STRATEGY_NAMES[s]) for s in spec.strategies},
-        "files": {"spec": store.SPEC_FILE, "rollouts": store.ROLLOUTS_FILE,
-                  "grid": store.GRID_FILE, "chunks": store.CHUNKS_DIR,
-                  "writers": store.WRITERS_FILE},
+        "files": {
+            "spec": store.SPEC_FILE,
+            "rollouts": store.ROLLOUTS_FILE,
+            "grid": store.GRID_FILE,
+            "chunks": store.CHUNKS_DIR,
+            "writers": store.WRITERS_FILE,
+        },
     }
 
 
 def describe(manifest: dict, run_dir) -> str:
     """A few lines for the terminal: what ran, how long compiling and running took, how fast."""
     t = manifest["timing"]
-    lines = [f"{run_dir}: {manifest['rollouts_total']} rollouts of {manifest['scenario']} "
-             f"({manifest['sim']}), {manifest['rollouts_this_writer']} run now, "
-             f"{manifest['rollouts_resumed']} resumed"]
+    lines = [
+        f"{run_dir}: {manifest['rollouts_total']} rollouts of {manifest['scenario']} "
+        f"({manifest['sim']}), {manifest['rollouts_this_writer']} run now, "
+        f"{manifest['rollouts_resumed']} resumed"
+    ]
     if t["calls"]:
         compile_s = "n/a (one call)" if t["compile_s"] is None else f"{t['compile_s']:.1f} s"
         rate = f"{t['rollouts_per_s']:.3g} rollouts/s"
         if "env_steps_per_s" in t:
             rate += f", {t['env_steps_per_s']:.3g} env-steps/s"
         devices = manifest["devices"]
-        padding = (f" ({t['padding_rows']} padding rows not counted)"
-                   if t.get("padding_rows") else "")
-        lines.append(f"compile ~{compile_s}, run {t['run_s']:.1f} s in {t['calls']} calls of "
-                     f"{manifest['batch_size']}; {rate}{padding} on {len(devices)} x "
-                     f"{devices[0]['kind']}")
+        padding = (
+            f" ({t['padding_rows']} padding rows not counted)" if t.get("padding_rows") else ""
+        )
+        lines.append(
+            f"compile ~{compile_s}, run {t['run_s']:.1f} s in {t['calls']} calls of "
+            f"{manifest['batch_size']}; {rate}{padding} on {len(devices)} x "
+            f"{devices[0]['kind']}"
+        )
     writers = manifest.get("writers", [])
     if len(writers) > 1:
-        lines.append(f"chunks from {len(writers)} writers: " + "; ".join(
-            f"{sum(b - a for a, b in s['rollout_ranges'])} rollouts on "
-            f"{len(s['devices'])} x {s['devices'][0]['kind']} at {str(s['git']['commit'])[:7]}"
-            for s in writers))
+        lines.append(
+            f"chunks from {len(writers)} writers: "
+            + "; ".join(
+                f"{sum(b - a for a, b in s['rollout_ranges'])} rollouts on "
+                f"{len(s['devices'])} x {s['devices'][0]['kind']} at {str(s['git']['commit'])[:7]}"
+                for s in writers
+            )
+        )
     return "\n".join(lines)

@@ -20,31 +20,42 @@ from gaitlab.sweep.backends import CELL_COLUMNS
 from gaitlab.sweep.spec import AXES, SweepSpec, Uniform
 
 ORDER = AXES + ("strategy", "replicate")
-LAYOUT_FOLD = 1        # fold of a rollout's key that seeds its layout and initial state
+LAYOUT_FOLD = 1  # fold of a rollout's key that seeds its layout and initial state
 # Fold of a rollout's key that draws each axis (an axis of its own stream, away from LAYOUT_FOLD).
 DRAW_FOLDS = {name: 100 + i for i, name in enumerate(AXES)}
-DRAW_DIGITS = 6        # significant digits of a drawn value
+DRAW_DIGITS = 6  # significant digits of a drawn value
 
 
 def shape(spec: SweepSpec) -> tuple[int, ...]:
     """Sizes of the grid's dimensions, in ORDER (1 for a drawn axis)."""
     return tuple(1 if isinstance(v, Uniform) else len(v) for v in spec.axes.values()) + (
-        len(spec.strategies), spec.replicates)
+        len(spec.strategies),
+        spec.replicates,
+    )
 
 
 def cells(spec: SweepSpec, rollout_id: np.ndarray) -> dict[str, np.ndarray]:
     """Cell columns (see gaitlab.sweep.backends.CELL_COLUMNS) of the given rollouts, all valid."""
     rollout_id = np.asarray(rollout_id, dtype=np.int64)
     if rollout_id.size and not (0 <= rollout_id.min() and rollout_id.max() < spec.n_rollouts):
-        raise ValueError(f"rollout_id: must lie in [0, {spec.n_rollouts}), got "
-                         f"[{rollout_id.min()}, {rollout_id.max()}]")
+        raise ValueError(
+            f"rollout_id: must lie in [0, {spec.n_rollouts}), got "
+            f"[{rollout_id.min()}, {rollout_id.max()}]"
+        )
     index = dict(zip(ORDER, np.unravel_index(rollout_id, shape(spec))))
     strategy_codes = np.array([int(footstep.STRATEGY_NAMES[s]) for s in spec.strategies])
-    columns = {name: draw(spec.seed, name, values, rollout_id) if isinstance(values, Uniform)
-               else np.asarray(values, dtype=np.float64)[index[name]]
-               for name, values in spec.axes.items()}
-    columns.update(rollout_id=rollout_id, strategy=strategy_codes[index["strategy"]],
-                   replicate=index["replicate"], valid=np.ones(rollout_id.shape, bool))
+    columns = {
+        name: draw(spec.seed, name, values, rollout_id)
+        if isinstance(values, Uniform)
+        else np.asarray(values, dtype=np.float64)[index[name]]
+        for name, values in spec.axes.items()
+    }
+    columns.update(
+        rollout_id=rollout_id,
+        strategy=strategy_codes[index["strategy"]],
+        replicate=index["replicate"],
+        valid=np.ones(rollout_id.shape, bool),
+    )
     return {name: columns[name].astype(dtype) for name, dtype in CELL_COLUMNS.items()}
 
 
@@ -73,8 +84,11 @@ def layout_seeds(seed: int, rollout_id) -> np.ndarray:
     accelerator stays free for its rollouts)."""
     with jax.default_device(jax.local_devices(backend="cpu")[0]):
         keys = jax.vmap(rollout_key, in_axes=(None, 0))(seed, jnp.asarray(rollout_id))
-        return np.asarray(jax.vmap(lambda k: jax.random.randint(
-            jax.random.fold_in(k, LAYOUT_FOLD), (), 0, 2**31 - 1))(keys))
+        return np.asarray(
+            jax.vmap(
+                lambda k: jax.random.randint(jax.random.fold_in(k, LAYOUT_FOLD), (), 0, 2**31 - 1)
+            )(keys)
+        )
 
 
 def draw(seed: int, axis: str, dist: Uniform, rollout_id) -> np.ndarray:
@@ -88,10 +102,13 @@ def draw(seed: int, axis: str, dist: Uniform, rollout_id) -> np.ndarray:
     rollout_id = np.asarray(rollout_id, dtype=np.int64)
     if rollout_id.size == 0:
         return np.zeros(0, np.float64)
-    with jax.default_device(jax.local_devices(backend="cpu")[0]):   # as layout_seeds
+    with jax.default_device(jax.local_devices(backend="cpu")[0]):  # as layout_seeds
         keys = jax.vmap(rollout_key, in_axes=(None, 0))(seed, jnp.asarray(rollout_id))
-        bits = np.asarray(jax.vmap(lambda k: jax.random.bits(
-            jax.random.fold_in(k, DRAW_FOLDS[axis]), (), jnp.uint32))(keys))
+        bits = np.asarray(
+            jax.vmap(
+                lambda k: jax.random.bits(jax.random.fold_in(k, DRAW_FOLDS[axis]), (), jnp.uint32)
+            )(keys)
+        )
     u = (bits.astype(np.float64) + 0.5) / 2.0**32
     values = dist.low + (dist.high - dist.low) * u
     rounded = np.array([float(f"{v:.{DRAW_DIGITS}g}") for v in values.tolist()])
@@ -108,7 +125,8 @@ def row_layouts(terrain_config: dict, gap_widths_m, seeds, *, k_stones: int) -> 
     for gap, seed in zip(gap_widths_m, seeds):
         key = (float(gap), int(seed) if seeded else 0)
         if key not in cache:
-            cache[key] = terrain.from_config({**terrain_config, "gap_width_m": key[0]},
-                                             k_stones=k_stones, seed=key[1])
+            cache[key] = terrain.from_config(
+                {**terrain_config, "gap_width_m": key[0]}, k_stones=k_stones, seed=key[1]
+            )
         out.append(cache[key])
     return out

@@ -19,7 +19,7 @@ import warnings
 
 import numpy as np
 
-MIN_ROWS = 2048      # smaller batches are built in the calling process (a part's overhead)
+MIN_ROWS = 2048  # smaller batches are built in the calling process (a part's overhead)
 MAX_WORKERS = 12
 
 
@@ -48,7 +48,8 @@ def _init_worker() -> None:
 @functools.cache
 def _pool(workers: int) -> concurrent.futures.ProcessPoolExecutor:
     return concurrent.futures.ProcessPoolExecutor(
-        workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker)
+        workers, mp_context=multiprocessing.get_context("spawn"), initializer=_init_worker
+    )
 
 
 def map_parts(fn, columns: dict, workers: int, *args) -> list:
@@ -60,13 +61,17 @@ def map_parts(fn, columns: dict, workers: int, *args) -> list:
     n_rows = len(next(iter(columns.values())))
     parts = [p for p in np.array_split(np.arange(n_rows), workers) if p.size]
     try:
-        futures = [_pool(workers).submit(fn, {k: v[p] for k, v in columns.items()}, *args)
-                   for p in parts]
+        futures = [
+            _pool(workers).submit(fn, {k: v[p] for k, v in columns.items()}, *args) for p in parts
+        ]
         return [f.result() for f in futures]
     except concurrent.futures.process.BrokenProcessPool:
         _pool.cache_clear()
-        os.environ["GAITLAB_HOST_WORKERS"] = "0"       # once is enough
-        warnings.warn("host workers: the worker processes could not start (a script without "
-                      "`if __name__ == \"__main__\":`?); building the inputs in this process "
-                      "(GAITLAB_HOST_WORKERS=0 does so without trying)", stacklevel=3)
+        os.environ["GAITLAB_HOST_WORKERS"] = "0"  # once is enough
+        warnings.warn(
+            "host workers: the worker processes could not start (a script without "
+            '`if __name__ == "__main__":`?); building the inputs in this process '
+            "(GAITLAB_HOST_WORKERS=0 does so without trying)",
+            stacklevel=3,
+        )
         return [fn(columns, *args)]

@@ -22,8 +22,13 @@ def with_controller(spec: SweepSpec, controller_overrides: Mapping) -> SweepSpec
     return spec_mod.from_dict({**spec.to_dict(), "controller": table})
 
 
-def rerun(spec: SweepSpec, rollout_ids: Sequence[int], controller_overrides: Mapping = (),
-          *, batch_size: int | None = None) -> dict[str, np.ndarray]:
+def rerun(
+    spec: SweepSpec,
+    rollout_ids: Sequence[int],
+    controller_overrides: Mapping = (),
+    *,
+    batch_size: int | None = None,
+) -> dict[str, np.ndarray]:
     """The rollouts table (engine.rollouts_table: one row per id, in the given order) of
     rollouts rollout_ids of spec, run again with its [controller] table updated by
     controller_overrides (with_controller).
@@ -36,8 +41,10 @@ def rerun(spec: SweepSpec, rollout_ids: Sequence[int], controller_overrides: Map
     if ids.size == 0:
         raise GaitlabError("rollout_ids: need at least one rollout id")
     if not (ids.min() >= 0 and ids.max() < spec.n_rollouts):
-        raise GaitlabError(f"rollout_ids: must lie in [0, {spec.n_rollouts}) for this spec, got "
-                           f"[{ids.min()}, {ids.max()}]")
+        raise GaitlabError(
+            f"rollout_ids: must lie in [0, {spec.n_rollouts}) for this spec, got "
+            f"[{ids.min()}, {ids.max()}]"
+        )
     if len(np.unique(ids)) != len(ids):
         raise GaitlabError("rollout_ids: each id at most once")
     changed = with_controller(spec, dict(controller_overrides))
@@ -47,11 +54,12 @@ def rerun(spec: SweepSpec, rollout_ids: Sequence[int], controller_overrides: Map
         module.check_spec(changed)
     parts = []
     for start in range(0, len(ids), batch):
-        chunk = ids[start:start + batch]
+        chunk = ids[start : start + batch]
         cells = grid.pad(grid.cells(changed, chunk), batch)
-        results = backends.check_results(changed.sim, module.run_batch(changed, cells),
-                                         cells["valid"])
-        parts.append({name: np.asarray(values)[:len(chunk)] for name, values in results.items()})
+        results = backends.check_results(
+            changed.sim, module.run_batch(changed, cells), cells["valid"]
+        )
+        parts.append({name: np.asarray(values)[: len(chunk)] for name, values in results.items()})
     results = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     results["rollout_id"] = ids
     return engine.rollouts_table(changed, results)

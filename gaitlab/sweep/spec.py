@@ -76,39 +76,65 @@ from gaitlab.terrain import budget as terrain_budget
 # The specs shipped with gaitlab (package data; sweeps/*.toml in a checkout link to them).
 SPECS_DIR = pathlib.Path(__file__).resolve().parent.parent / "specs"
 AXES = ("push_force_n", "gap_width_m", "push_direction_deg", "push_onset_s", "push_duration_s")
-TOP_LEVEL = ("scenario", "sim", "strategies", "replicates", "episode_s", "seed", "batch_size",
-             "terrain", "axes", "mjx", "controller")
-MJX_FIELDS = {                 # [mjx] field -> (lowest allowed value, whether -1 means "none")
+TOP_LEVEL = (
+    "scenario",
+    "sim",
+    "strategies",
+    "replicates",
+    "episode_s",
+    "seed",
+    "batch_size",
+    "terrain",
+    "axes",
+    "mjx",
+    "controller",
+)
+MJX_FIELDS = {  # [mjx] field -> (lowest allowed value, whether -1 means "none")
     "stones": (1, False),
     "max_contact_points": (1, True),
     "max_geom_pairs": (1, True),
     "solver_iterations": (1, False),
     "ls_iterations": (1, False),
-    "regions": (1, False),           # region set size M (default: gaitlab.terrain_budget)
-    "region_vertices": (3, False),   # vertices per region N (default: gaitlab.terrain_budget)
+    "regions": (1, False),  # region set size M (default: gaitlab.terrain_budget)
+    "region_vertices": (3, False),  # vertices per region N (default: gaitlab.terrain_budget)
 }
 # [controller] fields: the scalar fields of ControllerParams (gaitlab.humanoid.params, all >= 0);
 # named here so that validating a spec does not import the humanoid (tests check the names).
-CONTROLLER_FIELDS = ("com_height_m", "pelvis_height_m", "zmp_feedback_gain_per_s",
-                     "zmp_feedback_leak_per_s", "zmp_feedback_limit_m", "min_horizon_s",
-                     "sync_pos_per_s", "sync_vel_per_s", "min_step_time_s", "max_step_time_s",
-                     "min_remaining_s", "ground_filter_s", "liftoff_hold_max_s",
-                     "swing_speed_max_mps", "landing_tail_s", "swing_pelvis_feedback",
-                     "pelvis_reach_margin_m", "pelvis_drop_max_m", "pelvis_drop_rate_mps",
-                     "arm_momentum_drive")
-MJX_PLANS = ("in-place", "regions")   # [mjx] plan: the walk of the humanoid
+CONTROLLER_FIELDS = (
+    "com_height_m",
+    "pelvis_height_m",
+    "zmp_feedback_gain_per_s",
+    "zmp_feedback_leak_per_s",
+    "zmp_feedback_limit_m",
+    "min_horizon_s",
+    "sync_pos_per_s",
+    "sync_vel_per_s",
+    "min_step_time_s",
+    "max_step_time_s",
+    "min_remaining_s",
+    "ground_filter_s",
+    "liftoff_hold_max_s",
+    "swing_speed_max_mps",
+    "landing_tail_s",
+    "swing_pelvis_feedback",
+    "pelvis_reach_margin_m",
+    "pelvis_drop_max_m",
+    "pelvis_drop_rate_mps",
+    "arm_momentum_drive",
+)
+MJX_PLANS = ("in-place", "regions")  # [mjx] plan: the walk of the humanoid
 OPTIONAL_TABLES = ("mjx", "controller")
 DEFAULTS = {"seed": 0, "batch_size": 256}
-MAX_ROLLOUTS = 2**31 - 1       # rollout ids fit int32 on the device
+MAX_ROLLOUTS = 2**31 - 1  # rollout ids fit int32 on the device
 # Tick counts are int32 on the device: 1000 s is 1e6 ticks at 1 kHz, far inside 2**31, and
 # float32 times stay exact to 1e-4 s over it.
 MAX_EPISODE_S = 1000.0
 MAX_TERRAIN_LENGTH_M = 1000.0  # bound on the lengths of [terrain] fields (float32 coordinates)
-VALIDATION_POOL = 256          # stone slots used to check that the [terrain] table builds
-PUSH_AXES = tuple(name for name in AXES if name != "gap_width_m")   # axes that may be drawn
+VALIDATION_POOL = 256  # stone slots used to check that the [terrain] table builds
+PUSH_AXES = tuple(name for name in AXES if name != "gap_width_m")  # axes that may be drawn
 DISTRIBUTIONS = ("uniform",)
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
-_AXIS_RULES = {                # (lowest allowed value, whether it is allowed itself)
+_AXIS_RULES = {  # (lowest allowed value, whether it is allowed itself)
     "push_force_n": (0.0, True),
     "gap_width_m": (0.0, True),
     "push_direction_deg": (-180.0, False),
@@ -189,8 +215,11 @@ class SweepSpec:
 
     def layout(self, gap_width_m: float, *, k_stones: int, seed: int | None = None):
         """The nominal layout of the terrain at one gap width (seed: the spec's by default)."""
-        return terrain.from_config({**self.terrain_config, "gap_width_m": float(gap_width_m)},
-                                   k_stones=k_stones, seed=self.seed if seed is None else seed)
+        return terrain.from_config(
+            {**self.terrain_config, "gap_width_m": float(gap_width_m)},
+            k_stones=k_stones,
+            seed=self.seed if seed is None else seed,
+        )
 
     def with_batch_size(self, batch_size: int) -> "SweepSpec":
         """The same spec with another batch size (validated)."""
@@ -199,19 +228,29 @@ class SweepSpec:
     def to_dict(self) -> dict:
         """The spec as a TOML-shaped dict: top-level fields, [terrain], [axes] and (when given)
         [mjx] and [controller] tables."""
-        data = {"scenario": self.scenario, "sim": self.sim, "strategies": list(self.strategies),
-                "replicates": self.replicates, "episode_s": self.episode_s, "seed": self.seed,
-                "batch_size": self.batch_size, "terrain": self.terrain_config,
-                "axes": {name: v.to_dict() if isinstance(v, Uniform) else list(v)
-                         for name, v in self.axes.items()}}
+        data = {
+            "scenario": self.scenario,
+            "sim": self.sim,
+            "strategies": list(self.strategies),
+            "replicates": self.replicates,
+            "episode_s": self.episode_s,
+            "seed": self.seed,
+            "batch_size": self.batch_size,
+            "terrain": self.terrain_config,
+            "axes": {
+                name: v.to_dict() if isinstance(v, Uniform) else list(v)
+                for name, v in self.axes.items()
+            },
+        }
         for table in OPTIONAL_TABLES:
             if getattr(self, table):
                 data[table] = dict(getattr(self, table))
         return data
 
 
-def load(path: str | pathlib.Path, *, batch_size: int | None = None,
-         sim: str | None = None) -> SweepSpec:
+def load(
+    path: str | pathlib.Path, *, batch_size: int | None = None, sim: str | None = None
+) -> SweepSpec:
     """Read and validate a spec file; batch_size and sim override the file's. Errors name the
     file."""
     path = pathlib.Path(path)
@@ -226,8 +265,9 @@ def load(path: str | pathlib.Path, *, batch_size: int | None = None,
     except FileNotFoundError:
         raise GaitlabError(f"{path}: no such spec file") from None
     except IsADirectoryError:
-        raise GaitlabError(f"{path}: a folder, expected a spec file (TOML, e.g. "
-                           "sweeps/default.toml)") from None
+        raise GaitlabError(
+            f"{path}: a folder, expected a spec file (TOML, e.g. sweeps/default.toml)"
+        ) from None
     except OSError as e:
         raise GaitlabError(f"{path}: cannot be read ({e.strerror or e})") from None
     except ValueError as e:  # tomllib.TOMLDecodeError is a ValueError
@@ -236,8 +276,9 @@ def load(path: str | pathlib.Path, *, batch_size: int | None = None,
 
 def from_dict(data: Mapping) -> SweepSpec:
     """Validate a TOML-shaped dict (as `tomllib` returns it) into a resolved SweepSpec."""
-    _check_keys("spec", data, TOP_LEVEL,
-                required=set(TOP_LEVEL) - set(DEFAULTS) - set(OPTIONAL_TABLES))
+    _check_keys(
+        "spec", data, TOP_LEVEL, required=set(TOP_LEVEL) - set(DEFAULTS) - set(OPTIONAL_TABLES)
+    )
     data = {**DEFAULTS, **data}
     scenario = _name("scenario", data["scenario"])
     sim = _choice("sim", data["sim"], backends.BACKENDS)
@@ -245,15 +286,26 @@ def from_dict(data: Mapping) -> SweepSpec:
     replicates = _integer("replicates", data["replicates"], low=1)
     episode_s = _number("episode_s", data["episode_s"])
     if not 0 < episode_s <= MAX_EPISODE_S:
-        raise GaitlabError(f"episode_s: must be > 0 and <= {MAX_EPISODE_S:g} s (tick counts are "
-                           f"int32), got {episode_s:g}")
+        raise GaitlabError(
+            f"episode_s: must be > 0 and <= {MAX_EPISODE_S:g} s (tick counts are "
+            f"int32), got {episode_s:g}"
+        )
     seed = _integer("seed", data["seed"], low=0, high=MAX_SEED)
     batch_size = _integer("batch_size", data["batch_size"], low=1)
     axes = _axes(data["axes"], episode_s)
-    spec = SweepSpec(scenario=scenario, sim=sim, strategies=strategies, replicates=replicates,
-                     episode_s=episode_s, seed=seed, batch_size=batch_size,
-                     terrain=_terrain(data["terrain"]), mjx=_mjx(data.get("mjx", {}), sim),
-                     controller=_controller(data.get("controller", {}), sim), **axes)
+    spec = SweepSpec(
+        scenario=scenario,
+        sim=sim,
+        strategies=strategies,
+        replicates=replicates,
+        episode_s=episode_s,
+        seed=seed,
+        batch_size=batch_size,
+        terrain=_terrain(data["terrain"]),
+        mjx=_mjx(data.get("mjx", {}), sim),
+        controller=_controller(data.get("controller", {}), sim),
+        **axes,
+    )
     if spec.n_rollouts > MAX_ROLLOUTS:
         raise GaitlabError(f"axes: the grid has {spec.n_rollouts} rollouts; at most {MAX_ROLLOUTS}")
     _check_layouts(spec)
@@ -265,8 +317,10 @@ def _check_plan(spec: SweepSpec) -> None:
     """[mjx] plan = "regions" walks across a random field: it needs terrain.kind = "field"."""
     kind = dict(spec.terrain).get("kind")
     if dict(spec.mjx).get("plan") == "regions" and kind != "field":
-        raise GaitlabError(f"mjx.plan: \"regions\" walks across a random field (terrain.kind = "
-                           f"\"field\"), got terrain.kind = {kind!r}; use plan = \"in-place\"")
+        raise GaitlabError(
+            f'mjx.plan: "regions" walks across a random field (terrain.kind = '
+            f'"field"), got terrain.kind = {kind!r}; use plan = "in-place"'
+        )
 
 
 def to_toml(spec: SweepSpec) -> str:
@@ -287,7 +341,7 @@ def differences(a: SweepSpec, b: SweepSpec, *, ignore=("batch_size",)) -> list[s
     for key in TOP_LEVEL:
         if key in ignore:
             continue
-        va, vb = da.get(key, {}), db.get(key, {})   # only the optional tables may be absent
+        va, vb = da.get(key, {}), db.get(key, {})  # only the optional tables may be absent
         if isinstance(va, dict):
             out += [f"{key}.{k}" for k in sorted(set(va) | set(vb)) if va.get(k) != vb.get(k)]
         elif va != vb:
@@ -309,8 +363,9 @@ def _check_keys(path, table, allowed, *, required=()):
     missing = [k for k in allowed if k in required and k not in table]
     if missing:
         prefix = "" if path == "spec" else f"{path}."
-        raise GaitlabError(f"{prefix}{missing[0]}: missing; required: "
-                           f"{', '.join(sorted(required))}")
+        raise GaitlabError(
+            f"{prefix}{missing[0]}: missing; required: {', '.join(sorted(required))}"
+        )
 
 
 def _number(path, value) -> float:
@@ -319,8 +374,9 @@ def _number(path, value) -> float:
     if not math.isfinite(value):
         raise GaitlabError(f"{path}: must be finite, got {value}")
     if abs(value) > FLOAT32_MAX:
-        raise GaitlabError(f"{path}: must fit float32 (|value| <= {FLOAT32_MAX:.3g}), got "
-                           f"{value:g}")
+        raise GaitlabError(
+            f"{path}: must fit float32 (|value| <= {FLOAT32_MAX:.3g}), got {value:g}"
+        )
     return float(value)
 
 
@@ -335,8 +391,10 @@ def _integer(path, value, *, low, high=None) -> int:
 
 def _name(path, value) -> str:
     if not isinstance(value, str) or not _NAME.fullmatch(value):
-        raise GaitlabError(f"{path}: expected a name of letters, digits and _.+- (starting with a "
-                            f"letter or digit), got {value!r}")
+        raise GaitlabError(
+            f"{path}: expected a name of letters, digits and _.+- (starting with a "
+            f"letter or digit), got {value!r}"
+        )
     return value
 
 
@@ -348,8 +406,10 @@ def _choice(path, value, allowed) -> str:
 
 def _strategies(value) -> tuple[str, ...]:
     if not isinstance(value, list) or not value:
-        raise GaitlabError(f"strategies: expected a non-empty list of names from "
-                            f"{', '.join(footstep.STRATEGY_NAMES)}, got {value!r}")
+        raise GaitlabError(
+            f"strategies: expected a non-empty list of names from "
+            f"{', '.join(footstep.STRATEGY_NAMES)}, got {value!r}"
+        )
     for i, name in enumerate(value):
         _choice(f"strategies[{i}]", name, footstep.STRATEGY_NAMES)
     if len(set(value)) != len(value):
@@ -367,8 +427,9 @@ def _axis_values(path, value) -> tuple[float, ...] | Uniform:
         except GaitlabError as e:
             if name not in PUSH_AXES or "unknown field" not in str(e):
                 raise
-            raise GaitlabError(f"{e} (a linspace), or uniform (a distribution: "
-                               f"{{ uniform = [low, high] }})") from None
+            raise GaitlabError(
+                f"{e} (a linspace), or uniform (a distribution: {{ uniform = [low, high] }})"
+            ) from None
         start = _number(f"{path}.start", value["start"])
         stop = _number(f"{path}.stop", value["stop"])
         num = _integer(f"{path}.num", value["num"], low=1)
@@ -378,8 +439,10 @@ def _axis_values(path, value) -> tuple[float, ...] | Uniform:
         values = [_number(f"{path}[{i}]", v) for i, v in enumerate(value)]
     else:
         also = ", or a distribution { uniform = [low, high] }" if name in PUSH_AXES else ""
-        raise GaitlabError(f"{path}: expected a non-empty list of numbers or a table "
-                            f"{{start, stop, num}}{also}, got {value!r}")
+        raise GaitlabError(
+            f"{path}: expected a non-empty list of numbers or a table "
+            f"{{start, stop, num}}{also}, got {value!r}"
+        )
     if any(b <= a for a, b in zip(values, values[1:])):
         raise GaitlabError(f"{path}: values must be strictly increasing, got {values}")
     _check_range(path, values[0], values[-1])
@@ -391,9 +454,11 @@ def _distribution(path, value) -> Uniform:
     values, low < high."""
     name = path.split(".")[-1]
     if name not in PUSH_AXES:
-        raise GaitlabError(f"{path}: a distribution is allowed for the push axes only "
-                           f"({', '.join(PUSH_AXES)}); the gap width sets the layouts: give a "
-                           "list or {start, stop, num}")
+        raise GaitlabError(
+            f"{path}: a distribution is allowed for the push axes only "
+            f"({', '.join(PUSH_AXES)}); the gap width sets the layouts: give a "
+            "list or {start, stop, num}"
+        )
     _check_keys(path, value, DISTRIBUTIONS)
     bounds = value["uniform"]
     where = f"{path}.uniform"
@@ -401,8 +466,10 @@ def _distribution(path, value) -> Uniform:
         raise GaitlabError(f"{where}: expected [low, high], two numbers, got {bounds!r}")
     low, high = (_number(f"{where}[{i}]", v) for i, v in enumerate(bounds))
     if not low < high:
-        raise GaitlabError(f"{where}: need low < high, got [{low:g}, {high:g}] (a fixed value "
-                           f"is a list of one, e.g. {name} = [{low:g}])")
+        raise GaitlabError(
+            f"{where}: need low < high, got [{low:g}, {high:g}] (a fixed value "
+            f"is a list of one, e.g. {name} = [{low:g}])"
+        )
     _check_range(where, low, high)
     return Uniform(low, high)
 
@@ -431,8 +498,10 @@ def _axes(value, episode_s) -> dict[str, tuple[float, ...] | Uniform]:
     axes = {name: _axis_values(f"axes.{name}", value[name]) for name in AXES}
     push_end_s = upper(axes["push_onset_s"]) + upper(axes["push_duration_s"])
     if push_end_s > episode_s:
-        raise GaitlabError(f"axes.push_onset_s: the latest push ends at {push_end_s:g} s, after "
-                           f"the episode (episode_s = {episode_s}); pushes must end within it")
+        raise GaitlabError(
+            f"axes.push_onset_s: the latest push ends at {push_end_s:g} s, after "
+            f"the episode (episode_s = {episode_s}); pushes must end within it"
+        )
     return axes
 
 
@@ -442,9 +511,10 @@ def _terrain(value) -> tuple[tuple[str, Any], ...]:
     for reserved, owner in (("gap_width_m", "axes.gap_width_m"), ("seed", "the spec's seed")):
         if reserved in value:
             raise GaitlabError(f"terrain.{reserved}: set by {owner}, not in [terrain]")
-    generator = terrain.GENERATORS.get(value.get("kind")) if isinstance(value.get("kind"),
-                                                                         str) else None
-    if generator is not None:     # unknown kinds and keys: terrain.from_config names them
+    generator = (
+        terrain.GENERATORS.get(value.get("kind")) if isinstance(value.get("kind"), str) else None
+    )
+    if generator is not None:  # unknown kinds and keys: terrain.from_config names them
         parameters = inspect.signature(generator).parameters
         for name, v in value.items():
             if name in parameters and name not in ("k_stones", "seed"):
@@ -480,8 +550,10 @@ def _terrain_ranges(spec: "SweepSpec") -> None:
         if "height" not in name and min(numbers) < 0:
             raise GaitlabError(f"terrain.{name}: must be >= 0, got {_toml_value(value)}")
         if name.endswith("_m") and max(abs(v) for v in numbers) > MAX_TERRAIN_LENGTH_M:
-            raise GaitlabError(f"terrain.{name}: must be at most {MAX_TERRAIN_LENGTH_M:g} m in "
-                               f"size, got {_toml_value(value)}")
+            raise GaitlabError(
+                f"terrain.{name}: must be at most {MAX_TERRAIN_LENGTH_M:g} m in "
+                f"size, got {_toml_value(value)}"
+            )
 
 
 def _mjx(value, sim) -> tuple[tuple[str, int | str], ...]:
@@ -501,16 +573,20 @@ def _mjx(value, sim) -> tuple[tuple[str, int | str], ...]:
     if "plan" in value:
         out.append(("plan", _choice("mjx.plan", value["plan"], MJX_PLANS)))
     if out and sim != "mjx":
-        raise GaitlabError(f"mjx: only the mjx backend has a scene and solver to set (sim = "
-                           f"{sim!r}); remove the [mjx] table or set sim = \"mjx\"")
+        raise GaitlabError(
+            f"mjx: only the mjx backend has a scene and solver to set (sim = "
+            f'{sim!r}); remove the [mjx] table or set sim = "mjx"'
+        )
     return tuple(out)
 
 
 def _controller(value, sim) -> tuple[tuple[str, float | str], ...]:
     _check_keys("controller", value, ("preset",) + CONTROLLER_FIELDS)
     if value and sim != "mjx":
-        raise GaitlabError(f"controller: only the mjx backend runs the humanoid's controller "
-                            f"(sim = {sim!r}); remove the [controller] table or set sim = \"mjx\"")
+        raise GaitlabError(
+            f"controller: only the mjx backend runs the humanoid's controller "
+            f'(sim = {sim!r}); remove the [controller] table or set sim = "mjx"'
+        )
     out = []
     if "preset" in value:
         from gaitlab.humanoid import params
@@ -531,19 +607,27 @@ def _check_layouts(spec: SweepSpec) -> None:
     layout must fit the [mjx] table's stone pool and region set sizes where it sets them
     (gaitlab.terrain.budget)."""
     kind = dict(spec.terrain).get("kind")
-    names = (*inspect.signature(terrain.GENERATORS[kind]).parameters, kind) if (
-        isinstance(kind, str) and kind in terrain.GENERATORS) else ("kind",)
+    names = (
+        (*inspect.signature(terrain.GENERATORS[kind]).parameters, kind)
+        if (isinstance(kind, str) and kind in terrain.GENERATORS)
+        else ("kind",)
+    )
     for gap in spec.gap_width_m:
         try:
             spec.layout(gap, k_stones=VALIDATION_POOL)
         except (TypeError, ValueError) as e:
             if not str(e).startswith(tuple(f"{name}: " for name in names)):
-                _terrain_ranges(spec)   # a field out of range that the generator did not name
+                _terrain_ranges(spec)  # a field out of range that the generator did not name
             raise GaitlabError(f"terrain.{e} (at gap_width_m = {gap})") from None
     _terrain_ranges(spec)
     given = dict(spec.mjx)
-    terrain_budget.check(spec.terrain_config, spec.gap_width_m, k_stones=given.get("stones"),
-                         m_max=given.get("regions"), n_max=given.get("region_vertices"))
+    terrain_budget.check(
+        spec.terrain_config,
+        spec.gap_width_m,
+        k_stones=given.get("stones"),
+        m_max=given.get("regions"),
+        n_max=given.get("region_vertices"),
+    )
 
 
 def _toml_value(value) -> str:
@@ -555,6 +639,6 @@ def _toml_value(value) -> str:
         return json.dumps(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    if isinstance(value, Mapping):      # an inline table (a drawn axis)
+    if isinstance(value, Mapping):  # an inline table (a drawn axis)
         return "{ " + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + " }"
     raise TypeError(f"no TOML form for {value!r} ({_type_name(value)})")

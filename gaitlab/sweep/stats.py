@@ -55,17 +55,19 @@ def group_index(table: Mapping[str, np.ndarray], by: Sequence[str]):
         sizes.append(len(uniques))
     combined = np.ravel_multi_index(codes, sizes)
     _, first, inverse = np.unique(combined, return_index=True, return_inverse=True)
-    order = np.argsort(first)               # group ranks by first appearance
+    order = np.argsort(first)  # group ranks by first appearance
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
     keys = {name: np.asarray(table[name])[first[order]] for name in by}
     return keys, rank[inverse.ravel()]
 
 
-def match_rows(a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray],
-               by: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+def match_rows(
+    a: Mapping[str, np.ndarray], b: Mapping[str, np.ndarray], by: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray]:
     """Row indices (ia, ib) of the rows of table a whose `by` columns equal those of a row of
     table b, in a's order (each key taken to be unique in b)."""
+
     def keys(table):
         return list(zip(*(np.asarray(table[name]).tolist() for name in by)))
 
@@ -85,8 +87,12 @@ def nan_mean(values: np.ndarray, inverse: np.ndarray, n_groups: int) -> np.ndarr
         return np.where(count > 0, total / count, np.nan)
 
 
-def aggregate(rollouts: Mapping[str, np.ndarray], by: Sequence[str], stats: Sequence[str] = (),
-              confidence: float = 0.95) -> dict[str, np.ndarray]:
+def aggregate(
+    rollouts: Mapping[str, np.ndarray],
+    by: Sequence[str],
+    stats: Sequence[str] = (),
+    confidence: float = 0.95,
+) -> dict[str, np.ndarray]:
     """One row per group of rollouts with equal `by` columns.
 
     rollouts needs a boolean `success` and an integer `outcome_code` column. Each group row has
@@ -98,15 +104,23 @@ def aggregate(rollouts: Mapping[str, np.ndarray], by: Sequence[str], stats: Sequ
     keys, inverse = group_index(rollouts, by)
     n_groups = len(next(iter(keys.values())))
     n = np.bincount(inverse, minlength=n_groups)
-    k = np.bincount(inverse, weights=np.asarray(rollouts["success"], bool),
-                    minlength=n_groups).astype(np.int64)
+    k = np.bincount(
+        inverse, weights=np.asarray(rollouts["success"], bool), minlength=n_groups
+    ).astype(np.int64)
     low, high = wilson_interval(k, n, confidence)
-    table = {**keys, "n": n, "k": k, "success_rate": k / n, "success_ci_low": low,
-             "success_ci_high": high}
+    table = {
+        **keys,
+        "n": n,
+        "k": k,
+        "success_rate": k / n,
+        "success_ci_low": low,
+        "success_ci_high": high,
+    }
     code = np.asarray(rollouts["outcome_code"])
     for value, name in outcomes.NAMES.items():
-        table[f"n_{name}"] = np.bincount(inverse, weights=code == value,
-                                         minlength=n_groups).astype(np.int64)
+        table[f"n_{name}"] = np.bincount(inverse, weights=code == value, minlength=n_groups).astype(
+            np.int64
+        )
     for name in stats:
         table[f"mean_{name}"] = nan_mean(rollouts[name], inverse, n_groups)
     return table

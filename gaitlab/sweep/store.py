@@ -30,8 +30,8 @@ MANIFEST_FILE = "manifest.json"
 WRITERS_FILE = "writers.json"
 FIGURES_DIR = "figures"
 LOCK_FILE = "sweep.lock"
-DAMAGED_DIR = "damaged"        # chunks/damaged/: chunk files that failed their check
-CHUNK_RECORD = "__chunk__"     # a chunk's own record (JSON text) beside its columns
+DAMAGED_DIR = "damaged"  # chunks/damaged/: chunk files that failed their check
+CHUNK_RECORD = "__chunk__"  # a chunk's own record (JSON text) beside its columns
 TMP_SUFFIX = ".tmp"
 _CHUNK = re.compile(r"rollouts-(\d+)-(\d+)\.npz")
 _STORE_FILES = (SPEC_FILE, ROLLOUTS_FILE, GRID_FILE, MANIFEST_FILE, WRITERS_FILE)
@@ -42,13 +42,16 @@ def check_out(out_dir) -> pathlib.Path:
     file, a folder holding other files, or a folder this process cannot write to."""
     run_dir = pathlib.Path(out_dir)
     if run_dir.exists() and not run_dir.is_dir():
-        raise GaitlabError(f"out: {run_dir} is a file; expected a results folder (a new or "
-                           "empty one, or one of this spec's sweep)")
+        raise GaitlabError(
+            f"out: {run_dir} is a file; expected a results folder (a new or "
+            "empty one, or one of this spec's sweep)"
+        )
     if not run_dir.exists():
         return run_dir
     if not (run_dir / SPEC_FILE).exists() and _foreign_files(run_dir):
-        raise GaitlabError(f"out: {run_dir} exists, is not empty and holds no {SPEC_FILE}; "
-                           "choose another --out")
+        raise GaitlabError(
+            f"out: {run_dir} exists, is not empty and holds no {SPEC_FILE}; choose another --out"
+        )
     for folder in (run_dir, run_dir / CHUNKS_DIR):
         if folder.is_dir():
             _check_writable(folder)
@@ -67,8 +70,10 @@ def _check_writable(folder: pathlib.Path) -> None:
         probe.touch(exist_ok=False)
         probe.unlink()
     except OSError as err:
-        raise GaitlabError(f"out: {folder} is not writable ({err.strerror or err}); make it "
-                           "writable or choose another --out") from None
+        raise GaitlabError(
+            f"out: {folder} is not writable ({err.strerror or err}); make it "
+            "writable or choose another --out"
+        ) from None
 
 
 def prepare(out_dir, spec: spec_lib.SweepSpec) -> pathlib.Path:
@@ -84,15 +89,19 @@ def prepare(out_dir, spec: spec_lib.SweepSpec) -> pathlib.Path:
         saved = spec_lib.load(spec_path)
         changed = spec_lib.differences(saved, spec)
         if changed:
-            raise GaitlabError(f"out: {run_dir} holds a sweep of another spec (differs in "
-                               f"{', '.join(changed)}); choose another --out or remove the "
-                               "folder")
+            raise GaitlabError(
+                f"out: {run_dir} holds a sweep of another spec (differs in "
+                f"{', '.join(changed)}); choose another --out or remove the "
+                "folder"
+            )
     else:
         _make_dir(run_dir)
         write_text(spec_path, spec_lib.to_toml(spec))
     _make_dir(run_dir / CHUNKS_DIR)
-    for stale in [*(run_dir / CHUNKS_DIR).glob(f"*{TMP_SUFFIX}"),
-                  *(p for p in run_dir.glob(f"*{TMP_SUFFIX}") if p.name.startswith(_STORE_FILES))]:
+    for stale in [
+        *(run_dir / CHUNKS_DIR).glob(f"*{TMP_SUFFIX}"),
+        *(p for p in run_dir.glob(f"*{TMP_SUFFIX}") if p.name.startswith(_STORE_FILES)),
+    ]:
         stale.unlink()
     return run_dir
 
@@ -101,8 +110,9 @@ def _make_dir(path: pathlib.Path) -> None:
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise GaitlabError(f"out: cannot create {path} ({err.strerror or err}); choose another "
-                           "--out") from None
+        raise GaitlabError(
+            f"out: cannot create {path} ({err.strerror or err}); choose another --out"
+        ) from None
 
 
 def read_spec(run_dir) -> spec_lib.SweepSpec:
@@ -111,11 +121,13 @@ def read_spec(run_dir) -> spec_lib.SweepSpec:
     if not run_dir.exists():
         raise GaitlabError(f"{run_dir}: no such results folder")
     if not run_dir.is_dir():
-        raise GaitlabError(f"{run_dir}: a file, not a results folder (the folder `gaitlab "
-                           "sweep --out` wrote)")
+        raise GaitlabError(
+            f"{run_dir}: a file, not a results folder (the folder `gaitlab sweep --out` wrote)"
+        )
     if not (run_dir / SPEC_FILE).is_file():
-        raise GaitlabError(f"{run_dir / SPEC_FILE}: no such file; {run_dir} is not a sweep's "
-                           "results folder")
+        raise GaitlabError(
+            f"{run_dir / SPEC_FILE}: no such file; {run_dir} is not a sweep's results folder"
+        )
     return spec_lib.load(run_dir / SPEC_FILE)
 
 
@@ -132,15 +144,19 @@ def writer_lock(run_dir):
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
         except OSError as err:
-            raise GaitlabError(f"out: {run_dir} is not writable ({err.strerror or err}); make "
-                               "it writable or choose another --out") from None
+            raise GaitlabError(
+                f"out: {run_dir} is not writable ({err.strerror or err}); make "
+                "it writable or choose another --out"
+            ) from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.pread(fd, 1000, 0).decode(errors="replace").strip() or "pid unknown"
             os.close(fd)
-            raise GaitlabError(f"out: {run_dir} is being written by another gaitlab sweep "
-                               f"({holder}); wait for it to end or choose another --out") from None
+            raise GaitlabError(
+                f"out: {run_dir} is being written by another gaitlab sweep "
+                f"({holder}); wait for it to end or choose another --out"
+            ) from None
         # Its last holder may have removed the file between our open and flock: lock anew.
         try:
             if os.path.samestat(os.fstat(fd), os.stat(path)):
@@ -154,7 +170,7 @@ def writer_lock(run_dir):
         os.pwrite(fd, f"pid {os.getpid()} on {platform.node()}, started {started}\n".encode(), 0)
         yield path
     finally:
-        path.unlink(missing_ok=True)      # while still locked, so no one holds a removed file
+        path.unlink(missing_ok=True)  # while still locked, so no one holds a removed file
         os.close(fd)
 
 
@@ -197,17 +213,21 @@ def spec_hash(spec: spec_lib.SweepSpec) -> str:
 WRITER_RECORD_KEYS = ("id", "started_at", "host", "devices", "git", "command")
 
 
-def write_chunk(run_dir, start: int, stop: int, columns: dict[str, np.ndarray], *,
-                spec_hash: str, writer: dict) -> None:
+def write_chunk(
+    run_dir, start: int, stop: int, columns: dict[str, np.ndarray], *, spec_hash: str, writer: dict
+) -> None:
     """Results of rollout ids [start, stop), one row each, as chunks/rollouts-<start>-<stop>.npz,
     with the chunk's record: its range, spec_hash and the writing writer's record
     (WRITER_RECORD_KEYS of writer), so the chunk can be checked and credited on its own."""
     if not np.array_equal(columns["rollout_id"], np.arange(start, stop)):
         raise GaitlabError(f"chunk: rollout_id must be {start}..{stop - 1} in order")
-    record = {"start": start, "stop": stop, "spec_hash": spec_hash,
-              "writer": {k: writer[k] for k in WRITER_RECORD_KEYS},
-              "written_at": datetime.datetime.now(datetime.UTC).isoformat(
-                  timespec="seconds")}
+    record = {
+        "start": start,
+        "stop": stop,
+        "spec_hash": spec_hash,
+        "writer": {k: writer[k] for k in WRITER_RECORD_KEYS},
+        "written_at": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+    }
     buffer = io.BytesIO()
     np.savez(buffer, **columns, **{CHUNK_RECORD: np.array(json.dumps(record))})
     write_bytes(_chunk_path(run_dir, start, stop), buffer.getvalue())
@@ -221,14 +241,17 @@ class _Damaged(Exception):
     """A chunk file that fails its check (the message says why)."""
 
 
-def _load_chunk(path: pathlib.Path, start: int, stop: int, expected_hash: str | None,
-                n_rollouts: int | None) -> tuple[dict[str, np.ndarray], dict | None]:
+def _load_chunk(
+    path: pathlib.Path, start: int, stop: int, expected_hash: str | None, n_rollouts: int | None
+) -> tuple[dict[str, np.ndarray], dict | None]:
     """(columns, record) of one chunk file, checked against its name [start, stop), the spec
     (expected_hash; None: not checked) and the grid size; _Damaged says what is wrong. A chunk
     written before chunks carried a record gives record None (checked by its ids alone)."""
     if not start < stop or (n_rollouts is not None and stop > n_rollouts):
-        raise _Damaged(f"its name's range {start}-{stop - 1} is empty or beyond the grid's "
-                       f"{n_rollouts} rollouts")
+        raise _Damaged(
+            f"its name's range {start}-{stop - 1} is empty or beyond the grid's "
+            f"{n_rollouts} rollouts"
+        )
     try:
         f = np.load(path, allow_pickle=False)
         if not hasattr(f, "files"):
@@ -237,8 +260,9 @@ def _load_chunk(path: pathlib.Path, start: int, stop: int, expected_hash: str | 
             columns = {name: f[name] for name in f.files}
     except (OSError, EOFError, ValueError, zipfile.BadZipFile, KeyError, zlib.error) as err:
         why = str(err).split(". ")[0] or type(err).__name__
-        raise _Damaged(f"cannot be read ({type(err).__name__}: {why}), e.g. a copy cut "
-                       "short") from None
+        raise _Damaged(
+            f"cannot be read ({type(err).__name__}: {why}), e.g. a copy cut short"
+        ) from None
     record = None
     if CHUNK_RECORD in columns:
         try:
@@ -247,35 +271,45 @@ def _load_chunk(path: pathlib.Path, start: int, stop: int, expected_hash: str | 
         except (ValueError, TypeError, KeyError):
             raise _Damaged("has an unreadable chunk record") from None
         if recorded[:2] != (start, stop):
-            raise _Damaged(f"holds rollouts {recorded[0]}-{recorded[1] - 1} by its record "
-                           "(renamed or copied over)")
+            raise _Damaged(
+                f"holds rollouts {recorded[0]}-{recorded[1] - 1} by its record "
+                "(renamed or copied over)"
+            )
         if expected_hash is not None and recorded[2] != expected_hash:
-            raise _Damaged(f"was written for another spec (hash {recorded[2]}, this folder's "
-                           f"{expected_hash})")
+            raise _Damaged(
+                f"was written for another spec (hash {recorded[2]}, this folder's {expected_hash})"
+            )
     n = stop - start
     if "rollout_id" not in columns:
         raise _Damaged("has no rollout_id column")
     for name, values in columns.items():
         if values.shape != (n,):
-            raise _Damaged(f"column {name} has shape {values.shape}, expected ({n},) for its "
-                           f"{n} rollouts")
+            raise _Damaged(
+                f"column {name} has shape {values.shape}, expected ({n},) for its {n} rollouts"
+            )
     ids = columns["rollout_id"]
     if not np.array_equal(ids, np.arange(start, stop)):
-        raise _Damaged(f"holds rollout ids {ids.min()}-{ids.max()}, not {start}-{stop - 1} in "
-                       "order")
+        raise _Damaged(
+            f"holds rollout ids {ids.min()}-{ids.max()}, not {start}-{stop - 1} in order"
+        )
     return columns, record
 
 
 def _chunk_files(run_dir) -> list[tuple[int, int, pathlib.Path]]:
-    return sorted((int(m[1]), int(m[2]), p) for p in (pathlib.Path(run_dir) / CHUNKS_DIR).iterdir()
-                  if (m := _CHUNK.fullmatch(p.name)))
+    return sorted(
+        (int(m[1]), int(m[2]), p)
+        for p in (pathlib.Path(run_dir) / CHUNKS_DIR).iterdir()
+        if (m := _CHUNK.fullmatch(p.name))
+    )
 
 
 def _check_overlaps(files) -> None:
     for (_a0, a1, pa), (b0, b1, pb) in zip(files, files[1:]):
         if b0 < a1:
-            raise GaitlabError(f"chunks: {pa} and {pb} overlap (rollouts {b0}-{min(a1, b1) - 1} "
-                               "in both); move one of them out of the folder")
+            raise GaitlabError(
+                f"chunks: {pa} and {pb} overlap (rollouts {b0}-{min(a1, b1) - 1} "
+                "in both); move one of them out of the folder"
+            )
 
 
 def finished_ranges(run_dir) -> list[tuple[int, int]]:
@@ -296,8 +330,9 @@ def check_chunks(run_dir, spec: spec_lib.SweepSpec) -> tuple[dict, list[str]]:
             _, record = _load_chunk(path, start, stop, expected, spec.n_rollouts)
         except _Damaged as why:
             moved = _move_aside(path)
-            lines.append(f"{path} {why}: moved to {moved}, its rollouts {start}-{stop - 1} run "
-                         "again")
+            lines.append(
+                f"{path} {why}: moved to {moved}, its rollouts {start}-{stop - 1} run again"
+            )
             continue
         good.append((start, stop, path, record))
     _check_overlaps([g[:3] for g in good])
@@ -331,21 +366,26 @@ def read_chunks(run_dir, spec: spec_lib.SweepSpec) -> dict[str, np.ndarray]:
     _check_overlaps(files)
     covered = sum(stop - start for start, stop, _ in files)
     if covered != n_rollouts or (files and files[-1][1] != n_rollouts):
-        raise GaitlabError(f"chunks: {covered} of {n_rollouts} rollouts in {run_dir}; run the "
-                           "sweep again with the same --out to finish it")
+        raise GaitlabError(
+            f"chunks: {covered} of {n_rollouts} rollouts in {run_dir}; run the "
+            "sweep again with the same --out to finish it"
+        )
     parts = []
     for start, stop, path in files:
         try:
             parts.append(_load_chunk(path, start, stop, expected, n_rollouts)[0])
         except _Damaged as why:
-            raise GaitlabError(f"{path} {why}; run the sweep again with the same --out to run "
-                               "it again") from None
+            raise GaitlabError(
+                f"{path} {why}; run the sweep again with the same --out to run it again"
+            ) from None
     names = list(parts[0])
     for (start, stop, _), part in zip(files, parts):
         if sorted(part) != sorted(names):
-            raise GaitlabError(f"chunks: rollouts {start}-{stop} have columns {sorted(part)}, "
-                               f"the first chunk {sorted(names)}; the backend changed between "
-                               "runs")
+            raise GaitlabError(
+                f"chunks: rollouts {start}-{stop} have columns {sorted(part)}, "
+                f"the first chunk {sorted(names)}; the backend changed between "
+                "runs"
+            )
     return {name: np.concatenate([part[name] for part in parts]) for name in names}
 
 
@@ -367,22 +407,32 @@ def check_rollout_ids(ids, n_rollouts: int, where: str) -> None:
     if inside.size < ids.size:
         problems.append(f"ids outside 0-{n_rollouts - 1} (e.g. {ids[~np.isin(ids, inside)][0]})")
     if problems:
-        raise GaitlabError(f"{where}: {', '.join(problems)}; expected each of 0-{n_rollouts - 1} "
-                           "once")
+        raise GaitlabError(
+            f"{where}: {', '.join(problems)}; expected each of 0-{n_rollouts - 1} once"
+        )
 
 
 def _id_ranges(ids, most: int = 3) -> str:
     """Sorted ids as 'a-b' runs: [0, 1, 2, 7] -> '0-2, 7' (the first `most` runs, then '...')."""
     ids = np.asarray(ids)
-    starts = np.flatnonzero(np.diff(ids, prepend=ids[0] - 2) != 1)     # where a run begins
+    starts = np.flatnonzero(np.diff(ids, prepend=ids[0] - 2) != 1)  # where a run begins
     ends = np.append(starts[1:], ids.size) - 1
-    text = [f"{ids[a]}-{ids[b]}" if b > a else f"{ids[a]}" for a, b in zip(starts[:most],
-                                                                          ends[:most])]
+    text = [
+        f"{ids[a]}-{ids[b]}" if b > a else f"{ids[a]}" for a, b in zip(starts[:most], ends[:most])
+    ]
     return ", ".join(text + (["..."] if starts.size > most else []))
 
 
-WRITER_KEYS = ("id", "started_at", "finished_at", "host", "devices", "git", "command",
-                "rollout_ranges")
+WRITER_KEYS = (
+    "id",
+    "started_at",
+    "finished_at",
+    "host",
+    "devices",
+    "git",
+    "command",
+    "rollout_ranges",
+)
 
 
 def read_writers(run_dir) -> list[dict]:
@@ -396,8 +446,7 @@ def read_writers(run_dir) -> list[dict]:
     except json.JSONDecodeError as err:
         raise _bad_writers(path, f"not JSON ({err})") from None
     if not isinstance(writers, list):
-        raise _bad_writers(path, "expected a list of writer records, got "
-                            f"{type(writers).__name__}")
+        raise _bad_writers(path, f"expected a list of writer records, got {type(writers).__name__}")
     for i, s in enumerate(writers):
         missing = [k for k in WRITER_KEYS if not isinstance(s, dict) or k not in s]
         if missing:
@@ -406,17 +455,26 @@ def read_writers(run_dir) -> list[dict]:
             raise _bad_writers(path, f"record {i}: git must hold commit and dirty")
         ranges = s["rollout_ranges"]
         if not isinstance(ranges, list) or not all(
-                isinstance(r, list) and len(r) == 2 and all(type(v) is int for v in r)
-                and 0 <= r[0] < r[1] for r in ranges):
-            raise _bad_writers(path, f"record {i}: rollout_ranges must be [start, stop] pairs "
-                                "of rollout ids with start < stop")
+            isinstance(r, list)
+            and len(r) == 2
+            and all(type(v) is int for v in r)
+            and 0 <= r[0] < r[1]
+            for r in ranges
+        ):
+            raise _bad_writers(
+                path,
+                f"record {i}: rollout_ranges must be [start, stop] pairs "
+                "of rollout ids with start < stop",
+            )
     return writers
 
 
 def _bad_writers(path, why: str) -> GaitlabError:
-    return GaitlabError(f"{path}: {why}. It only records which writer ran which chunks (the "
-                        "chunks hold the results): restore it, or remove it to start the record "
-                        "anew")
+    return GaitlabError(
+        f"{path}: {why}. It only records which writer ran which chunks (the "
+        "chunks hold the results): restore it, or remove it to start the record "
+        "anew"
+    )
 
 
 def record_writer(run_dir, writer: dict) -> list[dict]:
@@ -447,10 +505,11 @@ def reconcile_writers(run_dir, chunks: dict) -> tuple[list[str], list[str]]:
             sid = record["writer"]["id"]
             owned.setdefault(sid, []).append([a, b])
             rebuilt.setdefault(sid, {**record["writer"], "finished_at": None})
-            rebuilt[sid]["finished_at"] = max(rebuilt[sid]["finished_at"] or "",
-                                              record["written_at"])
+            rebuilt[sid]["finished_at"] = max(
+                rebuilt[sid]["finished_at"] or "", record["written_at"]
+            )
     claimed, present = [], {}
-    for s in reversed(records):                 # the latest record keeps a doubly listed range
+    for s in reversed(records):  # the latest record keeps a doubly listed range
         mine = _subtract(_intersect(s["rollout_ranges"], legacy), claimed)
         claimed += mine
         present[s["id"]] = sorted(mine + owned.get(s["id"], []))
@@ -462,18 +521,23 @@ def reconcile_writers(run_dir, chunks: dict) -> tuple[list[str], list[str]]:
         commit = str(s["git"]["commit"])[:7]
         lost = _total(_subtract(s["rollout_ranges"], ranges))
         if lost:
-            lost_lines.append(f"{lost} rollouts of the writer at commit {commit} have no chunk "
-                              f"file in {CHUNKS_DIR}/")
+            lost_lines.append(
+                f"{lost} rollouts of the writer at commit {commit} have no chunk "
+                f"file in {CHUNKS_DIR}/"
+            )
         gained = _subtract(ranges, s["rollout_ranges"])
         if gained:
             ids = ", ".join(f"{a}-{b - 1}" for a, b in _merged(map(tuple, gained)))
-            credited_lines.append(f"rollouts {ids} of the writer at commit {commit} (started "
-                                  f"{s['started_at']} on {s['host']}) are in {CHUNKS_DIR}/ but "
-                                  f"were not in {WRITERS_FILE}")
+            credited_lines.append(
+                f"rollouts {ids} of the writer at commit {commit} (started "
+                f"{s['started_at']} on {s['host']}) are in {CHUNKS_DIR}/ but "
+                f"were not in {WRITERS_FILE}"
+            )
         if ranges:
-            finished = max(filter(None, (s["finished_at"],
-                                         rebuilt.get(s["id"], {}).get("finished_at"))),
-                           default=None)
+            finished = max(
+                filter(None, (s["finished_at"], rebuilt.get(s["id"], {}).get("finished_at"))),
+                default=None,
+            )
             kept.append({**s, "finished_at": finished, "rollout_ranges": ranges})
     if kept != records:
         write_json(pathlib.Path(run_dir) / WRITERS_FILE, kept)
@@ -506,11 +570,15 @@ def other_commits(writers: list[dict], git: dict) -> list[str]:
     for s in writers:
         ranges = ", ".join(f"{a}-{b - 1}" for a, b in _merged(s["rollout_ranges"]))
         if s["git"]["commit"] != git["commit"]:
-            lines.append(f"rollouts {ranges} ran at commit {s['git']['commit']} "
-                         f"(this writer: {git['commit']})")
+            lines.append(
+                f"rollouts {ranges} ran at commit {s['git']['commit']} "
+                f"(this writer: {git['commit']})"
+            )
         elif s["git"]["dirty"] or git["dirty"]:
-            lines.append(f"rollouts {ranges} ran at commit {s['git']['commit']} with "
-                         "uncommitted code in that writer or this one")
+            lines.append(
+                f"rollouts {ranges} ran at commit {s['git']['commit']} with "
+                "uncommitted code in that writer or this one"
+            )
     return lines
 
 
@@ -557,27 +625,33 @@ def read_csv(path) -> dict[str, np.ndarray]:
         with open_text(path) as f:
             text = f.read()
     except FileNotFoundError:
-        raise GaitlabError(f"{path}: no such file; is {path.parent} a finished sweep's results "
-                           "folder?") from None
+        raise GaitlabError(
+            f"{path}: no such file; is {path.parent} a finished sweep's results folder?"
+        ) from None
     except IsADirectoryError:
         raise GaitlabError(f"{path}: a folder, expected a CSV table") from None
-    except (OSError, EOFError, UnicodeDecodeError) as err:   # gzip.BadGzipFile is an OSError
-        raise GaitlabError(f"{path}: cannot be read ({type(err).__name__}: {err}); a copy cut "
-                           "short?") from None
+    except (OSError, EOFError, UnicodeDecodeError) as err:  # gzip.BadGzipFile is an OSError
+        raise GaitlabError(
+            f"{path}: cannot be read ({type(err).__name__}: {err}); a copy cut short?"
+        ) from None
     rows = list(csv.reader(io.StringIO(text, newline="")))
     if not rows:
         raise GaitlabError(f"{path}: empty file, expected a header row")
     if not text.endswith("\n"):
-        raise GaitlabError(f"{path}: cut short (its last row has no line end); copy it again or "
-                           "rebuild it")
+        raise GaitlabError(
+            f"{path}: cut short (its last row has no line end); copy it again or rebuild it"
+        )
     header, body = rows[0], rows[1:]
     for i, row in enumerate(body):
         if len(row) != len(header):
-            raise GaitlabError(f"{path}: row {i + 1} has {len(row)} fields, the header "
-                               f"{len(header)}; the file is cut short or damaged")
+            raise GaitlabError(
+                f"{path}: row {i + 1} has {len(row)} fields, the header "
+                f"{len(header)}; the file is cut short or damaged"
+            )
     columns = zip(*body) if body else [()] * len(header)
-    return {name: _parse_column(np.array(values, dtype=str))
-            for name, values in zip(header, columns)}
+    return {
+        name: _parse_column(np.array(values, dtype=str)) for name, values in zip(header, columns)
+    }
 
 
 def read_rollouts(run_dir, spec: spec_lib.SweepSpec | None = None) -> dict[str, np.ndarray]:
@@ -592,8 +666,9 @@ def read_rollouts(run_dir, spec: spec_lib.SweepSpec | None = None) -> dict[str, 
     return table
 
 
-def read_grid(run_dir, spec: spec_lib.SweepSpec | None = None,
-              n_rollouts_rows: int | None = None) -> dict[str, np.ndarray]:
+def read_grid(
+    run_dir, spec: spec_lib.SweepSpec | None = None, n_rollouts_rows: int | None = None
+) -> dict[str, np.ndarray]:
     """A finished run's grid table; GaitlabError naming the file unless its cells count the
     spec's rollouts and rollouts.csv holds as many rows (n_rollouts_rows where the caller has
     read it; else its rows are counted), so nothing is summarized that the run lacks."""
@@ -605,15 +680,19 @@ def read_grid(run_dir, spec: spec_lib.SweepSpec | None = None,
         raise GaitlabError(f"{path}: no n column; not a sweep's grid table")
     counted = int(np.sum(cells["n"]))
     if counted != spec.n_rollouts:
-        raise GaitlabError(f"{path}: its cells count {counted} rollouts, the spec "
-                           f"{spec.n_rollouts}; the table is cut short or of another run")
+        raise GaitlabError(
+            f"{path}: its cells count {counted} rollouts, the spec "
+            f"{spec.n_rollouts}; the table is cut short or of another run"
+        )
     if n_rollouts_rows is None:
         n_rollouts_rows = _count_rows(rollouts_path(run_dir))
     if n_rollouts_rows != counted:
-        raise GaitlabError(f"{rollouts_path(run_dir)}: holds {n_rollouts_rows} rollouts, "
-                           f"{GRID_FILE} and the spec {counted}; the table is cut short: copy "
-                           "it again, or remove it and manifest.json and run the sweep again "
-                           "with the same --out to rebuild it from chunks/")
+        raise GaitlabError(
+            f"{rollouts_path(run_dir)}: holds {n_rollouts_rows} rollouts, "
+            f"{GRID_FILE} and the spec {counted}; the table is cut short: copy "
+            "it again, or remove it and manifest.json and run the sweep again "
+            "with the same --out to rebuild it from chunks/"
+        )
     return cells
 
 
@@ -623,11 +702,13 @@ def _count_rows(path: pathlib.Path) -> int:
         with open_text(path) as f:
             return max(sum(1 for _ in f) - 1, 0)
     except FileNotFoundError:
-        raise GaitlabError(f"{path}: no such file; is {path.parent} a finished sweep's results "
-                           "folder?") from None
+        raise GaitlabError(
+            f"{path}: no such file; is {path.parent} a finished sweep's results folder?"
+        ) from None
     except (OSError, EOFError) as err:
-        raise GaitlabError(f"{path}: cannot be read ({type(err).__name__}: {err}); a copy cut "
-                           "short?") from None
+        raise GaitlabError(
+            f"{path}: cannot be read ({type(err).__name__}: {err}); a copy cut short?"
+        ) from None
 
 
 def read_tables(run_dir) -> tuple[spec_lib.SweepSpec, dict, dict]:

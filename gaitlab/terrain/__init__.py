@@ -22,7 +22,20 @@ from gaitlab.terrain.layout import (
 )
 
 __all__ = [
-    "EDGE_X_M", "GENERATORS", "MAX_TILT_RAD", "PIT_FLOOR_Z_M", "Layout", "ditch",
-    "foothold_polygons", "footholds_m", "from_config", "make_layout", "merged_stones",
-    "rotation_matrix", "stack_layouts", "stone_field", "stone_path", "validate",
+    "EDGE_X_M",
+    "GENERATORS",
+    "MAX_TILT_RAD",
+    "PIT_FLOOR_Z_M",
+    "Layout",
+    "ditch",
+    "foothold_polygons",
+    "footholds_m",
+    "from_config",
+    "make_layout",
+    "merged_stones",
+    "rotation_matrix",
+    "stack_layouts",
+    "stone_field",
+    "stone_path",
+    "validate",
 ]

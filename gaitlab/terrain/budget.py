@@ -27,8 +27,8 @@ from gaitlab.core import paper
 from gaitlab.errors import GaitlabError
 from gaitlab.terrain import regions
 
-SEPARATED_N_MAX = 4   # vertices of a separated stone's region
-MERGED_N_MAX = 8      # region vertices allowed where a field's stones can merge
+SEPARATED_N_MAX = 4  # vertices of a separated stone's region
+MERGED_N_MAX = 8  # region vertices allowed where a field's stones can merge
 CONTACT_SLACK_M = 1e-6  # added to the contact distance, beyond the region builder's tolerance
 
 
@@ -55,8 +55,9 @@ def _arguments(config) -> tuple[str, dict]:
     if kind not in terrain.GENERATORS:
         raise GaitlabError(f"kind: must be one of {sorted(terrain.GENERATORS)}, got {kind!r}")
     params = inspect.signature(terrain.GENERATORS[kind]).parameters
-    defaults = {name: p.default for name, p in params.items()
-                if p.default is not inspect.Parameter.empty}
+    defaults = {
+        name: p.default for name, p in params.items() if p.default is not inspect.Parameter.empty
+    }
     return kind, {**defaults, **config}
 
 
@@ -81,8 +82,10 @@ def stone_count_reason(config) -> tuple[str, str]:
     if kind == "path":
         return "n_stones", f"a start platform and {a['n_stones']} stones"
     if kind == "field":
-        return ("stones_per_row", f"a start platform and {a['n_rows']} rows of "
-                                  f"{a['stones_per_row']}")
+        return (
+            "stones_per_row",
+            f"a start platform and {a['n_rows']} rows of {a['stones_per_row']}",
+        )
     return "n_blocks", f"a start platform and {a['n_blocks']} blocks"
 
 
@@ -121,7 +124,7 @@ def field_close_pairs(config, gap_width_m: float) -> int:
             pairs += rows * (n - j)
     for d in range(1, rows + 1):
         if d * gap_width_m + (d - 1) * size <= reach:
-            pairs += n + max(0, rows - d) * n * n     # from the platform, between rows
+            pairs += n + max(0, rows - d) * n * n  # from the platform, between rows
     return pairs
 
 
@@ -150,15 +153,22 @@ def _budget(key, gap_widths_m) -> Budget:
         return Budget(k, m, n, True, f"the layouts of these gap widths have up to {m}")
     pairs = max(field_close_pairs(config, float(gap)) for gap in gap_widths_m)
     if pairs == 0:
-        return Budget(k, k, SEPARATED_N_MAX, True,
-                      f"{k} stones, no two closer than the closing joins")
-    return Budget(k, k + pairs, MERGED_N_MAX, False,
-                  f"{k} stones + {pairs} stone pairs that can come closer than "
-                  f"{contact_distance_m(a['max_tilt_rad']):.3f} m and merge")
+        return Budget(
+            k, k, SEPARATED_N_MAX, True, f"{k} stones, no two closer than the closing joins"
+        )
+    return Budget(
+        k,
+        k + pairs,
+        MERGED_N_MAX,
+        False,
+        f"{k} stones + {pairs} stone pairs that can come closer than "
+        f"{contact_distance_m(a['max_tilt_rad']):.3f} m and merge",
+    )
 
 
-def check(config, gap_widths_m, *, k_stones=None, m_max=None, n_max=None,
-          prefix: str = "mjx") -> Budget | None:
+def check(
+    config, gap_widths_m, *, k_stones=None, m_max=None, n_max=None, prefix: str = "mjx"
+) -> Budget | None:
     """The budget after checking the given sizes (None: not set) against it; None where
     neither m_max nor n_max is given (only the stone count is checked then, which is cheap).
 
@@ -168,27 +178,36 @@ def check(config, gap_widths_m, *, k_stones=None, m_max=None, n_max=None,
     k = stone_count(config)
     if k_stones is not None and k > k_stones:
         param, how = stone_count_reason(config)
-        raise GaitlabError(f"terrain.{param}: the layouts have {k} stones ({how}), "
-                           f"more than {prefix}.stones = {k_stones}")
+        raise GaitlabError(
+            f"terrain.{param}: the layouts have {k} stones ({how}), "
+            f"more than {prefix}.stones = {k_stones}"
+        )
     if m_max is None and n_max is None:
         return None
     b = budget(config, gap_widths_m)
     if m_max is not None and b.m_max > m_max:
-        raise GaitlabError(f"{prefix}.regions: the layouts can need {b.m_max} regions "
-                           f"({b.reason}), more than {prefix}.regions = {m_max}")
+        raise GaitlabError(
+            f"{prefix}.regions: the layouts can need {b.m_max} regions "
+            f"({b.reason}), more than {prefix}.regions = {m_max}"
+        )
     if n_max is not None and b.n_max > n_max:
-        raise GaitlabError(f"{prefix}.region_vertices: the layouts' regions can have {b.n_max} "
-                           f"vertices, more than {prefix}.region_vertices = {n_max}")
+        raise GaitlabError(
+            f"{prefix}.region_vertices: the layouts' regions can have {b.n_max} "
+            f"vertices, more than {prefix}.region_vertices = {n_max}"
+        )
     return b
 
 
-def sizes(config, gap_widths_m, *, k_stones=None, m_max=None, n_max=None,
-          defaults=(16, 8, 8)) -> tuple[int, int, int]:
+def sizes(
+    config, gap_widths_m, *, k_stones=None, m_max=None, n_max=None, defaults=(16, 8, 8)
+) -> tuple[int, int, int]:
     """(K, M, N) a backend should use: each given size, else the larger of the backend's
     default and the budget (so layouts that fit the defaults keep them)."""
     check(config, gap_widths_m, k_stones=k_stones, m_max=m_max, n_max=n_max)
     b = budget(config, gap_widths_m)
     given = (k_stones, m_max, n_max)
     derived = (b.k_stones, b.m_max, b.n_max)
-    return tuple(int(g) if g is not None else max(int(d), int(v))
-                 for g, d, v in zip(given, defaults, derived))
+    return tuple(
+        int(g) if g is not None else max(int(d), int(v))
+        for g, d, v in zip(given, defaults, derived)
+    )

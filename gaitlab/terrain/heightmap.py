@@ -19,7 +19,7 @@ from gaitlab.core.paper import SOLE_X_M, SOLE_Y_M
 from gaitlab.terrain import PIT_FLOOR_Z_M, Layout, rotation_matrix
 
 LANDING_SAMPLES = (8, 6)  # sole samples along the foot's x and y
-SLOPE_RIDGE = 1e-9        # relative ridge on the slopes: keeps the fit finite on a line of samples
+SLOPE_RIDGE = 1e-9  # relative ridge on the slopes: keeps the fit finite on a line of samples
 
 
 @flax.struct.dataclass
@@ -59,7 +59,7 @@ def surface_height(layout: Layout, xy_m):
 
     The highest active stone whose top face contains the point, else the pit floor.
     """
-    rot = rotation_matrix(jnp.asarray(layout.rpy_rad, jnp.float32), xp=jnp)   # (K, 3, 3)
+    rot = rotation_matrix(jnp.asarray(layout.rpy_rad, jnp.float32), xp=jnp)  # (K, 3, 3)
     center = jnp.asarray(layout.top_center_m, jnp.float32)
     normal = rot[:, :, 2]
     d = xy_m - center[:, :2]
@@ -67,8 +67,7 @@ def surface_height(layout: Layout, xy_m):
     point = jnp.concatenate([jnp.broadcast_to(xy_m, d.shape), z[:, None]], axis=1)
     local = jnp.einsum("kji,kj->ki", rot, point - center)
     half = jnp.asarray(layout.half_size_m, jnp.float32)
-    inside = (jnp.all(jnp.abs(local[:, :2]) <= half[:, :2], axis=1)
-              & jnp.asarray(layout.active))
+    inside = jnp.all(jnp.abs(local[:, :2]) <= half[:, :2], axis=1) & jnp.asarray(layout.active)
     height = jnp.max(jnp.where(inside, z, PIT_FLOOR_Z_M))
     return height, jnp.any(inside)
 
@@ -81,8 +80,12 @@ def build_heightmap(layout: Layout, origin_m, cell_m, shape: tuple[int, int]) ->
     ys = origin[1] + cell_m * jnp.arange(shape[1])
     grid = jnp.stack(jnp.meshgrid(xs, ys, indexing="ij"), axis=-1).reshape(-1, 2)
     height, on_stone = jax.vmap(surface_height, in_axes=(None, 0))(layout, grid)
-    return Heightmap(height_m=height.reshape(shape), on_stone=on_stone.reshape(shape),
-                     origin_m=origin, cell_m=jnp.asarray(cell_m, jnp.float32))
+    return Heightmap(
+        height_m=height.reshape(shape),
+        on_stone=on_stone.reshape(shape),
+        origin_m=origin,
+        cell_m=jnp.asarray(cell_m, jnp.float32),
+    )
 
 
 def sample(hm: Heightmap, xy_m):
@@ -101,8 +104,14 @@ def sample(hm: Heightmap, xy_m):
     return wx @ h @ wy, jnp.all(s)
 
 
-def landing_surface(hm: Heightmap, point_m, yaw_rad, samples: tuple[int, int] = LANDING_SAMPLES,
-                    sole_x_m=SOLE_X_M, sole_y_m=SOLE_Y_M) -> LandingSurface:
+def landing_surface(
+    hm: Heightmap,
+    point_m,
+    yaw_rad,
+    samples: tuple[int, int] = LANDING_SAMPLES,
+    sole_x_m=SOLE_X_M,
+    sole_y_m=SOLE_Y_M,
+) -> LandingSurface:
     """Plane fit z = a + b x + c y over the sole footprint at a landing point (Section VI).
 
     point_m (2,) [m]: the sole origin (ankle) landing point; yaw_rad () [rad]: landing yaw;
@@ -118,14 +127,20 @@ def landing_surface(hm: Heightmap, point_m, yaw_rad, samples: tuple[int, int] = 
     world = local @ rot.T + point_m
     z, on = jax.vmap(sample, in_axes=(None, 0))(hm, world)
     w = jnp.where(jnp.any(on), on.astype(z.dtype), 1.0)
-    a_mat = jnp.concatenate([jnp.ones_like(local[:, :1]), local], axis=1)        # (S, 3)
+    a_mat = jnp.concatenate([jnp.ones_like(local[:, :1]), local], axis=1)  # (S, 3)
     normal_eq = a_mat.T @ (w[:, None] * a_mat)
     ridge = SLOPE_RIDGE * jnp.trace(normal_eq) * jnp.diag(jnp.array([0.0, 1.0, 1.0]))
     a, b, c_y = jnp.linalg.solve(normal_eq + ridge, a_mat.T @ (w * z))
     pitch = -jnp.arctan(b)
     roll = jnp.arctan2(c_y, jnp.sqrt(1.0 + b * b))
     n_local = jnp.stack([-b, -c_y, 1.0]) / jnp.sqrt(1.0 + b * b + c_y * c_y)
-    normal = jnp.stack([c * n_local[0] - s * n_local[1], s * n_local[0] + c * n_local[1],
-                        n_local[2]])
-    return LandingSurface(height_m=a, roll_rad=roll, pitch_rad=pitch, normal=normal,
-                          support=jnp.mean(on.astype(z.dtype)))
+    normal = jnp.stack(
+        [c * n_local[0] - s * n_local[1], s * n_local[0] + c * n_local[1], n_local[2]]
+    )
+    return LandingSurface(
+        height_m=a,
+        roll_rad=roll,
+        pitch_rad=pitch,
+        normal=normal,
+        support=jnp.mean(on.astype(z.dtype)),
+    )

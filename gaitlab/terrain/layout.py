@@ -29,8 +29,8 @@ import numpy as np
 import shapely
 
 MAX_TILT_RAD = math.radians(45.0)  # |roll|, |pitch| above this make a stone a wall, not a foothold
-PIT_FLOOR_Z_M = -1.0               # the floor under every gap, well below all stone tops
-OVERLAP_TOL_M2 = 1e-9              # footholds may touch; overlapping more than this is an error
+PIT_FLOOR_Z_M = -1.0  # the floor under every gap, well below all stone tops
+OVERLAP_TOL_M2 = 1e-9  # footholds may touch; overlapping more than this is an error
 
 # The robot starts with both feet around the origin facing +x; EDGE_X_M is where the first
 # gap begins. With the authors' 0.03 m shrink the last landing point before the gap is then
@@ -75,11 +75,17 @@ def rotation_matrix(rpy_rad, xp=np):
 def footholds_m(layout: Layout) -> np.ndarray:
     """Top-face corners projected on the ground, (..., K, 4, 2) [m], counter-clockwise."""
     signs = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)
-    local = np.concatenate([signs * np.asarray(layout.half_size_m)[..., None, :2],
-                            np.zeros(np.shape(layout.half_size_m)[:-1] + (4, 1))], axis=-1)
+    local = np.concatenate(
+        [
+            signs * np.asarray(layout.half_size_m)[..., None, :2],
+            np.zeros(np.shape(layout.half_size_m)[:-1] + (4, 1)),
+        ],
+        axis=-1,
+    )
     rot = rotation_matrix(np.asarray(layout.rpy_rad, dtype=np.float64))
-    world = (np.einsum("...ij,...cj->...ci", rot, local)
-             + np.asarray(layout.top_center_m)[..., None, :])
+    world = (
+        np.einsum("...ij,...cj->...ci", rot, local) + np.asarray(layout.top_center_m)[..., None, :]
+    )
     return world[..., :2]
 
 
@@ -110,15 +116,17 @@ def validate(layout: Layout) -> None:
     bad = np.flatnonzero(active & np.any(half <= 0.0, axis=-1))
     if bad.size:
         raise ValueError(
-            f"half_size_m: stone {bad[0]} has half sizes {half[bad[0]].tolist()}; all must be > 0")
+            f"half_size_m: stone {bad[0]} has half sizes {half[bad[0]].tolist()}; all must be > 0"
+        )
     tilt = np.abs(np.asarray(layout.rpy_rad)[:, :2])
     bad = np.flatnonzero(active & np.any(tilt > MAX_TILT_RAD, axis=-1))
     if bad.size:
         raise ValueError(
             f"rpy_rad: stone {bad[0]} has roll/pitch {tilt[bad[0]].tolist()} rad; "
-            f"allowed |roll|, |pitch| <= {MAX_TILT_RAD:.4f} rad")
+            f"allowed |roll|, |pitch| <= {MAX_TILT_RAD:.4f} rad"
+        )
     index = np.flatnonzero(active)
-    corners = footholds_m(layout)[index]                                  # (n, 4, 2)
+    corners = footholds_m(layout)[index]  # (n, 4, 2)
     lo, hi = corners.min(axis=1), corners.max(axis=1)
     # Only footholds whose bounding boxes overlap (not just touch) can share area.
     boxes_overlap = np.all((lo[:, None] < hi[None]) & (lo[None] < hi[:, None]), axis=-1)
@@ -128,7 +136,8 @@ def validate(layout: Layout) -> None:
         if overlap > OVERLAP_TOL_M2:
             raise ValueError(
                 f"top_center_m/half_size_m: stones {a} and {b} overlap ({overlap:.3g} m^2 of "
-                "their footholds)")
+                "their footholds)"
+            )
 
 
 def make_layout(top_center_m, half_size_m, rpy_rad=None, *, k_stones: int) -> Layout:
@@ -151,8 +160,12 @@ def make_layout(top_center_m, half_size_m, rpy_rad=None, *, k_stones: int) -> La
             raise ValueError(f"{name}: expected shape ({n}, 3), got {x.shape}")
         return np.concatenate([x, np.zeros((k_stones - n, 3))])
 
-    layout = Layout(top_center_m=pad(top, "top_center_m"), half_size_m=pad(half, "half_size_m"),
-                    rpy_rad=pad(rpy, "rpy_rad"), active=np.arange(k_stones) < n)
+    layout = Layout(
+        top_center_m=pad(top, "top_center_m"),
+        half_size_m=pad(half, "half_size_m"),
+        rpy_rad=pad(rpy, "rpy_rad"),
+        active=np.arange(k_stones) < n,
+    )
     validate(layout)
     return layout
 
@@ -163,8 +176,12 @@ def stack_layouts(layouts) -> Layout:
     sizes = {lay.k_stones for lay in layouts}
     if len(sizes) != 1:
         raise ValueError(f"layouts: all must have the same k_stones, got {sorted(sizes)}")
-    return Layout(*(np.stack([getattr(lay, f) for lay in layouts])
-                    for f in ("top_center_m", "half_size_m", "rpy_rad", "active")))
+    return Layout(
+        *(
+            np.stack([getattr(lay, f) for lay in layouts])
+            for f in ("top_center_m", "half_size_m", "rpy_rad", "active")
+        )
+    )
 
 
 def _check_positive(**values):
@@ -184,39 +201,66 @@ def _start_platform(length_m, width_m, top_height_m, thickness_m):
     return top, [length_m / 2, width_m / 2, thickness_m / 2]
 
 
-def ditch(gap_width_m=0.35, *, k_stones: int, near_length_m=1.5, far_length_m=1.5,
-          width_m=1.5, top_height_m=0.0, thickness_m=0.4) -> Layout:
+def ditch(
+    gap_width_m=0.35,
+    *,
+    k_stones: int,
+    near_length_m=1.5,
+    far_length_m=1.5,
+    width_m=1.5,
+    top_height_m=0.0,
+    thickness_m=0.4,
+) -> Layout:
     """The paper's ditch (Fig. 7, 0.35 m wide): flat ground cut by a ditch of gap_width_m.
 
     Two level stones: the near ground ends at x = EDGE_X_M, the far ground starts at
     EDGE_X_M + gap_width_m [m].
     """
     _check_gap(gap_width_m)
-    _check_positive(near_length_m=near_length_m, far_length_m=far_length_m, width_m=width_m,
-                    thickness_m=thickness_m)
+    _check_positive(
+        near_length_m=near_length_m,
+        far_length_m=far_length_m,
+        width_m=width_m,
+        thickness_m=thickness_m,
+    )
     near_top, near_half = _start_platform(near_length_m, width_m, top_height_m, thickness_m)
     far_top = [EDGE_X_M + gap_width_m + far_length_m / 2, 0.0, top_height_m]
     far_half = [far_length_m / 2, width_m / 2, thickness_m / 2]
     return make_layout([near_top, far_top], [near_half, far_half], k_stones=k_stones)
 
 
-def stone_path(gap_width_m=0.2, *, k_stones: int, n_stones=6, stone_length_m=0.3,
-               stone_width_m=0.3, lateral_stagger_m=0.2, start_length_m=0.8, start_width_m=0.8,
-               top_height_m=0.0, thickness_m=0.4) -> Layout:
+def stone_path(
+    gap_width_m=0.2,
+    *,
+    k_stones: int,
+    n_stones=6,
+    stone_length_m=0.3,
+    stone_width_m=0.3,
+    lateral_stagger_m=0.2,
+    start_length_m=0.8,
+    start_width_m=0.8,
+    top_height_m=0.0,
+    thickness_m=0.4,
+) -> Layout:
     """A regular stepping-stone path: a start platform, then n_stones equal level stones.
 
     Each stone starts gap_width_m [m] after the previous one ends (along x); stone centres
     alternate laterally at y = +-lateral_stagger_m / 2, left first.
     """
     _check_gap(gap_width_m)
-    _check_positive(stone_length_m=stone_length_m, stone_width_m=stone_width_m,
-                    start_length_m=start_length_m, start_width_m=start_width_m,
-                    thickness_m=thickness_m)
+    _check_positive(
+        stone_length_m=stone_length_m,
+        stone_width_m=stone_width_m,
+        start_length_m=start_length_m,
+        start_width_m=start_width_m,
+        thickness_m=thickness_m,
+    )
     if not (isinstance(n_stones, int) and n_stones >= 1):
         raise ValueError(f"n_stones: must be an integer >= 1, got {n_stones}")
     if not (np.isfinite(lateral_stagger_m) and lateral_stagger_m >= 0):
-        raise ValueError(f"lateral_stagger_m: must be a finite number >= 0, "
-                         f"got {lateral_stagger_m}")
+        raise ValueError(
+            f"lateral_stagger_m: must be a finite number >= 0, got {lateral_stagger_m}"
+        )
     top, half = _start_platform(start_length_m, start_width_m, top_height_m, thickness_m)
     tops, halves = [top], [half]
     for i in range(n_stones):
@@ -227,12 +271,24 @@ def stone_path(gap_width_m=0.2, *, k_stones: int, n_stones=6, stone_length_m=0.3
     return make_layout(tops, halves, k_stones=k_stones)
 
 
-def stone_field(gap_width_m=0.15, seed=0, *, k_stones: int, n_rows=4, stones_per_row=2,
-                length_range_m=(0.25, 0.4), width_range_m=(0.25, 0.4),
-                lateral_gap_range_m=(0.05, 0.2), lateral_jitter_m=0.1,
-                height_range_m=(-0.05, 0.05), max_tilt_rad=math.radians(10.0),
-                max_yaw_rad=math.radians(15.0), start_length_m=0.8, start_width_m=0.8,
-                thickness_m=0.2) -> Layout:
+def stone_field(
+    gap_width_m=0.15,
+    seed=0,
+    *,
+    k_stones: int,
+    n_rows=4,
+    stones_per_row=2,
+    length_range_m=(0.25, 0.4),
+    width_range_m=(0.25, 0.4),
+    lateral_gap_range_m=(0.05, 0.2),
+    lateral_jitter_m=0.1,
+    height_range_m=(-0.05, 0.05),
+    max_tilt_rad=math.radians(10.0),
+    max_yaw_rad=math.radians(15.0),
+    start_length_m=0.8,
+    start_width_m=0.8,
+    thickness_m=0.2,
+) -> Layout:
     """A random stepping-stone field (Figs. 9, 11), reproducible from seed.
 
     Rows of stones_per_row stones follow a level start platform along x. Sizes, yaw, roll and
@@ -243,13 +299,17 @@ def stone_field(gap_width_m=0.15, seed=0, *, k_stones: int, n_rows=4, stones_per
     gap_width_m and no gap along x is narrower.
     """
     _check_gap(gap_width_m)
-    _check_positive(start_length_m=start_length_m, start_width_m=start_width_m,
-                    thickness_m=thickness_m)
+    _check_positive(
+        start_length_m=start_length_m, start_width_m=start_width_m, thickness_m=thickness_m
+    )
     for name, value in (("n_rows", n_rows), ("stones_per_row", stones_per_row)):
         if not (isinstance(value, int) and value >= 1):
             raise ValueError(f"{name}: must be an integer >= 1, got {value}")
-    for name, (lo, hi) in (("length_range_m", length_range_m), ("width_range_m", width_range_m),
-                           ("lateral_gap_range_m", lateral_gap_range_m)):
+    for name, (lo, hi) in (
+        ("length_range_m", length_range_m),
+        ("width_range_m", width_range_m),
+        ("lateral_gap_range_m", lateral_gap_range_m),
+    ):
         if not (np.isfinite(lo) and np.isfinite(hi) and 0 <= lo <= hi and (hi > 0)):
             raise ValueError(f"{name}: need 0 <= low <= high, high > 0, got ({lo}, {hi})")
     if not (0 <= max_tilt_rad <= MAX_TILT_RAD):
@@ -263,9 +323,14 @@ def stone_field(gap_width_m=0.15, seed=0, *, k_stones: int, n_rows=4, stones_per
     for _ in range(n_rows):
         n = stones_per_row
         half_xy = np.stack([rng.uniform(*length_range_m, n), rng.uniform(*width_range_m, n)], 1) / 2
-        rpy = np.stack([rng.uniform(-max_tilt_rad, max_tilt_rad, n),
-                        rng.uniform(-max_tilt_rad, max_tilt_rad, n),
-                        rng.uniform(-max_yaw_rad, max_yaw_rad, n)], axis=1)
+        rpy = np.stack(
+            [
+                rng.uniform(-max_tilt_rad, max_tilt_rad, n),
+                rng.uniform(-max_tilt_rad, max_tilt_rad, n),
+                rng.uniform(-max_yaw_rad, max_yaw_rad, n),
+            ],
+            axis=1,
+        )
         z = rng.uniform(*height_range_m, n)
         lateral_gaps = rng.uniform(*lateral_gap_range_m, n - 1)
         row_offset = rng.uniform(-lateral_jitter_m, lateral_jitter_m)
@@ -284,9 +349,19 @@ def stone_field(gap_width_m=0.15, seed=0, *, k_stones: int, n_rows=4, stones_per
     return make_layout(tops, halves, rpys, k_stones=k_stones)
 
 
-def merged_stones(gap_width_m=0.2, *, k_stones: int, n_blocks=4, block_length_m=0.39,
-                  block_width_m=0.19, joint_m=0.02, step_m=0.15, start_length_m=0.8,
-                  start_width_m=0.8, thickness_m=0.3) -> Layout:
+def merged_stones(
+    gap_width_m=0.2,
+    *,
+    k_stones: int,
+    n_blocks=4,
+    block_length_m=0.39,
+    block_width_m=0.19,
+    joint_m=0.02,
+    step_m=0.15,
+    start_length_m=0.8,
+    start_width_m=0.8,
+    thickness_m=0.3,
+) -> Layout:
     """Closely placed blocks (Fig. 12) whose footholds merge into one non-convex foothold.
 
     After the start platform and a gap of gap_width_m [m], n_blocks blocks (default: the
@@ -295,9 +370,13 @@ def merged_stones(gap_width_m=0.2, *, k_stones: int, n_blocks=4, block_length_m=
     a staircase that morphological closing (regions.py) joins into one foothold.
     """
     _check_gap(gap_width_m)
-    _check_positive(block_length_m=block_length_m, block_width_m=block_width_m,
-                    start_length_m=start_length_m, start_width_m=start_width_m,
-                    thickness_m=thickness_m)
+    _check_positive(
+        block_length_m=block_length_m,
+        block_width_m=block_width_m,
+        start_length_m=start_length_m,
+        start_width_m=start_width_m,
+        thickness_m=thickness_m,
+    )
     if not (isinstance(n_blocks, int) and n_blocks >= 1):
         raise ValueError(f"n_blocks: must be an integer >= 1, got {n_blocks}")
     if not (np.isfinite(joint_m) and joint_m >= 0):

@@ -37,12 +37,12 @@ from gaitlab.core import polygon
 from gaitlab.errors import GaitlabError
 from gaitlab.terrain import Layout, regions
 
-PIECE_VERTICES = 4        # vertices of a separated stone's region (a parallelogram)
-SEPARATION_TOL_M = 1e-7   # dilated footholds closer than this count as meeting (host path)
-MITRE_TOL = 1e-6          # relative margin below regions.MITRE_LIMIT for the device path
-ROUND_DECIMALS = 12       # polygon.from_points rounds vertices to this many decimals
-KEY_DECIMALS = 9          # regions.convex_pieces orders pieces by centroids rounded so
-INSIDE_TOL_M = 1e-9       # mjx_sim.footholds_for's tolerance of "centroid on the stone top"
+PIECE_VERTICES = 4  # vertices of a separated stone's region (a parallelogram)
+SEPARATION_TOL_M = 1e-7  # dilated footholds closer than this count as meeting (host path)
+MITRE_TOL = 1e-6  # relative margin below regions.MITRE_LIMIT for the device path
+ROUND_DECIMALS = 12  # polygon.from_points rounds vertices to this many decimals
+KEY_DECIMALS = 9  # regions.convex_pieces orders pieces by centroids rounded so
+INSIDE_TOL_M = 1e-9  # mjx_sim.footholds_for's tolerance of "centroid on the stone top"
 
 
 @flax.struct.dataclass
@@ -77,9 +77,10 @@ def foothold_corners(layout: Layout):
     """Footholds of one layout's K stones (JAX): (K, 4, 2) CCW [m], as `terrain.footholds_m`."""
     signs = jnp.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
     half = jnp.asarray(layout.half_size_m)
-    local = jnp.concatenate([signs[None] * half[:, None, :2],
-                             jnp.zeros(half.shape[:1] + (4, 1), half.dtype)], axis=-1)
-    rot = terrain.rotation_matrix(layout.rpy_rad, xp=jnp)                  # (K, 3, 3)
+    local = jnp.concatenate(
+        [signs[None] * half[:, None, :2], jnp.zeros(half.shape[:1] + (4, 1), half.dtype)], axis=-1
+    )
+    rot = terrain.rotation_matrix(layout.rpy_rad, xp=jnp)  # (K, 3, 3)
     world = jnp.einsum("kij,kcj->kci", rot, local) + jnp.asarray(layout.top_center_m)[:, None]
     return world[..., :2]
 
@@ -104,8 +105,8 @@ def _meet(n_a, d_a, n_b, d_b):
 
 def _min_width(v):
     """`regions.min_width_m` of convex quadrilaterals (..., 4, 2) [m]."""
-    e = jnp.roll(v, -1, axis=-2) - v                                           # (..., 4, 2)
-    rel = v[..., None, :, :] - v[..., :, None, :]                               # [edge i, vertex j]
+    e = jnp.roll(v, -1, axis=-2) - v  # (..., 4, 2)
+    rel = v[..., None, :, :] - v[..., :, None, :]  # [edge i, vertex j]
     cross = e[..., :, None, 0] * rel[..., 1] - e[..., :, None, 1] * rel[..., 0]
     length = jnp.sqrt(e[..., 0] ** 2 + e[..., 1] ** 2)
     return jnp.min(jnp.max(jnp.abs(cross), axis=-1) / jnp.maximum(length, 1e-30), axis=-1)
@@ -119,15 +120,16 @@ def _shoelace(v):
 def _hull_order(v):
     """The vertices (..., 4, 2) of a CCW quadrilateral starting at the lowest x, then y."""
     x, y = v[..., 0], v[..., 1]
-    first = (x == jnp.min(x, axis=-1, keepdims=True))
+    first = x == jnp.min(x, axis=-1, keepdims=True)
     y_first = jnp.where(first, y, jnp.inf)
     start = jnp.argmax(first & (y == jnp.min(y_first, axis=-1, keepdims=True)), axis=-1)
     idx = (start[..., None] + jnp.arange(4)) % 4
     return jnp.take_along_axis(v, idx[..., None], axis=-2)
 
 
-def stone_regions(layout: Layout, margin_m=regions.SHRINK_MARGIN_M,
-                  closing_m=regions.CLOSING_M, sole_half_m=None) -> StoneRegions:
+def stone_regions(
+    layout: Layout, margin_m=regions.SHRINK_MARGIN_M, closing_m=regions.CLOSING_M, sole_half_m=None
+) -> StoneRegions:
     """Regions of one layout's separated stones and which stones need the host (JAX).
 
     Same parameters as `regions.steppable_area`: margin_m, closing_m [m], sole_half_m (hx, hy)
@@ -141,7 +143,7 @@ def stone_regions(layout: Layout, margin_m=regions.SHRINK_MARGIN_M,
     # Tolerances of the float64 tests, widened to float32 rounding where run in float32.
     wide = corners.dtype != jnp.float64
     sep_tol, slack_tol = (1e-5, 1e-5) if wide else (SEPARATION_TOL_M, 1e-12)
-    flip = (_shoelace(corners) < 0)[:, None, None]              # footholds are CCW; be sure
+    flip = (_shoelace(corners) < 0)[:, None, None]  # footholds are CCW; be sure
     corners = jnp.where(flip, corners[:, ::-1], corners)
     n, d = _edge_lines(corners)
     n_prev = jnp.roll(n, 1, axis=-2)
@@ -154,12 +156,12 @@ def stone_regions(layout: Layout, margin_m=regions.SHRINK_MARGIN_M,
 
     # Separating axes of every pair of dilated footholds: the edge normals of both. proj[j, i, k]
     # spans stone k's dilated foothold along stone j's edge normal i.
-    proj = jnp.einsum("jic,kvc->jikv", n, dilated)                          # (K, 4, K, 4)
-    lo, hi = jnp.min(proj, axis=-1), jnp.max(proj, axis=-1)                # (K, 4, K)
+    proj = jnp.einsum("jic,kvc->jikv", n, dilated)  # (K, 4, K, 4)
+    lo, hi = jnp.min(proj, axis=-1), jnp.max(proj, axis=-1)  # (K, 4, K)
     own = jnp.arange(k)
-    lo_own, hi_own = lo[own, :, own], hi[own, :, own]                     # (K, 4)
-    gap = jnp.maximum(lo - hi_own[:, :, None], lo_own[:, :, None] - hi)   # along j's normals
-    by_own = jnp.any(gap > sep_tol, axis=1)                               # (K, K)
+    lo_own, hi_own = lo[own, :, own], hi[own, :, own]  # (K, 4)
+    gap = jnp.maximum(lo - hi_own[:, :, None], lo_own[:, :, None] - hi)  # along j's normals
+    by_own = jnp.any(gap > sep_tol, axis=1)  # (K, K)
     separated = by_own | by_own.T
     pair = active[:, None] & active[None, :] & ~jnp.eye(k, dtype=bool)
     close = pair & ~separated
@@ -177,25 +179,29 @@ def stone_regions(layout: Layout, margin_m=regions.SHRINK_MARGIN_M,
         if rect is not None and rect == (0.0, 0.0):
             continue
         nv, dv = _edge_lines(verts)
-        offset = inward_m + (0.0 if rect is None else
-                             rect[0] * jnp.abs(nv[..., 0]) + rect[1] * jnp.abs(nv[..., 1]))
+        offset = inward_m + (
+            0.0 if rect is None else rect[0] * jnp.abs(nv[..., 0]) + rect[1] * jnp.abs(nv[..., 1])
+        )
         offset = jnp.broadcast_to(offset, dv.shape)
         lines = dv - offset
         new, det = _meet(jnp.roll(nv, 1, axis=-2), jnp.roll(lines, 1, axis=-1), nv, lines)
-        slack = lines[:, None, :] - jnp.einsum("kvc,kec->kve", new, nv)       # vertex v, edge e
+        slack = lines[:, None, :] - jnp.einsum("kvc,kec->kve", new, nv)  # vertex v, edge e
         ok = ok & jnp.all(det > 0, axis=-1) & jnp.all(slack >= -slack_tol, axis=(1, 2))
         verts = _snap(new)
     area = _shoelace(verts)
     ok = ok & (area >= regions.MIN_AREA_M2) & (_min_width(verts) >= regions.SLIVER_WIDTH_M)
 
-    key = jnp.round(jnp.mean(verts, axis=1), KEY_DECIMALS)                     # (K, 2)
+    key = jnp.round(jnp.mean(verts, axis=1), KEY_DECIMALS)  # (K, 2)
     key = jnp.where(ok[:, None], key, jnp.inf)
     order = jnp.lexsort((key[:, 1], key[:, 0]))
     rounded = _hull_order(jnp.round(verts, ROUND_DECIMALS))
     ok_sorted = ok[order]
-    return StoneRegions(vertices_m=jnp.where(ok_sorted[:, None, None], rounded[order], 0.0),
-                        pieces=jnp.sum(ok).astype(jnp.int32), host=host,
-                        close_pairs=(jnp.sum(close) // 2).astype(jnp.int32))
+    return StoneRegions(
+        vertices_m=jnp.where(ok_sorted[:, None, None], rounded[order], 0.0),
+        pieces=jnp.sum(ok).astype(jnp.int32),
+        host=host,
+        close_pairs=(jnp.sum(close) // 2).astype(jnp.int32),
+    )
 
 
 def surfaces(regions_set: polygon.Polygon, layout: Layout):
@@ -209,20 +215,22 @@ def surfaces(regions_set: polygon.Polygon, layout: Layout):
     verts = jnp.asarray(regions_set.vertices_m)
     count = jnp.asarray(regions_set.count)
     total = verts[:, 0]
-    for i in range(1, verts.shape[1]):      # in vertex order, as NumPy's float32 mean sums
+    for i in range(1, verts.shape[1]):  # in vertex order, as NumPy's float32 mean sums
         total = total + jnp.where((i < count)[:, None], verts[:, i], 0.0)
     centroid = total / jnp.maximum(count, 1).astype(verts.dtype)[:, None]
     c = centroid.astype(jnp.asarray(layout.top_center_m).dtype)
     top = jnp.asarray(layout.top_center_m)
-    rot = terrain.rotation_matrix(layout.rpy_rad, xp=jnp)                 # (K, 3, 3)
-    nrm = rot[..., :, 2]                                                  # (K, 3)
-    dxy = c[:, None, :] - top[None, :, :2]                                 # (M, K, 2)
+    rot = terrain.rotation_matrix(layout.rpy_rad, xp=jnp)  # (K, 3, 3)
+    nrm = rot[..., :, 2]  # (K, 3)
+    dxy = c[:, None, :] - top[None, :, :2]  # (M, K, 2)
     tilt = nrm[None, :, 0] * dxy[..., 0] + nrm[None, :, 1] * dxy[..., 1]
-    z = top[None, :, 2] - tilt / nrm[None, :, 2]                          # (M, K)
+    z = top[None, :, 2] - tilt / nrm[None, :, 2]  # (M, K)
     rel = jnp.concatenate([dxy, (z - top[None, :, 2])[..., None]], axis=-1)  # (M, K, 3)
     local = jnp.einsum("kji,mkj->mki", rot, rel)
-    inside = jnp.all(jnp.abs(local[..., :2]) <= jnp.asarray(layout.half_size_m)[None, :, :2]
-                     + INSIDE_TOL_M, axis=-1)
+    inside = jnp.all(
+        jnp.abs(local[..., :2]) <= jnp.asarray(layout.half_size_m)[None, :, :2] + INSIDE_TOL_M,
+        axis=-1,
+    )
     inside = inside & jnp.asarray(layout.active, bool)[None] & (count > 0)[:, None]
     score = jnp.where(inside, z, -jnp.inf)
     best = jnp.argmax(score, axis=1)
@@ -234,8 +242,13 @@ def surfaces(regions_set: polygon.Polygon, layout: Layout):
 
 @functools.lru_cache(maxsize=16)
 def _batched_stone_regions(margin_m, closing_m, sole_half_m):
-    return jax.jit(jax.vmap(functools.partial(stone_regions, margin_m=margin_m,
-                                              closing_m=closing_m, sole_half_m=sole_half_m)))
+    return jax.jit(
+        jax.vmap(
+            functools.partial(
+                stone_regions, margin_m=margin_m, closing_m=closing_m, sole_half_m=sole_half_m
+            )
+        )
+    )
 
 
 _batched_surfaces = jax.jit(jax.vmap(surfaces))
@@ -257,23 +270,37 @@ class BuiltRegions:
 
 
 def _layout(layouts: Layout, b: int) -> Layout:
-    return Layout(*(np.asarray(getattr(layouts, f))[b]
-                    for f in ("top_center_m", "half_size_m", "rpy_rad", "active")))
+    return Layout(
+        *(
+            np.asarray(getattr(layouts, f))[b]
+            for f in ("top_center_m", "half_size_m", "rpy_rad", "active")
+        )
+    )
 
 
 def _check_size(pieces: int, vertices, m_max: int, n_max: int, where: str):
     if pieces > m_max:
-        raise GaitlabError(f"m_max: the layout's steppable area has {pieces} convex pieces, "
-                           f"more than m_max={m_max}{where}")
+        raise GaitlabError(
+            f"m_max: the layout's steppable area has {pieces} convex pieces, "
+            f"more than m_max={m_max}{where}"
+        )
     for i, v in enumerate(vertices):
         if v > n_max:
-            raise GaitlabError(f"n_max: convex piece {i} has {v} vertices, more than "
-                               f"n_max={n_max}{where}")
+            raise GaitlabError(
+                f"n_max: convex piece {i} has {v} vertices, more than n_max={n_max}{where}"
+            )
 
 
-def region_sets(layouts: Layout, *, m_max: int, n_max: int, margin_m=regions.SHRINK_MARGIN_M,
-                closing_m=regions.CLOSING_M, sole_half_m=None,
-                with_surfaces: bool = True) -> BuiltRegions:
+def region_sets(
+    layouts: Layout,
+    *,
+    m_max: int,
+    n_max: int,
+    margin_m=regions.SHRINK_MARGIN_M,
+    closing_m=regions.CLOSING_M,
+    sole_half_m=None,
+    with_surfaces: bool = True,
+) -> BuiltRegions:
     """`regions.region_set` of each of a batch of layouts (B, K), and their surfaces.
 
     Separated stones are built in float64 on the host's CPU device (there the builder equals
@@ -286,13 +313,18 @@ def region_sets(layouts: Layout, *, m_max: int, n_max: int, margin_m=regions.SHR
         raise GaitlabError(f"m_max, n_max: need >= 1 and >= 3, got {m_max}, {n_max}")
     sole = None if sole_half_m is None else (float(sole_half_m[0]), float(sole_half_m[1]))
     if np.ndim(layouts.active) != 2:
-        raise GaitlabError(f"layouts: expected a batch (B, K), got active of shape "
-                           f"{np.shape(layouts.active)}")
+        raise GaitlabError(
+            f"layouts: expected a batch (B, K), got active of shape {np.shape(layouts.active)}"
+        )
     b_size = np.shape(layouts.active)[0]
     with jax.enable_x64(True), jax.default_device(jax.local_devices(backend="cpu")[0]):
-        lay64 = Layout(*(np.asarray(getattr(layouts, f), np.float64)
-                         for f in ("top_center_m", "half_size_m", "rpy_rad")),
-                       active=np.asarray(layouts.active, bool))
+        lay64 = Layout(
+            *(
+                np.asarray(getattr(layouts, f), np.float64)
+                for f in ("top_center_m", "half_size_m", "rpy_rad")
+            ),
+            active=np.asarray(layouts.active, bool),
+        )
         out = jax.device_get(_batched_stone_regions(float(margin_m), float(closing_m), sole)(lay64))
     k = lay64.k_stones
     verts = np.zeros((b_size, m_max, n_max, 2), np.float32)
@@ -303,36 +335,65 @@ def region_sets(layouts: Layout, *, m_max: int, n_max: int, margin_m=regions.SHR
     if simple.size:
         worst = simple[np.argmax(pieces[simple])]
         where = "" if b_size == 1 else f" (layout {worst} of the batch)"
-        _check_size(int(pieces[worst]), [PIECE_VERTICES] * int(pieces[worst]), m_max, n_max,
-                    where)
+        _check_size(int(pieces[worst]), [PIECE_VERTICES] * int(pieces[worst]), m_max, n_max, where)
         take, nv = min(m_max, k), min(n_max, PIECE_VERTICES)
-        v = np.asarray(out.vertices_m[simple, :take, :nv], np.float32)     # (S, take, nv, 2)
+        v = np.asarray(out.vertices_m[simple, :take, :nv], np.float32)  # (S, take, nv, 2)
         verts[simple, :take, :nv] = v
         verts[simple, :take, nv:] = v[:, :, -1:]
         counts[simple, :take] = np.where(np.arange(take) < pieces[simple, None], PIECE_VERTICES, 0)
     for b in np.flatnonzero(host_layouts):
         try:
-            built = regions.region_set(_layout(lay64, b), m_max=m_max, n_max=n_max,
-                                       margin_m=margin_m, closing_m=closing_m, sole_half_m=sole)
+            built = regions.region_set(
+                _layout(lay64, b),
+                m_max=m_max,
+                n_max=n_max,
+                margin_m=margin_m,
+                closing_m=closing_m,
+                sole_half_m=sole,
+            )
         except ValueError as e:
-            raise GaitlabError(f"{e}{'' if b_size == 1 else f' (layout {b} of the batch)'}") \
-                from None
+            raise GaitlabError(
+                f"{e}{'' if b_size == 1 else f' (layout {b} of the batch)'}"
+            ) from None
         verts[b], counts[b] = built.vertices_m, built.count
     region_set = polygon.Polygon(vertices_m=verts, count=counts)
     if not with_surfaces:
-        return BuiltRegions(regions=region_set, top_z_m=None, normal=None,
-                            host_layouts=host_layouts)
+        return BuiltRegions(
+            regions=region_set, top_z_m=None, normal=None, host_layouts=host_layouts
+        )
     with jax.enable_x64(True), jax.default_device(jax.local_devices(backend="cpu")[0]):
         top_z, normal = jax.device_get(_batched_surfaces(region_set, lay64))
-    return BuiltRegions(regions=region_set, top_z_m=np.asarray(top_z), normal=np.asarray(normal),
-                        host_layouts=host_layouts)
+    return BuiltRegions(
+        regions=region_set,
+        top_z_m=np.asarray(top_z),
+        normal=np.asarray(normal),
+        host_layouts=host_layouts,
+    )
 
 
-def region_set(layout: Layout, *, m_max: int, n_max: int, margin_m=regions.SHRINK_MARGIN_M,
-               closing_m=regions.CLOSING_M, sole_half_m=None) -> polygon.Polygon:
+def region_set(
+    layout: Layout,
+    *,
+    m_max: int,
+    n_max: int,
+    margin_m=regions.SHRINK_MARGIN_M,
+    closing_m=regions.CLOSING_M,
+    sole_half_m=None,
+) -> polygon.Polygon:
     """`regions.region_set` of one layout (K stones), built as `region_sets` builds a batch."""
-    batch = Layout(*(np.asarray(getattr(layout, f))[None]
-                     for f in ("top_center_m", "half_size_m", "rpy_rad", "active")))
-    built = region_sets(batch, m_max=m_max, n_max=n_max, margin_m=margin_m, closing_m=closing_m,
-                        sole_half_m=sole_half_m, with_surfaces=False)
+    batch = Layout(
+        *(
+            np.asarray(getattr(layout, f))[None]
+            for f in ("top_center_m", "half_size_m", "rpy_rad", "active")
+        )
+    )
+    built = region_sets(
+        batch,
+        m_max=m_max,
+        n_max=n_max,
+        margin_m=margin_m,
+        closing_m=closing_m,
+        sole_half_m=sole_half_m,
+        with_surfaces=False,
+    )
     return polygon.Polygon(vertices_m=built.regions.vertices_m[0], count=built.regions.count[0])

@@ -29,18 +29,19 @@ import shapely.ops
 from gaitlab.core import paper, polygon
 from gaitlab.terrain import Layout, foothold_polygons
 
-SHRINK_MARGIN_M = paper.SHRINK_MARGIN_M   # the authors' foothold shrink
-CLOSING_M = 0.03         # footholds closer than 2 * CLOSING_M are joined
-MITRE_LIMIT = 10.0       # mitred offsets keep corners sharper than ~11 deg as corners
-SNAP_M = 1e-9            # foothold coordinates are snapped to this grid before the union
-SIMPLIFY_M = 1e-6        # vertices this close to the line of their neighbours are dropped
-COLLINEAR_TOL = 1e-9     # |cross| / (|a| |b|) below this counts as a straight angle
-SLIVER_WIDTH_M = 0.01    # a convex piece narrower than this (minimum width) is a sliver
-MIN_AREA_M2 = 1e-6       # polygons (and holes) of the shrunk foothold smaller than this vanish
+SHRINK_MARGIN_M = paper.SHRINK_MARGIN_M  # the authors' foothold shrink
+CLOSING_M = 0.03  # footholds closer than 2 * CLOSING_M are joined
+MITRE_LIMIT = 10.0  # mitred offsets keep corners sharper than ~11 deg as corners
+SNAP_M = 1e-9  # foothold coordinates are snapped to this grid before the union
+SIMPLIFY_M = 1e-6  # vertices this close to the line of their neighbours are dropped
+COLLINEAR_TOL = 1e-9  # |cross| / (|a| |b|) below this counts as a straight angle
+SLIVER_WIDTH_M = 0.01  # a convex piece narrower than this (minimum width) is a sliver
+MIN_AREA_M2 = 1e-6  # polygons (and holes) of the shrunk foothold smaller than this vanish
 
 
-def steppable_area(layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSING_M,
-                   sole_half_m=None) -> shapely.MultiPolygon:
+def steppable_area(
+    layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSING_M, sole_half_m=None
+) -> shapely.MultiPolygon:
     """Union of the footholds, closed by closing_m and shrunk by margin_m [m] (Figs. 3, 12).
 
     With sole_half_m = (hx, hy) the area is also eroded by the sole rectangle (feet facing +x),
@@ -78,23 +79,24 @@ def dilate_by_rectangle(area, half_x_m: float, half_y_m: float):
     The sum of a polygon and a convex set is the polygon united with the sweep of the set along
     each boundary edge, and each sweep is the convex hull of the set at the edge's two ends.
     """
-    corners = np.array([[-half_x_m, -half_y_m], [half_x_m, -half_y_m], [half_x_m, half_y_m],
-                        [-half_x_m, half_y_m]])
+    corners = np.array(
+        [[-half_x_m, -half_y_m], [half_x_m, -half_y_m], [half_x_m, half_y_m], [-half_x_m, half_y_m]]
+    )
     pieces = [area]
     for poly in getattr(area, "geoms", [area]):
         for ring in [poly.exterior, *poly.interiors]:
             xy = np.asarray(ring.coords)
             for a, b in zip(xy[:-1], xy[1:]):
-                pieces.append(shapely.MultiPoint(np.concatenate([a + corners, b + corners]))
-                              .convex_hull)
+                pieces.append(
+                    shapely.MultiPoint(np.concatenate([a + corners, b + corners])).convex_hull
+                )
     return shapely.union_all(pieces)
 
 
 def erode_by_rectangle(area, half_x_m: float, half_y_m: float):
     """Points whose rectangle [-hx, hx] x [-hy, hy] around them lies in the area (exact)."""
     if not (np.isfinite(half_x_m) and np.isfinite(half_y_m) and half_x_m >= 0 and half_y_m >= 0):
-        raise ValueError(f"sole_half_m: need two finite numbers >= 0, got "
-                         f"({half_x_m}, {half_y_m})")
+        raise ValueError(f"sole_half_m: need two finite numbers >= 0, got ({half_x_m}, {half_y_m})")
     if area.is_empty or (half_x_m == 0 and half_y_m == 0):
         return area
     pad = 2.0 * max(half_x_m, half_y_m) + 1.0
@@ -132,15 +134,17 @@ def _turn(points, i, j, k):
 
 def _is_convex(cycle, points) -> bool:
     n = len(cycle)
-    return all(_turn(points, cycle[i - 1], cycle[i], cycle[(i + 1) % n]) >= -COLLINEAR_TOL
-               for i in range(n))
+    return all(
+        _turn(points, cycle[i - 1], cycle[i], cycle[(i + 1) % n]) >= -COLLINEAR_TOL
+        for i in range(n)
+    )
 
 
 def _merge_cycles(a, b, u, v):
     """Join CCW cycles a (with edge u -> v) and b (with edge v -> u) across that edge."""
     ia, ib = a.index(v), b.index(u)
-    path_a = a[ia:] + a[:ia]          # v ... u
-    path_b = b[ib:] + b[:ib]          # u ... v
+    path_a = a[ia:] + a[:ia]  # v ... u
+    path_b = b[ib:] + b[:ib]  # u ... v
     return path_a[:-1] + path_b[:-1]  # v ... (u) ... before v
 
 
@@ -149,8 +153,11 @@ def _edges(cycle):
 
 
 def _strip_straight(cycle, points):
-    keep = [c for i, c in enumerate(cycle)
-            if abs(_turn(points, cycle[i - 1], c, cycle[(i + 1) % len(cycle)])) > COLLINEAR_TOL]
+    keep = [
+        c
+        for i, c in enumerate(cycle)
+        if abs(_turn(points, cycle[i - 1], c, cycle[(i + 1) % len(cycle)])) > COLLINEAR_TOL
+    ]
     return keep
 
 
@@ -162,7 +169,7 @@ def _area(cycle, points):
 def _reflex_cuts(poly: shapely.Polygon) -> list[shapely.LineString]:
     """Diagonals that join two reflex vertices and make both convex, shortest first, pairwise
     disjoint: the cuts an optimal partition of a staircase or comb-shaped foothold makes."""
-    poly = shapely.orient_polygons(poly)   # exterior CCW, holes CW: the interior is on the left
+    poly = shapely.orient_polygons(poly)  # exterior CCW, holes CW: the interior is on the left
     reflex = []
     for ring in [poly.exterior, *poly.interiors]:
         pts = np.asarray(ring.coords[:-1], dtype=np.float64)
@@ -174,8 +181,12 @@ def _reflex_cuts(poly: shapely.Polygon) -> list[shapely.LineString]:
     for (p, pa, pb), (q, qa, qb) in itertools.combinations(reflex, 2):
         d = q - p
         # Splits p's angle (from edge direction pa round to pb) and q's into two convex angles.
-        splits = (_cross2(pa, d) >= 0 and _cross2(d, pb) >= 0
-                  and _cross2(qa, -d) >= 0 and _cross2(-d, qb) >= 0)
+        splits = (
+            _cross2(pa, d) >= 0
+            and _cross2(d, pb) >= 0
+            and _cross2(qa, -d) >= 0
+            and _cross2(-d, qb) >= 0
+        )
         if not splits:
             continue
         inner = shapely.LineString([p + 1e-9 * d, q - 1e-9 * d])
@@ -264,8 +275,9 @@ def min_width_m(vertices) -> float:
     return float(min(widths))
 
 
-def convex_pieces(layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSING_M,
-                  sole_half_m=None) -> list[np.ndarray]:
+def convex_pieces(
+    layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSING_M, sole_half_m=None
+) -> list[np.ndarray]:
     """Convex pieces of a layout's shrunk steppable area, each (n, 2) CCW [m], ordered by
     centroid x then y (the order in which footstep.py tries them, Section V-B).
 
@@ -273,30 +285,39 @@ def convex_pieces(layout: Layout, *, margin_m=SHRINK_MARGIN_M, closing_m=CLOSING
     millimetres deep where footholds almost line up, and no landing point stays inside one.
     Leaving them out only removes steppable area, never adds any.
     """
-    area = steppable_area(layout, margin_m=margin_m, closing_m=closing_m,
-                          sole_half_m=sole_half_m)
-    pieces = [p for part in area.geoms for p in convex_partition(part)
-              if min_width_m(p) >= SLIVER_WIDTH_M]
+    area = steppable_area(layout, margin_m=margin_m, closing_m=closing_m, sole_half_m=sole_half_m)
+    pieces = [
+        p for part in area.geoms for p in convex_partition(part) if min_width_m(p) >= SLIVER_WIDTH_M
+    ]
     return sorted(pieces, key=lambda p: tuple(np.round(p.mean(axis=0), 9)))
 
 
-def region_set(layout: Layout, *, m_max: int, n_max: int, margin_m=SHRINK_MARGIN_M,
-               closing_m=CLOSING_M, sole_half_m=None) -> polygon.Polygon:
+def region_set(
+    layout: Layout,
+    *,
+    m_max: int,
+    n_max: int,
+    margin_m=SHRINK_MARGIN_M,
+    closing_m=CLOSING_M,
+    sole_half_m=None,
+) -> polygon.Polygon:
     """Padded region set of one layout: vertices (m_max, n_max, 2) [m], counts (m_max,).
 
     Raises ValueError if the layout needs more than m_max pieces or a piece has more than
     n_max vertices.
     """
-    pieces = convex_pieces(layout, margin_m=margin_m, closing_m=closing_m,
-                           sole_half_m=sole_half_m)
+    pieces = convex_pieces(layout, margin_m=margin_m, closing_m=closing_m, sole_half_m=sole_half_m)
     if len(pieces) > m_max:
-        raise ValueError(f"m_max: the layout's steppable area has {len(pieces)} convex pieces, "
-                         f"more than m_max={m_max}")
+        raise ValueError(
+            f"m_max: the layout's steppable area has {len(pieces)} convex pieces, "
+            f"more than m_max={m_max}"
+        )
     polys = []
     for i, piece in enumerate(pieces):
         if len(piece) > n_max:
-            raise ValueError(f"n_max: convex piece {i} has {len(piece)} vertices, more than "
-                             f"n_max={n_max}")
+            raise ValueError(
+                f"n_max: convex piece {i} has {len(piece)} vertices, more than n_max={n_max}"
+            )
         polys.append(polygon.from_points(piece, n_max))
     return polygon.stack(polys, m_max, n_max)
 
@@ -322,16 +343,27 @@ def reachable_rect(support_xy_m, support_yaw_rad, swing_is_left, reach: Reachabl
     side = jnp.where(swing_is_left, 1.0, -1.0)
     y_a, y_b = side * reach.y_min_m, side * reach.y_max_m
     y_lo, y_hi = jnp.minimum(y_a, y_b), jnp.maximum(y_a, y_b)
-    local = jnp.stack([jnp.stack([reach.x_min_m, y_lo]), jnp.stack([reach.x_max_m, y_lo]),
-                       jnp.stack([reach.x_max_m, y_hi]), jnp.stack([reach.x_min_m, y_hi])])
+    local = jnp.stack(
+        [
+            jnp.stack([reach.x_min_m, y_lo]),
+            jnp.stack([reach.x_max_m, y_lo]),
+            jnp.stack([reach.x_max_m, y_hi]),
+            jnp.stack([reach.x_min_m, y_hi]),
+        ]
+    )
     c, s = jnp.cos(support_yaw_rad), jnp.sin(support_yaw_rad)
     rot = jnp.stack([jnp.stack([c, -s]), jnp.stack([s, c])])
     rect = polygon.Polygon(vertices_m=local, count=jnp.asarray(4, jnp.int32))
     return polygon.transform(rect, rot, support_xy_m)
 
 
-def reachable_regions(regions: polygon.Polygon, support_xy_m, support_yaw_rad, swing_is_left,
-                      reach: ReachableRect = ReachableRect()) -> polygon.Polygon:
+def reachable_regions(
+    regions: polygon.Polygon,
+    support_xy_m,
+    support_yaw_rad,
+    swing_is_left,
+    reach: ReachableRect = ReachableRect(),
+) -> polygon.Polygon:
     """Each region intersected with the reachable rectangle (Section IV-B, Fig. 4; JAX).
 
     regions: vertices (M_MAX, N_MAX, 2), counts (M_MAX,). Returns vertices

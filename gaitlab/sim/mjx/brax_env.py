@@ -48,16 +48,16 @@ def scene_for(cfg: MjxConfig, layout: Layout, inputs: MjxInputs) -> Scene:
     """The Scene of one layout and its EnvInputs (host side)."""
     m = mjx.put_model(cfg.model())
     batched, in_axes = stones.randomize(m, terrain.stack_layouts([layout]))
-    model = jax.tree_util.tree_map(lambda x, axis: x if axis is None else x[0], batched, in_axes,
-                                   is_leaf=lambda x: x is None)
+    model = jax.tree_util.tree_map(
+        lambda x, axis: x if axis is None else x[0], batched, in_axes, is_leaf=lambda x: x is None
+    )
     return Scene(model=model, inputs=inputs)
 
 
 class PushRecoveryEnv(brax.envs.base.Env):
     """The humanoid pushed on stepping stones (module docstring); `sys` is a Scene."""
 
-    def __init__(self, cfg: MjxConfig, params: ControllerParams,
-                 scene: Scene):
+    def __init__(self, cfg: MjxConfig, params: ControllerParams, scene: Scene):
         mc = cfg.model()
         self.cfg, self.params, self.sys = cfg, params, scene
         self.d_template = mjx.put_data(mc, mujoco.MjData(mc))
@@ -66,18 +66,22 @@ class PushRecoveryEnv(brax.envs.base.Env):
     def reset(self, rng: jax.Array) -> brax.envs.base.State:
         """The scene's initial state (EnvInputs.qpos0/qvel0; rng draws nothing)."""
         del rng
-        carry = mjx_rollout.init(self.cfg, self.sys.model, self.d_template, self.sys.inputs,
-                             self.params)
+        carry = mjx_rollout.init(
+            self.cfg, self.sys.model, self.d_template, self.sys.inputs, self.params
+        )
         zero = jnp.zeros((), carry.d.qpos.dtype)
-        return brax.envs.base.State(pipeline_state=carry, obs=carry.d.sensordata,
-                                    reward=zero, done=zero)
+        return brax.envs.base.State(
+            pipeline_state=carry, obs=carry.d.sensordata, reward=zero, done=zero
+        )
 
     def step(self, state: brax.envs.base.State, action: jax.Array) -> brax.envs.base.State:
-        carry, _, _ = mjx_rollout.step(self.cfg, self.sys.model, self.sys.inputs, self.params,
-                                   state.pipeline_state, action)
+        carry, _, _ = mjx_rollout.step(
+            self.cfg, self.sys.model, self.sys.inputs, self.params, state.pipeline_state, action
+        )
         running = (carry.outcome == outcomes.RUNNING).astype(state.reward.dtype)
-        return state.replace(pipeline_state=carry, obs=carry.d.sensordata, reward=running,
-                             done=1.0 - running)
+        return state.replace(
+            pipeline_state=carry, obs=carry.d.sensordata, reward=running, done=1.0 - running
+        )
 
     @property
     def observation_size(self) -> int:
@@ -92,8 +96,14 @@ class PushRecoveryEnv(brax.envs.base.Env):
         return "mjx"
 
 
-def randomize(scene: Scene, rng: jax.Array, *, cfg: MjxConfig, terrain_config: Mapping,
-              gap_range_m: tuple[float, float]) -> tuple[Scene, Scene]:
+def randomize(
+    scene: Scene,
+    rng: jax.Array,
+    *,
+    cfg: MjxConfig,
+    terrain_config: Mapping,
+    gap_range_m: tuple[float, float],
+) -> tuple[Scene, Scene]:
     """One random layout per env: (scene, rng (B, 2)) -> (batched scene, in_axes).
 
     Each key draws a gap width uniformly in gap_range_m [m] and a seed (the layout's random
@@ -105,24 +115,39 @@ def randomize(scene: Scene, rng: jax.Array, *, cfg: MjxConfig, terrain_config: M
     if rng.ndim != 2:
         raise ValueError(f"rng: expected a batch of keys (B, 2), got shape {rng.shape}")
     gap_lo, gap_hi = gap_range_m
-    gaps = np.asarray(jax.vmap(lambda k: jax.random.uniform(
-        jax.random.fold_in(k, 0), (), minval=gap_lo, maxval=gap_hi))(rng))
-    seeds = np.asarray(jax.vmap(lambda k: jax.random.randint(
-        jax.random.fold_in(k, 1), (), 1, 2 ** 31 - 1))(rng))
+    gaps = np.asarray(
+        jax.vmap(
+            lambda k: jax.random.uniform(jax.random.fold_in(k, 0), (), minval=gap_lo, maxval=gap_hi)
+        )(rng)
+    )
+    seeds = np.asarray(
+        jax.vmap(lambda k: jax.random.randint(jax.random.fold_in(k, 1), (), 1, 2**31 - 1))(rng)
+    )
     base = jax.device_get(scene.inputs)
     layouts, envs = [], []
     for gap, seed in zip(gaps, seeds):
-        layout = terrain.from_config({**terrain_config, "gap_width_m": float(gap)},
-                                     k_stones=cfg.k_stones, seed=int(seed))
+        layout = terrain.from_config(
+            {**terrain_config, "gap_width_m": float(gap)}, k_stones=cfg.k_stones, seed=int(seed)
+        )
         layouts.append(layout)
-        envs.append(mjx_inputs.env_inputs(
-            layout, cfg, int(base.strategy), float(base.push_force_n),
-            float(base.push_duration_s), float(base.push_direction_rad),
-            float(base.push_onset_s), seed=int(seed)))
+        envs.append(
+            mjx_inputs.env_inputs(
+                layout,
+                cfg,
+                int(base.strategy),
+                float(base.push_force_n),
+                float(base.push_duration_s),
+                float(base.push_direction_rad),
+                float(base.push_onset_s),
+                seed=int(seed),
+            )
+        )
     model, model_axes = stones.randomize(scene.model, terrain.stack_layouts(layouts))
     inputs = mjx_inputs.stack_inputs(envs)
-    return (Scene(model=model, inputs=inputs),
-            Scene(model=model_axes, inputs=jax.tree_util.tree_map(lambda _: 0, inputs)))
+    return (
+        Scene(model=model, inputs=inputs),
+        Scene(model=model_axes, inputs=jax.tree_util.tree_map(lambda _: 0, inputs)),
+    )
 
 
 def evaluate(env: brax.envs.base.Env, rng: jax.Array, n_ticks: int):

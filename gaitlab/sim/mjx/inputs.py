@@ -51,8 +51,7 @@ class MjxInputs:
 def footholds_for(layout: Layout, cfg: MjxConfig) -> Footholds:
     """Region set of a layout and each region's surface, host side: the height and upward unit
     normal of the highest stone top under the region's centroid (level at 0 where none is)."""
-    rs = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max,
-                            sole_half_m=robot.SOLE_HALF_M)
+    rs = regions.region_set(layout, m_max=cfg.m_max, n_max=cfg.n_max, sole_half_m=robot.SOLE_HALF_M)
     tops = np.zeros(cfg.m_max, np.float32)
     normals = np.tile(np.float32([0.0, 0.0, 1.0]), (cfg.m_max, 1))
     rot = terrain.rotation_matrix(np.asarray(layout.rpy_rad))
@@ -66,20 +65,37 @@ def footholds_for(layout: Layout, cfg: MjxConfig) -> Footholds:
             n = rot[k][:, 2]
             d = centroid - layout.top_center_m[k][:2]
             z = layout.top_center_m[k][2] - (n[0] * d[0] + n[1] * d[1]) / n[2]
-            inside = np.all(np.abs((rot[k].T @ (np.r_[centroid, z] - layout.top_center_m[k]))[:2])
-                            <= layout.half_size_m[k][:2] + 1e-9)
+            inside = np.all(
+                np.abs((rot[k].T @ (np.r_[centroid, z] - layout.top_center_m[k]))[:2])
+                <= layout.half_size_m[k][:2] + 1e-9
+            )
             if inside and z > best:
                 best, normals[i] = z, n
         tops[i] = best if np.isfinite(best) else 0.0
     return Footholds(regions=rs, top_z_m=tops, normal=normals)
 
 
-def env_inputs(layout: Layout, cfg: MjxConfig, strategy: int, push_force_n: float,
-               push_duration_s: float, push_direction_rad: float, push_onset_s: float,
-               seed: int) -> MjxInputs:
+def env_inputs(
+    layout: Layout,
+    cfg: MjxConfig,
+    strategy: int,
+    push_force_n: float,
+    push_duration_s: float,
+    push_direction_rad: float,
+    push_onset_s: float,
+    seed: int,
+) -> MjxInputs:
     """Inputs of one rollout (host side): regions, stone boxes, push, perturbed initial state."""
-    return rollout_inputs(layout_inputs(layout, cfg), cfg, strategy, push_force_n,
-                          push_duration_s, push_direction_rad, push_onset_s, seed)
+    return rollout_inputs(
+        layout_inputs(layout, cfg),
+        cfg,
+        strategy,
+        push_force_n,
+        push_duration_s,
+        push_direction_rad,
+        push_onset_s,
+        seed,
+    )
 
 
 class LayoutInputs(NamedTuple):
@@ -91,8 +107,9 @@ class LayoutInputs(NamedTuple):
     start_top_m: float
 
 
-def layout_inputs(layout: Layout, cfg: MjxConfig,
-                  footholds: Footholds | None = None) -> LayoutInputs:
+def layout_inputs(
+    layout: Layout, cfg: MjxConfig, footholds: Footholds | None = None
+) -> LayoutInputs:
     """The layout's share of EnvInputs: its footholds, stone boxes and lowest stone top, and
     the start's stone height (validated: a layout without a stone at the start is refused).
     footholds: the layout's `footholds_for`, where the caller built them already."""
@@ -109,15 +126,29 @@ def layout_inputs(layout: Layout, cfg: MjxConfig,
     tops = np.asarray(layout.top_center_m)[active, 2]
     if footholds is None:
         footholds = footholds_for(layout, cfg)
-    fields = dict(footholds=footholds, stone_center_m=f32(center),
-                  stone_rot=f32(rot), stone_half_m=f32(half), stone_active=active,
-                  top_min_z_m=f32(tops.min()))
+    fields = dict(
+        footholds=footholds,
+        stone_center_m=f32(center),
+        stone_rot=f32(rot),
+        stone_half_m=f32(half),
+        stone_active=active,
+        top_min_z_m=f32(tops.min()),
+    )
     return LayoutInputs(fields=fields, start_top_m=start_top)
 
 
-def rollout_inputs(shared: LayoutInputs, cfg: MjxConfig, strategy: int, push_force_n: float,
-                   push_duration_s: float, push_direction_rad: float, push_onset_s: float,
-                   seed: int, step_plan_m=None, goal_x_m=None) -> MjxInputs:
+def rollout_inputs(
+    shared: LayoutInputs,
+    cfg: MjxConfig,
+    strategy: int,
+    push_force_n: float,
+    push_duration_s: float,
+    push_direction_rad: float,
+    push_onset_s: float,
+    seed: int,
+    step_plan_m=None,
+    goal_x_m=None,
+) -> MjxInputs:
     """EnvInputs of one rollout from its layout's `layout_inputs`: the strategy, the push and
     the initial state of `seed` (scenarios.initial_state), settled onto the start's stone;
     step_plan_m (P,) [m] and goal_x_m [m]: a walk planned for this rollout (None: cfg's
@@ -127,12 +158,17 @@ def rollout_inputs(shared: LayoutInputs, cfg: MjxConfig, strategy: int, push_for
     qpos = start_state.settle_height(model, qpos, scratch)
     qpos[2] += shared.start_top_m
     return MjxInputs(
-        **shared.fields, strategy=np.int32(strategy),
-        push_force_n=f32(push_force_n), push_duration_s=f32(push_duration_s),
-        push_direction_rad=f32(push_direction_rad), push_onset_s=f32(push_onset_s),
-        qpos0=f32(qpos), qvel0=f32(qvel),
+        **shared.fields,
+        strategy=np.int32(strategy),
+        push_force_n=f32(push_force_n),
+        push_duration_s=f32(push_duration_s),
+        push_direction_rad=f32(push_direction_rad),
+        push_onset_s=f32(push_onset_s),
+        qpos0=f32(qpos),
+        qvel0=f32(qvel),
         step_plan_m=None if step_plan_m is None else f32(step_plan_m),
-        goal_x_m=None if goal_x_m is None else f32(goal_x_m))
+        goal_x_m=None if goal_x_m is None else f32(goal_x_m),
+    )
 
 
 def f32(x) -> np.ndarray:

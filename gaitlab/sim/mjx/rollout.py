@@ -33,8 +33,16 @@ from gaitlab.terrain import Layout
 
 # The mjx.Data fields a step reads or the controller reads next tick (sensordata); the rest are
 # recomputed from these by every mjx.step.
-_STATE_FIELDS = ("time", "qpos", "qvel", "act", "qacc_warmstart", "ctrl", "xfrc_applied",
-                 "sensordata")
+_STATE_FIELDS = (
+    "time",
+    "qpos",
+    "qvel",
+    "act",
+    "qacc_warmstart",
+    "ctrl",
+    "xfrc_applied",
+    "sensordata",
+)
 
 
 def push_fraction(t_s, dt_s, onset_s, duration_s):
@@ -68,30 +76,45 @@ def freeze_failed(running: jax.Array, d_new: mjx.Data, d: mjx.Data) -> mjx.Data:
     a failed rollout's derived fields are never read (a where over every field of mjx.Data
     would move the whole Data through memory each step).
     """
-    return d_new.replace(**{f: jnp.where(running, getattr(d_new, f), getattr(d, f))
-                            for f in _STATE_FIELDS})
+    return d_new.replace(
+        **{f: jnp.where(running, getattr(d_new, f), getattr(d, f)) for f in _STATE_FIELDS}
+    )
 
 
-def init(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: MjxInputs,
-         params: ControllerParams) -> Carry:
+def init(
+    cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: MjxInputs, params: ControllerParams
+) -> Carry:
     """The rollout's state before its first tick (env's initial state, forward kinematics)."""
     dtype = d_template.qpos.dtype
     params = params.replace(strategy=env.strategy)
-    d0 = mjx.forward(m, d_template.replace(qpos=env.qpos0, qvel=env.qvel0,
-                                           ctrl=env.qpos0[jnp.asarray(robot.ACT_QPOS_ADR)]))
-    return Carry(d=d0, st=controller.init_state(d0.sensordata, params, env.footholds),
-                 cmd=cfg.command(env.step_plan_m),
-                 outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
-                 failure_time_s=jnp.asarray(jnp.nan, dtype),
-                 stats=mjx_stats.CaptureStats.zeros(dtype))
+    d0 = mjx.forward(
+        m,
+        d_template.replace(
+            qpos=env.qpos0, qvel=env.qvel0, ctrl=env.qpos0[jnp.asarray(robot.ACT_QPOS_ADR)]
+        ),
+    )
+    return Carry(
+        d=d0,
+        st=controller.init_state(d0.sensordata, params, env.footholds),
+        cmd=cfg.command(env.step_plan_m),
+        outcome=jnp.asarray(outcomes.RUNNING, jnp.int32),
+        failure_time_s=jnp.asarray(jnp.nan, dtype),
+        stats=mjx_stats.CaptureStats.zeros(dtype),
+    )
 
 
 # The parts of `step`, each under a jax.named_scope of this name, in order.
 STEP_SCOPES = ("controller", "push", "physics", "failure", "statistics", "freeze")
 
 
-def step(cfg: MjxConfig, m: mjx.Model, env: MjxInputs, params: ControllerParams,
-         carry: Carry, action: jax.Array):
+def step(
+    cfg: MjxConfig,
+    m: mjx.Model,
+    env: MjxInputs,
+    params: ControllerParams,
+    carry: Carry,
+    action: jax.Array,
+):
     """One control tick and MJX step: returns (carry, controller telemetry, qpos).
 
     action (robot.NU,): a residual added to the controller's joint targets [rad] (zeros: the
@@ -111,10 +134,12 @@ def step(cfg: MjxConfig, m: mjx.Model, env: MjxInputs, params: ControllerParams,
             cmd = balance_command(cmd, st, e.cp_m, e.com_vel_mps)
         ctrl, st_new, tel = controller.tick(st, d.sensordata, cmd, env.footholds, params, dt)
     with jax.named_scope("push"):
-        direction = jnp.stack([jnp.cos(env.push_direction_rad), jnp.sin(env.push_direction_rad),
-                               jnp.zeros((), dtype)])
+        direction = jnp.stack(
+            [jnp.cos(env.push_direction_rad), jnp.sin(env.push_direction_rad), jnp.zeros((), dtype)]
+        )
         force = push_fraction(t, dt, env.push_onset_s, env.push_duration_s) * (
-            env.push_force_n * direction)
+            env.push_force_n * direction
+        )
         d_in = d.replace(ctrl=ctrl + action, xfrc_applied=torso_push(d, cfg.k_stones, force))
     with jax.named_scope("physics"):
         d_new = mjx.step(m, d_in)
@@ -130,8 +155,9 @@ def step(cfg: MjxConfig, m: mjx.Model, env: MjxInputs, params: ControllerParams,
         keep = new_out == outcomes.RUNNING
         d_kept = freeze_failed(keep, d_new, d)
         st_kept = jax.tree_util.tree_map(lambda x, y: jnp.where(keep, x, y), st_new, st)
-    carry = Carry(d=d_kept, st=st_kept, cmd=cmd, outcome=new_out,
-                  failure_time_s=new_fail, stats=stats)
+    carry = Carry(
+        d=d_kept, st=st_kept, cmd=cmd, outcome=new_out, failure_time_s=new_fail, stats=stats
+    )
     return carry, tel, d_kept.qpos
 
 
@@ -172,34 +198,50 @@ def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
     outcome, failure_time_s = carry.outcome, carry.failure_time_s
     rear_x = final_sole_x_m(carry, cfg.k_stones)
     if env.goal_x_m is not None:
-        outcome, failure_time_s = outcomes.latch(outcome, failure_time_s, outcomes.INCOMPLETE,
-                                                 rear_x < env.goal_x_m, carry.d.time)
+        outcome, failure_time_s = outcomes.latch(
+            outcome, failure_time_s, outcomes.INCOMPLETE, rear_x < env.goal_x_m, carry.d.time
+        )
     result = dict(
-        outcome=outcomes.finish(outcome), failure_time_s=failure_time_s,
+        outcome=outcomes.finish(outcome),
+        failure_time_s=failure_time_s,
         steps_done=carry.st.gait.steps_done,
-        landings_total=s.landings, landings_in_region=s.landings_in_region,
-        steps_to_recover=s.modified_steps, max_step_time_change_s=s.max_step_time_change_s,
-        max_cog_torque_nm=s.max_torque_nm, cog_torque_integral_nms=s.torque_integral_nms,
-        max_landing_cp_error_m=s.max_landing_cp_error_m, first_landing_x_m=first[0],
-        first_landing_y_m=first[1], first_landing_time_s=s.landing_time_s[0],
+        landings_total=s.landings,
+        landings_in_region=s.landings_in_region,
+        steps_to_recover=s.modified_steps,
+        max_step_time_change_s=s.max_step_time_change_s,
+        max_cog_torque_nm=s.max_torque_nm,
+        cog_torque_integral_nms=s.torque_integral_nms,
+        max_landing_cp_error_m=s.max_landing_cp_error_m,
+        first_landing_x_m=first[0],
+        first_landing_y_m=first[1],
+        first_landing_time_s=s.landing_time_s[0],
         impulse_ns=env.push_force_n * env.push_duration_s,
         commanded_angular_impulse_nms=s.commanded_impulse_nms,
         realized_angular_impulse_nms=s.realized_impulse_nms,
         angular_impulse_ratio=_ratio(s.realized_impulse_nms, s.commanded_impulse_nms),
         drive_angular_impulse_nms=s.drive_impulse_nms,
         drive_impulse_ratio=_ratio(s.drive_impulse_nms, s.commanded_impulse_nms),
-        contact_ticks=s.contact_ticks, contacts_dropped_at_cap=s.contacts_dropped,
+        contact_ticks=s.contact_ticks,
+        contacts_dropped_at_cap=s.contacts_dropped,
         landings_on_stone=s.landings_on_stone,
         landings_all_corners_on_stone=s.landings_all_corners_on_stone,
-        max_landing_tilt_error_rad=s.max_landing_tilt_error_rad, final_sole_x_m=rear_x,
-        env_steps=jnp.asarray(cfg.n_ticks, jnp.int32))
+        max_landing_tilt_error_rad=s.max_landing_tilt_error_rad,
+        final_sole_x_m=rear_x,
+        env_steps=jnp.asarray(cfg.n_ticks, jnp.int32),
+    )
     for i, label in enumerate(footstep.CASE_LABELS):
         result[f"case_counts_{label}"] = s.case_counts[i]
     return result
 
 
-def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: MjxInputs,
-            params: ControllerParams, record_every: int = 0):
+def rollout(
+    cfg: MjxConfig,
+    m: mjx.Model,
+    d_template: mjx.Data,
+    env: MjxInputs,
+    params: ControllerParams,
+    record_every: int = 0,
+):
     """One episode on MJX (a scan of `step` with zero actions from `init`).
 
     Returns (results dict of scalars, trace or None). With record_every > 0 the trace holds
@@ -213,19 +255,23 @@ def rollout(cfg: MjxConfig, m: mjx.Model, d_template: mjx.Data, env: MjxInputs,
 
     carry0 = init(cfg, m, d_template, env, params)
     if record_every > 0:
+
         def outer(carry, _):
             carry, (tels, qs) = jax.lax.scan(tick, carry, None, length=record_every)
             return carry, jax.tree_util.tree_map(lambda x: x[-1], (tels, qs))
+
         carry, trace = jax.lax.scan(outer, carry0, None, length=cfg.n_ticks // record_every)
     else:
-        carry, _ = jax.lax.scan(lambda c, x: (tick(c, x)[0], None), carry0, None,
-                                length=cfg.n_ticks)
+        carry, _ = jax.lax.scan(
+            lambda c, x: (tick(c, x)[0], None), carry0, None, length=cfg.n_ticks
+        )
         trace = None
     return results(cfg, env, carry), trace
 
 
-def batched_rollout(cfg: MjxConfig, layouts: Layout, params: ControllerParams,
-                    record_every: int = 0):
+def batched_rollout(
+    cfg: MjxConfig, layouts: Layout, params: ControllerParams, record_every: int = 0
+):
     """jit(vmap(rollout)) over envs with per-env stones: returns f(env_inputs) -> results.
 
     layouts: one Layout per env (leading axis B), used to batch the model's stone fields.

@@ -12,7 +12,7 @@ from gaitlab.terrain import Layout
 
 # MJX contact caps (stones.scene_spec): 8 sole spheres, each touching at most two geoms.
 CONTACT_CAP = 16
-SOLVER_ITERATIONS, LS_ITERATIONS = 4, 8   # the humanoid's MJCF's Newton settings
+SOLVER_ITERATIONS, LS_ITERATIONS = 4, 8  # the humanoid's MJCF's Newton settings
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,18 +40,27 @@ class MjxConfig:
 
     def __post_init__(self):
         if self.k_stones < 1 or self.m_max < 1 or self.n_max < 3:
-            raise ValueError(f"k_stones, m_max, n_max: need >= 1, >= 1, >= 3; got "
-                             f"{self.k_stones}, {self.m_max}, {self.n_max}")
+            raise ValueError(
+                f"k_stones, m_max, n_max: need >= 1, >= 1, >= 3; got "
+                f"{self.k_stones}, {self.m_max}, {self.n_max}"
+            )
         if not self.episode_s > 0:
             raise ValueError(f"episode_s: must be > 0, got {self.episode_s}")
         if self.solver_iterations < 1 or self.ls_iterations < 1:
-            raise ValueError(f"solver_iterations, ls_iterations: need >= 1; got "
-                             f"{self.solver_iterations}, {self.ls_iterations}")
+            raise ValueError(
+                f"solver_iterations, ls_iterations: need >= 1; got "
+                f"{self.solver_iterations}, {self.ls_iterations}"
+            )
 
     def model(self) -> mujoco.MjModel:
         """The scene of this configuration (stone pool, contact caps, solver), MuJoCo C."""
-        return scene_model(self.k_stones, self.max_contact_points, self.max_geom_pairs,
-                           self.solver_iterations, self.ls_iterations)
+        return scene_model(
+            self.k_stones,
+            self.max_contact_points,
+            self.max_geom_pairs,
+            self.solver_iterations,
+            self.ls_iterations,
+        )
 
     @property
     def n_ticks(self) -> int:
@@ -67,14 +76,23 @@ class MjxConfig:
 
 
 @functools.lru_cache(maxsize=4)
-def scene_model(k_stones: int, max_contact_points: int = CONTACT_CAP,
-                max_geom_pairs: int = CONTACT_CAP, solver_iterations: int = SOLVER_ITERATIONS,
-                ls_iterations: int = LS_ITERATIONS) -> mujoco.MjModel:
+def scene_model(
+    k_stones: int,
+    max_contact_points: int = CONTACT_CAP,
+    max_geom_pairs: int = CONTACT_CAP,
+    solver_iterations: int = SOLVER_ITERATIONS,
+    ls_iterations: int = LS_ITERATIONS,
+) -> mujoco.MjModel:
     """The humanoid with a pit floor and a parked pool of k_stones stones (MuJoCo C model),
     with MJX's contact caps and the Newton solver's iteration caps."""
     feet = [g for side in robot.SOLE_CONTACT_GEOMS for g in side]
-    spec = stones.scene_spec(robot.MJCF_PATH, k_stones=k_stones, foot_geoms=feet,
-                             max_contact_points=max_contact_points, max_geom_pairs=max_geom_pairs)
+    spec = stones.scene_spec(
+        robot.MJCF_PATH,
+        k_stones=k_stones,
+        foot_geoms=feet,
+        max_contact_points=max_contact_points,
+        max_geom_pairs=max_geom_pairs,
+    )
     spec.option.iterations, spec.option.ls_iterations = solver_iterations, ls_iterations
     return spec.compile()
 
@@ -95,11 +113,18 @@ def ids(k_stones: int) -> Ids:
     feet = tuple(body(n) for n in robot.FOOT_BODIES)
     non_foot = tuple(i for i in range(1, m.nbody) if i not in feet)
     return Ids(
-        torso=body(robot.TORSO_BODY), feet=feet, non_foot_bodies=non_foot,
-        ankle_sites=tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
-                          for n in robot.ANKLE_SITES),
-        sole_geoms=tuple(mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g)
-                         for side in robot.SOLE_CONTACT_GEOMS for g in side))
+        torso=body(robot.TORSO_BODY),
+        feet=feet,
+        non_foot_bodies=non_foot,
+        ankle_sites=tuple(
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n) for n in robot.ANKLE_SITES
+        ),
+        sole_geoms=tuple(
+            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+            for side in robot.SOLE_CONTACT_GEOMS
+            for g in side
+        ),
+    )
 
 
 @functools.lru_cache(maxsize=4)
@@ -116,7 +141,8 @@ HEADLIGHT_AMBIENT = 0.35
 def layout_model(layout: Layout) -> mujoco.MjModel:
     """The humanoid on the layout's stones and the pit floor (MuJoCo C model)."""
     feet = [g for side in robot.SOLE_CONTACT_GEOMS for g in side]
-    model = stones.scene_spec(robot.MJCF_PATH, k_stones=layout.k_stones, foot_geoms=feet,
-                              layout=layout).compile()
+    model = stones.scene_spec(
+        robot.MJCF_PATH, k_stones=layout.k_stones, foot_geoms=feet, layout=layout
+    ).compile()
     model.vis.headlight.ambient[:] = HEADLIGHT_AMBIENT
     return model

@@ -74,21 +74,34 @@ class CaptureStats:
     @classmethod
     def zeros(cls, dtype):
         zi, zf = jnp.asarray(0, jnp.int32), jnp.asarray(0.0, dtype)
-        return cls(landings=zi, landings_before_push=zi, landings_in_region=zi,
-                   landing_xy_m=jnp.full((MAX_LANDINGS, 2), jnp.nan, dtype),
-                   landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype), modified_steps=zi,
-                   max_step_time_change_s=zf, max_torque_nm=zf, torque_integral_nms=zf,
-                   max_landing_cp_error_m=zf, case_counts=jnp.zeros(6, jnp.int32),
-                   contact_ticks=zi, contacts_dropped=zi, commanded_impulse_nms=zf,
-                   realized_impulse_nms=zf, drive_impulse_nms=zf,
-                   angmom_prev_nms=jnp.zeros(3, dtype), drive_angmom_prev_nms=jnp.zeros(3, dtype),
-                   torque_prev_nm=jnp.zeros(2, dtype), push_moment_prev_nm=jnp.zeros(3, dtype),
-                   landings_on_stone=zi, landings_all_corners_on_stone=zi,
-                   max_landing_tilt_error_rad=zf)
+        return cls(
+            landings=zi,
+            landings_before_push=zi,
+            landings_in_region=zi,
+            landing_xy_m=jnp.full((MAX_LANDINGS, 2), jnp.nan, dtype),
+            landing_time_s=jnp.full((MAX_LANDINGS,), jnp.nan, dtype),
+            modified_steps=zi,
+            max_step_time_change_s=zf,
+            max_torque_nm=zf,
+            torque_integral_nms=zf,
+            max_landing_cp_error_m=zf,
+            case_counts=jnp.zeros(6, jnp.int32),
+            contact_ticks=zi,
+            contacts_dropped=zi,
+            commanded_impulse_nms=zf,
+            realized_impulse_nms=zf,
+            drive_impulse_nms=zf,
+            angmom_prev_nms=jnp.zeros(3, dtype),
+            drive_angmom_prev_nms=jnp.zeros(3, dtype),
+            torque_prev_nm=jnp.zeros(2, dtype),
+            push_moment_prev_nm=jnp.zeros(3, dtype),
+            landings_on_stone=zi,
+            landings_all_corners_on_stone=zi,
+            max_landing_tilt_error_rad=zf,
+        )
 
 
-def sole_on_stone(corners_m, sole_normal, stone_center_m, stone_rot, stone_half_m,
-                  stone_active):
+def sole_on_stone(corners_m, sole_normal, stone_center_m, stone_rot, stone_half_m, stone_active):
     """The sole of a foot against the stone under its centre: (tilt_error_rad, all_corners_on,
     on_stone).
 
@@ -100,19 +113,19 @@ def sole_on_stone(corners_m, sole_normal, stone_center_m, stone_rot, stone_half_
     top's normal (atan2 of their cross and dot products, exact near 0); all_corners_on: every
     corner projected along that normal lies on its top face. Both 0 / False without a stone.
     """
-    top = stone_center_m + stone_rot[:, :, 2] * stone_half_m[:, 2:3]      # (K, 3) top centres
+    top = stone_center_m + stone_rot[:, :, 2] * stone_half_m[:, 2:3]  # (K, 3) top centres
     centre = jnp.mean(corners_m, axis=0)
-    local = jnp.einsum("kji,kj->ki", stone_rot, centre[None] - top)        # R^T (p - top)
+    local = jnp.einsum("kji,kj->ki", stone_rot, centre[None] - top)  # R^T (p - top)
     under = stone_active & jnp.all(jnp.abs(local[:, :2]) <= stone_half_m[:, :2], axis=-1)
     k = jnp.argmax(jnp.where(under, top[:, 2], -jnp.inf))
     on_stone = jnp.any(under)
     normal = stone_rot[k][:, 2]
-    tilt = jnp.arctan2(jnp.linalg.norm(jnp.cross(sole_normal, normal)),
-                       jnp.dot(sole_normal, normal))
-    corner_local = (corners_m - top[k]) @ stone_rot[k]                     # (4, 3) R^T (c - top)
+    tilt = jnp.arctan2(
+        jnp.linalg.norm(jnp.cross(sole_normal, normal)), jnp.dot(sole_normal, normal)
+    )
+    corner_local = (corners_m - top[k]) @ stone_rot[k]  # (4, 3) R^T (c - top)
     corners_on = jnp.all(jnp.abs(corner_local[:, :2]) <= stone_half_m[k, None, :2])
-    return (jnp.where(on_stone, tilt, 0.0).astype(corners_m.dtype), on_stone & corners_on,
-            on_stone)
+    return (jnp.where(on_stone, tilt, 0.0).astype(corners_m.dtype), on_stone & corners_on, on_stone)
 
 
 # The joints whose velocities make drive_impulse_nms: those an arm drive moves (the arms and the
@@ -127,16 +140,18 @@ def drive_tables() -> dict:
     joints' dof addresses; moves (nbody, J) whether dof j moves body b (j acts on b or an
     ancestor); mass_kg (nbody,); inertia (nbody, 3) principal inertias [kg m^2]."""
     m = robot.load_model()
-    dofs = np.array([m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
-                     for n in DRIVE_JOINTS])
+    dofs = np.array(
+        [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in DRIVE_JOINTS]
+    )
     moves = np.zeros((m.nbody, len(dofs)))
     for b in range(m.nbody):
         a = b
         while a > 0:
             moves[b] += m.dof_bodyid[dofs] == a
             a = m.body_parentid[a]
-    return dict(dofs=dofs, moves=moves, mass_kg=np.array(m.body_mass),
-                inertia=np.array(m.body_inertia))
+    return dict(
+        dofs=dofs, moves=moves, mass_kg=np.array(m.body_mass), inertia=np.array(m.body_inertia)
+    )
 
 
 def drive_angular_momentum(cdof, xipos, ximat, com_m, qvel) -> jax.Array:
@@ -153,19 +168,20 @@ def drive_angular_momentum(cdof, xipos, ximat, com_m, qvel) -> jax.Array:
     t = drive_tables()
     dtype = qvel.dtype
     dofs = jnp.asarray(t["dofs"])
-    axes = cdof[dofs] * qvel[dofs][:, None]                          # (J, 6)
-    vel = jnp.asarray(t["moves"], dtype) @ axes                      # (nbody, 6)
+    axes = cdof[dofs] * qvel[dofs][:, None]  # (J, 6)
+    vel = jnp.asarray(t["moves"], dtype) @ axes  # (nbody, 6)
     w, v_o = vel[:, :3], vel[:, 3:]
     r = xipos - com_m[None]
     inert = jnp.asarray(t["inertia"], dtype)
-    w_local = jnp.einsum("bji,bj->bi", ximat, w)                    # R^T w
-    spin = jnp.einsum("bij,bj->bi", ximat, inert * w_local)          # R diag(I) R^T w
+    w_local = jnp.einsum("bji,bj->bi", ximat, w)  # R^T w
+    spin = jnp.einsum("bij,bj->bi", ximat, inert * w_local)  # R diag(I) R^T w
     orbit = jnp.asarray(t["mass_kg"], dtype)[:, None] * jnp.cross(r, v_o + jnp.cross(w, r))
     return jnp.sum(spin + orbit, 0)
 
 
-def angular_impulse_update(stats: CaptureStats, angmom_nms, drive_angmom_nms, torque_nm,
-                           push_moment_nm, counting, dt) -> CaptureStats:
+def angular_impulse_update(
+    stats: CaptureStats, angmom_nms, drive_angmom_nms, torque_nm, push_moment_nm, counting, dt
+) -> CaptureStats:
     """The angular impulse statistics after one tick (CaptureStats' fields).
 
     The change of the angular momenta since the previous tick, angmom_nms - angmom_prev_nms
@@ -190,7 +206,8 @@ def angular_impulse_update(stats: CaptureStats, angmom_nms, drive_angmom_nms, to
         angmom_prev_nms=angmom_nms.astype(dtype),
         drive_angmom_prev_nms=drive_angmom_nms.astype(dtype),
         torque_prev_nm=jnp.where(counting, torque_nm, 0.0).astype(dtype),
-        push_moment_prev_nm=push_moment_nm.astype(dtype))
+        push_moment_prev_nm=push_moment_nm.astype(dtype),
+    )
 
 
 def update(m, env, ids, st, tel, stats, d, d_new, alive, t, dt) -> CaptureStats:
@@ -203,11 +220,13 @@ def update(m, env, ids, st, tel, stats, d, d_new, alive, t, dt) -> CaptureStats:
     step applied)."""
     dtype = d_new.qpos.dtype
     landed = tel.steps_done > st.gait.steps_done
-    side = 1 - st.gait.stance_side                       # the foot that was swinging
+    side = 1 - st.gait.stance_side  # the foot that was swinging
     ankle = d_new.site_xpos[jnp.asarray(ids.ankle_sites)][side]
     sole = ankle[:2] + jnp.asarray(robot.SOLE_CENTER_M, dtype)
-    in_region = jnp.min(jax.vmap(polygon.distance, in_axes=(0, None))(
-        env.footholds.regions, sole)) <= LANDING_TOLERANCE_M
+    in_region = (
+        jnp.min(jax.vmap(polygon.distance, in_axes=(0, None))(env.footholds.regions, sole))
+        <= LANDING_TOLERANCE_M
+    )
     after = t >= env.push_onset_s
     count = alive & after
     n_after = stats.landings - stats.landings_before_push
@@ -215,7 +234,7 @@ def update(m, env, ids, st, tel, stats, d, d_new, alive, t, dt) -> CaptureStats:
     record = landed & count & (n_after < MAX_LANDINGS)
     moved = jnp.sqrt(jnp.sum((ankle[:2] - st.nominal_landing_m[:2]) ** 2)) > 0.02
     time_change = jnp.abs(st.gait.phase_time_s + dt - st.nominal_duration_s)
-    torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm ** 2))
+    torque = jnp.sqrt(jnp.sum(tel.cog_torque_nm**2))
     touching, dropped = mjx_checks.contacts_dropped(m, d_new)
     # Angular momenta of the state this step started from (its sensors and kinematics are in
     # d_new), and the push's moment about the COM over the coming interval.
@@ -224,37 +243,48 @@ def update(m, env, ids, st, tel, stats, d, d_new, alive, t, dt) -> CaptureStats:
     com = sensors[slice(*robot.SENSOR_SLICES["com_pos"])]
     drive_angmom = drive_angular_momentum(d_new.cdof, d_new.xipos, d_new.ximat, com, d.qvel)
     push_moment = jnp.cross(d_new.xipos[ids.torso] - com, d_new.xfrc_applied[ids.torso, :3])
-    impulse = angular_impulse_update(stats, angmom, drive_angmom, tel.cog_torque_nm,
-                                     push_moment, count, dt)
+    impulse = angular_impulse_update(
+        stats, angmom, drive_angmom, tel.cog_torque_nm, push_moment, count, dt
+    )
     stats = jax.tree_util.tree_map(lambda new, old: jnp.where(alive, new, old), impulse, stats)
     corners = d_new.geom_xpos[jnp.asarray(ids.sole_geoms).reshape(2, -1)[side]]
     sole_normal = d_new.site_xmat[jnp.asarray(ids.ankle_sites)][side][:, 2]
     tilt_error, all_on, on_stone = sole_on_stone(
-        corners, sole_normal, env.stone_center_m, env.stone_rot, env.stone_half_m,
-        env.stone_active)
+        corners, sole_normal, env.stone_center_m, env.stone_rot, env.stone_half_m, env.stone_active
+    )
     landing = landed & alive
     return stats.replace(
         landings=stats.landings + (landed & alive),
         landings_before_push=stats.landings_before_push + (landed & alive & ~after),
         landings_in_region=stats.landings_in_region + (landed & alive & in_region),
-        landing_xy_m=stats.landing_xy_m.at[k].set(
-            jnp.where(record, sole, stats.landing_xy_m[k])),
+        landing_xy_m=stats.landing_xy_m.at[k].set(jnp.where(record, sole, stats.landing_xy_m[k])),
         landing_time_s=stats.landing_time_s.at[k].set(
-            jnp.where(record, d_new.time, stats.landing_time_s[k])),
+            jnp.where(record, d_new.time, stats.landing_time_s[k])
+        ),
         modified_steps=stats.modified_steps + (landed & count & moved),
-        max_step_time_change_s=jnp.where(landed & count, jnp.maximum(
-            stats.max_step_time_change_s, time_change), stats.max_step_time_change_s),
-        max_torque_nm=jnp.where(count, jnp.maximum(stats.max_torque_nm, torque),
-                                stats.max_torque_nm),
+        max_step_time_change_s=jnp.where(
+            landed & count,
+            jnp.maximum(stats.max_step_time_change_s, time_change),
+            stats.max_step_time_change_s,
+        ),
+        max_torque_nm=jnp.where(
+            count, jnp.maximum(stats.max_torque_nm, torque), stats.max_torque_nm
+        ),
         torque_integral_nms=stats.torque_integral_nms + jnp.where(count, dt * torque, 0.0),
-        max_landing_cp_error_m=jnp.where(landed & count, jnp.maximum(
-            stats.max_landing_cp_error_m, jnp.sqrt(jnp.sum((tel.cp_m - sole) ** 2))),
-            stats.max_landing_cp_error_m),
-        case_counts=stats.case_counts + jnp.where(
-            count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0),
+        max_landing_cp_error_m=jnp.where(
+            landed & count,
+            jnp.maximum(stats.max_landing_cp_error_m, jnp.sqrt(jnp.sum((tel.cp_m - sole) ** 2))),
+            stats.max_landing_cp_error_m,
+        ),
+        case_counts=stats.case_counts
+        + jnp.where(count & (tel.case >= 0), jax.nn.one_hot(tel.case, 6, dtype=jnp.int32), 0),
         contact_ticks=stats.contact_ticks + jnp.where(alive, touching, 0),
         contacts_dropped=stats.contacts_dropped + jnp.where(alive, dropped, 0),
         landings_on_stone=stats.landings_on_stone + (landing & on_stone),
         landings_all_corners_on_stone=stats.landings_all_corners_on_stone + (landing & all_on),
-        max_landing_tilt_error_rad=jnp.where(landing & on_stone, jnp.maximum(
-            stats.max_landing_tilt_error_rad, tilt_error), stats.max_landing_tilt_error_rad))
+        max_landing_tilt_error_rad=jnp.where(
+            landing & on_stone,
+            jnp.maximum(stats.max_landing_tilt_error_rad, tilt_error),
+            stats.max_landing_tilt_error_rad,
+        ),
+    )

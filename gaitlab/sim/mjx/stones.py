@@ -28,8 +28,8 @@ FOOT_CONTYPE, FOOT_CONAFFINITY = 1, 0
 TERRAIN_CONTYPE, TERRAIN_CONAFFINITY = 0, 1
 STONE_PREFIX = "stone_"
 FLOOR_NAME = "pit_floor"
-PARK_Z_M = PIT_FLOOR_Z_M - 10.0   # parked stones sit this low, far below the pit floor
-PARK_HALF_SIZE_M = 0.05           # and are this small
+PARK_Z_M = PIT_FLOOR_Z_M - 10.0  # parked stones sit this low, far below the pit floor
+PARK_HALF_SIZE_M = 0.05  # and are this small
 STONE_FRICTION = (1.0, 0.005, 0.0001)
 STONE_RGBA = (0.55, 0.55, 0.52, 1.0)
 FLOOR_RGBA = (0.25, 0.2, 0.18, 1.0)
@@ -41,8 +41,15 @@ def quat_from_rpy(rpy_rad) -> np.ndarray:
     cr, sr = np.cos(half[..., 0]), np.sin(half[..., 0])
     cp, sp = np.cos(half[..., 1]), np.sin(half[..., 1])
     cy, sy = np.cos(half[..., 2]), np.sin(half[..., 2])
-    return np.stack([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy], axis=-1)
+    return np.stack(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ],
+        axis=-1,
+    )
 
 
 def stone_geom_fields(layout: Layout) -> dict[str, np.ndarray]:
@@ -73,10 +80,16 @@ def _set_bits(geom, contype, conaffinity):
     geom.contype, geom.conaffinity = contype, conaffinity
 
 
-def scene_spec(robot: str | os.PathLike | mujoco.MjSpec, *, k_stones: int,
-               foot_geoms: Sequence[str], layout: Layout | None = None,
-               friction=STONE_FRICTION, max_contact_points: int = -1,
-               max_geom_pairs: int = -1) -> mujoco.MjSpec:
+def scene_spec(
+    robot: str | os.PathLike | mujoco.MjSpec,
+    *,
+    k_stones: int,
+    foot_geoms: Sequence[str],
+    layout: Layout | None = None,
+    friction=STONE_FRICTION,
+    max_contact_points: int = -1,
+    max_geom_pairs: int = -1,
+) -> mujoco.MjSpec:
     """The robot (an MJCF path or an MjSpec, which is copied) with the pit floor and K stones.
 
     foot_geoms get contype FOOT_CONTYPE / conaffinity FOOT_CONAFFINITY; every other robot
@@ -89,13 +102,17 @@ def scene_spec(robot: str | os.PathLike | mujoco.MjSpec, *, k_stones: int,
     ValueError for an unknown foot geom, a layout of another K, or a robot that already has
     stone names.
     """
-    spec = robot.copy() if isinstance(robot, mujoco.MjSpec) else mujoco.MjSpec.from_file(
-        os.fspath(robot))
+    spec = (
+        robot.copy()
+        if isinstance(robot, mujoco.MjSpec)
+        else mujoco.MjSpec.from_file(os.fspath(robot))
+    )
     if k_stones < 1:
         raise ValueError(f"k_stones: must be >= 1, got {k_stones}")
     if layout is not None and layout.k_stones != k_stones:
-        raise ValueError(f"layout: has {layout.k_stones} stone slots, the pool has "
-                         f"k_stones={k_stones}")
+        raise ValueError(
+            f"layout: has {layout.k_stones} stone slots, the pool has k_stones={k_stones}"
+        )
     names = {g.name for g in spec.geoms}
     missing = sorted(set(foot_geoms) - names)
     if missing:
@@ -103,8 +120,10 @@ def scene_spec(robot: str | os.PathLike | mujoco.MjSpec, *, k_stones: int,
     clash = sorted(n for n in names if n == FLOOR_NAME or n.startswith(STONE_PREFIX))
     if clash:
         raise ValueError(f"robot: geom names {clash} clash with the stone pool's names")
-    for name, cap in (("max_contact_points", max_contact_points),
-                      ("max_geom_pairs", max_geom_pairs)):
+    for name, cap in (
+        ("max_contact_points", max_contact_points),
+        ("max_geom_pairs", max_geom_pairs),
+    ):
         if not (isinstance(cap, int) and (cap == -1 or cap >= 1)):
             raise ValueError(f"{name}: must be -1 (no cap) or an integer >= 1, got {cap!r}")
         if cap > 0:
@@ -114,25 +133,39 @@ def scene_spec(robot: str | os.PathLike | mujoco.MjSpec, *, k_stones: int,
             _set_bits(geom, FOOT_CONTYPE, FOOT_CONAFFINITY)
         else:
             _set_bits(geom, 0, 0)
-    floor = spec.worldbody.add_geom(name=FLOOR_NAME, type=mujoco.mjtGeom.mjGEOM_PLANE,
-                                    pos=[0.0, 0.0, PIT_FLOOR_Z_M], size=[0.0, 0.0, 0.05],
-                                    friction=friction, rgba=FLOOR_RGBA)
+    floor = spec.worldbody.add_geom(
+        name=FLOOR_NAME,
+        type=mujoco.mjtGeom.mjGEOM_PLANE,
+        pos=[0.0, 0.0, PIT_FLOOR_Z_M],
+        size=[0.0, 0.0, 0.05],
+        friction=friction,
+        rgba=FLOOR_RGBA,
+    )
     _set_bits(floor, TERRAIN_CONTYPE, TERRAIN_CONAFFINITY)
-    parked = Layout(np.zeros((k_stones, 3)), np.zeros((k_stones, 3)), np.zeros((k_stones, 3)),
-                    np.zeros(k_stones, bool))
+    parked = Layout(
+        np.zeros((k_stones, 3)),
+        np.zeros((k_stones, 3)),
+        np.zeros((k_stones, 3)),
+        np.zeros(k_stones, bool),
+    )
     fields = stone_geom_fields(layout if layout is not None else parked)
     for i in range(k_stones):
         stone = spec.worldbody.add_geom(
-            name=f"{STONE_PREFIX}{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
-            pos=fields["geom_pos"][i], quat=fields["geom_quat"][i],
-            size=fields["geom_size"][i], friction=friction, rgba=STONE_RGBA)
+            name=f"{STONE_PREFIX}{i}",
+            type=mujoco.mjtGeom.mjGEOM_BOX,
+            pos=fields["geom_pos"][i],
+            quat=fields["geom_quat"][i],
+            size=fields["geom_size"][i],
+            friction=friction,
+            rgba=STONE_RGBA,
+        )
         _set_bits(stone, TERRAIN_CONTYPE, TERRAIN_CONAFFINITY)
     return spec
 
 
 def _geom_names(model: mujoco.MjModel | mjx.Model) -> list[str]:
     names = model.names
-    return [names[a:names.index(b"\0", a)].decode() for a in np.asarray(model.name_geomadr)]
+    return [names[a : names.index(b"\0", a)].decode() for a in np.asarray(model.name_geomadr)]
 
 
 def stone_ids(model: mujoco.MjModel | mjx.Model) -> np.ndarray:
@@ -153,8 +186,9 @@ def randomize(model: mjx.Model, layouts: Layout) -> tuple[mjx.Model, mjx.Model]:
     jax.vmap(f, in_axes=(in_axes, ...)).
     """
     if np.ndim(layouts.active) != 2:
-        raise ValueError(f"layouts: expected a batch (B, K), got active of shape "
-                         f"{np.shape(layouts.active)}")
+        raise ValueError(
+            f"layouts: expected a batch (B, K), got active of shape {np.shape(layouts.active)}"
+        )
     batch, k = np.shape(layouts.active)
     ids = stone_ids(model)
     if len(ids) != k:

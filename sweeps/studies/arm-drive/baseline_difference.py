@@ -20,8 +20,9 @@ import pathlib
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("scenario", help="paper-ditch or stones-push")
     parser.add_argument("--forces", default="378", help="push forces [N], comma-separated")
     parser.add_argument("--onsets", default=None, help="push onsets [s] (default: the scenario's)")
@@ -50,20 +51,34 @@ def main() -> None:
     forces = [float(f) for f in args.forces.split(",")]
     onsets = [float(o) for o in args.onsets.split(",")] if args.onsets else [None]
     trials = [(f, o) for f in forces for o in onsets]
-    cases = [runner.PushTrial(s, f, push_onset_s=o, gap_width_m=args.gap_width).resolve(sc)
-             for f, o in trials for s in ("full", "position+time")]
+    cases = [
+        runner.PushTrial(s, f, push_onset_s=o, gap_width_m=args.gap_width).resolve(sc)
+        for f, o in trials
+        for s in ("full", "position+time")
+    ]
     layouts = [sc.layout(c.gap_width_m) for c in cases]
-    envs = [mjx_inputs.env_inputs(lay, sc.cfg, int(footstep.strategy_from_name(c.strategy)),
-                                  c.push_force_n, c.push_duration_s, c.push_direction_rad,
-                                  c.push_onset_s, c.seed) for lay, c in zip(layouts, cases)]
+    envs = [
+        mjx_inputs.env_inputs(
+            lay,
+            sc.cfg,
+            int(footstep.strategy_from_name(c.strategy)),
+            c.push_force_n,
+            c.push_duration_s,
+            c.push_direction_rad,
+            c.push_onset_s,
+            c.seed,
+        )
+        for lay, c in zip(layouts, cases)
+    ]
     if sc.crouch_m:
         envs = [runner.crouched_start(sc, env, c.seed) for env, c in zip(envs, cases)]
     gait_fields = preset_fields(sc.preset).get("gait", {})
     if sc.initial_shift_s is not None:
         gait_fields["initial_shift_s"] = sc.initial_shift_s
     extra = {"arm_momentum_drive": args.drive} if args.drive else {}
-    params = ControllerParams.make("full", preset=sc.preset,
-                                   gait=gait.GaitParams(**gait_fields), **extra)
+    params = ControllerParams.make(
+        "full", preset=sc.preset, gait=gait.GaitParams(**gait_fields), **extra
+    )
     cfg = sc.cfg
     mc = cfg.model()
     batched, in_axes = stones.randomize(mjx.put_model(mc), terrain.stack_layouts(layouts))
@@ -73,16 +88,22 @@ def main() -> None:
     def one(m_env, env):
         def tick(c, _):
             c, _, _ = mjx_rollout.step(cfg, m_env, env, params, c, zero)
-            s = c.stats     # after the step: the state it started from and its command
-            return c, (s.angmom_prev_nms, s.drive_angmom_prev_nms, s.push_moment_prev_nm,
-                       s.torque_prev_nm, c.outcome)
+            s = c.stats  # after the step: the state it started from and its command
+            return c, (
+                s.angmom_prev_nms,
+                s.drive_angmom_prev_nms,
+                s.push_moment_prev_nm,
+                s.torque_prev_nm,
+                c.outcome,
+            )
 
         carry = mjx_rollout.init(cfg, m_env, template, env, params)
         carry, rec = jax.lax.scan(tick, carry, None, length=cfg.n_ticks)
         return mjx_rollout.results(cfg, env, carry), rec
 
-    results, rec = jax.device_get(jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))(
-        batched, mjx_inputs.stack_inputs(envs)))
+    results, rec = jax.device_get(
+        jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))(batched, mjx_inputs.stack_inputs(envs))
+    )
     angmom, drive, moment, torque = (np.asarray(x, np.float64) for x in rec[:4])
     # the change from tick k to k + 1 counts while the rollout still runs at k + 1 (a failed
     # rollout is frozen: its momenta stop changing, its last command stays in the record)
@@ -90,8 +111,8 @@ def main() -> None:
     dt = robot.TIMESTEP_S
     rows = []
     for i, (force, _onset) in enumerate(trials):
-        a, b = 2 * i, 2 * i + 1                                   # full, position+time
-        tau = np.where(running[a][:-1, None], torque[a][:-1], 0.0)   # drives tick k -> k+1
+        a, b = 2 * i, 2 * i + 1  # full, position+time
+        tau = np.where(running[a][:-1, None], torque[a][:-1], 0.0)  # drives tick k -> k+1
         size = np.linalg.norm(tau, axis=1)
         unit = np.where(size[:, None] > 0, tau / np.maximum(size, 1e-30)[:, None], 0.0)
 
@@ -102,23 +123,30 @@ def main() -> None:
             return float(np.sum(change[:, :2] * unit))  # noqa: B023 (called in this iteration)
 
         commanded = float(dt * size.sum())
-        row = dict(push_force_n=force, push_onset_s=cases[a].push_onset_s,
-                   outcome_full=int(results["outcome"][a]),
-                   outcome_position_time=int(results["outcome"][b]),
-                   commanded_nms=commanded, whole_full_nms=along(a, angmom),
-                   whole_position_time_nms=along(b, angmom),
-                   drive_full_nms=along(a, drive, False),
-                   drive_position_time_nms=along(b, drive, False))
+        row = dict(
+            push_force_n=force,
+            push_onset_s=cases[a].push_onset_s,
+            outcome_full=int(results["outcome"][a]),
+            outcome_position_time=int(results["outcome"][b]),
+            commanded_nms=commanded,
+            whole_full_nms=along(a, angmom),
+            whole_position_time_nms=along(b, angmom),
+            drive_full_nms=along(a, drive, False),
+            drive_position_time_nms=along(b, drive, False),
+        )
         row["difference_nms"] = row["whole_full_nms"] - row["whole_position_time_nms"]
         row["difference_ratio"] = row["difference_nms"] / commanded if commanded else None
         rows.append(row)
-        print(f"{args.scenario} {force:.0f} N at {row['push_onset_s']} s: commanded "
-              f"{commanded:.2f} N m s; whole body full {row['whole_full_nms']:+.2f}, "
-              f"position+time {row['whole_position_time_nms']:+.2f}, difference "
-              f"{row['difference_nms']:+.2f}"
-              + (f" ({100 * row['difference_ratio']:+.0f} %)" if commanded else "")
-              + f"; drive joints full {row['drive_full_nms']:+.2f}; outcomes "
-              f"{row['outcome_full']} / {row['outcome_position_time']}", flush=True)
+        print(
+            f"{args.scenario} {force:.0f} N at {row['push_onset_s']} s: commanded "
+            f"{commanded:.2f} N m s; whole body full {row['whole_full_nms']:+.2f}, "
+            f"position+time {row['whole_position_time_nms']:+.2f}, difference "
+            f"{row['difference_nms']:+.2f}"
+            + (f" ({100 * row['difference_ratio']:+.0f} %)" if commanded else "")
+            + f"; drive joints full {row['drive_full_nms']:+.2f}; outcomes "
+            f"{row['outcome_full']} / {row['outcome_position_time']}",
+            flush=True,
+        )
     if args.json:
         args.json.write_text(json.dumps(dict(scenario=args.scenario, rows=rows), indent=1) + "\n")
         print("wrote", args.json)

@@ -20,12 +20,17 @@ DIRECTIONS = {"+x": (1.0, 0.0), "-x": (-1.0, 0.0), "+y": (0.0, 1.0), "-y": (0.0,
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=pathlib.Path,
-                        default=pathlib.Path("results/arm-drive/deliverable.json"))
-    parser.add_argument("--drives", default=",".join(d.name.lower() for d in arm_drive.ArmDrive),
-                        help="comma-separated ArmDrive names (default: all)")
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--out", type=pathlib.Path, default=pathlib.Path("results/arm-drive/deliverable.json")
+    )
+    parser.add_argument(
+        "--drives",
+        default=",".join(d.name.lower() for d in arm_drive.ArmDrive),
+        help="comma-separated ArmDrive names (default: all)",
+    )
     args = parser.parse_args()
     out = {"share": drive_capacity.SHARE, "hold_s": drive_capacity.HOLD_S, "drives": {}}
     for name in args.drives.split(","):
@@ -34,10 +39,17 @@ def main() -> None:
         for label, direction in DIRECTIONS.items():
             t0 = time.perf_counter()
             rows[label] = drive_capacity.deliverable(drive, direction)
-            print(f"{drive.name} {label}: {rows[label]} ({time.perf_counter() - t0:.0f} s)",
-                  flush=True)
-        bound = {axis: {k: min(rows["+" + axis][k], rows["-" + axis][k])
-                        for k in ("torque_nm", "impulse_nms")} for axis in ("x", "y")}
+            print(
+                f"{drive.name} {label}: {rows[label]} ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+        bound = {
+            axis: {
+                k: min(rows["+" + axis][k], rows["-" + axis][k])
+                for k in ("torque_nm", "impulse_nms")
+            }
+            for axis in ("x", "y")
+        }
         out["drives"][drive.name.lower()] = dict(directions=rows, bound=bound)
         print(f"{drive.name} bound: {bound}", flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -19,8 +19,9 @@ QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("run", type=pathlib.Path, help="a sweep's results folder")
     parser.add_argument("--json", type=pathlib.Path, default=None, help="write the numbers here")
     parser.add_argument("--drive", default="arms_waist", help="the run's ArmDrive (its bound)")
@@ -36,7 +37,8 @@ def main() -> None:
     capacity = arm_drive.DELIVERABLE[arm_drive.ArmDrive[args.drive.upper()]].impulse_nms[1]
     # the ratios apply from RATIO_MIN_IMPULSE_NMS commanded on (NaN below)
     full = (rows["strategy"] == "full") & (
-        rows["commanded_angular_impulse_nms"] >= RATIO_MIN_IMPULSE_NMS)
+        rows["commanded_angular_impulse_nms"] >= RATIO_MIN_IMPULSE_NMS
+    )
     within = rows["commanded_angular_impulse_nms"] <= capacity
     out = {"capacity_nms": capacity, "groups": {}}
 
@@ -50,12 +52,15 @@ def main() -> None:
                 group[name] = dict(zip([f"q{int(100 * p)}" for p in QUANTILES], q.tolist()))
                 group[name]["share_at_least_0.8"] = float(np.mean(rows[name][sel] >= 0.8))
                 group[name]["share_negative"] = float(np.mean(rows[name][sel] < 0))
-                line += (f"\n  {name}: quantiles 10/25/50/75/90 % "
-                         + " ".join(f"{v:+.2f}" for v in q)
-                         + f"; >= 0.8 in {100 * group[name]['share_at_least_0.8']:.0f} %, "
-                         f"< 0 in {100 * group[name]['share_negative']:.0f} %")
+                line += (
+                    f"\n  {name}: quantiles 10/25/50/75/90 % "
+                    + " ".join(f"{v:+.2f}" for v in q)
+                    + f"; >= 0.8 in {100 * group[name]['share_at_least_0.8']:.0f} %, "
+                    f"< 0 in {100 * group[name]['share_negative']:.0f} %"
+                )
             group["commanded_nms_median"] = float(
-                np.median(rows["commanded_angular_impulse_nms"][sel]))
+                np.median(rows["commanded_angular_impulse_nms"][sel])
+            )
             line += f"\n  commanded impulse median {group['commanded_nms_median']:.1f} N m s"
         out["groups"][label] = group
         print(line)
@@ -70,8 +75,10 @@ def main() -> None:
     for force in np.unique(rows["push_force_n"]):
         for gap in np.unique(rows["gap_width_m"]):
             cell = (rows["push_force_n"] == force) & (rows["gap_width_m"] == gap)
-            k = {s: int(rows["success"][cell & (rows["strategy"] == s)].sum())
-                 for s in ("full", "position+time")}
+            k = {
+                s: int(rows["success"][cell & (rows["strategy"] == s)].sum())
+                for s in ("full", "position+time")
+            }
             n = int((cell & (rows["strategy"] == "full")).sum())
             cells[f"{force:.0f} N x {gap:g} m"] = dict(n=n, **k)
             print(f"  {force:.0f} N x {gap:g} m: {k['full']}/{n} / {k['position+time']}/{n}")

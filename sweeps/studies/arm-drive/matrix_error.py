@@ -9,8 +9,9 @@ import argparse
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--postures", type=int, default=150, help="random arm postures per case")
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args()
@@ -43,8 +44,12 @@ def main() -> None:
 
     lo, hi = robot.ARM_RANGE.reshape(8, 2).T
     rng = np.random.default_rng(args.seed)
-    cases = (("lean 10deg", 0, 0, 10), ("waist 0.05", 0, 0.05, 0), ("legs 0.1", 0.1, 0, 0),
-             ("legs 0.3", 0.3, 0, 0))
+    cases = (
+        ("lean 10deg", 0, 0, 10),
+        ("waist 0.05", 0, 0.05, 0),
+        ("legs 0.1", 0.1, 0, 0),
+        ("legs 0.3", 0.3, 0, 0),
+    )
     for mode, leg_amp, waist_amp, lean_deg in cases:
         errs, rel = [], []
         for _ in range(args.postures):
@@ -63,8 +68,10 @@ def main() -> None:
             e = np.abs(aw - a[:2]).max()
             errs.append(e)
             rel.append(e / np.abs(a[:2]).max())
-        print(f"{mode}: max abs {max(errs):.4f} kg m2, median {np.median(errs):.4f}, "
-              f"max rel to the largest entry {max(rel):.3f}")
+        print(
+            f"{mode}: max abs {max(errs):.4f} kg m2, median {np.median(errs):.4f}, "
+            f"max rel to the largest entry {max(rel):.3f}"
+        )
 
 
 if __name__ == "__main__":

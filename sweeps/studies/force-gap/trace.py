@@ -16,11 +16,15 @@ DT_S = 0.002
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("ids", type=int, nargs="+", help="rollout ids of the spec")
-    parser.add_argument("--spec", default="results/force-gap/spec.toml",
-                        help="the sweep's spec (default: results/force-gap/spec.toml)")
+    parser.add_argument(
+        "--spec",
+        default="results/force-gap/spec.toml",
+        help="the sweep's spec (default: results/force-gap/spec.toml)",
+    )
     args = parser.parse_args()
 
     import jax
@@ -38,19 +42,25 @@ def main() -> None:
     np.set_printoptions(precision=3, suppress=True, linewidth=160)
     strategy_name = {int(code): name for name, code in footstep.STRATEGY_NAMES.items()}
     for i, rid in enumerate(ids):
-        print(f"\n=== rollout {rid}: {strategy_name[int(cells['strategy'][i])]}, "
-              f"{cells['push_force_n'][i]} N over {cells['gap_width_m'][i]} m: "
-              f"{outcomes.name(int(results['outcome'][i]))}, failure at "
-              f"{results['failure_time_s'][i]:.3f} s")
+        print(
+            f"\n=== rollout {rid}: {strategy_name[int(cells['strategy'][i])]}, "
+            f"{cells['push_force_n'][i]} N over {cells['gap_width_m'][i]} m: "
+            f"{outcomes.name(int(results['outcome'][i]))}, failure at "
+            f"{results['failure_time_s'][i]:.3f} s"
+        )
         phase, steps, case = tel.phase[i], tel.steps_done[i], tel.case[i]
         for t in np.flatnonzero(np.diff(phase) != 0) + 1:
-            print(f"t={t * DT_S:.3f} s phase {phase[t - 1]}->{phase[t]} steps {steps[t]} "
-                  f"target {tel.landing_m[i][t - 1]} cp {tel.cp_m[i][t]} com {tel.com_m[i][t][:2]}")
+            print(
+                f"t={t * DT_S:.3f} s phase {phase[t - 1]}->{phase[t]} steps {steps[t]} "
+                f"target {tel.landing_m[i][t - 1]} cp {tel.cp_m[i][t]} com {tel.com_m[i][t][:2]}"
+            )
         for s in np.unique(steps):
             m = steps == s
-            counts = np.bincount(case[m][case[m] >= 0], minlength=6)     # -1: no decision
-            print(f" step {s}: ticks {m.sum()} cases a-f {counts} "
-                  f"peak |tau| {np.abs(tel.cog_torque_nm[i][m]).max():.0f}")
+            counts = np.bincount(case[m][case[m] >= 0], minlength=6)  # -1: no decision
+            print(
+                f" step {s}: ticks {m.sum()} cases a-f {counts} "
+                f"peak |tau| {np.abs(tel.cog_torque_nm[i][m]).max():.0f}"
+            )
 
 
 if __name__ == "__main__":

@@ -12,8 +12,9 @@ import argparse
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("--batch", type=int, default=1024, help="robots per call (1024)")
     parser.add_argument("--rounds", type=int, default=15, help="timed rounds (15)")
     args = parser.parse_args()
@@ -39,8 +40,7 @@ def main() -> None:
     for name in ("full", "position+time", "capture-region", "dcm-timing"):
         code = jnp.int32(footstep.strategy_from_name(name))
         variants[f"switch {name}"] = lambda c=code: switch(c, states, support, regions, params)
-    for name, fn in (("capture-region", capture_region.decide),
-                     ("dcm-timing", dcm_timing.decide)):
+    for name, fn in (("capture-region", capture_region.decide), ("dcm-timing", dcm_timing.decide)):
         alone = jax.jit(jax.vmap(fn, in_axes=(0, None, None, None)))
         variants[f"alone {name}"] = lambda f=alone: f(states, support, regions, params)
     for run in variants.values():
@@ -51,13 +51,17 @@ def main() -> None:
             t0 = time.perf_counter()
             jax.block_until_ready(run())
             times[name].append(time.perf_counter() - t0)
-    print(f"device: {timing.device_name()}; batch {args.batch}, 16 regions x 8 vertices, "
-          f"median of {args.rounds} interleaved rounds")
+    print(
+        f"device: {timing.device_name()}; batch {args.batch}, 16 regions x 8 vertices, "
+        f"median of {args.rounds} interleaved rounds"
+    )
     print("| variant | median ms per call | min | max | us per robot |")
     print("|---|---|---|---|---|")
     for name, t in times.items():
-        print(f"| {name} | {1e3 * np.median(t):.2f} | {1e3 * np.min(t):.2f} | "
-              f"{1e3 * np.max(t):.2f} | {1e6 * np.median(t) / args.batch:.2f} |")
+        print(
+            f"| {name} | {1e3 * np.median(t):.2f} | {1e3 * np.min(t):.2f} | "
+            f"{1e3 * np.max(t):.2f} | {1e6 * np.median(t) / args.batch:.2f} |"
+        )
 
 
 if __name__ == "__main__":
