@@ -8,6 +8,7 @@ MJX batch of the two (one compile, two 5 s episodes): 133 and 251 s in two runs 
 2-core CPU."""
 
 import numpy as np
+import pytest
 
 from gaitlab import terrain
 from gaitlab.humanoid import gait, robot
@@ -15,14 +16,18 @@ from gaitlab.scenarios import push, runner
 from gaitlab.sim import outcomes
 from gaitlab.terrain import regions
 
+pytestmark = pytest.mark.slow  # an MJX compile and two 5 s rollouts
+
 GAP_M = 0.15
 EARLY_S, LATE_S = 1.2, 1.45
 
 
 def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_robot_stays_up():
     sc = push.get("paper-ditch")
-    cases = [runner.PushTrial("full", push.PAPER_PUSH_FORCE_N, None, None, onset, GAP_M, 0)
-             for onset in (EARLY_S, LATE_S)]
+    cases = [
+        runner.PushTrial("full", push.PAPER_PUSH_FORCE_N, None, None, onset, GAP_M, 0)
+        for onset in (EARLY_S, LATE_S)
+    ]
     _, res, (early, _) = runner.run_cases(sc, cases, record_every=5)
     assert np.all(res["outcome"] == outcomes.SUCCESS)
     # The first landing (sole centre) is across the ditch, in (or within 2 cm of) the far side's
@@ -32,7 +37,7 @@ def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_
     # Early push: the double support after that landing was held beyond the nominal 0.1 s, and
     # the rear foot then landed on the far side too: every later landing is in a region.
     ph, t = early["phase"], early["time_s"]
-    first = np.flatnonzero((early["steps_done"] == 2))[0]
+    first = np.flatnonzero(early["steps_done"] == 2)[0]
     lift = first + np.flatnonzero(ph[first:] == gait.PHASE_SINGLE)[0]
     assert t[lift] - t[first] > sc.params("full").gait.double_support_s + 0.05
     assert res["landings_in_region"][0] == res["landings_total"][0]
