@@ -387,9 +387,10 @@ def test_swing_pelvis_feedback_keeps_the_swing_foot_on_its_world_reference_when_
 def test_impulse_bounded_step_caps_the_torque_by_the_drive_impulse_over_the_swing_left():
     from gaitlab.humanoid import arm_drive
 
-    off = ControllerParams.make("full")
+    off = ControllerParams.make("full", torque_impulse_bound=0.0)
     assert controller.impulse_bounded_step(off, jnp.float32(0.5)) is off.step
-    on = ControllerParams.make("full", torque_impulse_bound=1.0)
+    on = ControllerParams.make("full")
+    assert on.torque_impulse_bound == 1.0
     deliverable = arm_drive.DELIVERABLE[on.arm_momentum_drive]
     for swing_left_s in (0.05, 0.5, 1.5):
         got = np.asarray(

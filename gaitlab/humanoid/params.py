@@ -75,10 +75,12 @@ class ControllerParams:
       subtreecom of the root), so the legs shift the pelvis against the torso's COM shift one
       tick later.  `make` bounds the decision's torque (step.torque_max_nm) by what the drive
       can deliver (arm_drive.DELIVERABLE) unless `step` is given.
-    torque_impulse_bound: 0, or the share of the drive's one-swing impulse
+    torque_impulse_bound: the share of the drive's one-swing impulse
       (arm_drive.DELIVERABLE.impulse_nms) that the decision's torque may ask for over the rest
       of a swing: each tick its bound becomes min(torque_max_nm, share x impulse / remaining
-      swing time) (controller.impulse_bounded_step; static).
+      swing time) (controller.impulse_bounded_step; static; 0 = only torque_max_nm). 1 by
+      default, so that a deficiency beyond what the arms and waist can make shows up as a
+      longer step or a fall rather than as a torque the body never produces.
     """
 
     gait: gait.GaitParams
@@ -108,7 +110,7 @@ class ControllerParams:
     arm_momentum_drive: arm_drive.ArmDrive = struct.field(
         pytree_node=False, default=arm_drive.ArmDrive.ARMS_WAIST
     )
-    torque_impulse_bound: float = struct.field(pytree_node=False, default=0.0)
+    torque_impulse_bound: float = struct.field(pytree_node=False, default=1.0)
 
     @classmethod
     def make(
