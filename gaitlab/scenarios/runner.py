@@ -97,6 +97,29 @@ def crouched_start(sc: push.PushScenario, env: MjxInputs, seed: int) -> MjxInput
     return env.replace(qpos0=np.asarray(qpos, np.float32))
 
 
+def case_inputs(sc: push.PushScenario, cases) -> tuple[list, list[MjxInputs]]:
+    """The layout and the rollout inputs (MjxInputs) of each resolved case (PushTrial), in the
+    crouched start when the scenario's preset crouches; shared by run_cases and the studies
+    that run the scenario's cases with their own controller parameters."""
+    layouts = [sc.layout(c.gap_width_m) for c in cases]
+    envs = [
+        mjx_inputs.env_inputs(
+            lay,
+            sc.cfg,
+            int(footstep.strategy_from_name(c.strategy)),
+            c.push_force_n,
+            c.push_duration_s,
+            c.push_direction_rad,
+            c.push_onset_s,
+            c.seed,
+        )
+        for lay, c in zip(layouts, cases)
+    ]
+    if sc.crouch_m:
+        envs = [crouched_start(sc, env, c.seed) for env, c in zip(envs, cases)]
+    return layouts, envs
+
+
 def run_cases(
     sc: push.PushScenario,
     cases,
@@ -115,22 +138,7 @@ def run_cases(
     cases = [c.resolve(sc) for c in cases]
     say = progress or (lambda text: None)
     say(f"building {len(cases)} {sc.name} scene{'s' * (len(cases) > 1)}...")
-    layouts = [sc.layout(c.gap_width_m) for c in cases]
-    envs = [
-        mjx_inputs.env_inputs(
-            lay,
-            sc.cfg,
-            int(footstep.strategy_from_name(c.strategy)),
-            c.push_force_n,
-            c.push_duration_s,
-            c.push_direction_rad,
-            c.push_onset_s,
-            c.seed,
-        )
-        for lay, c in zip(layouts, cases)
-    ]
-    if sc.crouch_m:
-        envs = [crouched_start(sc, env, c.seed) for env, c in zip(envs, cases)]
+    layouts, envs = case_inputs(sc, cases)
     fn = mjx_rollout.batched_rollout(
         sc.cfg, terrain.stack_layouts(layouts), sc.params(cases[0].strategy), record_every
     )

@@ -38,7 +38,6 @@ def main() -> None:
     from mujoco import mjx
 
     from gaitlab import terrain
-    from gaitlab.core import footstep
     from gaitlab.humanoid import gait, robot
     from gaitlab.humanoid.params import ControllerParams, preset_fields
     from gaitlab.scenarios import push, runner
@@ -56,22 +55,7 @@ def main() -> None:
         for f, o in trials
         for s in ("full", "position+time")
     ]
-    layouts = [sc.layout(c.gap_width_m) for c in cases]
-    envs = [
-        mjx_inputs.env_inputs(
-            lay,
-            sc.cfg,
-            int(footstep.strategy_from_name(c.strategy)),
-            c.push_force_n,
-            c.push_duration_s,
-            c.push_direction_rad,
-            c.push_onset_s,
-            c.seed,
-        )
-        for lay, c in zip(layouts, cases)
-    ]
-    if sc.crouch_m:
-        envs = [runner.crouched_start(sc, env, c.seed) for env, c in zip(envs, cases)]
+    layouts, envs = runner.case_inputs(sc, cases)
     gait_fields = preset_fields(sc.preset).get("gait", {})
     if sc.initial_shift_s is not None:
         gait_fields["initial_shift_s"] = sc.initial_shift_s

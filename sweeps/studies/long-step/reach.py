@@ -40,7 +40,6 @@ def main() -> None:
     import numpy as np
 
     from gaitlab import terrain
-    from gaitlab.core import footstep
     from gaitlab.humanoid import gait, robot
     from gaitlab.humanoid.params import ControllerParams, preset_fields
     from gaitlab.scenarios import push, runner
@@ -60,20 +59,7 @@ def main() -> None:
         for f in args.forces.split(",")
         for o in args.onsets.split(",")
     ]
-    layouts = [sc.layout(c.gap_width_m) for c in cases]
-    envs = [
-        mjx_inputs.env_inputs(
-            lay,
-            sc.cfg,
-            int(footstep.strategy_from_name(c.strategy)),
-            c.push_force_n,
-            c.push_duration_s,
-            c.push_direction_rad,
-            c.push_onset_s,
-            c.seed,
-        )
-        for lay, c in zip(layouts, cases)
-    ]
+    layouts, envs = runner.case_inputs(sc, cases)
     params = ControllerParams.make(
         "full",
         preset=sc.preset,
