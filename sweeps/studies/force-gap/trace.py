@@ -3,10 +3,9 @@
 For each rollout (one batch of the given ids of the spec, every 2 ms tick recorded) it prints
 each phase change of the gait (1 double support, 2 single support) with the swing target, the
 measured CP and the COM [m], then per step the ticks with a footstep decision in each case
-(a)-(f) and the peak COG torque [N m]. results/force-gap/trace.txt holds its output for
-62912 69632 62464 38016 38020 (results/force-gap/README.md: 450 N over 0.3 m, dcm-timing at
-250 N); the 650 N band of the five-strategy map made at e2a179d is `git show
-086eb4e:results/force-gap/trace.txt`.
+(a)-(f) and the peak COG torque [N m]. results/force-gap/trace.txt holds its output for the
+ten rollouts of the bands results/force-gap/README.md traces; that of the five-strategy map
+made at e2a179d is `git show 086eb4e:results/force-gap/trace.txt`.
 
 Run from the repository root:
     MUJOCO_GL=disable python sweeps/studies/force-gap/trace.py ID [ID ...] [--spec SPEC]
