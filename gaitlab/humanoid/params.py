@@ -77,8 +77,9 @@ class ControllerParams:
       can deliver (arm_drive.DELIVERABLE) unless `step` is given.
     torque_impulse_bound: the share of the drive's one-swing impulse
       (arm_drive.DELIVERABLE.impulse_nms) that the decision's torque may ask for over the rest
-      of a swing: each tick its bound becomes min(torque_max_nm, share x impulse / remaining
-      swing time) (controller.impulse_bounded_step; static; 0 = only torque_max_nm). 1 by
+      of a swing: each tick its bound becomes min(torque_max_nm, share x impulse / the nominal
+      swing's remaining time, at least min_remaining_s) (controller.impulse_bounded_step;
+      static; 0 = only torque_max_nm). 1 by
       default, so that a deficiency beyond what the arms and waist can make shows up as a
       longer step or a fall rather than as a torque the body never produces.
     """
