@@ -185,9 +185,9 @@ def _decide(
 def impulse_bounded_step(params: ControllerParams, swing_left_s) -> footstep.StepParams:
     """params.step, its torque bound lowered (when params.torque_impulse_bound > 0) so that the
     torque held over the swing's remaining swing_left_s [s] (() the nominal plan's, as _decide
-    passes it) gives at most
-    torque_impulse_bound x the drive's one-swing impulse (arm_drive.DELIVERABLE, per axis):
-    the decision then plans no CMP shift the arms and waist cannot make."""
+    passes it) gives at most torque_impulse_bound x the drive's one-swing impulse
+    (arm_drive.DELIVERABLE, per axis): the decision then plans no CMP shift the arms and waist
+    cannot make."""
     if not params.torque_impulse_bound:
         return params.step
     step = params.step
