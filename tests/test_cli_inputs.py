@@ -421,7 +421,9 @@ app.main(sys.argv[1:])
 @pytest.mark.usefixtures("toy_registered")
 def test_ctrl_c_in_a_sweep_says_where_it_stopped_and_the_same_command_resumes(tmp_path):
     spec_path, out = tmp_path / "tiny.toml", tmp_path / "run"
-    spec_path.write_text(spec.to_toml(spec.from_dict(tiny_spec())))
+    # Nine batches of 2 s: the interrupt lands with most of them left even when a loaded host
+    # delays the poll below or the chunk's write by seconds.
+    spec_path.write_text(spec.to_toml(spec.from_dict(tiny_spec(batch_size=8))))
     env = {
         **os.environ,
         "JAX_PLATFORMS": "cpu",
