@@ -408,8 +408,12 @@ def test_plot_without_tables_a_cut_table_or_a_file_is_one_line(lipm_folder, tmp_
 
 
 # A `gaitlab sweep` of the toy backend in a process of its own, each batch TOY_CALL_DELAY_S long.
+# The child handles Ctrl-C as one started from a shell does, whatever SIGINT disposition or mask
+# the test worker process has come to hand down (both are inherited across exec).
 RUNNER = """
-import sys
+import signal, sys
+signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+signal.signal(signal.SIGINT, signal.default_int_handler)
 from gaitlab.cli import app
 from gaitlab.sweep import backends
 backends.BACKENDS["toy"] = "toy_backend"
@@ -450,7 +454,11 @@ def test_ctrl_c_in_a_sweep_says_where_it_stopped_and_the_same_command_resumes(tm
         time.sleep(0.1)
     sweep.send_signal(signal.SIGINT)
     stdout, stderr = sweep.communicate(timeout=120)
-    assert sweep.returncode == cli.EXIT_INTERRUPTED, stderr
+    assert sweep.returncode == cli.EXIT_INTERRUPTED, (
+        stderr,
+        signal.getsignal(signal.SIGINT),
+        signal.pthread_sigmask(signal.SIG_BLOCK, set()),
+    )
     assert "Traceback" not in stderr and stdout == ""
     done = sum(b - a for a, b in store.finished_ranges(out))
     assert 0 < done < 72
