@@ -20,15 +20,16 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 # With a GPU the humanoid force-gap map (sweeps/force-gap.toml, minutes on one H100); on a CPU
-# its preview (sweeps/preview.toml, about ten minutes on 2 cores) into results/preview/.
+# its preview (sweeps/preview.toml, about 4 minutes on 2 cores) into results/preview/.
 run: $(STAMP)
 	@if $(VENV)/bin/python -c "import jax, sys; sys.exit(jax.default_backend() != 'gpu')" 2>/dev/null; \
 	then $(VENV)/bin/gaitlab sweep sweeps/force-gap.toml; \
 	else $(VENV)/bin/gaitlab sweep sweeps/preview.toml; fi
 
 # Lint (the rules of pyproject.toml's [tool.ruff.lint]) and the format check, then the tests in
-# two worker processes, each test file whole in one of them (its shared compiled fixtures
-# compile once), the longest files first (tests/conftest.py's LONG_FIRST); `pytest
+# two worker processes, each test file (or group of files sharing a compiled program,
+# tests/conftest.py's SHARED_PROGRAMS) whole in one of them, so that its compiled fixtures
+# compile once, the longest files first (LONG_FIRST); `pytest
 # tests/FILE.py` alone runs in one process, `pytest -m "not slow"` the math, terrain, spec and
 # sweep engine in about a minute.
 test: $(STAMP)

@@ -49,6 +49,31 @@ LONG_FIRST = (
 )
 
 
+# Test files that share a compiled program (a helper module of tests/ that each imports, its
+# function cached per process): `make test`'s --dist loadfile gives each group, like a file, to
+# one worker, which then compiles the program once.
+SHARED_PROGRAMS = {
+    "test_push.py": "push_batch.py",
+    "test_brax_env.py": "push_batch.py",
+    "test_paper_ditch_long.py": "paper_ditch_record.py",
+    "test_angular_impulse.py": "paper_ditch_record.py",
+}
+
+
+@pytest.hookimpl(optionalhook=True)  # the hook exists where pytest-xdist is loaded
+def pytest_xdist_make_scheduler(config, log):
+    if config.getvalue("dist") != "loadfile":
+        return None  # xdist's own scheduler for the other modes
+    from xdist.scheduler import LoadFileScheduling
+
+    class SharedProgramScheduling(LoadFileScheduling):
+        def _split_scope(self, nodeid):
+            path = nodeid.split("::", 1)[0]
+            return SHARED_PROGRAMS.get(path.rsplit("/", 1)[-1], path)
+
+    return SharedProgramScheduling(config, log)
+
+
 def pytest_collection_modifyitems(config, items):
     if hasattr(config, "workerinput"):  # an xdist worker: its collection is the queue
         rank = {name: i for i, name in enumerate(LONG_FIRST)}

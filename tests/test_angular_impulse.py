@@ -1,7 +1,8 @@
 """The angular impulse statistics of the MJX rollout (sim/mjx/statistics.py): the commanded COG
 torque's impulse against the change of the robot's angular momentum about its COM, checked in
 closed form on a free rigid body (L = I w, dL/dt = tau, a force off the COM), the drive joints'
-part against MuJoCo C, and a recorded humanoid rollout replayed in MuJoCo C."""
+part against MuJoCo C, and a recorded humanoid rollout replayed in MuJoCo C (shared with
+test_paper_ditch_long.py: tests/paper_ditch_record.py)."""
 
 import functools
 
@@ -182,46 +183,21 @@ def test_drive_part_of_the_momentum_matches_mujoco_c():
 
 @pytest.mark.slow
 def test_a_recorded_rollout_replayed_in_mujoco_c_gives_the_same_impulses():
-    """paper-ditch, full, 378 N at 1.2 s, 1.7 s of it in MJX, every tick's state recorded; the
-    impulses recomputed from those states in MuJoCo C (float64): subtree_angmom of the root,
-    the push's moment about the COM, the drive joints' velocities alone."""
-    import dataclasses
+    """paper-ditch, full, its own case (tests/paper_ditch_record.py: 5 s in MJX, every tick's
+    state recorded); the impulses recomputed from those states in MuJoCo C (float64):
+    subtree_angmom of the root, the push's moment about the COM, the drive joints' velocities
+    alone."""
+    from paper_ditch_record import rollouts
 
-    from gaitlab import terrain
-    from gaitlab.core import footstep
-    from gaitlab.scenarios import push
     from gaitlab.sim import outcomes
-    from gaitlab.sim.mjx import inputs as mjx_inputs
-    from gaitlab.sim.mjx import rollout as mjx_rollout
-    from gaitlab.sim.mjx import scene as mjx_scene
-    from gaitlab.sim.mjx import stones
 
-    sc = push.get("paper-ditch")
-    cfg = dataclasses.replace(sc.cfg, episode_s=1.7)
-    layout = sc.layout()
-    onset = 1.2
-    env = mjx_inputs.env_inputs(layout, cfg, int(footstep.Strategy.FULL), 378.0, 0.1, 0.0, onset, 0)
-    params = sc.params("full")
-    mc = cfg.model()
-    batched, in_axes = stones.randomize(mjx.put_model(mc), terrain.stack_layouts([layout]))
-    template = mjx.put_data(mc, mujoco.MjData(mc))
-    torso = mjx_scene.ids(cfg.k_stones).torso
-    zero = jnp.zeros(robot.NU, jnp.float32)
-
-    def one(m_env, env):
-        def tick(c, _):
-            before = (c.d.time, c.d.qpos, c.d.qvel, c.outcome)
-            c, tel, _ = mjx_rollout.step(cfg, m_env, env, params, c, zero)
-            return c, before + (tel.cog_torque_nm, c.d.xfrc_applied[torso, :3])
-
-        carry = mjx_rollout.init(cfg, m_env, template, env, params)
-        carry, rec = jax.lax.scan(tick, carry, None, length=cfg.n_ticks)
-        return mjx_rollout.results(cfg, env, carry), rec
-
-    res, rec = jax.device_get(
-        jax.jit(jax.vmap(one, in_axes=(in_axes, 0)))(batched, mjx_inputs.stack_inputs([env]))
+    _, cases, results, (_, _, rec) = rollouts()
+    res = {k: v[2:] for k, v in results.items()}
+    onset = cases[2].push_onset_s
+    time_s, qpos, qvel, outcome, tau, force = (
+        np.asarray(rec[k], np.float64)
+        for k in ("time_s", "qpos", "qvel", "outcome", "cog_torque_nm", "push_force_n")
     )
-    time_s, qpos, qvel, outcome, tau, force = (np.asarray(x[0], np.float64) for x in rec)
     assert int(res["outcome"][0]) == outcomes.SUCCESS
 
     m = robot.load_model()

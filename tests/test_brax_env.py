@@ -1,9 +1,10 @@
-"""gaitlab.brax_env: the brax env steps the same rollout as mjx_sim, batches under brax's
-DomainRandomizationVmapWrapper (with brax_env.randomize) and latches done.
+"""gaitlab.sim.mjx.brax_env: the brax env steps the same rollout as sim.mjx.rollout, batches under
+brax's DomainRandomizationVmapWrapper (with brax_env.randomize) and latches done; brax's
+training wrappers reset the whole rollout.
 
-One compile: a jitted function of a batched Scene that runs, for a batch of two envs, the
-wrapper (brax_env.evaluate: reset, then N_TICKS zero-action steps) and mjx_sim.rollout on
-the same inputs.
+Two compiles: the wrapper's zero-action episode (brax_env.evaluate) of two envs of
+tests/push_batch.py (a pushed one and one with a NaN velocity), whose own rollouts (shared with
+test_push.py) are the reference; and brax's training wrappers around the env.
 """
 
 import functools
@@ -11,6 +12,7 @@ import functools
 import jax
 import jax.numpy as jnp
 import numpy as np
+import push_batch
 import pytest
 from brax.envs.wrappers import training
 from brax.envs.wrappers.training import DomainRandomizationVmapWrapper
@@ -21,58 +23,51 @@ from gaitlab.humanoid.params import ControllerParams
 from gaitlab.sim import outcomes
 from gaitlab.sim.mjx import brax_env, stones
 from gaitlab.sim.mjx import inputs as mjx_inputs
-from gaitlab.sim.mjx import rollout as mjx_rollout
-from gaitlab.sim.mjx.scene import MjxConfig
 
 pytestmark = pytest.mark.slow  # MJX compiles
 
-CFG = MjxConfig(k_stones=2, m_max=4, n_max=8, episode_s=0.2)
-N_TICKS = CFG.n_ticks
-QPOS_TOL = 1e-5  # env scan vs rollout after N_TICKS (measured 9e-8)
+CFG = push_batch.CFG
+PAIR = (push_batch.ALONE, 4)  # push_batch's pushed `full` rollout and its NaN one
+N_TICKS = CFG.n_ticks  # the whole episode, as push_batch's rollouts
+# The env's scan against the rollout's over 2 s with a push: the same float32 ops, fused
+# differently by XLA in the two programs (as a batch's composition does: test_push.py).
+QPOS_TOL = 5e-4
 RANDOMIZE = dict(cfg=CFG, terrain_config={"kind": "ditch"}, gap_range_m=(0.2, 0.4))
 
 
 @pytest.fixture(scope="module")
 def setup():
-    """A ditch env pushed at 0.05 s and the same env with a NaN velocity; the compiled run."""
+    """The env on the pair's layout, the pair as a batched Scene, and the compiled episode."""
+    items = push_batch.rollout_items()
+    layout, ok = items[PAIR[0]]
     params = ControllerParams.make("full")
-    layout = terrain.ditch(0.3, k_stones=CFG.k_stones)
-    ok = mjx_inputs.env_inputs(layout, CFG, 0, 150.0, 0.1, 0.5, 0.05, seed=1)
-    v = np.array(ok.qvel0)
-    v[6] = np.nan
-    bad = ok.replace(qvel0=v)
     env = brax_env.PushRecoveryEnv(CFG, params, brax_env.scene_for(CFG, layout, ok))
     pair = brax_env.Scene(
         model=stones.randomize(env.sys.model, terrain.stack_layouts([layout] * 2))[0],
-        inputs=mjx_inputs.stack_inputs([ok, bad]),
+        inputs=mjx_inputs.stack_inputs([items[i][1] for i in PAIR]),
     )
     _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2), **RANDOMIZE)
-    d_template = env.d_template
 
     @jax.jit
     def run(scene_v):
         venv = DomainRandomizationVmapWrapper(env, lambda _: (scene_v, axes))
-        state, trace = brax_env.evaluate(venv, jax.random.split(jax.random.PRNGKey(1), 2), N_TICKS)
-        ref = jax.vmap(
-            lambda m, e: mjx_rollout.rollout(CFG, m, d_template, e, params, N_TICKS),
-            in_axes=(axes.model, 0),
-        )(scene_v.model, scene_v.inputs)
-        return state, trace, ref
+        return brax_env.evaluate(venv, jax.random.split(jax.random.PRNGKey(1), 2), N_TICKS)
 
     return env, pair, run
 
 
 def test_env_steps_equal_the_rollout_and_done_latches(setup):
     env, pair, run = setup
-    state, (done, reward, obs), (res, (_, qpos)) = jax.device_get(run(pair))
+    state, (done, reward, obs) = jax.device_get(run(pair))
+    _, (res, _, qpos), _ = push_batch.batch()
+    rows = list(PAIR)
     carry = state.pipeline_state
-    # (a) The env's zero-action steps are mjx_sim.rollout: same outcome, statistics and state.
-    np.testing.assert_array_equal(outcomes.finish(carry.outcome), res["outcome"])
-    np.testing.assert_array_equal(carry.failure_time_s, res["failure_time_s"])
-    np.testing.assert_array_equal(carry.stats.landings, res["landings_total"])
-    # The same float32 ops, fused differently by XLA in the two scans: rounding-level drift.
-    np.testing.assert_allclose(carry.d.qpos, qpos[:, -1], rtol=0, atol=QPOS_TOL)
-    assert int(res["outcome"][0]) == outcomes.finish(outcomes.RUNNING)
+    # (a) The env's zero-action steps are the rollout: same outcome, statistics and state.
+    np.testing.assert_array_equal(outcomes.finish(carry.outcome), res["outcome"][rows])
+    np.testing.assert_array_equal(carry.failure_time_s, res["failure_time_s"][rows])
+    np.testing.assert_array_equal(carry.stats.landings, res["landings_total"][rows])
+    np.testing.assert_allclose(carry.d.qpos, qpos[rows, -1], rtol=0, atol=QPOS_TOL)
+    assert int(res["outcome"][PAIR[0]]) == outcomes.finish(outcomes.RUNNING)
     # (c) No auto-reset: the NaN env is done from its first step on and stays frozen there.
     assert np.all(done[:, 0] == 0) and np.all(reward[:, 0] == 1)
     assert np.all(done[:, 1] == 1) and np.all(reward[:, 1] == 0)
@@ -93,10 +88,12 @@ def test_randomized_batch_runs_under_brax_wrapper(setup):
     far_start_x_m = np.asarray(m.geom_pos[:, far, 0] - m.geom_size[:, far, 0])
     gaps_m = far_start_x_m - terrain.EDGE_X_M
     assert gaps_m[0] != gaps_m[1] and np.all((gaps_m >= 0.2 - 1e-6) & (gaps_m <= 0.4 + 1e-6))
-    state, (done, _, obs), (res, _) = jax.device_get(run(venv._sys_v))
+    state, (done, _, obs) = jax.device_get(run(venv._sys_v))
     assert np.all(np.isfinite(obs)) and obs.shape == (N_TICKS, 2, env.observation_size)
-    success = outcomes.finish(outcomes.RUNNING)
-    np.testing.assert_array_equal(state.done == 1, res["outcome"] != success)
+    # done is the latched outcome: set once the rollout has ended, and kept
+    ended = np.asarray(state.pipeline_state.outcome) != outcomes.RUNNING
+    np.testing.assert_array_equal(state.done == 1, ended)
+    assert np.all(np.diff(done, axis=0) >= 0)
 
 
 def test_brax_training_wrappers_reset_the_whole_rollout(setup):

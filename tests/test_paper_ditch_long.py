@@ -3,32 +3,25 @@ pushed forward with the paper's push (scaled by mass), the robot steps across th
 in double support for its CP (controller.hold_liftoff), brings the rear foot across and stays
 up. Pushed early in the swing it lands across at the nominal time; pushed late, the step time is
 lengthened so that the swing foot can get across (the reach limit of footstep.StepState) and come
-down vertically onto the far side (ControllerParams.landing_tail_s). One
-MJX batch of the two (one compile, two 5 s episodes): 133 and 251 s in two runs on a
-2-core CPU."""
+down vertically onto the far side (ControllerParams.landing_tail_s). The two
+5 s rollouts, every tick recorded, come from tests/paper_ditch_record.py (one MJX compile,
+shared with test_angular_impulse.py)."""
 
 import numpy as np
 import pytest
+from paper_ditch_record import GAP_M, rollouts
 
 from gaitlab import terrain
 from gaitlab.humanoid import gait, robot
-from gaitlab.scenarios import push, runner
 from gaitlab.sim import outcomes
 from gaitlab.terrain import regions
 
 pytestmark = pytest.mark.slow  # an MJX compile and two 5 s rollouts
 
-GAP_M = 0.15
-EARLY_S, LATE_S = 1.2, 1.45
-
 
 def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_robot_stays_up():
-    sc = push.get("paper-ditch")
-    cases = [
-        runner.PushTrial("full", push.PAPER_PUSH_FORCE_N, None, None, onset, GAP_M, 0)
-        for onset in (EARLY_S, LATE_S)
-    ]
-    _, res, (early, _) = runner.run_cases(sc, cases, record_every=5)
+    sc, _, res, (early, _, _) = rollouts()
+    res = {k: v[:2] for k, v in res.items()}  # the two pushes in front of the narrow ditch
     assert np.all(res["outcome"] == outcomes.SUCCESS)
     # The first landing (sole centre) is across the ditch, in (or within 2 cm of) the far side's
     # region (eroded by the sole).

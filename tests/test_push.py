@@ -1,112 +1,38 @@
 """MJX push rollouts (gaitlab.mjx_sim): impulse, outcome codes, statistics, batch independence,
 and MJX against MuJoCo C.
 
-One batch of 9 rollouts, each built for one check, and one of them again alone: two compiles
-(about 2 x 100 s on a 2-core CPU), shared by every test of this file.
+The rollouts are tests/push_batch.py's (one compile, shared with test_brax_env.py).
 """
 
 import math
 
-import jax
 import mujoco
 import numpy as np
+import push_batch
 import pytest
+from push_batch import AGREE, ALONE, CFG, IMPULSE, RECORD, STATS_PUSH
 
-from gaitlab import terrain
 from gaitlab.core import footstep
-from gaitlab.humanoid import gait, robot, start_state
+from gaitlab.humanoid import gait, robot
 from gaitlab.humanoid.params import ControllerParams
 from gaitlab.sim import mujoco_c, outcomes
 from gaitlab.sim.mjx import inputs as mjx_inputs
-from gaitlab.sim.mjx import rollout as mjx_rollout
 from gaitlab.sim.mjx import scene as mjx_scene
-from gaitlab.sim.mjx.scene import MjxConfig
 
 pytestmark = pytest.mark.slow  # MJX compiles
 
-CFG = MjxConfig(k_stones=2, m_max=4, n_max=8, episode_s=2.0)
-RECORD = 5  # ticks between trace samples (10 ms)
-DT = robot.TIMESTEP_S
-FULL = int(footstep.Strategy.FULL)
-FALL_HEIGHT_M = 3.0  # the impulse rollout starts this high: free fall for 0.78 s
-IMPULSE = dict(force_n=300.0, duration_s=0.1, direction_rad=math.radians(30.0), onset_s=0.1)
-STATS_PUSH = dict(force_n=250.0, onset_s=0.6)  # during the first swing (0.5-1.1 s)
-ALONE = 5  # the rollout that is also run alone
-AGREE = 8  # the unpushed rollout that MuJoCo C runs too
 AGREE_TICKS = 500  # compared over its first second
 # Tolerances of the MJX vs MuJoCo C comparison over 1 s of step-in-place (same scene, same
 # float32 controller; MJX float32 physics vs C float64). Measured on the plane floor: COM
 # 0.26 mm, qpos 1.6e-3; on the ditch's start stone (this test): COM 3e-7 m, qpos 1.8e-6.
 COM_TOL_M = 2e-3
 QPOS_TOL = 2e-2
-
-
-def _layout_pillar():
-    """A 2 cm pillar under the origin, between the feet: both feet stand over a gap."""
-    return terrain.make_layout(
-        [[0.0, 0.0, 0.0], [3.0, 0.0, 0.0]], [[0.01, 0.01, 0.2], [0.5, 0.5, 0.2]], k_stones=2
-    )
-
-
-def _layout_wall():
-    """Start ground with a tall stone beside the robot, 3 cm from its outermost left body."""
-    m = mjx_scene.scene_model(2)
-    d = mujoco.MjData(m)
-    q, _ = start_state.initial_state(0)
-    d.qpos[:] = q
-    mujoco.mj_kinematics(m, d)
-    feet = {mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in robot.FOOT_BODIES}
-    y_max = max(d.xpos[i][1] for i in range(1, m.nbody) if i not in feet)
-    face = y_max + 0.03
-    return terrain.make_layout(
-        [[0.0, face - 0.36, 0.0], [0.0, face + 0.15, 1.4]],
-        [[0.5, 0.35, 0.2], [0.3, 0.15, 0.8]],
-        k_stones=2,
-    )
-
-
-def _envs():
-    ditch = terrain.ditch(0.35, k_stones=2)
-    env = lambda lay, strategy=FULL, f=0.0, dur=0.1, direction=0.0, onset=1.0: (  # noqa: E731
-        lay,
-        mjx_inputs.env_inputs(lay, CFG, strategy, f, dur, direction, onset, seed=0),
-    )
-    items = []
-    lay, e = env(
-        ditch,
-        f=IMPULSE["force_n"],
-        dur=IMPULSE["duration_s"],
-        direction=IMPULSE["direction_rad"],
-        onset=IMPULSE["onset_s"],
-    )
-    q = np.array(e.qpos0)
-    q[2] += FALL_HEIGHT_M
-    items.append((lay, e.replace(qpos0=q)))  # 0 impulse
-    items.append(env(_layout_pillar()))  # 1 gap
-    items.append(env(ditch, int(footstep.Strategy.NONE), 2000.0, 0.1, math.pi, 0.2))  # 2 tipped
-    items.append(env(_layout_wall()))  # 3 non-foot
-    lay, e = env(ditch)
-    v = np.array(e.qvel0)
-    v[6] = np.nan
-    items.append((lay, e.replace(qvel0=v)))  # 4 NaN
-    items.append(env(ditch, FULL, STATS_PUSH["force_n"], 0.1, 0.0, STATS_PUSH["onset_s"]))  # 5
-    items.append(env(ditch, FULL, 378.0, 0.1, 0.0, 0.6))  # 6
-    items.append(env(ditch, int(footstep.Strategy.POSITION), 378.0, 0.1, 0.0, 0.6))  # 7
-    items.append(env(ditch, f=0.0))  # 8 C
-    return items
-
-
-def _run(items):
-    layouts = terrain.stack_layouts([lay for lay, _ in items])
-    fn = mjx_rollout.batched_rollout(CFG, layouts, ControllerParams.make("full"), RECORD)
-    res, (tel, qpos) = jax.device_get(fn(mjx_inputs.stack_inputs([e for _, e in items])))
-    return {k: np.asarray(v) for k, v in res.items()}, tel, np.asarray(qpos)
+DT = robot.TIMESTEP_S
 
 
 @pytest.fixture(scope="module")
 def batch():
-    items = _envs()
-    return items, _run(items), _run([items[ALONE]])
+    return push_batch.batch()
 
 
 def _times(qpos):
@@ -206,16 +132,19 @@ def test_mjx_and_c_agree_over_one_second(batch):
     assert np.any(np.asarray(tel.phase[AGREE])[:n] == gait.PHASE_SINGLE)
 
 
-def test_a_rollout_alone_equals_the_same_rollout_in_a_batch_of_9(batch):
-    _, (res, _, qpos), (res1, _, qpos1) = batch
-    assert res1["outcome"][0] == res["outcome"][ALONE]
+def test_a_rollout_among_copies_of_itself_equals_the_same_rollout_in_a_mixed_batch(batch):
+    _, (res, _, qpos), (copies, _, qpos_copies) = batch
+    for k in copies:  # identical inputs in one batch: identical rollouts
+        np.testing.assert_array_equal(copies[k], np.broadcast_to(copies[k][0], copies[k].shape))
+    np.testing.assert_array_equal(qpos_copies, np.broadcast_to(qpos_copies[0], qpos_copies.shape))
+    assert copies["outcome"][0] == res["outcome"][ALONE]
     for k in res:
         # Contact-ticks count contacts at the penetration threshold, where float rounding
         # that differs with the batch flips one tick in thousands.
         rtol = 1e-3 if k == "contact_ticks" else 1e-4
         np.testing.assert_allclose(
-            res1[k][0], res[k][ALONE], rtol=rtol, atol=1e-4, err_msg=k, equal_nan=True
+            copies[k][0], res[k][ALONE], rtol=rtol, atol=1e-4, err_msg=k, equal_nan=True
         )
     # float32 rounding that differs with the batch's vectorization, over 2 s of a pushed
     # rollout: measured 1.1e-4 rad on a fresh clone (with the contact caps).
-    np.testing.assert_allclose(qpos1[0], qpos[ALONE], atol=5e-4)
+    np.testing.assert_allclose(qpos_copies[0], qpos[ALONE], atol=5e-4)

@@ -1,11 +1,13 @@
 """sweep.rerun: chosen rollouts of a sweep run again, rollout by rollout the same cells, with the
 [controller] table changed."""
 
+import pathlib
+
 import numpy as np
 import pytest
 
 from gaitlab.errors import GaitlabError
-from gaitlab.sweep import backends, engine, grid, rerun
+from gaitlab.sweep import backends, engine, grid, rerun, store
 from gaitlab.sweep import spec as spec_mod
 
 
@@ -75,15 +77,20 @@ def test_bad_rollout_ids_are_refused(ids, match):
 
 @pytest.mark.slow
 def test_rerun_on_mjx_with_another_drive_keeps_the_cells():
-    # The preview's cells, 1.5 s of each rollout: the push (0.6-0.7 s) and the swing that
-    # answers it (to 1.1 s), where the drives act.
-    spec = spec_mod.from_dict({**spec_mod.load("sweeps/preview.toml").to_dict(), "episode_s": 1.5})
-    ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])  # 800 N over 0.5 m, full
-    default = rerun.rerun(spec, ids)
+    # Two of the committed preview's `full` rollouts (800 N over 0.5 m), rerun with the arms
+    # alone (arm_momentum_drive 1) instead of the default arms and waist: the same cells, and
+    # the drive joints realize a fraction of the default's angular impulse (2.8 against 11.8 N m s
+    # on the 2-core CPU).
+    spec = spec_mod.load("sweeps/preview.toml")
+    table = store.read_rollouts(pathlib.Path("results/preview"), spec)
+    ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])
+    rows = [int(np.flatnonzero(table["rollout_id"] == i)[0]) for i in ids]
+    committed = {name: column[rows] for name, column in table.items()}
     arms = rerun.rerun(spec, ids, {"arm_momentum_drive": 1})
+    np.testing.assert_array_equal(arms["rollout_id"], ids)
     for name in ("strategy", "push_force_n", "gap_width_m", "replicate"):
-        np.testing.assert_array_equal(default[name], arms[name])
-    assert set(default["strategy"]) == {"full"}
-    assert np.all(default["commanded_angular_impulse_nms"] > 0)
-    # the waist adds to what the arms give: a different rollout
-    assert not np.allclose(default["drive_angular_impulse_nms"], arms["drive_angular_impulse_nms"])
+        np.testing.assert_array_equal(arms[name], committed[name])
+    assert set(arms["strategy"]) == {"full"}
+    assert np.all(arms["commanded_angular_impulse_nms"] > 1.0)
+    default_nms = committed["drive_angular_impulse_nms"]
+    assert np.all(arms["drive_angular_impulse_nms"] < 0.8 * default_nms)
