@@ -49,7 +49,7 @@ LONG_FIRST = (
 )
 
 
-# Test files that share a compiled program (a helper module of tests/ that each imports, its
+# Test files that share a compiled program (a module of tests/ that each of them imports, its
 # function cached per process): `make test`'s --dist loadfile gives each group, like a file, to
 # one worker, which then compiles the program once.
 SHARED_PROGRAMS = {
