@@ -305,6 +305,66 @@ def test_the_arms_drive_carries_the_waist_reference_unchanged():
     assert moved.waist_q_rad != np.float32(0.1)
 
 
+def test_a_spring_opposing_the_drive_does_not_halve_the_joints_bound():
+    # The waist pitching forward at 1.3 rad/s: its spring to upright asks for about -17 rad/s^2
+    # of its 35 rad/s^2 bound; a large +y command then gets the whole bound in +y, not the
+    # 0.5 rad/s^2 that bounding the spring and the drive separately (|spring| + |drive| <= acc)
+    # leaves.
+    st = _state9(robot.NOMINAL_ARM_Q.ravel().astype(np.float32), np.zeros(8, np.float32), 0.15, 1.3)
+    nxt = _step2(st, jnp.asarray([0.0, 300.0], jnp.float32))
+    qdd = (float(nxt.waist_qd_rad_s) - 1.3) / DT
+    assert qdd == pytest.approx(_BOUND9[8], rel=0.01)
+
+
+_step_loop = jax.jit(
+    lambda st, tau, measured, gain: arm_drive.arm_step(
+        st,
+        tau,
+        PARAMS.replace(momentum_gain_per_s=gain),
+        DT,
+        drive=ARMS_WAIST,
+        measured=measured,
+    )
+)
+
+
+def test_the_momentum_loop_drives_the_measured_deficit():
+    # The joints measured at the reference's angles but at half its rates: their momentum L
+    # lags the target L*.  At the command's first tick the target is the measured momentum
+    # (the loop adds nothing); once tracking, the rate solved for is tau + gain (L* - L),
+    # realized by the reference (MuJoCo C); with gain 0 it is tau.
+    rng = np.random.default_rng(12)
+    for q in _postures(4, seed=13, inset=0.3):
+        qd = rng.uniform(-1.0, 1.0, 8).astype(np.float32)
+        st = _state9(q, qd, 0.1, 0.3)
+        q9 = jnp.asarray(np.r_[q, 0.1], jnp.float32)
+        qd9 = jnp.asarray(np.r_[qd, 0.3], jnp.float32)
+        measured = (q9, 0.5 * qd9)
+        lagging = _c_momentum9(q, 0.5 * qd, 0.1, 0.15)[:2]
+        tau = rng.uniform(-20.0, 20.0, 2).astype(np.float32)
+        target = lagging + np.array([0.3, -0.2])
+        tracking = st.replace(angmom_target_nms=jnp.asarray(target, jnp.float32), tracking=True)
+        for state, gain, want in (
+            (st, 20.0, tau),  # first tick: L* = L
+            (tracking, 20.0, tau + 20.0 * (target - lagging)),
+            (tracking, 0.0, tau),
+        ):
+            nxt = _step_loop(state, jnp.asarray(tau), measured, jnp.float32(gain))
+            rate = (
+                _c_momentum9(nxt.q_rad, nxt.qd_rad_s, nxt.waist_q_rad, nxt.waist_qd_rad_s)
+                - _c_momentum9(q, qd, 0.1, 0.3)
+            )[:2] / DT
+            np.testing.assert_allclose(rate, want, atol=0.05 * np.linalg.norm(want) + 0.3)
+            assert bool(nxt.tracking)
+            np.testing.assert_allclose(
+                np.asarray(nxt.angmom_target_nms),
+                (lagging if state is st else target) + DT * tau,
+                atol=1e-4,
+            )
+    idle = _step_loop(tracking, jnp.zeros(2, jnp.float32), measured, jnp.float32(20.0))
+    assert not bool(idle.tracking) and np.all(np.asarray(idle.angmom_target_nms) == 0.0)
+
+
 # --- servo targets and what the drives deliver (MuJoCo C, standing) -------------------------
 
 

@@ -384,7 +384,7 @@ def test_swing_pelvis_feedback_keeps_the_swing_foot_on_its_world_reference_when_
     np.testing.assert_array_equal(np.asarray(ctrl)[robot.LEG_ACT_ID[1 - swing]], stance_ctrl)
 
 
-def test_impulse_bounded_step_caps_the_torque_by_the_drive_impulse_over_the_swing_left():
+def test_impulse_bounded_step_caps_the_torque_by_the_impulse_left_over_the_swing_left():
     from gaitlab.humanoid import arm_drive
 
     off = ControllerParams.make("full", torque_impulse_bound=0.0)
@@ -392,19 +392,43 @@ def test_impulse_bounded_step_caps_the_torque_by_the_drive_impulse_over_the_swin
     on = ControllerParams.make("full")
     assert on.torque_impulse_bound == 1.0
     deliverable = arm_drive.DELIVERABLE[on.arm_momentum_drive]
+    budget = np.asarray(deliverable.impulse_nms)
+    spent = np.array([0.5, 4.0], np.float32)
     for swing_left_s in (0.05, 0.5, 1.5):
         got = np.asarray(
-            controller.impulse_bounded_step(on, jnp.float32(swing_left_s)).torque_max_nm
+            controller.impulse_bounded_step(on, jnp.float32(swing_left_s), spent).torque_max_nm
         )
         horizon_s = max(swing_left_s, on.min_remaining_s)
-        expected = np.minimum(
-            deliverable.torque_nm, np.asarray(deliverable.impulse_nms) / horizon_s
-        )
+        expected = np.minimum(deliverable.torque_nm, (budget - spent) / horizon_s)
         np.testing.assert_allclose(got, expected, rtol=1e-6)
-        assert np.all(got * horizon_s <= np.asarray(deliverable.impulse_nms) * (1 + 1e-6))
+    overspent = controller.impulse_bounded_step(on, jnp.float32(0.5), budget + 1.0)
+    np.testing.assert_array_equal(np.asarray(overspent.torque_max_nm), 0.0)
     half = ControllerParams.make("full", torque_impulse_bound=0.5)
     np.testing.assert_allclose(
         np.asarray(controller.impulse_bounded_step(half, jnp.float32(1.5)).torque_max_nm),
-        0.5 * np.asarray(deliverable.impulse_nms) / 1.5,
+        0.5 * budget / 1.5,
         rtol=1e-6,
     )
+
+
+def test_one_swing_of_decisions_commands_at_most_the_drive_impulse():
+    """Ticks that each ask for the most torque allowed, over a swing whose decided duration
+    grows from 0.6 s to 1.4 s halfway: their impulse stays within the one-swing budget (and
+    spends most of it), where the bound from the nominal swing's time left alone gave more."""
+    from gaitlab.humanoid import arm_drive
+
+    on = ControllerParams.make("full")
+    budget = np.asarray(arm_drive.DELIVERABLE[on.arm_momentum_drive].impulse_nms)
+    dt = robot.TIMESTEP_S
+    bound = jax.jit(
+        lambda left, spent: controller.impulse_bounded_step(on, left, spent).torque_max_nm
+    )
+    spent = np.zeros(2, np.float32)
+    t, duration = 0.0, 0.6
+    while duration - t > on.min_remaining_s:
+        if t >= 0.3:
+            duration = 1.4
+        spent = spent + dt * np.asarray(bound(jnp.float32(duration - t), spent))
+        t += dt
+    assert np.all(spent <= budget * (1 + 1e-5))
+    assert np.all(spent >= 0.6 * budget)

@@ -65,16 +65,16 @@ class Deliverable:
 
 # Measured by gaitlab.sim.drive_capacity.deliverable (sweeps/studies/arm-drive/deliverable.py,
 # results/arm-drive/deliverable.json): the humanoid standing in MuJoCo C, every servo holding
-# the nominal posture, arm_step and servo_targets driving the joints from idle under a held
-# command along +-x and +-y; the smaller of the two signs, rounded down.  The arms alone give
-# about 20-27 N m and 2.5-3.5 N m s (the shoulders' 200 N m over 0.9 kg m^2 of joint inertia,
-# a shoulder pitch column that changes sign within the range); the waist pitch (400 N m,
-# 8.1 kg m^2 of centroidal momentum per rad/s, -0.2..0.5 rad) adds about 100 N m and 10 N m s
-# about y and nothing about x.  The paper's authors clamp at 1000 N m, which this robot's
-# arms never approach.
+# the nominal posture, arm_step (its momentum loop on the encoders) and servo_targets driving
+# the joints from idle under a held command along +-x and +-y; the smaller of the two signs,
+# rounded down to 0.5.  The arms alone give about 21-49 N m and 4-6 N m s (the shoulders'
+# 200 N m over 0.9 kg m^2 of joint inertia, a shoulder pitch column that changes sign within
+# the range); the waist pitch (400 N m, 8.1 kg m^2 of centroidal momentum per rad/s,
+# -0.2..0.5 rad) adds about 180 N m and 20 N m s about y.  The paper's authors clamp at
+# 1000 N m, which this robot's arms and waist never approach.
 DELIVERABLE = {
-    ArmDrive.ARMS: Deliverable(torque_nm=(19.5, 27.0), impulse_nms=(2.5, 3.5)),
-    ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(21.0, 130.0), impulse_nms=(2.7, 13.7)),
+    ArmDrive.ARMS: Deliverable(torque_nm=(21.0, 48.5), impulse_nms=(4.0, 6.0)),
+    ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(50.5, 228.5), impulse_nms=(7.0, 26.5)),
 }
 
 
@@ -88,6 +88,10 @@ class ArmState:
     waist_q_rad: () waist pitch (waist_p) reference [rad]; moved only by ArmDrive.ARMS_WAIST,
       else carried unchanged (nominal: 0, upright).
     waist_qd_rad_s: () its rate [rad/s].  waist_qdd_rad_s2: () its acceleration [rad/s^2].
+    angmom_target_nms: (2,) the drive joints' angular momentum (world x, y) the command asks
+      for by the next tick: their measured momentum at the command's first tick plus the
+      commanded impulse since [N m s] (arm_step's momentum loop).
+    tracking: () bool, whether the last tick commanded a torque (angmom_target_nms holds).
     """
 
     q_rad: jnp.ndarray
@@ -96,6 +100,8 @@ class ArmState:
     waist_q_rad: jnp.ndarray
     waist_qd_rad_s: jnp.ndarray
     waist_qdd_rad_s2: jnp.ndarray
+    angmom_target_nms: jnp.ndarray
+    tracking: jnp.ndarray
 
     @classmethod
     def nominal(cls, dtype=jnp.float32) -> ArmState:
@@ -108,6 +114,8 @@ class ArmState:
             waist_q_rad=zero,
             waist_qd_rad_s=zero,
             waist_qdd_rad_s2=zero,
+            angmom_target_nms=jnp.zeros(2, dtype),
+            tracking=jnp.asarray(False),
         )
 
 
@@ -126,6 +134,11 @@ class ArmParams:
       joint gives at its bound acceleration is the scale); keeps the drive bounded where the
       arms' momentum matrix is near singular (e.g. the shoulder pitch column's y component
       changes sign between 0.6 and 0.9 rad).
+    momentum_gain_per_s: gain of the momentum loop [1/s]: the rate of momentum the reference is
+      driven at is tau + gain (L* - L), L the drive joints' angular momentum from their encoders
+      and L* the command's target (ArmState.angmom_target_nms), so that the joints' momentum,
+      not only the reference's, follows the commanded impulse where the servos lag (a large
+      push in single support); 0: open loop.
     """
 
     return_freq_hz: float = 0.8
@@ -133,6 +146,7 @@ class ArmParams:
     limit_margin_rad: float = 0.1
     force_fraction: float = 0.7
     dls_damping_nm: float = 5.0
+    momentum_gain_per_s: float = 20.0
 
 
 def _mm(a: jnp.ndarray, b: jnp.ndarray) -> jnp.ndarray:
@@ -453,11 +467,23 @@ def torso_momentum_matrix(q_rad: jnp.ndarray, waist_q_rad: jnp.ndarray) -> jnp.n
 
 
 def _momentum_qdd(
-    matrix_fn, q0, acc_max, range_rad, q, qd, tau, params: ArmParams, dt_s: float, base_rot, dtype
+    matrix_fn,
+    q0,
+    acc_max,
+    range_rad,
+    q,
+    qd,
+    tau,
+    active,
+    params: ArmParams,
+    dt_s: float,
+    base_rot,
+    dtype,
 ):
     """Joint accelerations (n,) of a momentum drive (see arm_step) over the joints q (n,):
     matrix_fn(q) (3, n) their centroidal momentum matrix (pelvis frame), q0 (n,) the spring's
-    rest posture, acc_max (n,) the force-limited accelerations, range_rad (n, 2) the ranges."""
+    rest posture, acc_max (n,) the force-limited accelerations, range_rad (n, 2) the ranges;
+    tau (2,) the rate of momentum asked for, active () whether a torque is commanded."""
     wn = 2.0 * np.pi * params.return_freq_hz
     spring = -wn * wn * (q - jnp.asarray(q0, dtype)) - 2.0 * params.damping_ratio * wn * qd
     # The joints' momentum matrix (world x, y) and the rate at zero acceleration, dA/dt qd.
@@ -468,15 +494,16 @@ def _momentum_qdd(
     acc = params.force_fraction * jnp.asarray(acc_max, dtype)
     lo = jnp.asarray(range_rad[:, 0], dtype) + params.limit_margin_rad
     hi = jnp.asarray(range_rad[:, 1], dtype) - params.limit_margin_rad
-    return _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
+    return _dls_braked(a_mat, bias, tau, active, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
 
 
-def _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params: ArmParams, dt_s, dtype):
+def _dls_braked(
+    a_mat, bias, tau, active, acc, lo, hi, spring, q, qd, params: ArmParams, dt_s, dtype
+):
     """Accelerations (n,) of the joints q (n,) whose momentum matrix (world x, y rows) is a_mat
     (2, n): damped least squares for a_mat qdd + bias = tau around the spring's accelerations,
     within the bounds acc and the ranges [lo, hi] (see arm_step)."""
     n = q.shape[0]
-    active = jnp.any(tau != 0.0)
     lam2 = jnp.asarray(params.dls_damping_nm, dtype) ** 2
 
     def solve(free, base):
@@ -490,7 +517,9 @@ def _dls_braked(a_mat, bias, tau, acc, lo, hi, spring, q, qd, params: ArmParams,
         det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]
         y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
         drive = w * jnp.sum(an * y[:, None], 0)
-        room = jnp.maximum(acc - jnp.abs(base), 0.0)
+        # The largest share of the drive that keeps |base + share drive| <= acc on every joint
+        # (base itself within the bounds): a spring that opposes the drive leaves it acc + |base|.
+        room = jnp.clip(jnp.where(drive > 0, acc - base, acc + base), 0.0, 2.0 * acc)
         scale = jnp.min(
             jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12), jnp.inf)
         )
@@ -541,6 +570,7 @@ def arm_step(
     dt_s: float,
     drive: ArmDrive = ArmDrive.ARMS,
     base_rot=None,
+    measured=None,
 ) -> ArmState:
     """Advance the arm (and waist) reference by one tick so that it produces a torque about the
     COG: a rate of change of the whole body's angular momentum about its COM (Eq. 35).
@@ -567,6 +597,13 @@ def arm_step(
     The reference's accelerations are kept in the state (qdd_rad_s2, waist_qdd_rad_s2) for
     servo_targets, which turns the reference into position-servo targets that lead it.
 
+    With `measured` (the drive joints' encoders) the rate solved for is not tau but
+    tau + ArmParams.momentum_gain_per_s (L* - L): L the drive joints' momentum R A(q) qd at the
+    measured angles and rates, L* their momentum at the command's first tick plus the commanded
+    impulse since (ArmState.angmom_target_nms); the position servos lag the reference when the
+    body under them accelerates (single support under a push), and the loop makes the joints'
+    momentum follow the commanded impulse rather than the reference's.
+
     Args:
       state: current arm reference.
       cog_torque_nm: (2,) commanded torque about the COG, (tau_x, tau_y) [N m]: the rate of
@@ -575,6 +612,8 @@ def arm_step(
       dt_s: control period [s].
       drive: an ArmDrive (static: it picks the solve at trace time).
       base_rot: (3, 3) orientation of the pelvis (world from pelvis); None: upright.
+      measured: (angles (9,) [rad], rates (9,) [rad/s]) of robot.DRIVE_JOINTS from the
+        encoders; None: open loop (the reference's momentum follows tau).
     Returns:
       The next ArmState; references stay within the joint limits minus a margin and the rate is
       zeroed where a limit is reached.
@@ -582,40 +621,43 @@ def arm_step(
     drive = ArmDrive(drive)
     dtype = state.q_rad.dtype
     tau = jnp.asarray(cog_torque_nm, dtype)
+    active = jnp.any(tau != 0.0)
     rot = jnp.eye(3, dtype=dtype) if base_rot is None else base_rot
     t = arm_tables()
     arm_q, arm_qd = state.q_rad.reshape(8), state.qd_rad_s.reshape(8)
     arm_range = robot.ARM_RANGE.reshape(8, 2)
     if drive == ArmDrive.ARMS:
-        qdd = _momentum_qdd(
-            lambda x: arm_momentum_matrix(x.reshape(2, 4)),
-            robot.NOMINAL_ARM_Q.ravel(),
-            t["acc_max"],
-            arm_range,
-            arm_q,
-            arm_qd,
-            tau,
-            params,
-            dt_s,
-            rot,
-            dtype,
-        )
+        n = 8
+        matrix_fn = lambda x: arm_momentum_matrix(x.reshape(2, 4))  # noqa: E731
+        q0, acc_max, ranges = robot.NOMINAL_ARM_Q.ravel(), t["acc_max"], arm_range
+        q_ref, qd_ref = arm_q, arm_qd
     else:
         w = waist_tables()
-        out = _momentum_qdd(
-            lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8]),
+        n = 9
+        matrix_fn = lambda x: torso_momentum_matrix(x[:8].reshape(2, 4), x[8])  # noqa: E731
+        q0, acc_max, ranges = (
             np.r_[robot.NOMINAL_ARM_Q.ravel(), 0.0],
             np.r_[t["acc_max"], w["acc_max"]],
             np.concatenate([arm_range, w["range_rad"][None]]),
-            jnp.concatenate([arm_q, jnp.reshape(state.waist_q_rad, (1,))]),
-            jnp.concatenate([arm_qd, jnp.reshape(state.waist_qd_rad_s, (1,))]),
-            tau,
-            params,
-            dt_s,
-            rot,
-            dtype,
         )
-        qdd, waist_qdd = out[:8], out[8]
+        q_ref = jnp.concatenate([arm_q, jnp.reshape(state.waist_q_rad, (1,))])
+        qd_ref = jnp.concatenate([arm_qd, jnp.reshape(state.waist_qd_rad_s, (1,))])
+    rate = tau
+    target = state.angmom_target_nms
+    if measured is not None:
+        # The momentum loop: the drive joints' momentum from the encoders, world x and y.
+        q_meas, qd_meas = (jnp.asarray(x, dtype)[:n] for x in measured)
+        angmom = jnp.sum(rot[:2] * _mv(matrix_fn(q_meas), qd_meas)[None], 1)
+        target = jnp.where(state.tracking, state.angmom_target_nms, angmom)
+        rate = jnp.where(active, tau + params.momentum_gain_per_s * (target - angmom), 0.0)
+    out_all = _momentum_qdd(
+        matrix_fn, q0, acc_max, ranges, q_ref, qd_ref, rate, active, params, dt_s, rot, dtype
+    )
+    qdd = out_all[:8]
+    looped = state.replace(
+        angmom_target_nms=jnp.where(active, target + dt_s * tau, 0.0).astype(dtype),
+        tracking=active,
+    )
     m = params.limit_margin_rad
     q, qd, qdd = _integrate(
         arm_q,
@@ -625,14 +667,14 @@ def arm_step(
         jnp.asarray(arm_range[:, 1], dtype) - m,
         dt_s,
     )
-    out = state.replace(
+    out = looped.replace(
         q_rad=q.reshape(2, 4), qd_rad_s=qd.reshape(2, 4), qdd_rad_s2=qdd.reshape(2, 4)
     )
     if drive == ArmDrive.ARMS:
         return out
     wr = waist_tables()["range_rad"]
     wq, wqd, wqdd = _integrate(
-        state.waist_q_rad, state.waist_qd_rad_s, waist_qdd, wr[0] + m, wr[1] - m, dt_s
+        state.waist_q_rad, state.waist_qd_rad_s, out_all[8], wr[0] + m, wr[1] - m, dt_s
     )
     return out.replace(waist_q_rad=wq, waist_qd_rad_s=wqd, waist_qdd_rad_s2=wqdd)
 

@@ -51,6 +51,9 @@ class ControllerState:
       each lift-off (and at start) instead of every tick.
     pelvis_drop_m: how far the last tick lowered the commanded pelvis, and with it the COM,
       below their nominal heights (pelvis_drop; 0 unless params.pelvis_reach_margin_m > 0) [m].
+    swing_impulse_nms: (2,) the angular impulse the decisions of the current swing have
+      commanded so far, per axis, sum of |COG torque| x dt [N m s]; 0 at each lift-off
+      (impulse_bounded_step spends the drive's one-swing impulse against it).
     """
 
     gait: gait.GaitState
@@ -63,6 +66,7 @@ class ControllerState:
     nominal_duration_s: jnp.ndarray
     reachable: polygon.Polygon
     pelvis_drop_m: jnp.ndarray
+    swing_impulse_nms: jnp.ndarray
 
 
 @struct.dataclass
@@ -108,6 +112,7 @@ def init_state(
         nominal_duration_s=jnp.asarray(0.0, dtype),
         reachable=reachable_regions(g, footholds, params),
         pelvis_drop_m=jnp.asarray(0.0, dtype),
+        swing_impulse_nms=jnp.zeros(2, dtype),
     )
 
 
@@ -159,7 +164,7 @@ def _decide(
         s,
         support,
         state.reachable,
-        impulse_bounded_step(params, s.time_to_liftoff_s - ds),
+        impulse_bounded_step(params, g.phase_duration_s - elapsed, state.swing_impulse_nms),
     )
     on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)
     nominal_z = state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M
@@ -182,19 +187,31 @@ def _decide(
     return g, torque, jnp.where(active, d.case, -1)
 
 
-def impulse_bounded_step(params: ControllerParams, swing_left_s) -> footstep.StepParams:
+def impulse_bounded_step(
+    params: ControllerParams, swing_left_s, spent_nms=None
+) -> footstep.StepParams:
     """params.step, its torque bound lowered (when params.torque_impulse_bound > 0) so that the
-    torque held over the swing's remaining swing_left_s [s] (() the nominal plan's, as _decide
-    passes it) gives at most torque_impulse_bound x the drive's one-swing impulse
-    (arm_drive.DELIVERABLE, per axis): the decision then plans no CMP shift the arms and waist
-    cannot make."""
+    decisions of one swing together command at most torque_impulse_bound x the drive's one-swing
+    impulse (arm_drive.DELIVERABLE, per axis): the decision then plans no CMP shift the arms
+    and waist cannot make.
+
+    swing_left_s: () the decided swing's remaining time [s] (_decide passes the last decision's
+      step time, so a lengthened step spreads the same budget over its longer swing).
+    spent_nms: (2,) the impulse this swing's earlier decisions commanded
+      (ControllerState.swing_impulse_nms) [N m s]; None = none.
+    Each tick the bound is (budget - spent) / max(swing_left_s, min_remaining_s): a torque held
+    over the rest of the swing then spends no more than what is left of the budget.
+    """
     if not params.torque_impulse_bound:
         return params.step
     step = params.step
-    impulse_nms = params.torque_impulse_bound * jnp.asarray(
-        arm_drive.DELIVERABLE[params.arm_momentum_drive].impulse_nms, step.torque_max_nm.dtype
+    dtype = step.torque_max_nm.dtype
+    budget_nms = params.torque_impulse_bound * jnp.asarray(
+        arm_drive.DELIVERABLE[params.arm_momentum_drive].impulse_nms, dtype
     )
-    bound = impulse_nms / jnp.maximum(swing_left_s, params.min_remaining_s)
+    if spent_nms is not None:
+        budget_nms = jnp.maximum(budget_nms - spent_nms, 0.0)
+    bound = budget_nms / jnp.maximum(swing_left_s, params.min_remaining_s)
     return step.replace(torque_max_nm=jnp.minimum(step.torque_max_nm, bound))
 
 
@@ -241,7 +258,10 @@ def tick(
         lifted, reachable_regions, state.reachable, g, footholds, params, sparse=True
     )
     state = state.replace(
-        nominal_landing_m=nominal_landing, nominal_duration_s=nominal_duration, reachable=reachable
+        nominal_landing_m=nominal_landing,
+        nominal_duration_s=nominal_duration,
+        reachable=reachable,
+        swing_impulse_nms=jnp.where(lifted, 0.0, state.swing_impulse_nms),
     )
 
     # Footstep decision (Sec. V), every tick of single support (skipped outside it; under
@@ -335,6 +355,7 @@ def tick(
         dt_s,
         drive=params.arm_momentum_drive,
         base_rot=pelvis_rot_meas,
+        measured=(e.drive_q_rad, e.drive_qd_rad_s),
     )
     arm_targets, waist_target = arm_drive.servo_targets(arm)
 
@@ -357,6 +378,7 @@ def tick(
         com_offset_m=offset,
         ground_z_m=ground_z,
         pelvis_drop_m=drop,
+        swing_impulse_nms=state.swing_impulse_nms + dt_s * jnp.abs(cog_torque),
     )
     telemetry = Telemetry(
         com_m=e.com_m,

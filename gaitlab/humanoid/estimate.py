@@ -6,7 +6,8 @@ and in MJX, so one controller runs on both:
 - COM velocity: `subtreelinvel` of the root, i.e. the robot's linear momentum / total mass;
 - CP: Eq. 8 with omega of Eq. 2;
 - foot wrenches: force/torque sensors at the ankle sites, as on a real robot's 6-axis sensors;
-  from them the vertical load per foot, contact flags and the measured ZMP.
+  from them the vertical load per foot, contact flags and the measured ZMP;
+- the arm and waist-pitch encoders (angle and rate), for the arm drive's momentum loop.
 After mj_step, sensordata describes the state at the start of that step: the estimate lags the
 simulator by one 2 ms step, like a real sensor pipeline.
 """
@@ -36,6 +37,8 @@ class Estimate:
     contact: (2,) bool, foot_force_n > CONTACT_FORCE_N.
     zmp_m: (2,) measured ZMP on the sole plane from the ankle wrenches [m]; the midpoint of the
       ankles when no foot carries load.
+    drive_q_rad: (9,) encoder angles of robot.DRIVE_JOINTS [rad].
+    drive_qd_rad_s: (9,) their rates [rad/s].
     """
 
     com_m: jnp.ndarray
@@ -47,6 +50,8 @@ class Estimate:
     foot_force_n: jnp.ndarray
     contact: jnp.ndarray
     zmp_m: jnp.ndarray
+    drive_q_rad: jnp.ndarray
+    drive_qd_rad_s: jnp.ndarray
 
 
 def _sensor(sensordata: jnp.ndarray, key: str, side: int | None = None) -> jnp.ndarray:
@@ -117,4 +122,6 @@ def estimate(sensordata: jnp.ndarray, omega_per_s: jnp.ndarray) -> Estimate:
         foot_force_n=fz,
         contact=fz > CONTACT_FORCE_N,
         zmp_m=zmp,
+        drive_q_rad=_sensor(sensordata, "drive_q"),
+        drive_qd_rad_s=_sensor(sensordata, "drive_qd"),
     )

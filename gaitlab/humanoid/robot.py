@@ -47,6 +47,7 @@ SENSOR_PELVIS_QUAT = "pelvis_quat"  # (w, x, y, z), world from pelvis
 SENSOR_ANKLE_POS = ("l_ankle_pos", "r_ankle_pos")  # [m], world frame
 SENSOR_FOOT_QUAT = ("l_foot_quat", "r_foot_quat")  # (w, x, y, z), world from foot
 SENSOR_PELVIS_GYRO = "pelvis_gyro"
+# Encoders (jointpos, jointvel) of DRIVE_JOINTS, named "<joint>_q" and "<joint>_qd".
 
 # Joints and actuators ----------------------------------------------------------------------
 LEG_JOINTS = (
@@ -58,6 +59,9 @@ ARM_JOINTS = (
     ("l_shoulder_p", "l_shoulder_r", "l_shoulder_y", "l_elbow"),
     ("r_shoulder_p", "r_shoulder_r", "r_shoulder_y", "r_elbow"),
 )
+# The joints an arm drive moves (humanoid.arm_drive): the arms, left then right, and the waist
+# pitch; the controller reads their encoders to close the drive's momentum loop.
+DRIVE_JOINTS = ARM_JOINTS[0] + ARM_JOINTS[1] + ("waist_p",)
 # Actuators carry the names of their joints.
 ACTUATOR_NAMES = LEG_JOINTS[0] + LEG_JOINTS[1] + WAIST_JOINTS + ARM_JOINTS[0] + ARM_JOINTS[1]
 
@@ -113,6 +117,15 @@ def _resolve() -> dict:
             raise KeyError(f"sensor {name!r} not in {MJCF_PATH.name}")
         return int(m.sensor_adr[i]), int(m.sensor_adr[i] + m.sensor_dim[i])
 
+    def sensor_run(names: list[str]) -> tuple[int, int]:
+        """(start, stop) of scalar sensors that lie one after another in sensordata."""
+        slices = [sensor_slice(n) for n in names]
+        if any(b[0] != a[1] for a, b in zip(slices, slices[1:])) or any(
+            b - a != 1 for a, b in slices
+        ):
+            raise ValueError(f"sensors {names[0]}..{names[-1]} must be scalars, in order")
+        return slices[0][0], slices[-1][1]
+
     if (
         tuple(mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(m.nu))
         != ACTUATOR_NAMES
@@ -148,6 +161,8 @@ def _resolve() -> dict:
             foot_quat=tuple(sensor_slice(n) for n in SENSOR_FOOT_QUAT),
             pelvis_quat=sensor_slice(SENSOR_PELVIS_QUAT),
             pelvis_gyro=sensor_slice(SENSOR_PELVIS_GYRO),
+            drive_q=sensor_run([f"{j}_q" for j in DRIVE_JOINTS]),
+            drive_qd=sensor_run([f"{j}_qd" for j in DRIVE_JOINTS]),
         ),
         timestep_s=float(m.opt.timestep),
     )

@@ -43,11 +43,17 @@ def _model() -> mujoco.MjModel:
 
 @functools.cache
 def _step(drive: arm_drive.ArmDrive):
-    """jit(state, torque -> (arm targets, waist target, next state)) of one tick."""
+    """jit(state, torque, sensordata -> (arm targets, waist target, next state)) of one tick,
+    the drive's momentum loop reading the encoders from sensordata (as controller.tick)."""
     params = arm_drive.ArmParams()
 
-    def step(state, torque):
-        state = arm_drive.arm_step(state, torque, params, robot.TIMESTEP_S, drive=drive)
+    def step(state, torque, sensordata):
+        q, qd = (
+            sensordata[slice(*robot.SENSOR_SLICES[k])] for k in ("drive_q", "drive_qd")
+        )
+        state = arm_drive.arm_step(
+            state, torque, params, robot.TIMESTEP_S, drive=drive, measured=(q, qd)
+        )
         return arm_drive.servo_targets(state) + (state,)
 
     return jax.jit(step)
@@ -76,7 +82,9 @@ def held_command(drive: arm_drive.ArmDrive, torque_nm, duration_s: float = RUN_S
     out = []
     for k in range(n_settle + int(round(duration_s / robot.TIMESTEP_S)) + 1):
         command = torque if k >= n_settle else np.zeros(2)
-        arm, waist_q, state = step(state, jnp.asarray(command, jnp.float32))
+        arm, waist_q, state = step(
+            state, jnp.asarray(command, jnp.float32), jnp.asarray(d.sensordata, jnp.float32)
+        )
         ctrl = ctrl0.copy()
         ctrl[robot.ARM_ACT_ID.ravel()] = np.asarray(arm).ravel()
         if drive == arm_drive.ArmDrive.ARMS_WAIST:

@@ -192,5 +192,24 @@
     <framequat name="l_foot_quat" objtype="site" objname="l_ankle"/>
     <framequat name="r_foot_quat" objtype="site" objname="r_ankle"/>
     <gyro name="pelvis_gyro" site="pelvis_site"/>
+    <!-- encoders of the joints an arm drive moves (robot.DRIVE_JOINTS), angle then rate -->
+    <jointpos name="l_shoulder_p_q" joint="l_shoulder_p"/>
+    <jointpos name="l_shoulder_r_q" joint="l_shoulder_r"/>
+    <jointpos name="l_shoulder_y_q" joint="l_shoulder_y"/>
+    <jointpos name="l_elbow_q" joint="l_elbow"/>
+    <jointpos name="r_shoulder_p_q" joint="r_shoulder_p"/>
+    <jointpos name="r_shoulder_r_q" joint="r_shoulder_r"/>
+    <jointpos name="r_shoulder_y_q" joint="r_shoulder_y"/>
+    <jointpos name="r_elbow_q" joint="r_elbow"/>
+    <jointpos name="waist_p_q" joint="waist_p"/>
+    <jointvel name="l_shoulder_p_qd" joint="l_shoulder_p"/>
+    <jointvel name="l_shoulder_r_qd" joint="l_shoulder_r"/>
+    <jointvel name="l_shoulder_y_qd" joint="l_shoulder_y"/>
+    <jointvel name="l_elbow_qd" joint="l_elbow"/>
+    <jointvel name="r_shoulder_p_qd" joint="r_shoulder_p"/>
+    <jointvel name="r_shoulder_r_qd" joint="r_shoulder_r"/>
+    <jointvel name="r_shoulder_y_qd" joint="r_shoulder_y"/>
+    <jointvel name="r_elbow_qd" joint="r_elbow"/>
+    <jointvel name="waist_p_qd" joint="waist_p"/>
   </sensor>
 </mujoco>

@@ -37,7 +37,7 @@ class CaptureStats:
     realized_impulse_nms, the change of the whole body's angular momentum about its COM
     (the com_angmom sensor) less the push's moment about the COM, projected tick by tick on
     the commanded direction (sign kept) [N m s]; drive_impulse_nms, the same for the part of
-    that momentum carried by the drive joints' velocities (DRIVE_JOINTS,
+    that momentum carried by the drive joints' velocities (robot.DRIVE_JOINTS,
     drive_angular_momentum). angmom_prev_nms (3,), drive_angmom_prev_nms (3,),
     torque_prev_nm (2,), push_moment_prev_nm (3,): the previous tick's values, which the next
     tick's change is attributed to.
@@ -128,10 +128,6 @@ def sole_on_stone(corners_m, sole_normal, stone_center_m, stone_rot, stone_half_
     return (jnp.where(on_stone, tilt, 0.0).astype(corners_m.dtype), on_stone & corners_on, on_stone)
 
 
-# The joints whose velocities make drive_impulse_nms: those an arm drive moves (the arms and the
-# waist pitch, humanoid.arm_drive).
-DRIVE_JOINTS = robot.ARM_JOINTS[0] + robot.ARM_JOINTS[1] + ("waist_p",)
-
 
 @functools.cache
 def drive_tables() -> dict:
@@ -141,7 +137,7 @@ def drive_tables() -> dict:
     ancestor); mass_kg (nbody,); inertia (nbody, 3) principal inertias [kg m^2]."""
     m = robot.load_model()
     dofs = np.array(
-        [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in DRIVE_JOINTS]
+        [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot.DRIVE_JOINTS]
     )
     moves = np.zeros((m.nbody, len(dofs)))
     for b in range(m.nbody):
