@@ -403,5 +403,8 @@ def test_the_deliverable_bound_is_kept_for_the_hold_time_and_a_larger_one_is_not
     for axis in range(2):
         tau = np.zeros(2)
         tau[axis] = bound[axis]
-        assert drive_capacity.kept_s(drive, tau, duration_s=0.15) >= drive_capacity.HOLD_S
-        assert drive_capacity.kept_s(drive, 1.5 * tau, duration_s=0.15) < drive_capacity.HOLD_S
+        # the bound is the smaller of the two signs': kept in both, 1.5 x of it not in one
+        kept = [drive_capacity.kept_s(drive, k * tau, duration_s=0.15) for k in (1, -1)]
+        assert min(kept) >= drive_capacity.HOLD_S
+        larger = [drive_capacity.kept_s(drive, k * tau, duration_s=0.15) for k in (1.5, -1.5)]
+        assert min(larger) < drive_capacity.HOLD_S

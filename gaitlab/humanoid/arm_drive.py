@@ -67,14 +67,14 @@ class Deliverable:
 # results/arm-drive/deliverable.json): the humanoid standing in MuJoCo C, every servo holding
 # the nominal posture, arm_step (its momentum loop on the encoders) and servo_targets driving
 # the joints from idle under a held command along +-x and +-y; the smaller of the two signs,
-# rounded down to 0.5.  The arms alone give about 21-49 N m and 4-6 N m s (the shoulders'
+# rounded down to 0.5.  The arms alone give about 20-48 N m and 4-6 N m s (the shoulders'
 # 200 N m over 0.9 kg m^2 of joint inertia, a shoulder pitch column that changes sign within
 # the range); the waist pitch (400 N m, 8.1 kg m^2 of centroidal momentum per rad/s,
-# -0.2..0.5 rad) adds about 180 N m and 20 N m s about y.  The paper's authors clamp at
+# -0.2..0.5 rad) adds about 180 N m and 20 N m s about y and 20 N m about x.  The paper's authors clamp at
 # 1000 N m, which this robot's arms and waist never approach.
 DELIVERABLE = {
-    ArmDrive.ARMS: Deliverable(torque_nm=(21.0, 48.5), impulse_nms=(4.0, 6.0)),
-    ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(50.5, 228.5), impulse_nms=(7.0, 26.5)),
+    ArmDrive.ARMS: Deliverable(torque_nm=(20.5, 48.0), impulse_nms=(4.0, 6.0)),
+    ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(44.0, 228.0), impulse_nms=(6.5, 26.5)),
 }
 
 
@@ -541,6 +541,9 @@ def _dls_braked(
         braked = jnp.where(up, jnp.minimum(spring, -brake), jnp.maximum(spring, brake))
         return over, braked
 
+    # The spring within the bounds too (a fast joint's damping term can ask for more than its
+    # actuator gives), so that every acceleration below stays within them.
+    spring = jnp.clip(spring, -acc, acc)
     blocked = jnp.zeros(n, bool)
     base = spring
     qdd = solve(jnp.ones(n, dtype), base)

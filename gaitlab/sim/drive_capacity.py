@@ -123,14 +123,23 @@ def deliverable(
     hi_nm: float = 1000.0,
     tol_nm: float = 2.5,
 ) -> dict:
-    """For a unit direction (2,): torque_nm, the largest held torque (bisection to tol_nm) the
-    drive keeps at `share` for hold_s; impulse_nms, the largest commanded impulse |tau| t it
-    keeps at that share, over held torques from half to four times that bound."""
+    """For a unit direction (2,): torque_nm, the largest held torque the drive keeps at `share`
+    for hold_s, and every smaller one from half of it on (bisection to tol_nm, then a scan in
+    steps of tol_nm / 2 up from half the bisection's bound, which stops at the first torque
+    that falls short: the loop's share is not monotonic in the torque near the bound);
+    impulse_nms, the largest commanded impulse |tau| t it keeps at that share, over held
+    torques from half to four times that bound."""
     direction = np.asarray(direction, np.float64)
     lo, hi = 0.0, hi_nm
     while hi - lo > tol_nm:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if kept_s(drive, mid * direction, share) >= hold_s else (lo, mid)
+    bound = 0.5 * lo
+    for torque in np.arange(0.5 * lo, lo + 1e-9, 0.5 * tol_nm):
+        if kept_s(drive, torque * direction, share, duration_s=hold_s + 0.02) < hold_s:
+            break
+        bound = float(torque)
+    lo = bound
     impulse = max(
         f * lo * kept_s(drive, f * lo * direction, share) for f in (0.5, 0.75, 1.0, 1.5, 2.0, 4.0)
     )
