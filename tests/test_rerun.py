@@ -79,8 +79,8 @@ def test_bad_rollout_ids_are_refused(ids, match):
 def test_rerun_on_mjx_with_another_drive_keeps_the_cells():
     # Two of the committed preview's `full` rollouts (800 N over 0.5 m), rerun with the arms
     # alone (arm_momentum_drive 1) instead of the default arms and waist: the same cells, and
-    # the drive joints realize a fraction of the default's angular impulse (2.8 against 11.8 N m s
-    # on the 2-core CPU).
+    # the drive joints realize less of the angular impulse than the default's (the arms alone
+    # have a quarter of the waist's impulse about y, arm_drive.DELIVERABLE).
     spec = spec_mod.load("sweeps/preview.toml")
     table = store.read_rollouts(pathlib.Path("results/preview"), spec)
     ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])
