@@ -70,8 +70,8 @@ class Deliverable:
 # rounded down to 0.5.  The arms alone give about 20-48 N m and 4-6 N m s (the shoulders'
 # 200 N m over 0.9 kg m^2 of joint inertia, a shoulder pitch column that changes sign within
 # the range); the waist pitch (400 N m, 8.1 kg m^2 of centroidal momentum per rad/s,
-# -0.2..0.5 rad) adds about 180 N m and 20 N m s about y and 20 N m about x.  The paper's authors clamp at
-# 1000 N m, which this robot's arms and waist never approach.
+# -0.2..0.5 rad) adds about 180 N m and 20 N m s about y and 20 N m about x.  The paper's
+# authors clamp at 1000 N m, which this robot's arms and waist never approach.
 DELIVERABLE = {
     ArmDrive.ARMS: Deliverable(torque_nm=(20.5, 48.0), impulse_nms=(4.0, 6.0)),
     ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(44.0, 228.0), impulse_nms=(6.5, 26.5)),

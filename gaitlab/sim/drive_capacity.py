@@ -48,9 +48,7 @@ def _step(drive: arm_drive.ArmDrive):
     params = arm_drive.ArmParams()
 
     def step(state, torque, sensordata):
-        q, qd = (
-            sensordata[slice(*robot.SENSOR_SLICES[k])] for k in ("drive_q", "drive_qd")
-        )
+        q, qd = (sensordata[slice(*robot.SENSOR_SLICES[k])] for k in ("drive_q", "drive_qd"))
         state = arm_drive.arm_step(
             state, torque, params, robot.TIMESTEP_S, drive=drive, measured=(q, qd)
         )
@@ -134,7 +132,7 @@ def deliverable(
     while hi - lo > tol_nm:
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if kept_s(drive, mid * direction, share) >= hold_s else (lo, mid)
-    bound = 0.5 * lo
+    bound = 0.0
     for torque in np.arange(0.5 * lo, lo + 1e-9, 0.5 * tol_nm):
         if kept_s(drive, torque * direction, share, duration_s=hold_s + 0.02) < hold_s:
             break

@@ -128,7 +128,6 @@ def sole_on_stone(corners_m, sole_normal, stone_center_m, stone_rot, stone_half_
     return (jnp.where(on_stone, tilt, 0.0).astype(corners_m.dtype), on_stone & corners_on, on_stone)
 
 
-
 @functools.cache
 def drive_tables() -> dict:
     """Host-side constants of drive_angular_momentum for the humanoid's MJCF (the MJX scene
@@ -137,7 +136,10 @@ def drive_tables() -> dict:
     ancestor); mass_kg (nbody,); inertia (nbody, 3) principal inertias [kg m^2]."""
     m = robot.load_model()
     dofs = np.array(
-        [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in robot.DRIVE_JOINTS]
+        [
+            m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+            for n in robot.DRIVE_JOINTS
+        ]
     )
     moves = np.zeros((m.nbody, len(dofs)))
     for b in range(m.nbody):
