@@ -518,8 +518,9 @@ def _dls_braked(
         y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
         drive = w * jnp.sum(an * y[:, None], 0)
         # The largest share of the drive that keeps |base + share drive| <= acc on every joint
-        # (base itself within the bounds): a spring that opposes the drive leaves it acc + |base|.
-        room = jnp.clip(jnp.where(drive > 0, acc - base, acc + base), 0.0, 2.0 * acc)
+        # (base, the clipped spring or a brake, is within the bounds): a spring that opposes
+        # the drive leaves it acc + |base|.
+        room = jnp.where(drive > 0, acc - base, acc + base)
         scale = jnp.min(
             jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12), jnp.inf)
         )

@@ -67,9 +67,11 @@ def held_command(drive: arm_drive.ArmDrive, torque_nm, duration_s: float = RUN_S
     qpos = start_state.settle_height(m, start_state.nominal_qpos())
     d.qpos[:] = qpos
     ctrl0 = qpos[robot.ACT_QPOS_ADR].copy()
-    names = [n for side in robot.ARM_JOINTS for n in side] + ["waist_p"]
     dofs = np.array(
-        [m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in names]
+        [
+            m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]
+            for n in robot.DRIVE_JOINTS
+        ]
     )
     torque = np.asarray(torque_nm, np.float64)
     unit = torque / np.linalg.norm(torque)
