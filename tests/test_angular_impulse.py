@@ -233,3 +233,12 @@ def test_a_recorded_rollout_replayed_in_mujoco_c_gives_the_same_impulses():
     assert float(res["realized_angular_impulse_nms"][0]) == pytest.approx(realized, abs=scale)
     assert float(res["drive_angular_impulse_nms"][0]) == pytest.approx(drive_realized, abs=scale)
     assert float(res["angular_impulse_ratio"][0]) == pytest.approx(realized / commanded, abs=0.01)
+    on = size[:-1] > 0
+    for i, axis in enumerate("xy"):
+        assert float(res[f"commanded_angular_impulse_{axis}_nms"][0]) == pytest.approx(
+            DT * tau[:-1, i].sum(), rel=1e-4, abs=1e-4
+        )
+        drive_axis = np.sum(np.where(on, (drive[1:] - drive[:-1])[:, i], 0.0))
+        assert float(res[f"drive_angular_impulse_{axis}_nms"][0]) == pytest.approx(
+            drive_axis, abs=scale
+        )

@@ -45,6 +45,10 @@ IMPULSE_COLUMNS = (
     "angular_impulse_ratio",
     "drive_angular_impulse_nms",
     "drive_impulse_ratio",
+    "commanded_angular_impulse_x_nms",
+    "commanded_angular_impulse_y_nms",
+    "drive_angular_impulse_x_nms",
+    "drive_angular_impulse_y_nms",
 )
 OUTCOME_COLORS = {
     outcomes.SUCCESS: "tab:green",

@@ -189,7 +189,9 @@ def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
     over those ticks, less the push's moment, projected on the commanded direction (sign
     kept); angular_impulse_ratio, their ratio (NaN below RATIO_MIN_IMPULSE_NMS commanded);
     drive_angular_impulse_nms and drive_impulse_ratio, the same for the part of the momentum
-    that the arm and waist joints' velocities carry.
+    that the arm and waist joints' velocities carry; commanded_angular_impulse_{x,y}_nms and
+    drive_angular_impulse_{x,y}_nms, the commanded and the drive's impulse per world axis
+    (signed).
 
     With a goal (env.goal_x_m), a rollout upright at the end whose rearmost sole centre is short
     of the goal is INCOMPLETE, failed at the end of the episode."""
@@ -221,6 +223,10 @@ def results(cfg: MjxConfig, env: MjxInputs, carry: Carry) -> dict:
         angular_impulse_ratio=_ratio(s.realized_impulse_nms, s.commanded_impulse_nms),
         drive_angular_impulse_nms=s.drive_impulse_nms,
         drive_impulse_ratio=_ratio(s.drive_impulse_nms, s.commanded_impulse_nms),
+        commanded_angular_impulse_x_nms=s.commanded_impulse_xy_nms[0],
+        commanded_angular_impulse_y_nms=s.commanded_impulse_xy_nms[1],
+        drive_angular_impulse_x_nms=s.drive_impulse_xy_nms[0],
+        drive_angular_impulse_y_nms=s.drive_impulse_xy_nms[1],
         contact_ticks=s.contact_ticks,
         contacts_dropped_at_cap=s.contacts_dropped,
         landings_on_stone=s.landings_on_stone,

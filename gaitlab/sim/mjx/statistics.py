@@ -38,7 +38,10 @@ class CaptureStats:
     (the com_angmom sensor) less the push's moment about the COM, projected tick by tick on
     the commanded direction (sign kept) [N m s]; drive_impulse_nms, the same for the part of
     that momentum carried by the drive joints' velocities (robot.DRIVE_JOINTS,
-    drive_angular_momentum). angmom_prev_nms (3,), drive_angmom_prev_nms (3,),
+    drive_angular_momentum); commanded_impulse_xy_nms (2,) and drive_impulse_xy_nms (2,), the
+    same per world axis (the torque integrated with its sign, the drive's momentum change
+    about x and y, over the same ticks), which tell the axis a shortfall is on since the
+    drive's x and y bounds differ. angmom_prev_nms (3,), drive_angmom_prev_nms (3,),
     torque_prev_nm (2,), push_moment_prev_nm (3,): the previous tick's values, which the next
     tick's change is attributed to.
 
@@ -63,6 +66,8 @@ class CaptureStats:
     commanded_impulse_nms: jax.Array
     realized_impulse_nms: jax.Array
     drive_impulse_nms: jax.Array
+    commanded_impulse_xy_nms: jax.Array
+    drive_impulse_xy_nms: jax.Array
     angmom_prev_nms: jax.Array
     drive_angmom_prev_nms: jax.Array
     torque_prev_nm: jax.Array
@@ -91,6 +96,8 @@ class CaptureStats:
             commanded_impulse_nms=zf,
             realized_impulse_nms=zf,
             drive_impulse_nms=zf,
+            commanded_impulse_xy_nms=jnp.zeros(2, dtype),
+            drive_impulse_xy_nms=jnp.zeros(2, dtype),
             angmom_prev_nms=jnp.zeros(3, dtype),
             drive_angmom_prev_nms=jnp.zeros(3, dtype),
             torque_prev_nm=jnp.zeros(2, dtype),
@@ -186,8 +193,9 @@ def angular_impulse_update(
     (3,), is attributed to the previous tick's torque_prev_nm (its control acted over that
     interval) less the push's moment then, dt * push_moment_prev_nm; its x-y part projected on
     torque_prev_nm's direction adds to the realized impulses, |torque_prev_nm| dt to the
-    commanded one.  Then this tick's values become the previous ones: torque_nm (2,), zero
-    unless `counting`; push_moment_nm (3,) the push's moment about the COM [N m].
+    commanded one; per axis, torque_prev_nm dt and the drive's x-y change wherever
+    torque_prev_nm is non-zero.  Then this tick's values become the previous ones: torque_nm
+    (2,), zero unless `counting`; push_moment_nm (3,) the push's moment about the COM [N m].
     Integrated so (not from the torque's own samples), the realized impulse over an interval
     is exactly the change of the momentum over it, whatever the integrator.
     """
@@ -201,6 +209,9 @@ def angular_impulse_update(
         commanded_impulse_nms=stats.commanded_impulse_nms + dt * norm,
         realized_impulse_nms=stats.realized_impulse_nms + jnp.sum(change[:2] * unit),
         drive_impulse_nms=stats.drive_impulse_nms + jnp.sum(drive_change[:2] * unit),
+        commanded_impulse_xy_nms=stats.commanded_impulse_xy_nms + dt * tau,
+        drive_impulse_xy_nms=stats.drive_impulse_xy_nms
+        + jnp.where(norm > 0, drive_change[:2], 0.0),
         angmom_prev_nms=angmom_nms.astype(dtype),
         drive_angmom_prev_nms=drive_angmom_nms.astype(dtype),
         torque_prev_nm=jnp.where(counting, torque_nm, 0.0).astype(dtype),
