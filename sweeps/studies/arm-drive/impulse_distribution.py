@@ -3,8 +3,10 @@ rollouts (the rollouts table's angular impulse columns, gaitlab.sim.mjx.rollout.
 quantiles (over the rollouts that commanded at least RATIO_MIN_IMPULSE_NMS) of the whole
 body's share (angular_impulse_ratio) and of the drive joints' share (drive_impulse_ratio),
 for the rollouts whose commanded impulse is within what the drive delivers in one swing
-(humanoid.arm_drive.DELIVERABLE, about y) and for the others, per push force; and the
-successes of `full` against `position+time` per cell.
+(humanoid.arm_drive.DELIVERABLE, about y) and for the others, per push force; per world axis
+where the table has the per-axis columns (the drive's x and y impulse against the commanded
+one, over the rollouts that commanded at least RATIO_MIN_IMPULSE_NMS about that axis); and
+the successes of `full` against `position+time` per cell.
 
 Run from the repository root, after `gaitlab sweep sweeps/studies/arm-drive/impulse.toml
 --out RUN`:
@@ -70,6 +72,37 @@ def main() -> None:
     describe(f"full, commanded > {capacity:g} N m s", full & ~within)
     for force in np.unique(rows["push_force_n"]):
         describe(f"full, {force:.0f} N", full & (rows["push_force_n"] == force))
+    if "commanded_angular_impulse_x_nms" in rows:
+        out["axes"] = {}
+        bound = arm_drive.DELIVERABLE[arm_drive.ArmDrive[args.drive.upper()]].impulse_nms
+        for i, axis in enumerate("xy"):
+            commanded = rows[f"commanded_angular_impulse_{axis}_nms"].astype(float)
+            drive = rows[f"drive_angular_impulse_{axis}_nms"].astype(float)
+            on_axis = (rows["strategy"] == "full") & (np.abs(commanded) >= RATIO_MIN_IMPULSE_NMS)
+            share = drive[on_axis] / commanded[on_axis]
+            within_axis = np.abs(commanded[on_axis]) <= bound[i]
+            group = {"n": int(on_axis.sum()), "bound_nms": float(bound[i])}
+            line = f"full, about {axis}: {group['n']} rollouts command >= {RATIO_MIN_IMPULSE_NMS:g}"
+            for label, sel in (("all", np.ones_like(share, bool)), ("within", within_axis)):
+                if sel.any():
+                    q = np.quantile(share[sel], QUANTILES)
+                    group[label] = dict(
+                        n=int(sel.sum()),
+                        share_at_least_0_8=float(np.mean(share[sel] >= 0.8)),
+                        share_negative=float(np.mean(share[sel] < 0)),
+                        commanded_abs_median_nms=float(np.median(np.abs(commanded[on_axis][sel]))),
+                        **{f"q{int(100 * p)}": v for p, v in zip(QUANTILES, q.tolist())},
+                    )
+                    line += (
+                        f"\n  {label} ({int(sel.sum())}"
+                        + (f", |commanded| <= {bound[i]:g} N m s" if label == "within" else "")
+                        + "): drive/commanded quantiles 10/25/50/75/90 % "
+                        + " ".join(f"{v:+.2f}" for v in q)
+                        + f"; >= 0.8 in {100 * group[label]['share_at_least_0_8']:.0f} %"
+                        + f", < 0 in {100 * group[label]['share_negative']:.0f} %"
+                    )
+            out["axes"][axis] = group
+            print(line)
     print("\nsuccesses per cell, full / position+time:")
     cells = {}
     for force in np.unique(rows["push_force_n"]):
