@@ -57,6 +57,10 @@ SHARED_PROGRAMS = {
     "test_brax_env.py": "push_batch.py",
     "test_paper_ditch_long.py": "paper_ditch_record.py",
     "test_angular_impulse.py": "paper_ditch_record.py",
+    "test_footstep.py": "test_footstep.py",  # decide_footstep at (4, 8) regions, both dtypes
+    "test_footstep_rounding.py": "test_footstep.py",
+    "test_controller.py": "test_controller.py",  # gaitlab.sim.mujoco_c.jit_tick
+    "test_walk.py": "test_controller.py",
 }
 
 

@@ -23,6 +23,7 @@ from gaitlab.humanoid.support import (
     support_polygon,
 )
 from gaitlab.scenarios import flat
+from gaitlab.sim import mujoco_c
 from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx.scene import MjxConfig
 
@@ -99,7 +100,7 @@ def ticked():
     cmd = gait.Command.make(gait.MODE_STEP, 0.15, 10)
     sd = jnp.asarray(d.sensordata, jnp.float32)
     st = controller.init_state(sd, params, fh)
-    tick = jax.jit(controller.tick)
+    tick = mujoco_c.jit_tick(robot.TIMESTEP_S)  # the MuJoCo C loop's program (test_walk.py)
     for _ in range(300):
         ctrl, st, tel = tick(st, sd, cmd, fh, params)
     return tick, st, sd, cmd, fh, params

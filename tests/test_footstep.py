@@ -426,16 +426,17 @@ def test_padding_of_the_region_set_never_changes_a_result():
 def test_jit_and_vmap_equal_the_plain_call():
     regs = regions(DITCH_NEAR, DITCH_FAR)
     cps = jnp.asarray(np.random.default_rng(0).uniform([-0.1, -0.1], [0.4, 0.1], (32, 2)))
+    f = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
     batch = jax.vmap(
         lambda cp: F.StepState(
             cp_m=cp,
-            omega_per_s=jnp.asarray(W),
+            omega_per_s=f(W),
             foot_pos_m=jnp.zeros(2),
-            foot_yaw_rad=jnp.asarray(0.0),
-            nominal_landing_m=jnp.asarray([0.0, 0.2]),
-            time_to_liftoff_s=jnp.asarray(T0),
-            t_min_s=jnp.asarray(T_MIN),
-            t_max_s=jnp.asarray(T_MAX),
+            foot_yaw_rad=f(0.0),
+            nominal_landing_m=f([0.0, 0.2]),
+            time_to_liftoff_s=f(T0),
+            t_min_s=f(T_MIN),
+            t_max_s=f(T_MAX),
         )
     )(cps)
     out = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))(
@@ -477,7 +478,9 @@ def test_bad_inputs_give_status_codes_and_finite_outputs():
     for cp in [(0.8 / np.exp(W * T0), 0.2), (0.8 / np.exp(W * T0), 0.1 / np.exp(W * T0))]:
         assert finite(run(F.Strategy.FULL, cp, cp, regs))
     for w in [float(lipm.omega(5.0)), float(lipm.omega(0.0))]:
-        st_ = state(PUSHED["cp"], PUSHED["nominal"]).replace(omega_per_s=jnp.asarray(w))
+        st_ = state(PUSHED["cp"], PUSHED["nominal"]).replace(
+            omega_per_s=jnp.asarray(w, jnp.float64)
+        )
         assert finite(decide(jnp.int32(F.Strategy.FULL), st_, support(), regs, params()))
 
 

@@ -75,8 +75,12 @@ def _decide(dtype, region_top_y):
     top = np.asarray(region_top_y).astype(np.float64)  # exact in either dtype
     corners = np.array([[EDGE_X, top - 0.3], [0.7, top - 0.3], [0.7, top], [EDGE_X, top]])
     verts = np.concatenate([corners, np.repeat(corners[-1:], 4, axis=0)])
-    regions = P.Polygon(vertices_m=f(verts[None]), count=jnp.asarray([4], jnp.int32))
-    support = P.rectangle(*SOLE, n_max=4, dtype=np.float64)
+    # In a set of 4 regions (3 empty) and a sole of 8 rows: test_footstep.py's decision shapes.
+    regions = P.Polygon(
+        vertices_m=f(np.concatenate([verts[None], np.zeros((3, 8, 2))])),
+        count=jnp.asarray([4, 0, 0, 0], jnp.int32),
+    )
+    support = P.rectangle(*SOLE, n_max=8, dtype=np.float64)
     support = P.Polygon(vertices_m=f(support.vertices_m), count=jnp.asarray(support.count))
     return jax.jit(F.decide_footstep)(
         jnp.int32(F.Strategy.FULL), state, support, regions, F.step_params(dtype=dtype)
