@@ -50,14 +50,15 @@ LONG_FIRST = (
 
 
 # Test files that share a compiled program (a module of tests/ that each of them imports, its
-# function cached per process): `make test`'s --dist loadfile gives each group, like a file, to
-# one worker, which then compiles the program once.
+# function cached per process, or one function jitted at the same shapes and dtypes in each):
+# `make test`'s --dist loadfile gives each group, like a file, to one worker, which then
+# compiles the program once.
 SHARED_PROGRAMS = {
     "test_push.py": "push_batch.py",
     "test_brax_env.py": "push_batch.py",
     "test_paper_ditch_long.py": "paper_ditch_record.py",
     "test_angular_impulse.py": "paper_ditch_record.py",
-    "test_footstep.py": "test_footstep.py",  # decide_footstep at (4, 8) regions, both dtypes
+    "test_footstep.py": "test_footstep.py",  # decide_footstep, 4 regions of 8 rows, both dtypes
     "test_footstep_rounding.py": "test_footstep.py",
     "test_controller.py": "test_controller.py",  # gaitlab.sim.mujoco_c.jit_tick
     "test_walk.py": "test_controller.py",
