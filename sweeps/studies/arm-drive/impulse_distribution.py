@@ -11,6 +11,8 @@ the successes of `full` against `position+time` per cell.
 Run from the repository root, after `gaitlab sweep sweeps/studies/arm-drive/impulse.toml
 --out RUN`:
     python sweeps/studies/arm-drive/impulse_distribution.py RUN [--json OUT]
+RUN may also be a rollouts table (.csv or .csv.gz), e.g. one that
+sweeps/studies/force-gap/rerun_sample.py wrote.
 """
 
 import argparse
@@ -24,7 +26,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(
         description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument("run", type=pathlib.Path, help="a sweep's results folder")
+    parser.add_argument(
+        "run", type=pathlib.Path, help="a sweep's results folder or a rollouts table"
+    )
     parser.add_argument("--json", type=pathlib.Path, default=None, help="write the numbers here")
     parser.add_argument("--drive", default="arms_waist", help="the run's ArmDrive (its bound)")
     args = parser.parse_args()
@@ -35,7 +39,7 @@ def main() -> None:
     from gaitlab.sim.mjx.rollout import RATIO_MIN_IMPULSE_NMS
     from gaitlab.sweep import store
 
-    _, _, rows = store.read_tables(args.run)
+    rows = store.read_csv(args.run) if args.run.is_file() else store.read_tables(args.run)[2]
     capacity = arm_drive.DELIVERABLE[arm_drive.ArmDrive[args.drive.upper()]].impulse_nms[1]
     # the ratios apply from RATIO_MIN_IMPULSE_NMS commanded on (NaN below)
     full = (rows["strategy"] == "full") & (
@@ -103,19 +107,20 @@ def main() -> None:
                     )
             out["axes"][axis] = group
             print(line)
-    print("\nsuccesses per cell, full / position+time:")
-    cells = {}
-    for force in np.unique(rows["push_force_n"]):
-        for gap in np.unique(rows["gap_width_m"]):
-            cell = (rows["push_force_n"] == force) & (rows["gap_width_m"] == gap)
-            k = {
-                s: int(rows["success"][cell & (rows["strategy"] == s)].sum())
-                for s in ("full", "position+time")
-            }
-            n = int((cell & (rows["strategy"] == "full")).sum())
-            cells[f"{force:.0f} N x {gap:g} m"] = dict(n=n, **k)
-            print(f"  {force:.0f} N x {gap:g} m: {k['full']}/{n} / {k['position+time']}/{n}")
-    out["cells"] = cells
+    if np.any(rows["strategy"] == "position+time"):
+        print("\nsuccesses per cell, full / position+time:")
+        cells = {}
+        for force in np.unique(rows["push_force_n"]):
+            for gap in np.unique(rows["gap_width_m"]):
+                cell = (rows["push_force_n"] == force) & (rows["gap_width_m"] == gap)
+                k = {
+                    s: int(rows["success"][cell & (rows["strategy"] == s)].sum())
+                    for s in ("full", "position+time")
+                }
+                n = int((cell & (rows["strategy"] == "full")).sum())
+                cells[f"{force:.0f} N x {gap:g} m"] = dict(n=n, **k)
+                print(f"  {force:.0f} N x {gap:g} m: {k['full']}/{n} / {k['position+time']}/{n}")
+        out["cells"] = cells
     if args.json:
         args.json.write_text(json.dumps(out, indent=1) + "\n")
         print("wrote", args.json)

@@ -1,0 +1,114 @@
+"""Does a committed map still hold at today's code? A sample of its rollouts run again here
+(gaitlab.sweep.rerun: the same cells, layouts and start perturbations), outcome by outcome
+against the committed rollouts table, per strategy.
+
+A strategy whose code did not change between the map's commit and this one measures the
+agreement that the device and batch shape alone allow (outcomes on an edge follow float
+rounding); a strategy that changed and agrees as often did not move beyond it.
+
+The sample: the chosen strategies' rollouts of one replicate (or of all, --replicate -1) over
+every N-th gap width, optionally only those that commanded at least --min-commanded-nms of
+angular impulse or were pushed at least --min-abs-direction-deg off forward, then --sample of
+them drawn at random (seed 0).
+
+Run from the repository root, e.g.:
+    python sweeps/studies/force-gap/rerun_sample.py results/force-gap \\
+        --strategies full,position+time --replicate 0 --gap-stride 2 [--csv OUT] [--json OUT]
+    python sweeps/studies/force-gap/rerun_sample.py results/field-push --strategies full \\
+        --replicate -1 --gap-stride 1 --min-commanded-nms 1 --min-abs-direction-deg 30 \\
+        --sample 160 --csv OUT
+"""
+
+import argparse
+import json
+import pathlib
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("run", type=pathlib.Path, help="a sweep's results folder")
+    parser.add_argument(
+        "--strategies", default="full,position+time", help="strategies, comma-separated"
+    )
+    parser.add_argument("--replicate", type=int, default=0, help="the replicate re-run per cell")
+    parser.add_argument(
+        "--gap-stride", type=int, default=2, help="every N-th gap width of the grid"
+    )
+    parser.add_argument("--batch-size", type=int, default=160)
+    parser.add_argument("--csv", type=pathlib.Path, default=None, help="the re-run rollouts")
+    parser.add_argument("--json", type=pathlib.Path, default=None, help="the agreement")
+    args = parser.parse_args()
+
+    import jax
+    import numpy as np
+
+    from gaitlab import provenance
+    from gaitlab.sweep import rerun, store
+
+    spec = store.read_spec(args.run)
+    _, _, rows = store.read_tables(args.run)
+    strategies = args.strategies.split(",")
+    gaps = np.unique(rows["gap_width_m"])[:: args.gap_stride]
+    chosen = np.isin(rows["strategy"], strategies) & np.isin(rows["gap_width_m"], gaps)
+    if args.replicate >= 0:
+        chosen &= rows["replicate"] == args.replicate
+    if args.min_commanded_nms is not None:
+        chosen &= rows["commanded_angular_impulse_nms"] >= args.min_commanded_nms
+    if args.min_abs_direction_deg is not None:
+        chosen &= np.abs(rows["push_direction_deg"]) >= args.min_abs_direction_deg
+    ids = rows["rollout_id"][chosen]
+    if args.sample is not None and args.sample < len(ids):
+        ids = np.sort(np.random.default_rng(0).choice(ids, args.sample, replace=False))
+    print(f"{len(ids)} rollouts of {args.run}: {', '.join(strategies)}", flush=True)
+    table = rerun.rerun(spec, ids, batch_size=args.batch_size)
+    row_of = {int(i): k for k, i in enumerate(rows["rollout_id"])}
+    committed = np.array([row_of[int(i)] for i in table["rollout_id"]])
+    out = {
+        "run": str(args.run),
+        "git": provenance.git_state(),
+        "device": str(jax.devices()[0].device_kind),
+        "n": int(len(ids)),
+        "strategies": {},
+    }
+    for strategy in strategies:
+        mine = np.flatnonzero(table["strategy"] == strategy)
+        old, new = rows["outcome"][committed[mine]], table["outcome"][mine]
+        differ = [
+            dict(
+                rollout_id=int(table["rollout_id"][k]),
+                push_force_n=float(table["push_force_n"][k]),
+                gap_width_m=float(table["gap_width_m"][k]),
+                committed=str(o),
+                now=str(n),
+            )
+            for k, o, n in zip(mine, old, new)
+            if o != n
+        ]
+        out["strategies"][strategy] = dict(
+            n=int(len(mine)),
+            same_outcome=int(np.sum(old == new)),
+            successes_committed=int(np.sum(rows["success"][committed[mine]])),
+            successes_now=int(np.sum(table["success"][mine])),
+            differ=differ,
+        )
+        s = out["strategies"][strategy]
+        print(
+            f"{strategy}: the same outcome in {s['same_outcome']} of {s['n']}; successes "
+            f"{s['successes_committed']} committed, {s['successes_now']} now"
+        )
+        for d in differ:
+            print(
+                f"  rollout {d['rollout_id']} ({d['push_force_n']:g} N, {d['gap_width_m']:g} m): "
+                f"{d['committed']} -> {d['now']}"
+            )
+    if args.csv:
+        store.write_csv(args.csv, table)
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1) + "\n")
+        print("wrote", args.json)
+
+
+if __name__ == "__main__":
+    main()
