@@ -32,10 +32,15 @@ def main() -> None:
     parser.add_argument(
         "--strategies", default="full,position+time", help="strategies, comma-separated"
     )
-    parser.add_argument("--replicate", type=int, default=0, help="the replicate re-run per cell")
+    parser.add_argument(
+        "--replicate", type=int, default=0, help="the replicate re-run per cell (-1: all)"
+    )
     parser.add_argument(
         "--gap-stride", type=int, default=2, help="every N-th gap width of the grid"
     )
+    parser.add_argument("--min-commanded-nms", type=float, default=None)
+    parser.add_argument("--min-abs-direction-deg", type=float, default=None)
+    parser.add_argument("--sample", type=int, default=None, help="this many of them at random")
     parser.add_argument("--batch-size", type=int, default=160)
     parser.add_argument("--csv", type=pathlib.Path, default=None, help="the re-run rollouts")
     parser.add_argument("--json", type=pathlib.Path, default=None, help="the agreement")
