@@ -50,6 +50,7 @@ def main() -> None:
     import numpy as np
 
     from gaitlab import provenance
+    from gaitlab.analysis import agreement
     from gaitlab.sweep import rerun, store
 
     spec = store.read_spec(args.run)
@@ -68,8 +69,6 @@ def main() -> None:
         ids = np.sort(np.random.default_rng(0).choice(ids, args.sample, replace=False))
     print(f"{len(ids)} rollouts of {args.run}: {', '.join(strategies)}", flush=True)
     table = rerun.rerun(spec, ids, batch_size=args.batch_size)
-    row_of = {int(i): k for k, i in enumerate(rows["rollout_id"])}
-    committed = np.array([row_of[int(i)] for i in table["rollout_id"]])
     out = {
         "run": str(args.run),
         "git": provenance.git_state(),
@@ -78,36 +77,19 @@ def main() -> None:
         "strategies": {},
     }
     for strategy in strategies:
-        mine = np.flatnonzero(table["strategy"] == strategy)
-        old, new = rows["outcome"][committed[mine]], table["outcome"][mine]
-        differ = [
-            dict(
-                rollout_id=int(table["rollout_id"][k]),
-                push_force_n=float(table["push_force_n"][k]),
-                gap_width_m=float(table["gap_width_m"][k]),
-                committed=str(o),
-                now=str(n),
-            )
-            for k, o, n in zip(mine, old, new)
-            if o != n
-        ]
-        out["strategies"][strategy] = dict(
-            n=int(len(mine)),
-            same_outcome=int(np.sum(old == new)),
-            successes_committed=int(np.sum(rows["success"][committed[mine]])),
-            successes_now=int(np.sum(table["success"][mine])),
-            differ=differ,
-        )
-        s = out["strategies"][strategy]
+        now = {k: v[table["strategy"] == strategy] for k, v in table.items()}
+        mine = (rows["strategy"] == strategy) & np.isin(rows["rollout_id"], now["rollout_id"])
+        committed = {k: v[mine] for k, v in rows.items()}
+        agree = agreement.agreement(now, committed)  # paired by cell, replicate and id
+        out["strategies"][strategy] = agree | {
+            "successes_now": int(np.sum(now["success"])),
+            "successes_committed": int(np.sum(committed["success"])),
+        }
+        print(agreement.describe(agree, f"{strategy} now", "committed"), end="")
         print(
-            f"{strategy}: the same outcome in {s['same_outcome']} of {s['n']}; successes "
-            f"{s['successes_committed']} committed, {s['successes_now']} now"
+            f"successes: {out['strategies'][strategy]['successes_now']} now, "
+            f"{out['strategies'][strategy]['successes_committed']} committed"
         )
-        for d in differ:
-            print(
-                f"  rollout {d['rollout_id']} ({d['push_force_n']:g} N, {d['gap_width_m']:g} m): "
-                f"{d['committed']} -> {d['now']}"
-            )
     if args.csv:
         store.write_csv(args.csv, table)
     if args.json:
