@@ -115,6 +115,11 @@ class StepParams:
     torque_max_nm: clamp of each COG torque component, () or (2,) per axis (tau_x, tau_y) about
       the support foot's axes (authors' code: 1000 N m).
     safety_weight: w_sf of Eq. 37 (0 gives Eq. 36).
+    distance_weight: w_d [1], weight of the squared distance between a region's landing point
+      and the balance landing point in the region choice (0 gives Eq. 36-37 as the paper
+      writes them). Eq. 36's inner product chooses by direction alone, so with a sideways
+      balance point two regions level with it and behind it score alike; w_d > 0 prefers the
+      nearer one.
     """
 
     ccr_radius_m: jax.Array
@@ -122,6 +127,7 @@ class StepParams:
     torque_max_nm: jax.Array
     safety_weight: jax.Array
     gravity_mps2: jax.Array
+    distance_weight: jax.Array
 
 
 def step_params(
@@ -130,6 +136,7 @@ def step_params(
     torque_max_nm=paper.TORQUE_MAX_NM,
     safety_weight=0.0,
     gravity_mps2=GRAVITY_MPS2,
+    distance_weight=0.0,
     dtype=jnp.float32,
 ) -> StepParams:
     """StepParams with validation (host side). Defaults: JAXON's mass, the authors' clamp."""
@@ -148,6 +155,8 @@ def step_params(
         )
     if not (float(safety_weight) >= 0.0):
         raise ValueError(f"safety_weight: must be >= 0, got {safety_weight}")
+    if not (float(distance_weight) >= 0.0 and np.isfinite(float(distance_weight))):
+        raise ValueError(f"distance_weight: must be a finite number >= 0, got {distance_weight}")
     arr = lambda v: jnp.asarray(v, dtype)  # noqa: E731
     return StepParams(
         ccr_radius_m=arr(ccr_radius_m),
@@ -155,6 +164,7 @@ def step_params(
         torque_max_nm=arr(torque_max_nm),
         safety_weight=arr(safety_weight),
         gravity_mps2=arr(gravity_mps2),
+        distance_weight=arr(distance_weight),
     )
 
 
@@ -450,6 +460,7 @@ def decide_footstep(
     land_k, t_k, case_k, status_k, inside_k = per_region
     valid_k = jax.vmap(polygon.validity)(regions_foot) == polygon.POLY_OK
     score = land_k @ p_bal + params.safety_weight * safety  # Eq. 36-37
+    score = score - params.distance_weight * jnp.sum((land_k - p_bal[None, :]) ** 2, axis=-1)
     score = jnp.where(valid_k, score, -jnp.inf)
     first_inside = jnp.argmax(inside_k & valid_k)
     best = jnp.where(jnp.any(inside_k & valid_k), first_inside, jnp.argmax(score))

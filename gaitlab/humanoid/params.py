@@ -82,6 +82,8 @@ class ControllerParams:
       (controller.impulse_bounded_step; static; 0 = only torque_max_nm). 1 by default, so
       that a deficiency beyond what the arms and waist can make shows up as a longer step or
       a fall rather than as a torque the body never produces.
+    region_distance_weight: footstep.StepParams.distance_weight, which `make` puts into `step`
+      (unless `step` is given): 0, Eq. 36 as the paper writes it, by default.
     """
 
     gait: gait.GaitParams
@@ -108,6 +110,7 @@ class ControllerParams:
     pelvis_reach_margin_m: float = 0.0
     pelvis_drop_max_m: float = 0.1
     pelvis_drop_rate_mps: float = 0.1
+    region_distance_weight: float = 0.0
     arm_momentum_drive: arm_drive.ArmDrive = struct.field(
         pytree_node=False, default=arm_drive.ArmDrive.ARMS_WAIST
     )
@@ -141,6 +144,9 @@ class ControllerParams:
                 footstep.step_params(
                     mass_kg=robot.MASS_KG,
                     torque_max_nm=arm_drive.DELIVERABLE[drive].torque_nm,
+                    distance_weight=fields.get(
+                        "region_distance_weight", cls.region_distance_weight
+                    ),
                     dtype=dtype,
                 ),
             ),

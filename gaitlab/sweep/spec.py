@@ -120,6 +120,7 @@ CONTROLLER_FIELDS = (
     "pelvis_reach_margin_m",
     "pelvis_drop_max_m",
     "pelvis_drop_rate_mps",
+    "region_distance_weight",
     "arm_momentum_drive",
     "torque_impulse_bound",
 )
