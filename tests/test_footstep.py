@@ -384,11 +384,12 @@ def test_eq36_prefers_the_walking_direction_and_eq37_weighs_safety():
     assert int(d37.region) == 0
 
 
-def test_eq36_chooses_by_direction_and_the_distance_weight_by_nearness():
+def test_eq36_chooses_by_direction_and_the_distance_weight_or_cosine_by_nearness():
     # A sideways balance point (x = -0.02 m, y beyond both regions) that no region holds: a
     # sliver 0.3 m behind the support foot and a region level with the balance point. Eq. 36's
     # inner product prefers the sliver (it lies a little along the balance point's -x); with a
-    # distance weight the nearer region wins (the narrow ditch's bridging region, force-gap).
+    # distance weight, or compared by the cosine, the level region wins (the narrow ditch's
+    # bridging region, force-gap).
     behind, level = (-0.30, -0.29, 0.15, 0.45), (-0.18, 0.585, 0.15, 0.45)
     regs = regions(behind, level)
     st_ = state((0.0, 0.6), (-0.02, 0.6))
@@ -398,6 +399,9 @@ def test_eq36_chooses_by_direction_and_the_distance_weight_by_nearness():
     dw = decide(jnp.int32(F.Strategy.POSITION_REGION), st_, support(), regs, near)
     assert int(dw.region) == 1
     np.testing.assert_allclose(dw.landing_m, [-0.02, 0.45], atol=1e-12)
+    cosine = F.step_params(region_cosine=1.0, dtype=jnp.float64)
+    dc = decide(jnp.int32(F.Strategy.POSITION_REGION), st_, support(), regs, cosine)
+    assert int(dc.region) == 1  # the level region's direction is nearer the balance point's
 
 
 def test_world_frame_rotation_and_translation_commute():
@@ -508,6 +512,8 @@ def test_strategy_names_and_param_validation():
         F.step_params(mass_kg=-1.0)
     with pytest.raises(ValueError, match="distance_weight"):
         F.step_params(distance_weight=-1.0)
+    with pytest.raises(ValueError, match="region_cosine"):
+        F.step_params(region_cosine=0.5)
 
 
 @pytest.mark.slow

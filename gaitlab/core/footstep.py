@@ -120,6 +120,10 @@ class StepParams:
       writes them). Eq. 36's inner product chooses by direction alone, so with a sideways
       balance point two regions level with it and behind it score alike; w_d > 0 prefers the
       nearer one.
+    region_cosine: 1 to compare the regions by the cosine of the angle between their landing
+      point and the balance landing point (Eq. 36 with both directions normalized, "as close
+      to the desired walking direction as possible"), 0 for the inner product as the paper
+      writes it. Eq. 37's safety term is then added to a cosine, not to an area.
     """
 
     ccr_radius_m: jax.Array
@@ -128,6 +132,7 @@ class StepParams:
     safety_weight: jax.Array
     gravity_mps2: jax.Array
     distance_weight: jax.Array
+    region_cosine: jax.Array
 
 
 def step_params(
@@ -137,6 +142,7 @@ def step_params(
     safety_weight=0.0,
     gravity_mps2=GRAVITY_MPS2,
     distance_weight=0.0,
+    region_cosine=0.0,
     dtype=jnp.float32,
 ) -> StepParams:
     """StepParams with validation (host side). Defaults: JAXON's mass, the authors' clamp."""
@@ -157,6 +163,8 @@ def step_params(
         raise ValueError(f"safety_weight: must be >= 0, got {safety_weight}")
     if not (float(distance_weight) >= 0.0 and np.isfinite(float(distance_weight))):
         raise ValueError(f"distance_weight: must be a finite number >= 0, got {distance_weight}")
+    if float(region_cosine) not in (0.0, 1.0):
+        raise ValueError(f"region_cosine: must be 0 or 1, got {region_cosine}")
     arr = lambda v: jnp.asarray(v, dtype)  # noqa: E731
     return StepParams(
         ccr_radius_m=arr(ccr_radius_m),
@@ -165,6 +173,7 @@ def step_params(
         safety_weight=arr(safety_weight),
         gravity_mps2=arr(gravity_mps2),
         distance_weight=arr(distance_weight),
+        region_cosine=arr(region_cosine),
     )
 
 
@@ -459,7 +468,11 @@ def decide_footstep(
     )
     land_k, t_k, case_k, status_k, inside_k = per_region
     valid_k = jax.vmap(polygon.validity)(regions_foot) == polygon.POLY_OK
-    score = land_k @ p_bal + params.safety_weight * safety  # Eq. 36-37
+    direction = land_k @ p_bal  # Eq. 36, or its cosine
+    lengths = jnp.linalg.norm(land_k, axis=-1) * jnp.linalg.norm(p_bal)
+    cosine = direction / jnp.maximum(lengths, jnp.finfo(dtype).tiny)
+    direction = jnp.where(params.region_cosine > 0.5, cosine, direction)
+    score = direction + params.safety_weight * safety  # Eq. 36-37
     score = score - params.distance_weight * jnp.sum((land_k - p_bal[None, :]) ** 2, axis=-1)
     score = jnp.where(valid_k, score, -jnp.inf)
     first_inside = jnp.argmax(inside_k & valid_k)

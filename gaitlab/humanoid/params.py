@@ -82,8 +82,9 @@ class ControllerParams:
       (controller.impulse_bounded_step; static; 0 = only torque_max_nm). 1 by default, so
       that a deficiency beyond what the arms and waist can make shows up as a longer step or
       a fall rather than as a torque the body never produces.
-    region_distance_weight: footstep.StepParams.distance_weight, which `make` puts into `step`
-      (unless `step` is given): 0, Eq. 36 as the paper writes it, by default.
+    region_distance_weight, region_cosine: footstep.StepParams.distance_weight and
+      .region_cosine, which `make` puts into `step` (unless `step` is given): 0, Eq. 36 as the
+      paper writes it, by default.
     """
 
     gait: gait.GaitParams
@@ -111,6 +112,7 @@ class ControllerParams:
     pelvis_drop_max_m: float = 0.1
     pelvis_drop_rate_mps: float = 0.1
     region_distance_weight: float = 0.0
+    region_cosine: float = 0.0
     arm_momentum_drive: arm_drive.ArmDrive = struct.field(
         pytree_node=False, default=arm_drive.ArmDrive.ARMS_WAIST
     )
@@ -147,6 +149,7 @@ class ControllerParams:
                     distance_weight=fields.get(
                         "region_distance_weight", cls.region_distance_weight
                     ),
+                    region_cosine=fields.get("region_cosine", cls.region_cosine),
                     dtype=dtype,
                 ),
             ),

@@ -121,6 +121,7 @@ CONTROLLER_FIELDS = (
     "pelvis_drop_max_m",
     "pelvis_drop_rate_mps",
     "region_distance_weight",
+    "region_cosine",
     "arm_momentum_drive",
     "torque_impulse_bound",
 )
