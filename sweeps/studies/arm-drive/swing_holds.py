@@ -1,0 +1,71 @@
+"""What the arms-and-waist drive delivers for torques held over a whole swing, standing in MuJoCo
+C (gaitlab.sim.drive_capacity.held_command): per axis direction (+-x, +-y) and held torque, the
+drive joints' angular impulse at the end of the hold and its peak, against the commanded
+|tau| t. The bounds of humanoid.arm_drive.DELIVERABLE come from short strong holds
+(deliverable.py); the decision spreads one swing's impulse over the swing's remaining time,
+so it commands weaker torques held longer, and a joint range (the waist's 0.2 rad of
+backward travel) can end the delivery before the hold does.
+
+Run from the repository root:
+    python sweeps/studies/arm-drive/swing_holds.py [--swing-s 0.5]
+        [--out results/arm-drive/swing-holds.json]
+"""
+
+import argparse
+import json
+import pathlib
+import time
+
+DIRECTIONS = {"+x": (1.0, 0.0), "-x": (-1.0, 0.0), "+y": (0.0, 1.0), "-y": (0.0, -1.0)}
+# Held torques [N m]: about y up to the y bound's 228 N m, about x up to its 44 N m; the middle
+# ones are one swing's impulse bound (26.5 and 6.5 N m s) spread over 0.5 s.
+TORQUES_NM = {"x": (5.0, 13.0, 25.0, 44.0), "y": (15.0, 30.0, 53.0, 100.0, 228.0)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--swing-s", type=float, default=0.5, help="hold duration [s]")
+    parser.add_argument(
+        "--out", type=pathlib.Path, default=pathlib.Path("results/arm-drive/swing-holds.json")
+    )
+    args = parser.parse_args()
+
+    import numpy as np
+
+    from gaitlab.humanoid import arm_drive
+    from gaitlab.sim import drive_capacity
+
+    drive = arm_drive.ArmDrive.ARMS_WAIST
+    rows = []
+    for label, direction in DIRECTIONS.items():
+        for torque in TORQUES_NM[label[1]]:
+            t0 = time.perf_counter()
+            impulse = drive_capacity.held_command(
+                drive, torque * np.asarray(direction), args.swing_s
+            )
+            commanded = torque * args.swing_s
+            row = dict(
+                direction=label,
+                torque_nm=torque,
+                commanded_nms=commanded,
+                final_nms=float(impulse[-1]),
+                peak_nms=float(np.max(impulse)),
+                final_share=float(impulse[-1] / commanded),
+            )
+            rows.append(row)
+            print(
+                f"{label} {torque:6.1f} N m for {args.swing_s} s: commanded {commanded:6.2f}, "
+                f"final {row['final_nms']:6.2f}, peak {row['peak_nms']:6.2f} N m s, share "
+                f"{row['final_share']:5.2f} ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+    out = dict(drive=drive.name.lower(), swing_s=args.swing_s, holds=rows)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(out, indent=1) + "\n")
+    print("wrote", args.out)
+
+
+if __name__ == "__main__":
+    main()
