@@ -497,6 +497,44 @@ def _momentum_qdd(
     return _dls_braked(a_mat, bias, tau, active, acc, lo, hi, spring, q, qd, params, dt_s, dtype)
 
 
+def drive_solve(a_mat, bias, tau, active, acc, free, base, lam2):
+    """Acceleration (n,) over the free joints (n,) that makes A (base + drive) + bias = tau,
+    damped least squares (lam2, the damping squared) in the joints' bound-normalized
+    accelerations, scaled down (direction kept) so that no joint exceeds its bound acc (n,);
+    also the unscaled drive (n,) and each joint's largest share of it (n,), whose minimum is the
+    scale (the study sweeps/studies/arm-drive/stepping_trace.py reads them)."""
+    dtype = a_mat.dtype
+    w = acc * free
+    an = a_mat * w[None, :]
+    b = jnp.where(active, tau - bias - jnp.sum(a_mat * base, 1), 0.0)
+    g = jnp.sum(an[:, None, :] * an[None, :, :], -1) + lam2 * jnp.eye(2, dtype=dtype)
+    det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]
+    y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
+    drive = w * jnp.sum(an * y[:, None], 0)
+    # The largest share of the drive that keeps |base + share drive| <= acc on every joint
+    # (base, the clipped spring or a brake, is within the bounds): a spring that opposes
+    # the drive leaves it acc + |base|.
+    room = jnp.where(drive > 0, acc - base, acc + base)
+    ratio = jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12), jnp.inf)
+    return base + jnp.minimum(jnp.min(ratio), 1.0) * drive, drive, ratio
+
+
+def braking_overrun(qdd, q, qd, acc, lo, hi, spring, dt_s):
+    """Which joints (n,) bool would pass their braking distance to a limit of [lo, hi] after one
+    tick at qdd, and the acceleration (n,) that brakes each to stop at it (or follows the
+    spring, where that pulls away harder)."""
+    qd1 = qd + dt_s * qdd
+    q1 = q + dt_s * qd1
+    up = qd1 > 0.0
+    room_next = jnp.where(up, hi - q1, q1 - lo)
+    over = qd1 * qd1 >= 2.0 * acc * jnp.maximum(room_next, 0.0)
+    dist = jnp.maximum(jnp.where(up, hi - q, q - lo), 1e-4)
+    speed = jnp.maximum(jnp.where(up, qd, -qd), 0.0)
+    brake = jnp.minimum(speed * speed / (2.0 * dist), acc)
+    braked = jnp.where(up, jnp.minimum(spring, -brake), jnp.maximum(spring, brake))
+    return over, braked
+
+
 def _dls_braked(
     a_mat, bias, tau, active, acc, lo, hi, spring, q, qd, params: ArmParams, dt_s, dtype
 ):
@@ -507,40 +545,14 @@ def _dls_braked(
     lam2 = jnp.asarray(params.dls_damping_nm, dtype) ** 2
 
     def solve(free, base):
-        """Acceleration over the free joints that makes A (base + drive) + bias = tau, damped
-        least squares in the joints' bound-normalized accelerations, scaled down (direction
-        kept) so that no joint exceeds its bound."""
-        w = acc * free
-        an = a_mat * w[None, :]
-        b = jnp.where(active, tau - bias - jnp.sum(a_mat * base, 1), 0.0)
-        g = jnp.sum(an[:, None, :] * an[None, :, :], -1) + lam2 * jnp.eye(2, dtype=dtype)
-        det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]
-        y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
-        drive = w * jnp.sum(an * y[:, None], 0)
-        # The largest share of the drive that keeps |base + share drive| <= acc on every joint
-        # (base, the clipped spring or a brake, is within the bounds): a spring that opposes
-        # the drive leaves it acc + |base|.
-        room = jnp.where(drive > 0, acc - base, acc + base)
-        scale = jnp.min(
-            jnp.where(jnp.abs(drive) > 0, room / jnp.maximum(jnp.abs(drive), 1e-12), jnp.inf)
-        )
-        return base + jnp.minimum(scale, 1.0) * drive
+        return drive_solve(a_mat, bias, tau, active, acc, free, base, lam2)[0]
 
     # Joints that would pass their braking distance to a limit are braked to stop at it (or
     # follow the spring, where that pulls away harder) and left out of the drive; the drive is
     # solved again over the others (which may block more joints: three solves, then any joint
     # still overrunning is braked without a new solve).
     def overrun(qdd):
-        qd1 = qd + dt_s * qdd
-        q1 = q + dt_s * qd1
-        up = qd1 > 0.0
-        room_next = jnp.where(up, hi - q1, q1 - lo)
-        over = qd1 * qd1 >= 2.0 * acc * jnp.maximum(room_next, 0.0)
-        dist = jnp.maximum(jnp.where(up, hi - q, q - lo), 1e-4)
-        speed = jnp.maximum(jnp.where(up, qd, -qd), 0.0)
-        brake = jnp.minimum(speed * speed / (2.0 * dist), acc)
-        braked = jnp.where(up, jnp.minimum(spring, -brake), jnp.maximum(spring, brake))
-        return over, braked
+        return braking_overrun(qdd, q, qd, acc, lo, hi, spring, dt_s)
 
     # The spring within the bounds too (a fast joint's damping term can ask for more than its
     # actuator gives), so that every acceleration below stays within them.

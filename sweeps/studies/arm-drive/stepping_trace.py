@@ -126,30 +126,14 @@ def _diagnose(params, dt_s):
         return arm_drive.torso_momentum_matrix(x[:8].reshape(2, 4), x[8])
 
     def solve(a_mat, bias, rate, active, acc, free, base):
-        """_dls_braked's solve, returning also its scale and the joint that sets it."""
-        wgt = acc * free
-        an = a_mat * wgt[None, :]
-        b = jnp.where(active, rate - bias - jnp.sum(a_mat * base, 1), 0.0)
-        g = jnp.sum(an[:, None, :] * an[None, :, :], -1) + ap.dls_damping_nm**2 * jnp.eye(2)
-        det = g[0, 0] * g[1, 1] - g[0, 1] * g[1, 0]
-        y = jnp.stack([g[1, 1] * b[0] - g[0, 1] * b[1], g[0, 0] * b[1] - g[1, 0] * b[0]]) / det
-        dq = wgt * jnp.sum(an * y[:, None], 0)
-        room = jnp.where(dq > 0, acc - base, acc + base)
-        ratio = jnp.where(jnp.abs(dq) > 0, room / jnp.maximum(jnp.abs(dq), 1e-12), jnp.inf)
-        scale = jnp.min(ratio)
-        return base + jnp.minimum(scale, 1.0) * dq, base + dq, scale, jnp.argmin(ratio)
+        """_dls_braked's solve, returning also its unscaled result, scale and the joint that
+        sets it."""
+        lam2 = jnp.asarray(ap.dls_damping_nm, a_mat.dtype) ** 2
+        qdd, drive, ratio = arm_drive.drive_solve(a_mat, bias, rate, active, acc, free, base, lam2)
+        return qdd, base + drive, jnp.min(ratio), jnp.argmin(ratio)
 
     def overrun(qdd, q, qd, acc, lo, hi, spring):
-        qd1 = qd + dt_s * qdd
-        q1 = q + dt_s * qd1
-        up = qd1 > 0.0
-        room_next = jnp.where(up, hi - q1, q1 - lo)
-        over = qd1 * qd1 >= 2.0 * acc * jnp.maximum(room_next, 0.0)
-        dist = jnp.maximum(jnp.where(up, hi - q, q - lo), 1e-4)
-        speed = jnp.maximum(jnp.where(up, qd, -qd), 0.0)
-        brake = jnp.minimum(speed * speed / (2.0 * dist), acc)
-        braked = jnp.where(up, jnp.minimum(spring, -brake), jnp.maximum(spring, brake))
-        return over, braked
+        return arm_drive.braking_overrun(qdd, q, qd, acc, lo, hi, spring, dt_s)
 
     def dls(a_mat, bias, rate, active, acc, lo, hi, spring_raw, q, qd):
         spring = jnp.clip(spring_raw, -acc, acc)
