@@ -197,7 +197,7 @@ def test_the_decision_torque_is_bounded_by_what_the_drive_delivers():
             np.asarray(p.step.torque_max_nm), arm_drive.DELIVERABLE[drive].torque_nm
         )
     # far below the authors' 1000 N m clamp, which the arms of this robot never deliver
-    assert max(arm_drive.DELIVERABLE[ARMS_WAIST].torque_nm) < 300.0
+    assert np.max(arm_drive.DELIVERABLE[ARMS_WAIST].torque_nm) < 400.0
 
 
 # --- arms and waist (ArmDrive.ARMS_WAIST) ---------------------------------------------------
@@ -399,12 +399,30 @@ def test_with_the_lead_the_arms_realize_an_unsaturated_command_on_time():
 def test_the_deliverable_bound_is_kept_for_the_hold_time_and_a_larger_one_is_not(drive):
     from gaitlab.sim import drive_capacity
 
-    bound = arm_drive.DELIVERABLE[drive].torque_nm
+    bound = np.asarray(arm_drive.DELIVERABLE[drive].torque_nm)
     for axis in range(2):
+        for side, sign in enumerate((-1.0, 1.0)):
+            tau = np.zeros(2)
+            tau[axis] = sign * bound[axis, side]
+            kept = drive_capacity.kept_s(drive, tau, duration_s=0.15)
+            assert kept >= drive_capacity.HOLD_S
+        # 1.5 x the smaller sign's bound is not kept in that sign
+        side = int(np.argmin(bound[axis]))
         tau = np.zeros(2)
-        tau[axis] = bound[axis]
-        # the bound is the smaller of the two signs': kept in both, 1.5 x of it not in one
-        kept = [drive_capacity.kept_s(drive, k * tau, duration_s=0.15) for k in (1, -1)]
-        assert min(kept) >= drive_capacity.HOLD_S
-        larger = [drive_capacity.kept_s(drive, k * tau, duration_s=0.15) for k in (1.5, -1.5)]
-        assert min(larger) < drive_capacity.HOLD_S
+        tau[axis] = 1.5 * (-1.0, 1.0)[side] * bound[axis, side]
+        assert drive_capacity.kept_s(drive, tau, duration_s=0.15) < drive_capacity.HOLD_S
+
+
+@pytest.mark.slow
+def test_the_one_swing_impulse_is_kept_at_the_swing_end_and_a_larger_one_is_not():
+    """DELIVERABLE's impulse at the nominal swing (0.6 s) about -y and +y, measured again in
+    MuJoCo C: held evenly over the swing it keeps >= 80 % at the end, 2 N m s more does not."""
+    from gaitlab.sim import drive_capacity
+
+    deliverable = arm_drive.DELIVERABLE[ARMS_WAIST]
+    k = deliverable.swing_s.index(0.6)
+    for side, sign in enumerate((-1.0, 1.0)):
+        impulse = deliverable.impulse_nms[k][1][side]
+        for commanded, kept in ((impulse, True), (impulse + 2.0, False)):
+            held = drive_capacity.held_command(ARMS_WAIST, (0.0, sign * commanded / 0.6), 0.6)
+            assert (held[-1] >= drive_capacity.SHARE * commanded) == kept

@@ -389,47 +389,58 @@ def test_impulse_bounded_step_caps_the_torque_by_the_impulse_left_over_the_swing
     from gaitlab.humanoid import arm_drive
 
     off = ControllerParams.make("full", torque_impulse_bound=0.0)
-    assert controller.impulse_bounded_step(off, jnp.float32(0.5)) is off.step
+    assert controller.impulse_bounded_step(off, jnp.float32(0.6), jnp.float32(0.5)) is off.step
     on = ControllerParams.make("full")
     assert on.torque_impulse_bound == 1.0
     deliverable = arm_drive.DELIVERABLE[on.arm_momentum_drive]
-    budget = np.asarray(deliverable.impulse_nms)
-    spent = np.array([0.5, 4.0], np.float32)
-    for swing_left_s in (0.05, 0.5, 1.5):
-        got = np.asarray(
-            controller.impulse_bounded_step(on, jnp.float32(swing_left_s), spent).torque_max_nm
-        )
+    table = np.asarray(deliverable.impulse_nms)
+    k = deliverable.swing_s.index(0.6)
+    # between two measured durations the budget is linear, outside them the nearest one's
+    for swing_s, expected in (
+        (0.6, table[k]),
+        (0.7, 0.5 * (table[k] + table[k + 1])),
+        (0.1, table[0]),
+        (3.0, table[-1]),
+    ):
+        got = deliverable.swing_impulse_nms(jnp.float32(swing_s))
+        np.testing.assert_allclose(np.asarray(got), expected, rtol=1e-6)
+    budget = table[k]
+    spent = np.array([[0.5, 0.0], [4.0, 1.0]], np.float32)
+    for swing_left_s in (0.05, 0.5):
+        left = jnp.float32(swing_left_s)
+        got = controller.impulse_bounded_step(on, jnp.float32(0.6), left, spent)
         horizon_s = max(swing_left_s, on.min_remaining_s)
         expected = np.minimum(deliverable.torque_nm, (budget - spent) / horizon_s)
-        np.testing.assert_allclose(got, expected, rtol=1e-6)
-    overspent = controller.impulse_bounded_step(on, jnp.float32(0.5), budget + 1.0)
+        np.testing.assert_allclose(np.asarray(got.torque_max_nm), expected, rtol=1e-6)
+    overspent = controller.impulse_bounded_step(on, 0.6, jnp.float32(0.5), budget + 1.0)
     np.testing.assert_array_equal(np.asarray(overspent.torque_max_nm), 0.0)
     half = ControllerParams.make("full", torque_impulse_bound=0.5)
-    np.testing.assert_allclose(
-        np.asarray(controller.impulse_bounded_step(half, jnp.float32(1.5)).torque_max_nm),
-        0.5 * budget / 1.5,
-        rtol=1e-6,
-    )
+    got = controller.impulse_bounded_step(half, jnp.float32(0.6), jnp.float32(0.5))
+    np.testing.assert_allclose(np.asarray(got.torque_max_nm), 0.5 * budget / 0.5, rtol=1e-6)
 
 
 def test_one_swing_of_decisions_commands_at_most_the_drive_impulse():
-    """Ticks that each ask for the most torque allowed, over a swing whose decided duration
-    grows from 0.6 s to 1.4 s halfway: their impulse stays within the one-swing budget (and
-    spends most of it), where the bound from the nominal swing's time left alone gave more."""
+    """Ticks that each ask for the most torque allowed of each sign, over a swing whose decided
+    duration grows from 0.6 s to 0.8 s halfway: what they command stays within the longer
+    swing's budget, per axis and sign, and spends most of it."""
     from gaitlab.humanoid import arm_drive
 
     on = ControllerParams.make("full")
-    budget = np.asarray(arm_drive.DELIVERABLE[on.arm_momentum_drive].impulse_nms)
+    deliverable = arm_drive.DELIVERABLE[on.arm_momentum_drive]
     dt = robot.TIMESTEP_S
     bound = jax.jit(
-        lambda left, spent: controller.impulse_bounded_step(on, left, spent).torque_max_nm
+        lambda swing, left, spent: (
+            controller.impulse_bounded_step(on, swing, left, spent).torque_max_nm
+        )
     )
-    spent = np.zeros(2, np.float32)
+    spent = np.zeros((2, 2), np.float32)
     t, duration = 0.0, 0.6
     while duration - t > on.min_remaining_s:
         if t >= 0.3:
-            duration = 1.4
-        spent = spent + dt * np.asarray(bound(jnp.float32(duration - t), spent))
+            duration = 0.8
+        left = jnp.float32(duration - t)
+        spent = spent + dt * np.asarray(bound(jnp.float32(duration), left, spent))
         t += dt
+    budget = np.asarray(deliverable.swing_impulse_nms(0.8))
     assert np.all(spent <= budget * (1 + 1e-5))
     assert np.all(spent >= 0.6 * budget)

@@ -176,6 +176,32 @@ def test_case_f_time_at_limit_and_torque_for_the_deficient_length():
     assert deficient[0] > 0 and float(d.cog_torque_nm[1]) > 0
 
 
+def test_the_torque_bound_clamps_each_sign_on_its_own():
+    """A (2, 2) torque_max_nm bounds -tau and +tau of each axis apart: case (f)'s positive tau_y
+    is clamped by the +tau_y bound alone, as by the same number given per axis."""
+    free = decide_case(CASE_F)
+    tau_y = float(free.cog_torque_nm[1])
+    assert tau_y > 0 and not int(free.status) & F.STATUS_TORQUE_CLAMPED
+    cfg = CASE_F
+    st, regs = state(cfg["cp"], cfg["nominal"]), regions(cfg["rect"])
+    big = 10.0 * tau_y
+
+    def decided(torque_max_nm):
+        step = F.step_params(torque_max_nm=torque_max_nm, dtype=jnp.float64)
+        return decide(jnp.int32(F.Strategy.FULL), st, support(), regs, step)
+
+    clamped = decided(((big, big), (big, 0.5 * tau_y)))
+    assert float(clamped.cog_torque_nm[1]) == pytest.approx(0.5 * tau_y, rel=1e-12)
+    assert int(clamped.status) & F.STATUS_TORQUE_CLAMPED
+    per_axis = decided((big, 0.5 * tau_y))
+    np.testing.assert_array_equal(per_axis.cog_torque_nm, clamped.cog_torque_nm)
+    other_sign = decided(((big, big), (0.5 * tau_y, big)))
+    np.testing.assert_allclose(other_sign.cog_torque_nm, free.cog_torque_nm, rtol=1e-12)
+    assert not int(other_sign.status) & F.STATUS_TORQUE_CLAMPED
+    with pytest.raises(ValueError, match="torque_max_nm"):
+        F.step_params(torque_max_nm=np.ones((2, 3)))
+
+
 LEAD = 0.1  # T_d - T_s of the reach-limit tests [s]
 
 

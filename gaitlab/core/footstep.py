@@ -112,8 +112,10 @@ class StepParams:
 
     ccr_radius_m: r, the circular sole of the CCR (Fig. 6).
     mass_kg, gravity_mps2: M and g of Eq. 35.
-    torque_max_nm: clamp of each COG torque component, () or (2,) per axis (tau_x, tau_y) about
-      the support foot's axes (authors' code: 1000 N m).
+    torque_max_nm: clamp of each COG torque component about the support foot's axes [N m]: ()
+      for both axes and signs, (2,) per axis (tau_x, tau_y), or (2, 2) per axis and sign
+      ((-tau_x, +tau_x), (-tau_y, +tau_y)) as magnitudes, since a body's arms and waist reach
+      further one way than the other (authors' code: 1000 N m).
     safety_weight: w_sf of Eq. 37 (0 gives Eq. 36).
     distance_weight: w_d [1], weight of the squared distance between a region's landing point
       and the balance landing point in the region choice (0 gives Eq. 36-37 as the paper
@@ -154,10 +156,10 @@ def step_params(
     ]:
         if not (np.all(np.asarray(value, np.float64) > 0.0)):
             raise ValueError(f"{name}: must be > 0, got {value}")
-    if np.shape(torque_max_nm) not in ((), (2,)):
+    if np.shape(torque_max_nm) not in ((), (2,), (2, 2)):
         raise ValueError(
-            f"torque_max_nm: must be a number or (tau_x, tau_y), got shape "
-            f"{np.shape(torque_max_nm)}"
+            f"torque_max_nm: must be a number, (tau_x, tau_y) or ((-tau_x, +tau_x), (-tau_y, "
+            f"+tau_y)), got shape {np.shape(torque_max_nm)}"
         )
     if not (float(safety_weight) >= 0.0):
         raise ValueError(f"safety_weight: must be >= 0, got {safety_weight}")
@@ -495,10 +497,14 @@ def decide_footstep(
     deficient = jnp.where(use_regions & use_time, jnp.clip(landing, lo_t, hi_t) - landing, 0.0)
     mg = params.mass_kg * params.gravity_mps2
     offset = deficient / jnp.maximum(u - 1.0, 1e-6)  # = -tau / (M g) with tau of Eq. 35
-    # tau = M g (-offset_y, offset_x): tau_y's bound limits offset x, tau_x's offset y.
-    limit = jnp.broadcast_to(params.torque_max_nm, (2,))[::-1] / mg
-    clamped = jnp.any(jnp.abs(offset) > limit)
-    offset = jnp.clip(offset, -limit, limit)
+    # tau = M g (-offset_y, offset_x): tau_y's bounds limit offset x, tau_x's offset y, the
+    # negative tau_x's bound the positive offset y.
+    bound = params.torque_max_nm
+    bound = jnp.broadcast_to(bound[:, None] if bound.ndim == 1 else bound, (2, 2))
+    lo = -jnp.stack([bound[1, 0], bound[0, 1]]) / mg
+    hi = jnp.stack([bound[1, 1], bound[0, 0]]) / mg
+    clamped = jnp.any((offset < lo) | (offset > hi))
+    offset = jnp.clip(offset, lo, hi)
     # A deficient length within the rounding of the bound it comes from is none (case (e)).
     rounding = jnp.where(
         deficient > 0, rcr_rounding_m(landing, cp, zmax, u), rcr_rounding_m(landing, cp, zmin, u)

@@ -48,33 +48,78 @@ class ArmDrive(enum.IntEnum):
 
 @dataclasses.dataclass(frozen=True)
 class Deliverable:
-    """What a drive delivers to the whole body's angular momentum about its COM, per axis
-    (x, y) of the COG torque.
+    """What a drive delivers to the whole body's angular momentum about its COM, per axis (x, y)
+    of the COG torque and per sign, as magnitudes ((-tau_x, +tau_x), (-tau_y, +tau_y)): the
+    waist pitches further forward than back, and the arms' momentum matrix is not symmetric.
 
-    torque_nm: (2,) the largest held torque [N m] whose angular impulse the drive joints keep
+    torque_nm: (2, 2) the largest held torque [N m] whose angular impulse the drive joints keep
       at >= 80 % of the commanded one for 0.1 s from the idle posture: the bound of the
       decision's COG torque (footstep.StepParams.torque_max_nm, set by ControllerParams.make).
-    impulse_nms: (2,) the largest commanded impulse [N m s] a held torque keeps at that share:
-      what one swing of the joints from idle gives before their ranges and force limits stop
-      it (a longer command gets the rest of it unrealized).
+    swing_s: (K,) swing durations [s], increasing, at which impulse_nms was measured.
+    impulse_nms: (K, 2, 2) per swing duration, the largest impulse [N m s] that, commanded as a
+      torque held evenly over the whole swing, the drive joints still keep at >= 80 % when the
+      swing ends: what one swing can leave in the body's momentum at the landing, where it
+      counts for the capture point. A joint that reaches its range stops and gives its momentum
+      back, so the impulse falls about as 1 / swing_s (the joints' travel is the limit);
+      controller.impulse_bounded_step interpolates it at the decided swing's duration.
     """
 
-    torque_nm: tuple[float, float]
-    impulse_nms: tuple[float, float]
+    torque_nm: tuple[tuple[float, float], tuple[float, float]]
+    swing_s: tuple[float, ...]
+    impulse_nms: tuple[tuple[tuple[float, float], tuple[float, float]], ...]
+
+    def swing_impulse_nms(self, swing_s, dtype=jnp.float32) -> jax.Array:
+        """(2, 2) impulse_nms at swing duration swing_s () [s], linear between the measured
+        durations and held at the first and last outside them."""
+        table = jnp.asarray(self.impulse_nms, dtype).reshape(len(self.swing_s), 4)
+        grid = jnp.asarray(self.swing_s, dtype)
+        at = jax.vmap(lambda column: jnp.interp(swing_s, grid, column), in_axes=1)(table)
+        return at.reshape(2, 2)
 
 
-# Measured by gaitlab.sim.drive_capacity.deliverable (sweeps/studies/arm-drive/deliverable.py,
-# results/arm-drive/deliverable.json): the humanoid standing in MuJoCo C, every servo holding
-# the nominal posture, arm_step (its momentum loop on the encoders) and servo_targets driving
-# the joints from idle under a held command along +-x and +-y; the smaller of the two signs,
-# rounded down to 0.5.  The arms alone give about 20-48 N m and 4-6 N m s (the shoulders'
-# 200 N m over 0.9 kg m^2 of joint inertia, a shoulder pitch column that changes sign within
-# the range); the waist pitch (400 N m, 8.1 kg m^2 of centroidal momentum per rad/s,
-# -0.2..0.5 rad) adds about 180 N m and 20 N m s about y and 20 N m about x.  The paper's
-# authors clamp at 1000 N m, which this robot's arms and waist never approach.
+# Measured standing in MuJoCo C (gaitlab.sim.drive_capacity), every servo holding the nominal
+# posture, arm_step (its momentum loop on the encoders) and servo_targets driving the joints from
+# idle under a held command along +-x and +-y, then rounded down to 0.5 N m (torque) or
+# multiples of 0.25 N m s (impulse).  torque_nm: drive_capacity.deliverable, 0.1 s holds
+# (sweeps/studies/arm-drive/deliverable.py, results/arm-drive/deliverable.json).  impulse_nms:
+# drive_capacity.swing_impulse over the swing durations from 0.3 s to the longest swing the
+# decision makes (max_step_time_s - double_support_s = 1.9 s)
+# (sweeps/studies/arm-drive/swing_holds.py, results/arm-drive/swing-holds.json).  The arms
+# alone give about 20-50 N m and under 3.5 N m s (the shoulders' 200 N m over 0.9 kg m^2 of
+# joint inertia, a shoulder pitch column that changes sign within the range); the waist pitch
+# (400 N m, 8.1 kg m^2 of centroidal momentum per rad/s, -0.2..0.5 rad) adds about 180-320 N m
+# about y and, over a 0.6 s swing, 13 N m s forward (+y) against 5.5 back (-y: 0.2 rad of
+# travel).  The paper's authors clamp at 1000 N m, which this robot's arms and waist never
+# approach.
 DELIVERABLE = {
-    ArmDrive.ARMS: Deliverable(torque_nm=(20.5, 48.0), impulse_nms=(4.0, 6.0)),
-    ArmDrive.ARMS_WAIST: Deliverable(torque_nm=(44.0, 228.0), impulse_nms=(6.5, 26.5)),
+    ArmDrive.ARMS: Deliverable(
+        torque_nm=((20.5, 20.5), (48.0, 50.0)),
+        swing_s=(0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 1.9),
+        impulse_nms=(
+            ((3.25, 3.25), (1.75, 1.75)),  # 0.3 s
+            ((2.25, 2.25), (1.25, 1.5)),  # 0.4 s
+            ((2.25, 2.25), (2.25, 2.5)),  # 0.5 s
+            ((2.0, 2.0), (0.75, 0.75)),  # 0.6 s
+            ((1.25, 1.25), (0.5, 1.0)),  # 0.8 s
+            ((1.0, 1.0), (0.75, 1.0)),  # 1.0 s
+            ((0.75, 0.75), (0.25, 0.25)),  # 1.4 s
+            ((0.5, 0.5), (0.25, 0.5)),  # 1.9 s
+        ),
+    ),
+    ArmDrive.ARMS_WAIST: Deliverable(
+        torque_nm=((44.0, 44.0), (228.0, 370.5)),
+        swing_s=(0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 1.9),
+        impulse_nms=(
+            ((3.25, 3.25), (10.25, 23.0)),  # 0.3 s
+            ((2.25, 2.25), (8.0, 18.25)),  # 0.4 s
+            ((1.5, 1.5), (6.5, 15.25)),  # 0.5 s
+            ((2.25, 2.25), (5.5, 13.0)),  # 0.6 s
+            ((1.75, 1.75), (5.0, 10.0)),  # 0.8 s
+            ((1.25, 1.25), (4.0, 8.0)),  # 1.0 s
+            ((1.0, 1.0), (2.75, 5.75)),  # 1.4 s
+            ((0.75, 0.75), (2.0, 4.25)),  # 1.9 s
+        ),
+    ),
 }
 
 

@@ -51,8 +51,9 @@ class ControllerState:
       each lift-off (and at start) instead of every tick.
     pelvis_drop_m: how far the last tick lowered the commanded pelvis, and with it the COM,
       below their nominal heights (pelvis_drop; 0 unless params.pelvis_reach_margin_m > 0) [m].
-    swing_impulse_nms: (2,) the angular impulse the decisions of the current swing have
-      commanded so far, per axis, sum of |COG torque| x dt [N m s]; 0 at each lift-off
+    swing_impulse_nms: (2, 2) the angular impulse the decisions of the current swing have
+      commanded so far, per axis and sign ((-tau_x, +tau_x), (-tau_y, +tau_y)), sums of the
+      COG torque's negative and positive parts x dt as magnitudes [N m s]; 0 at each lift-off
       (impulse_bounded_step spends the drive's one-swing impulse against it).
     """
 
@@ -112,7 +113,7 @@ def init_state(
         nominal_duration_s=jnp.asarray(0.0, dtype),
         reachable=reachable_regions(g, footholds, params),
         pelvis_drop_m=jnp.asarray(0.0, dtype),
-        swing_impulse_nms=jnp.zeros(2, dtype),
+        swing_impulse_nms=jnp.zeros((2, 2), dtype),
     )
 
 
@@ -164,7 +165,9 @@ def _decide(
         s,
         support,
         state.reachable,
-        impulse_bounded_step(params, g.phase_duration_s - elapsed, state.swing_impulse_nms),
+        impulse_bounded_step(
+            params, g.phase_duration_s, g.phase_duration_s - elapsed, state.swing_impulse_nms
+        ),
     )
     on_plane, tilt = landing_pose(footholds, jnp.maximum(d.region, 0), d.landing_m)
     nominal_z = state.nominal_landing_m[2] - robot.ANKLE_HEIGHT_M
@@ -188,31 +191,35 @@ def _decide(
 
 
 def impulse_bounded_step(
-    params: ControllerParams, swing_left_s, spent_nms=None
+    params: ControllerParams, swing_s, swing_left_s, spent_nms=None
 ) -> footstep.StepParams:
     """params.step, its torque bound lowered (when params.torque_impulse_bound > 0) so that the
-    decisions of one swing together command at most torque_impulse_bound x the drive's one-swing
-    impulse (arm_drive.DELIVERABLE, per axis): the decision then plans no CMP shift the arms
-    and waist cannot make.
+    decisions of one swing together command at most torque_impulse_bound x the impulse the drive
+    keeps at the end of a swing that long (arm_drive.DELIVERABLE, per axis and sign): the
+    decision then plans no CMP shift the arms and waist cannot make.
 
-    swing_left_s: () the decided swing's remaining time [s] (_decide passes the last decision's
-      step time, so a lengthened step spreads the same budget over its longer swing).
-    spent_nms: (2,) the impulse this swing's earlier decisions commanded
+    swing_s: () the decided swing's duration [s] (_decide passes the last decision's, so a
+      lengthened step spreads a smaller budget, what the joints' travel allows over the longer
+      swing, over its longer remaining time).
+    swing_left_s: () the decided swing's remaining time [s].
+    spent_nms: (2, 2) the impulse this swing's earlier decisions commanded, per axis and sign
       (ControllerState.swing_impulse_nms) [N m s]; None = none.
-    Each tick the bound is (budget - spent) / max(swing_left_s, min_remaining_s): a torque held
-    over the rest of the swing then spends no more than what is left of the budget.
+    Each tick the bound, per axis and sign, is (budget - spent) / max(swing_left_s,
+    min_remaining_s): a torque held over the rest of the swing then spends no more than what
+    is left of the budget. Returns step with torque_max_nm (2, 2).
     """
     if not params.torque_impulse_bound:
         return params.step
     step = params.step
     dtype = step.torque_max_nm.dtype
-    budget_nms = params.torque_impulse_bound * jnp.asarray(
-        arm_drive.DELIVERABLE[params.arm_momentum_drive].impulse_nms, dtype
-    )
+    deliverable = arm_drive.DELIVERABLE[params.arm_momentum_drive]
+    budget_nms = params.torque_impulse_bound * deliverable.swing_impulse_nms(swing_s, dtype)
     if spent_nms is not None:
         budget_nms = jnp.maximum(budget_nms - spent_nms, 0.0)
     bound = budget_nms / jnp.maximum(swing_left_s, params.min_remaining_s)
-    return step.replace(torque_max_nm=jnp.minimum(step.torque_max_nm, bound))
+    torque_max = step.torque_max_nm
+    torque_max = torque_max[:, None] if torque_max.ndim == 1 else torque_max
+    return step.replace(torque_max_nm=jnp.minimum(torque_max, bound))
 
 
 def tick(
@@ -378,7 +385,8 @@ def tick(
         com_offset_m=offset,
         ground_z_m=ground_z,
         pelvis_drop_m=drop,
-        swing_impulse_nms=state.swing_impulse_nms + dt_s * jnp.abs(cog_torque),
+        swing_impulse_nms=state.swing_impulse_nms
+        + dt_s * jnp.stack([jnp.maximum(-cog_torque, 0.0), jnp.maximum(cog_torque, 0.0)], -1),
     )
     telemetry = Telemetry(
         com_m=e.com_m,

@@ -75,10 +75,11 @@ class ControllerParams:
       subtreecom of the root), so the legs shift the pelvis against the torso's COM shift one
       tick later.  `make` bounds the decision's torque (step.torque_max_nm) by what the drive
       can deliver (arm_drive.DELIVERABLE) unless `step` is given.
-    torque_impulse_bound: the share of the drive's one-swing impulse
-      (arm_drive.DELIVERABLE.impulse_nms) that the decisions of one swing may command in all:
-      each tick the torque bound becomes min(torque_max_nm, (share x impulse - the impulse
-      this swing already commanded) / the decided swing's remaining time)
+    torque_impulse_bound: the share of the drive's one-swing impulse at the decided swing's
+      duration (arm_drive.DELIVERABLE.impulse_nms, per axis and sign) that the decisions of
+      one swing may command in all: each tick the torque bound becomes min(torque_max_nm,
+      (share x impulse - the impulse this swing already commanded) / the decided swing's
+      remaining time)
       (controller.impulse_bounded_step; static; 0 = only torque_max_nm). 1 by default, so
       that a deficiency beyond what the arms and waist can make shows up as a longer step or
       a fall rather than as a torque the body never produces.

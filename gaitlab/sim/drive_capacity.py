@@ -6,9 +6,11 @@ waist pitch, every other velocity zeroed: what the drive itself puts into motion
 
 `held_command` runs one such command; `deliverable` finds, per axis and sign, the largest held
 torque whose drive impulse stays at or above a share (80 %) of the commanded impulse for a hold
-time (0.1 s), and the largest commanded impulse any held torque keeps at that share. The
-bounds in arm_drive.DELIVERABLE are these numbers (sweeps/studies/arm-drive/deliverable.py
-writes them)."""
+time (0.1 s): the torque bound of arm_drive.DELIVERABLE (sweeps/studies/arm-drive/deliverable.py
+writes it). `swing_impulse` finds the largest impulse that, spread evenly over a whole swing,
+the drive joints still hold at that share when the swing ends, the impulse that counts for the
+capture point at the landing: arm_drive.DELIVERABLE's one-swing impulse
+(sweeps/studies/arm-drive/swing_holds.py writes it)."""
 
 from __future__ import annotations
 
@@ -144,3 +146,36 @@ def deliverable(
         f * lo * kept_s(drive, f * lo * direction, share) for f in (0.5, 0.75, 1.0, 1.5, 2.0, 4.0)
     )
     return dict(torque_nm=lo, impulse_nms=impulse)
+
+
+def swing_impulse(
+    drive: arm_drive.ArmDrive,
+    direction,
+    swing_s: float,
+    share: float = SHARE,
+    coarse_nms: float = 1.0,
+    fine_nms: float = 0.25,
+    hi_nms: float = 60.0,
+) -> float:
+    """The largest commanded impulse J [N m s] (a multiple of fine_nms) such that J and every
+    smaller multiple of coarse_nms, and every multiple of fine_nms between the last such one
+    and J, commanded as the torque J / swing_s held along the unit direction (2,) for swing_s
+    [s], leave the drive joints' impulse at the end of the hold at >= share x J. 0 if no such
+    J: a scan up from below that stops at the first shortfall, since the end share is not
+    monotonic in J (a joint that reaches its range gives its momentum back)."""
+    direction = np.asarray(direction, np.float64)
+
+    def keeps(impulse_nms: float) -> bool:
+        held = held_command(drive, impulse_nms / swing_s * direction, swing_s)
+        return bool(held[-1] >= share * impulse_nms)
+
+    best = 0.0
+    for impulse in np.arange(coarse_nms, hi_nms + 1e-9, coarse_nms):
+        if not keeps(float(impulse)):
+            break
+        best = float(impulse)
+    for impulse in np.arange(best + fine_nms, best + coarse_nms - 1e-9, fine_nms):
+        if not keeps(float(impulse)):
+            break
+        best = float(impulse)
+    return best

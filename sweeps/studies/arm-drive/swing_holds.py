@@ -1,14 +1,16 @@
 """What the arms-and-waist drive delivers for torques held over a whole swing, standing in MuJoCo
 C (gaitlab.sim.drive_capacity.held_command): per axis direction (+-x, +-y) and held torque, the
 drive joints' angular impulse at the end of the hold and its peak, against the commanded
-|tau| t. The bounds of humanoid.arm_drive.DELIVERABLE come from short strong holds
-(deliverable.py); the decision spreads one swing's impulse over the swing's remaining time,
-so it commands weaker torques held longer, and a joint range (the waist's 0.2 rad of
-backward travel) can end the delivery before the hold does.
+|tau| t; then, per drive, direction and swing duration, the one-swing impulse of
+humanoid.arm_drive.DELIVERABLE: the largest impulse that, held evenly over the swing, the drive
+joints still keep at >= 80 % when it ends (drive_capacity.swing_impulse). The decision spreads
+one swing's impulse over the swing's remaining time, so it commands weaker torques held longer
+than deliverable.py's 0.1 s, and a joint range (the waist's 0.2 rad of backward travel) can
+end the delivery before the hold does.
 
 Run from the repository root:
     python sweeps/studies/arm-drive/swing_holds.py [--swing-s 0.5]
-        [--out results/arm-drive/swing-holds.json]
+        [--bound-swings-s 0.4,0.6,0.9,1.4] [--out results/arm-drive/swing-holds.json]
 """
 
 import argparse
@@ -27,6 +29,11 @@ def main() -> None:
         description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
     )
     parser.add_argument("--swing-s", type=float, default=0.5, help="hold duration [s]")
+    parser.add_argument(
+        "--bound-swings-s",
+        default="0.4,0.6,0.9,1.4",
+        help="swing durations of the one-swing impulse, comma-separated [s]",
+    )
     parser.add_argument(
         "--out", type=pathlib.Path, default=pathlib.Path("results/arm-drive/swing-holds.json")
     )
@@ -61,7 +68,29 @@ def main() -> None:
                 f"{row['final_share']:5.2f} ({time.perf_counter() - t0:.0f} s)",
                 flush=True,
             )
-    out = dict(drive=drive.name.lower(), swing_s=args.swing_s, holds=rows)
+    swings_s = [float(v) for v in args.bound_swings_s.split(",") if v]
+    bounds = {}
+    for each in arm_drive.ArmDrive:
+        per_swing = {}
+        for swing_s in swings_s:
+            t0 = time.perf_counter()
+            per_swing[f"{swing_s:g}"] = {
+                label: drive_capacity.swing_impulse(each, direction, swing_s)
+                for label, direction in DIRECTIONS.items()
+            }
+            print(
+                f"{each.name} one-swing impulse over {swing_s:g} s: {per_swing[f'{swing_s:g}']}"
+                f" N m s ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+        bounds[each.name.lower()] = per_swing
+    out = dict(
+        drive=drive.name.lower(),
+        swing_s=args.swing_s,
+        holds=rows,
+        share=drive_capacity.SHARE,
+        swing_impulse_nms=bounds,
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     print("wrote", args.out)
