@@ -2,11 +2,12 @@
 rollouts (the rollouts table's angular impulse columns, gaitlab.sim.mjx.rollout.results):
 quantiles (over the rollouts that commanded at least RATIO_MIN_IMPULSE_NMS) of the whole
 body's share (angular_impulse_ratio) and of the drive joints' share (drive_impulse_ratio),
-for the rollouts whose commanded impulse is within what the drive delivers in one swing
-(humanoid.arm_drive.DELIVERABLE, about y) and for the others, per push force; per world axis
-where the table has the per-axis columns (the drive's x and y impulse against the commanded
-one, over the rollouts that commanded at least RATIO_MIN_IMPULSE_NMS about that axis); and
-the successes of `full` against `position+time` per cell.
+for the rollouts whose commanded impulse is within what the drive keeps over one nominal swing
+(humanoid.arm_drive.DELIVERABLE at gait.GaitParams.single_support_s, about y, the larger sign)
+and for the others, per push force; per world axis and sign where the table has the per-axis
+columns (the drive's x and y impulse against the commanded one, over the rollouts that
+commanded at least RATIO_MIN_IMPULSE_NMS about that axis, within that sign's one-swing
+impulse); and the successes of `full` against `position+time` per cell.
 
 Run from the repository root, after `gaitlab sweep sweeps/studies/arm-drive/impulse.toml
 --out RUN`:
@@ -35,18 +36,21 @@ def main() -> None:
 
     import numpy as np
 
-    from gaitlab.humanoid import arm_drive
+    from gaitlab.humanoid import arm_drive, gait
     from gaitlab.sim.mjx.rollout import RATIO_MIN_IMPULSE_NMS
     from gaitlab.sweep import store
 
     rows = store.read_csv(args.run) if args.run.is_file() else store.read_tables(args.run)[2]
-    capacity = arm_drive.DELIVERABLE[arm_drive.ArmDrive[args.drive.upper()]].impulse_nms[1]
+    swing_s = gait.GaitParams().single_support_s
+    deliverable = arm_drive.DELIVERABLE[arm_drive.ArmDrive[args.drive.upper()]]
+    bound = np.asarray(deliverable.swing_impulse_nms(swing_s), np.float64)  # (axis, sign)
+    capacity = float(bound[1].max())
     # the ratios apply from RATIO_MIN_IMPULSE_NMS commanded on (NaN below)
     full = (rows["strategy"] == "full") & (
         rows["commanded_angular_impulse_nms"] >= RATIO_MIN_IMPULSE_NMS
     )
     within = rows["commanded_angular_impulse_nms"] <= capacity
-    out = {"capacity_nms": capacity, "groups": {}}
+    out = {"capacity_nms": capacity, "swing_s": swing_s, "groups": {}}
 
     def describe(label, sel):
         n = int(sel.sum())
@@ -78,16 +82,24 @@ def main() -> None:
         describe(f"full, {force:.0f} N", full & (rows["push_force_n"] == force))
     if "commanded_angular_impulse_x_nms" in rows:
         out["axes"] = {}
-        bound = arm_drive.DELIVERABLE[arm_drive.ArmDrive[args.drive.upper()]].impulse_nms
         for i, axis in enumerate("xy"):
             commanded = rows[f"commanded_angular_impulse_{axis}_nms"].astype(float)
             drive = rows[f"drive_angular_impulse_{axis}_nms"].astype(float)
             on_axis = (rows["strategy"] == "full") & (np.abs(commanded) >= RATIO_MIN_IMPULSE_NMS)
             share = drive[on_axis] / commanded[on_axis]
-            within_axis = np.abs(commanded[on_axis]) <= bound[i]
-            group = {"n": int(on_axis.sum()), "bound_nms": float(bound[i])}
+            positive = commanded[on_axis] > 0
+            within_axis = np.abs(commanded[on_axis]) <= np.where(positive, bound[i, 1], bound[i, 0])
+            group = {
+                "n": int(on_axis.sum()),
+                "bound_nms": {"negative": float(bound[i, 0]), "positive": float(bound[i, 1])},
+            }
             line = f"full, about {axis}: {group['n']} rollouts command >= {RATIO_MIN_IMPULSE_NMS:g}"
-            for label, sel in (("all", np.ones_like(share, bool)), ("within", within_axis)):
+            for label, sel in (
+                ("all", np.ones_like(share, bool)),
+                ("within", within_axis),
+                ("within_negative", within_axis & ~positive),
+                ("within_positive", within_axis & positive),
+            ):
                 if sel.any():
                     q = np.quantile(share[sel], QUANTILES)
                     group[label] = dict(
@@ -99,7 +111,11 @@ def main() -> None:
                     )
                     line += (
                         f"\n  {label} ({int(sel.sum())}"
-                        + (f", |commanded| <= {bound[i]:g} N m s" if label == "within" else "")
+                        + (
+                            f", |commanded| <= {bound[i, 0]:g} (-) / {bound[i, 1]:g} (+) N m s"
+                            if label.startswith("within")
+                            else ""
+                        )
                         + "): drive/commanded quantiles 10/25/50/75/90 % "
                         + " ".join(f"{v:+.2f}" for v in q)
                         + f"; >= 0.8 in {100 * group[label]['share_at_least_0_8']:.0f} %"
