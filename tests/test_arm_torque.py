@@ -7,6 +7,8 @@ actuators' acceleration bounds and the joint ranges; the arms-and-waist drive
 9-joint solve realizing the command within the waist's bound and range; the drive field."""
 
 import functools
+import json
+import pathlib
 
 import jax
 import jax.numpy as jnp
@@ -411,6 +413,20 @@ def test_the_deliverable_bound_is_kept_for_the_hold_time_and_a_larger_one_is_not
         tau = np.zeros(2)
         tau[axis] = 1.5 * (-1.0, 1.0)[side] * bound[axis, side]
         assert drive_capacity.kept_s(drive, tau, duration_s=0.15) < drive_capacity.HOLD_S
+
+
+def test_the_one_swing_impulse_tables_are_the_committed_measurement():
+    """DELIVERABLE's one-swing impulse is results/arm-drive/swing-holds.json's, per drive,
+    swing duration, axis and sign (swing_holds.py writes it)."""
+    path = pathlib.Path(__file__).parents[1] / "results" / "arm-drive" / "swing-holds.json"
+    measured = json.loads(path.read_text())["swing_impulse_nms"]
+    for drive in arm_drive.ArmDrive:
+        deliverable = arm_drive.DELIVERABLE[drive]
+        rows = measured[drive.name.lower()]
+        assert [float(t) for t in rows] == list(deliverable.swing_s)
+        for k, per_direction in enumerate(rows.values()):
+            expected = [[per_direction[s + axis] for s in "-+"] for axis in "xy"]
+            np.testing.assert_array_equal(deliverable.impulse_nms[k], expected)
 
 
 @pytest.mark.slow

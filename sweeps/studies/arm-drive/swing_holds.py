@@ -10,7 +10,8 @@ end the delivery before the hold does.
 
 Run from the repository root:
     python sweeps/studies/arm-drive/swing_holds.py [--swing-s 0.5]
-        [--bound-swings-s 0.4,0.6,0.9,1.4] [--out results/arm-drive/swing-holds.json]
+        [--bound-swings-s 0.3,0.4,0.5,0.6,0.8,1.0,1.4,1.9]
+        [--out results/arm-drive/swing-holds.json]
 """
 
 import argparse
@@ -31,7 +32,7 @@ def main() -> None:
     parser.add_argument("--swing-s", type=float, default=0.5, help="hold duration [s]")
     parser.add_argument(
         "--bound-swings-s",
-        default="0.4,0.6,0.9,1.4",
+        default="0.3,0.4,0.5,0.6,0.8,1.0,1.4,1.9",  # arm_drive.DELIVERABLE's swing_s
         help="swing durations of the one-swing impulse, comma-separated [s]",
     )
     parser.add_argument(
