@@ -179,6 +179,13 @@ def step_params(
     )
 
 
+def torque_bounds_nm(torque_max_nm) -> jax.Array:
+    """StepParams.torque_max_nm, () or (2,) or (2, 2), as (2, 2) magnitudes per axis and sign
+    ((-tau_x, +tau_x), (-tau_y, +tau_y)) [N m]."""
+    bound = jnp.asarray(torque_max_nm)
+    return jnp.broadcast_to(bound[:, None] if bound.ndim == 1 else bound, (2, 2))
+
+
 @flax.struct.dataclass
 class StepState:
     """One robot's state for the decision (world frame, shapes in brackets).
@@ -499,8 +506,7 @@ def decide_footstep(
     offset = deficient / jnp.maximum(u - 1.0, 1e-6)  # = -tau / (M g) with tau of Eq. 35
     # tau = M g (-offset_y, offset_x): tau_y's bounds limit offset x, tau_x's offset y, the
     # negative tau_x's bound the positive offset y.
-    bound = params.torque_max_nm
-    bound = jnp.broadcast_to(bound[:, None] if bound.ndim == 1 else bound, (2, 2))
+    bound = torque_bounds_nm(params.torque_max_nm)
     lo = -jnp.stack([bound[1, 0], bound[0, 1]]) / mg
     hi = jnp.stack([bound[1, 1], bound[0, 0]]) / mg
     clamped = jnp.any((offset < lo) | (offset > hi))

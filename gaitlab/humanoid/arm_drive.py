@@ -91,10 +91,11 @@ class Deliverable:
 # about y and, over a 0.6 s swing, 13 N m s forward (+y) against 5.5 back (-y: 0.2 rad of
 # travel).  The paper's authors clamp at 1000 N m, which this robot's arms and waist never
 # approach.
+_SWING_S = (0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 1.9)  # the durations of impulse_nms' rows
 DELIVERABLE = {
     ArmDrive.ARMS: Deliverable(
         torque_nm=((20.5, 20.5), (48.0, 50.0)),
-        swing_s=(0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 1.9),
+        swing_s=_SWING_S,
         impulse_nms=(
             ((3.25, 3.25), (1.75, 1.75)),  # 0.3 s
             ((2.25, 2.25), (1.25, 1.5)),  # 0.4 s
@@ -108,7 +109,7 @@ DELIVERABLE = {
     ),
     ArmDrive.ARMS_WAIST: Deliverable(
         torque_nm=((44.0, 44.0), (228.0, 370.5)),
-        swing_s=(0.3, 0.4, 0.5, 0.6, 0.8, 1.0, 1.4, 1.9),
+        swing_s=_SWING_S,
         impulse_nms=(
             ((3.25, 3.25), (10.25, 23.0)),  # 0.3 s
             ((2.25, 2.25), (8.0, 18.25)),  # 0.4 s

@@ -217,8 +217,7 @@ def impulse_bounded_step(
     if spent_nms is not None:
         budget_nms = jnp.maximum(budget_nms - spent_nms, 0.0)
     bound = budget_nms / jnp.maximum(swing_left_s, params.min_remaining_s)
-    torque_max = step.torque_max_nm
-    torque_max = torque_max[:, None] if torque_max.ndim == 1 else torque_max
+    torque_max = footstep.torque_bounds_nm(step.torque_max_nm)
     return step.replace(torque_max_nm=jnp.minimum(torque_max, bound))
 
 
