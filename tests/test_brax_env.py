@@ -1,21 +1,17 @@
 """gaitlab.sim.mjx.brax_env: the brax env steps the same rollout as sim.mjx.rollout, batches under
-brax's DomainRandomizationVmapWrapper (with brax_env.randomize) and latches done; brax's
-training wrappers reset the whole rollout.
+brax's training wrappers (DomainRandomizationVmapWrapper with brax_env.randomize, episodes and
+auto-reset) and reports a failure as done; a reset restarts the whole rollout.
 
-Two compiles: the wrapper's zero-action episode (brax_env.evaluate) of two envs of
-tests/push_batch.py (a pushed one and one with a NaN velocity), whose own rollouts (shared with
-test_push.py) are the reference; and brax's training wrappers around the env.
+One compile: brax_env.evaluate of brax's training.wrap around two envs, the episode length an
+argument, run on tests/push_batch.py's pushed `full` rollout and its NaN one (their own
+rollouts, shared with test_push.py, are the reference) and on two randomized layouts.
 """
 
-import functools
-
 import jax
-import jax.numpy as jnp
 import numpy as np
 import push_batch
 import pytest
 from brax.envs.wrappers import training
-from brax.envs.wrappers.training import DomainRandomizationVmapWrapper
 
 from gaitlab import terrain
 from gaitlab.humanoid import robot
@@ -29,6 +25,8 @@ pytestmark = pytest.mark.slow  # MJX compiles
 CFG = push_batch.CFG
 PAIR = (push_batch.ALONE, 4)  # push_batch's pushed `full` rollout and its NaN one
 N_TICKS = CFG.n_ticks  # the whole episode, as push_batch's rollouts
+WHOLE = N_TICKS + 1  # an episode length that does not end within N_TICKS
+SHORT = 60  # one that ends every 60 ticks: N_TICKS = 16 x 60 + 40
 # The env's scan against the rollout's over 2 s with a push: the same float32 ops, fused
 # differently by XLA in the two programs (as a batch's composition does: test_push.py).
 QPOS_TOL = 5e-4
@@ -37,7 +35,9 @@ RANDOMIZE = dict(cfg=CFG, terrain_config={"kind": "ditch"}, gap_range_m=(0.2, 0.
 
 @pytest.fixture(scope="module")
 def setup():
-    """The env on the pair's layout, the pair as a batched Scene, and the compiled episode."""
+    """The env on the pair's layout, the pair as a batched Scene, the scenes' in_axes and the
+    compiled run(scene_v, episode_length) -> brax_env.evaluate's (final State, (done, reward,
+    obs)) over N_TICKS of the two envs under training.wrap."""
     items = push_batch.rollout_items()
     layout, ok = items[PAIR[0]]
     params = ControllerParams.make("full")
@@ -49,30 +49,33 @@ def setup():
     _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2), **RANDOMIZE)
 
     @jax.jit
-    def run(scene_v):
-        venv = DomainRandomizationVmapWrapper(env, lambda _: (scene_v, axes))
-        return brax_env.evaluate(venv, jax.random.split(jax.random.PRNGKey(1), 2), N_TICKS)
+    def run(scene_v, episode_length):
+        wrapped = training.wrap(
+            env, episode_length=episode_length, randomization_fn=lambda _: (scene_v, axes)
+        )
+        return brax_env.evaluate(wrapped, jax.random.split(jax.random.PRNGKey(1), 2), N_TICKS)
 
     return env, pair, run
 
 
-def test_env_steps_equal_the_rollout_and_done_latches(setup):
+def test_env_steps_equal_the_rollout_and_report_the_failure(setup):
     env, pair, run = setup
-    state, (done, reward, obs) = jax.device_get(run(pair))
+    state, (done, reward, obs) = jax.device_get(run(pair, WHOLE))
     _, (res, _, qpos), _ = push_batch.batch()
-    rows = list(PAIR)
-    carry = state.pipeline_state
-    # (a) The env's zero-action steps are the rollout: same outcome, statistics and state.
-    np.testing.assert_array_equal(outcomes.finish(carry.outcome), res["outcome"][rows])
-    np.testing.assert_array_equal(carry.failure_time_s, res["failure_time_s"][rows])
-    np.testing.assert_array_equal(carry.stats.landings, res["landings_total"][rows])
-    np.testing.assert_allclose(carry.d.qpos, qpos[rows, -1], rtol=0, atol=QPOS_TOL)
-    assert int(res["outcome"][PAIR[0]]) == outcomes.finish(outcomes.RUNNING)
-    # (c) No auto-reset: the NaN env is done from its first step on and stays frozen there.
+    row = PAIR[0]
+    carry = jax.tree_util.tree_map(lambda x: x[0], state.pipeline_state)
+    # (a) The env's zero-action steps are the pushed rollout: same outcome, statistics and state.
+    assert outcomes.finish(carry.outcome) == res["outcome"][row]
+    assert int(res["outcome"][row]) == outcomes.finish(outcomes.RUNNING)
+    np.testing.assert_array_equal(carry.failure_time_s, res["failure_time_s"][row])
+    np.testing.assert_array_equal(carry.stats.landings, res["landings_total"][row])
+    np.testing.assert_allclose(carry.d.qpos, qpos[row, -1], rtol=0, atol=QPOS_TOL)
     assert np.all(done[:, 0] == 0) and np.all(reward[:, 0] == 1)
+    # (b) The NaN env fails at its first step, each step again after the wrapper's reset: done
+    # and no reward at every tick, the observation its first one, the state finite.
     assert np.all(done[:, 1] == 1) and np.all(reward[:, 1] == 0)
     np.testing.assert_array_equal(obs[:, 1], np.broadcast_to(obs[0, 1], obs[:, 1].shape))
-    assert np.all(np.isfinite(carry.d.qpos[1]))
+    assert np.all(np.isfinite(state.pipeline_state.d.qpos[1]))
     assert obs.shape[-1] == env.observation_size and env.action_size == robot.NU
     assert env.backend == "mjx"
 
@@ -80,45 +83,31 @@ def test_env_steps_equal_the_rollout_and_done_latches(setup):
 def test_randomized_batch_runs_under_brax_wrapper(setup):
     env, _, run = setup
     keys = jax.random.split(jax.random.PRNGKey(0), 2)
-    venv = DomainRandomizationVmapWrapper(
-        env, functools.partial(brax_env.randomize, rng=keys, **RANDOMIZE)
-    )
+    scene_v, _ = brax_env.randomize(env.sys, keys, **RANDOMIZE)
     far = stones.stone_ids(env.sys.model)[1]  # the ditch's far ground: starts past the gap
-    m = venv._sys_v.model
+    m = scene_v.model
     far_start_x_m = np.asarray(m.geom_pos[:, far, 0] - m.geom_size[:, far, 0])
     gaps_m = far_start_x_m - terrain.EDGE_X_M
     assert gaps_m[0] != gaps_m[1] and np.all((gaps_m >= 0.2 - 1e-6) & (gaps_m <= 0.4 + 1e-6))
-    state, (done, _, obs) = jax.device_get(run(venv._sys_v))
+    state, (done, reward, obs) = jax.device_get(run(scene_v, WHOLE))
     assert np.all(np.isfinite(obs)) and obs.shape == (N_TICKS, 2, env.observation_size)
-    # done is the latched outcome: set once the rollout has ended, and kept
-    ended = np.asarray(state.pipeline_state.outcome) != outcomes.RUNNING
-    np.testing.assert_array_equal(state.done == 1, ended)
-    assert np.all(np.diff(done, axis=0) >= 0)
+    np.testing.assert_array_equal(reward, 1.0 - done)
+    # An env never done ran its whole rollout in one piece, still upright.
+    whole = ~np.any(done == 1, axis=0)
+    carry = state.pipeline_state
+    assert np.all(carry.outcome[whole] == outcomes.RUNNING)
+    np.testing.assert_allclose(carry.d.time[whole], N_TICKS * robot.TIMESTEP_S, rtol=1e-5)
 
 
 def test_brax_training_wrappers_reset_the_whole_rollout(setup):
-    """brax's training.wrap (episodes, auto-reset, per-env scenes) around the env: after an
-    episode ends, the whole carry (state, time, latched outcome) starts again."""
-    env, pair, _ = setup
-    _, axes = brax_env.randomize(env.sys, jax.random.split(jax.random.PRNGKey(0), 2), **RANDOMIZE)
-    episode, ticks = 60, 80
-    wrapped = training.wrap(env, episode_length=episode, randomization_fn=lambda _: (pair, axes))
-
-    @jax.jit
-    def run(keys):
-        state = wrapped.reset(keys)
-        zero = jnp.zeros((2, env.action_size), state.obs.dtype)
-
-        def tick(s, _):
-            s = wrapped.step(s, zero)
-            return s, s.done
-
-        return jax.lax.scan(tick, state, None, length=ticks)
-
-    state, done = jax.device_get(run(jax.random.split(jax.random.PRNGKey(1), 2)))
+    """After an episode ends, the whole carry (state, time, latched outcome) starts again."""
+    _, pair, run = setup
+    state, (done, _, _) = jax.device_get(run(pair, SHORT))
     carry = state.pipeline_state
-    np.testing.assert_allclose(carry.d.time[0], (ticks - episode) * robot.TIMESTEP_S, atol=1e-6)
-    assert int(carry.outcome[0]) == outcomes.RUNNING and int(state.info["steps"][0]) == 20
+    ticks_left = N_TICKS % SHORT
+    assert np.all(done[SHORT - 1 :: SHORT, 0] == 1) and np.sum(done[:, 0]) == N_TICKS // SHORT
+    np.testing.assert_allclose(carry.d.time[0], ticks_left * robot.TIMESTEP_S, atol=1e-6)
+    assert int(carry.outcome[0]) == outcomes.RUNNING and int(state.info["steps"][0]) == ticks_left
     # The NaN env fails on every step and is reset each time: back to its first state.
-    assert np.all(done[1:, 1] == 1) and float(carry.d.time[1]) == 0.0
+    assert np.all(done[:, 1] == 1) and float(carry.d.time[1]) == 0.0
     assert int(carry.outcome[1]) == outcomes.RUNNING
