@@ -60,8 +60,9 @@ SHARED_PROGRAMS = {
     "test_angular_impulse.py": "paper_ditch_record.py",
     "test_footstep.py": "test_footstep.py",  # decide_footstep, 4 regions of 8 rows, both dtypes
     "test_footstep_rounding.py": "test_footstep.py",
-    "test_controller.py": "test_controller.py",  # gaitlab.sim.mujoco_c.jit_tick
-    "test_walk.py": "test_controller.py",
+    # gaitlab.sim.mujoco_c.jit_tick on 4 regions of 8 rows, as test_push.py's MuJoCo C rollout
+    "test_controller.py": "push_batch.py",
+    "test_walk.py": "push_batch.py",
 }
 
 

@@ -96,7 +96,7 @@ def ticked():
     """A jitted tick advanced into single support of a step-in-place command on fixed sensors."""
     _, d = _standing_sensordata()
     params = ControllerParams.make("full")
-    fh = Footholds.flat()
+    fh = Footholds.flat(m_max=4)  # the MJX scenes' set (push_batch.CFG): one tick program
     cmd = gait.Command.make(gait.MODE_STEP, 0.15, 10)
     sd = jnp.asarray(d.sensordata, jnp.float32)
     st = controller.init_state(sd, params, fh)

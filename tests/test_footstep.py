@@ -454,7 +454,7 @@ def test_world_frame_rotation_and_translation_commute():
 
 @pytest.mark.slow
 def test_padding_of_the_region_set_never_changes_a_result():
-    small = regions(DITCH_NEAR, DITCH_FAR, m_max=2)
+    small = regions(DITCH_NEAR, DITCH_FAR)  # 4 rows of 8 (the other tests' shape)
     big = P.stack(
         [P.rectangle(*r, n_max=12, dtype=np.float64) for r in (DITCH_NEAR, DITCH_FAR)],
         7,

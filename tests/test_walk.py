@@ -21,7 +21,7 @@ def test_step_in_place_three_seconds_in_c():
         start_state.settle_height(m, q),
         v,
         sc.command(),
-        Footholds.flat(),
+        Footholds.flat(m_max=4),  # the MJX scenes' set, as test_controller.py's tick
         flat.default_params("full"),
         1500,
     )

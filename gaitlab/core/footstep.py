@@ -147,7 +147,12 @@ def step_params(
     region_cosine=0.0,
     dtype=jnp.float32,
 ) -> StepParams:
-    """StepParams with validation (host side). Defaults: JAXON's mass, the authors' clamp."""
+    """StepParams with validation (host side). Defaults: JAXON's mass, the authors' clamp.
+
+    torque_max_nm may be (), (2,) or (2, 2) (StepParams); it is stored as (2, 2)
+    (torque_bounds_nm), so that every StepParams of one dtype has one shape and jitted
+    decisions compile once whichever form a caller gives.
+    """
     for name, value in [
         ("ccr_radius_m", ccr_radius_m),
         ("mass_kg", mass_kg),
@@ -171,7 +176,7 @@ def step_params(
     return StepParams(
         ccr_radius_m=arr(ccr_radius_m),
         mass_kg=arr(mass_kg),
-        torque_max_nm=arr(torque_max_nm),
+        torque_max_nm=torque_bounds_nm(arr(torque_max_nm)),
         safety_weight=arr(safety_weight),
         gravity_mps2=arr(gravity_mps2),
         distance_weight=arr(distance_weight),

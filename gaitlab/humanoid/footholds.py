@@ -26,16 +26,19 @@ class Footholds:
     normal: jnp.ndarray
 
     @classmethod
-    def flat(cls, half_extent_m: float = 50.0, n_max: int = 8, dtype=np.float32) -> Footholds:
-        """One square region around the origin at height 0 (a flat floor)."""
+    def flat(
+        cls, half_extent_m: float = 50.0, m_max: int = 1, n_max: int = 8, dtype=np.float32
+    ) -> Footholds:
+        """One square region around the origin at height 0 (a flat floor), in a set of m_max
+        regions (the rest unused, level at 0: a scene's region set size)."""
         sq = polygon.rectangle(
             -half_extent_m, half_extent_m, -half_extent_m, half_extent_m, n_max=n_max, dtype=dtype
         )
-        regions = polygon.stack([sq], m_max=1, n_max=n_max, dtype=dtype)
+        regions = polygon.stack([sq], m_max=m_max, n_max=n_max, dtype=dtype)
         return cls(
             regions=regions,
-            top_z_m=jnp.zeros((1,), dtype),
-            normal=jnp.asarray([[0.0, 0.0, 1.0]], dtype),
+            top_z_m=jnp.zeros((m_max,), dtype),
+            normal=jnp.tile(jnp.asarray([[0.0, 0.0, 1.0]], dtype), (m_max, 1)),
         )
 
 
