@@ -54,15 +54,15 @@ LONG_FIRST = (
 # `make test`'s --dist loadfile gives each group, like a file, to one worker, which then
 # compiles the program once.
 SHARED_PROGRAMS = {
-    "test_push.py": "push_batch.py",
-    "test_brax_env.py": "push_batch.py",
-    "test_paper_ditch_long.py": "paper_ditch_record.py",
-    "test_angular_impulse.py": "paper_ditch_record.py",
+    "test_push.py": "mjx_batch.py",
+    "test_brax_env.py": "mjx_batch.py",
+    "test_paper_ditch_long.py": "mjx_batch.py",
+    "test_angular_impulse.py": "mjx_batch.py",
     "test_footstep.py": "test_footstep.py",  # decide_footstep, 4 regions of 8 rows, both dtypes
     "test_footstep_rounding.py": "test_footstep.py",
     # gaitlab.sim.mujoco_c.jit_tick on 4 regions of 8 rows, as test_push.py's MuJoCo C rollout
-    "test_controller.py": "push_batch.py",
-    "test_walk.py": "push_batch.py",
+    "test_controller.py": "mjx_batch.py",
+    "test_walk.py": "mjx_batch.py",
 }
 
 

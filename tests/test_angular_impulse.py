@@ -2,7 +2,7 @@
 torque's impulse against the change of the robot's angular momentum about its COM, checked in
 closed form on a free rigid body (L = I w, dL/dt = tau, a force off the COM), the drive joints'
 part against MuJoCo C, and a recorded humanoid rollout replayed in MuJoCo C (shared with
-test_paper_ditch_long.py: tests/paper_ditch_record.py)."""
+the other MJX tests: tests/mjx_batch.py)."""
 
 import functools
 
@@ -183,15 +183,15 @@ def test_drive_part_of_the_momentum_matches_mujoco_c():
 
 @pytest.mark.slow
 def test_a_recorded_rollout_replayed_in_mujoco_c_gives_the_same_impulses():
-    """paper-ditch, full, its own case (tests/paper_ditch_record.py: 5 s in MJX, every tick's
+    """paper-ditch, full, its own case (tests/mjx_batch.py: 5 s in MJX, every tick's
     state recorded); the impulses recomputed from those states in MuJoCo C (float64):
     subtree_angmom of the root, the push's moment about the COM, the drive joints' velocities
     alone."""
-    from paper_ditch_record import rollouts
+    from mjx_batch import paper_ditch
 
     from gaitlab.sim import outcomes
 
-    _, cases, results, (_, _, rec) = rollouts()
+    _, cases, results, (_, _, rec) = paper_ditch()
     res = {k: v[2:] for k, v in results.items()}
     onset = cases[2].push_onset_s
     time_s, qpos, qvel, outcome, tau, force = (

@@ -3,31 +3,30 @@ brax's training wrappers (DomainRandomizationVmapWrapper with brax_env.randomize
 auto-reset) and reports a failure as done; a reset restarts the whole rollout.
 
 One compile: brax_env.evaluate of brax's training.wrap around two envs, the episode length an
-argument, run on tests/push_batch.py's pushed `full` rollout and its NaN one (their own
-rollouts, shared with test_push.py, are the reference) and on two randomized layouts.
+argument, run on tests/mjx_batch.py's pushed `full` rollout and its NaN one (their own
+rollouts, shared with the other MJX tests, are the reference) and on two randomized layouts.
 """
 
 import jax
+import mjx_batch
 import numpy as np
-import push_batch
 import pytest
 from brax.envs.wrappers import training
 
 from gaitlab import terrain
 from gaitlab.humanoid import robot
-from gaitlab.humanoid.params import ControllerParams
 from gaitlab.sim import outcomes
 from gaitlab.sim.mjx import brax_env, stones
 from gaitlab.sim.mjx import inputs as mjx_inputs
 
 pytestmark = pytest.mark.slow  # MJX compiles
 
-CFG = push_batch.CFG
-PAIR = (push_batch.ALONE, 4)  # push_batch's pushed `full` rollout and its NaN one
-N_TICKS = CFG.n_ticks  # the whole episode, as push_batch's rollouts
+CFG = mjx_batch.CFG
+PAIR = (mjx_batch.ALONE, 4)  # mjx_batch's pushed `full` rollout and its NaN one
+N_TICKS = CFG.n_ticks  # the whole episode, as mjx_batch's rollouts
 WHOLE = N_TICKS + 1  # an episode length that does not end within N_TICKS
-SHORT = 60  # one that ends every 60 ticks: N_TICKS = 16 x 60 + 40
-# The env's scan against the rollout's over 2 s with a push: the same float32 ops, fused
+SHORT = 60  # one that ends every 60 ticks: N_TICKS = 41 x 60 + 40
+# The env's scan against the rollout's over 5 s with a push: the same float32 ops, fused
 # differently by XLA in the two programs (as a batch's composition does: test_push.py).
 QPOS_TOL = 5e-4
 RANDOMIZE = dict(cfg=CFG, terrain_config={"kind": "ditch"}, gap_range_m=(0.2, 0.4))
@@ -38,9 +37,8 @@ def setup():
     """The env on the pair's layout, the pair as a batched Scene, the scenes' in_axes and the
     compiled run(scene_v, episode_length) -> brax_env.evaluate's (final State, (done, reward,
     obs)) over N_TICKS of the two envs under training.wrap."""
-    items = push_batch.rollout_items()
-    layout, ok = items[PAIR[0]]
-    params = ControllerParams.make("full")
+    items = mjx_batch.rollout_items()
+    layout, ok, params = items[PAIR[0]]
     env = brax_env.PushRecoveryEnv(CFG, params, brax_env.scene_for(CFG, layout, ok))
     pair = brax_env.Scene(
         model=stones.randomize(env.sys.model, terrain.stack_layouts([layout] * 2))[0],
@@ -61,7 +59,8 @@ def setup():
 def test_env_steps_equal_the_rollout_and_report_the_failure(setup):
     env, pair, run = setup
     state, (done, reward, obs) = jax.device_get(run(pair, WHOLE))
-    _, (res, _, qpos), _ = push_batch.batch()
+    _, (res, _, rec), _ = mjx_batch.batch()
+    qpos = rec["qpos_after"]
     row = PAIR[0]
     carry = jax.tree_util.tree_map(lambda x: x[0], state.pipeline_state)
     # (a) The env's zero-action steps are the pushed rollout: same outcome, statistics and state.

@@ -96,7 +96,7 @@ def ticked():
     """A jitted tick advanced into single support of a step-in-place command on fixed sensors."""
     _, d = _standing_sensordata()
     params = ControllerParams.make("full")
-    fh = Footholds.flat(m_max=4)  # the MJX scenes' set (push_batch.CFG): one tick program
+    fh = Footholds.flat(m_max=4)  # the MJX scenes' set (mjx_batch.CFG): one tick program
     cmd = gait.Command.make(gait.MODE_STEP, 0.15, 10)
     sd = jnp.asarray(d.sensordata, jnp.float32)
     st = controller.init_state(sd, params, fh)
@@ -139,7 +139,8 @@ def test_tick_targets_the_tilt_of_a_tilted_region_and_commands_it_to_the_swing_l
     level floor nothing tilts."""
     tick, st, sd, cmd, fh, params = ticked
     normal = terrain.rotation_matrix(np.array([0.08, -0.1, 0.3]))[:, 2].astype(np.float32)
-    ctrl, nst, _ = tick(st, sd, cmd, fh.replace(normal=jnp.asarray(normal[None])), params)
+    tilted = fh.replace(normal=fh.normal.at[0].set(jnp.asarray(normal)))  # the floor's region
+    ctrl, nst, _ = tick(st, sd, cmd, tilted, params)
     g = nst.gait
     assert int(g.phase) == gait.PHASE_SINGLE
     np.testing.assert_allclose(

@@ -1,5 +1,5 @@
 """The MJX sweep's host set-up: the per-layout shared inputs give each rollout exactly the
-inputs that mjx_sim.env_inputs builds for it alone."""
+inputs that gaitlab.sim.mjx.inputs.env_inputs builds for it alone."""
 
 import pathlib
 

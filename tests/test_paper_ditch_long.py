@@ -4,12 +4,12 @@ in double support for its CP (controller.hold_liftoff), brings the rear foot acr
 up. Pushed early in the swing it lands across at the nominal time; pushed late, the step time is
 lengthened so that the swing foot can get across (the reach limit of footstep.StepState) and come
 down vertically onto the far side (ControllerParams.landing_tail_s). The two
-5 s rollouts, every tick recorded, come from tests/paper_ditch_record.py (one MJX compile,
-shared with test_angular_impulse.py)."""
+5 s rollouts, every tick recorded, come from tests/mjx_batch.py (one MJX compile, shared with
+the other MJX tests)."""
 
 import numpy as np
 import pytest
-from paper_ditch_record import GAP_M, rollouts
+from mjx_batch import GAP_M, paper_ditch
 
 from gaitlab import terrain
 from gaitlab.humanoid import gait, robot
@@ -20,7 +20,7 @@ pytestmark = pytest.mark.slow  # an MJX compile and two 5 s rollouts
 
 
 def test_a_push_before_a_narrow_ditch_is_answered_by_a_long_step_across_and_the_robot_stays_up():
-    sc, _, res, (early, _, _) = rollouts()
+    sc, _, res, (early, _, _) = paper_ditch()
     res = {k: v[:2] for k, v in res.items()}  # the two pushes in front of the narrow ditch
     assert np.all(res["outcome"] == outcomes.SUCCESS)
     # The first landing (sole centre) is across the ditch, in (or within 2 cm of) the far side's

@@ -1,16 +1,17 @@
-"""MJX push rollouts (gaitlab.mjx_sim): impulse, outcome codes, statistics, batch independence,
-and MJX against MuJoCo C.
+"""MJX push rollouts (gaitlab.sim.mjx.rollout): impulse, outcome codes, statistics, batch
+independence, and MJX against MuJoCo C.
 
-The rollouts are tests/push_batch.py's (one compile, shared with test_brax_env.py).
+The rollouts are tests/mjx_batch.py's (one compile, shared with the other MJX tests), every
+tick recorded.
 """
 
 import math
 
+import mjx_batch
 import mujoco
 import numpy as np
-import push_batch
 import pytest
-from push_batch import AGREE, ALONE, CFG, IMPULSE, RECORD, STATS_PUSH
+from mjx_batch import AGREE, ALONE, CFG, IMPULSE, STATS_PUSH
 
 from gaitlab.core import footstep
 from gaitlab.humanoid import gait, robot
@@ -32,11 +33,13 @@ DT = robot.TIMESTEP_S
 
 @pytest.fixture(scope="module")
 def batch():
-    return push_batch.batch()
+    """(items, (results, Telemetry, qpos after each tick), (the copies' results, None, qpos))."""
+    items, (res, tel, rec), (copies, _, rec_copies) = mjx_batch.batch()
+    return items, (res, tel, rec["qpos_after"]), (copies, None, rec_copies["qpos_after"])
 
 
 def _times(qpos):
-    return RECORD * DT * np.arange(1, qpos.shape[-2] + 1)
+    return DT * np.arange(1, qpos.shape[-2] + 1)
 
 
 def test_push_delivers_its_impulse_to_the_falling_robot(batch):
@@ -84,10 +87,10 @@ def test_statistics_agree_with_the_recorded_trajectory(batch):
     before = steps[np.searchsorted(t, onset) - 1]
     assert res["landings_total"][i] == steps[-1]
     assert res["landings_total"][i] - before >= 2
-    # full lands every step inside a region (within mjx_sim.LANDING_TOLERANCE_M).
+    # full lands every step inside a region (within gaitlab.sim.mjx.statistics.LANDING_TOLERANCE_M).
     assert res["landings_in_region"][i] == res["landings_total"][i]
     first = np.argmax((steps > before) & (t > onset))
-    assert t[first] - RECORD * DT <= res["first_landing_time_s"][i] <= t[first] + 1e-6
+    assert t[first] - DT <= res["first_landing_time_s"][i] <= t[first] + 1e-6
     # The first landing's sole centre from the recorded qpos (the landed ankle, MuJoCo C FK).
     m = mjx_scene.scene_model(2)
     d = mujoco.MjData(m)
@@ -101,18 +104,16 @@ def test_statistics_agree_with_the_recorded_trajectory(batch):
     )
     torque = np.linalg.norm(np.asarray(tel.cog_torque_nm[i]), axis=-1)[t > onset]
     assert torque.max() <= res["max_cog_torque_nm"][i] + 1e-3
-    assert res["cog_torque_integral_nms"][i] == pytest.approx(
-        RECORD * DT * torque.sum(), rel=0.15, abs=1.0
-    )
+    assert res["cog_torque_integral_nms"][i] == pytest.approx(DT * torque.sum(), rel=0.15, abs=1.0)
     ss = np.asarray(tel.phase[i]) == gait.PHASE_SINGLE
     cases = np.asarray(tel.case[i])[(t > onset) & ss]
     total = sum(int(res[f"case_counts_{lab}"][i]) for lab in footstep.CASE_LABELS)
-    assert total == pytest.approx(RECORD * np.sum(cases >= 0), rel=0.05, abs=RECORD)
+    assert total == pytest.approx(np.sum(cases >= 0), rel=0.05, abs=1)
 
 
 def test_mjx_and_c_agree_over_one_second(batch):
     items, (res, tel, qpos), _ = batch
-    lay, env = items[AGREE]
+    lay, env, _ = items[AGREE]
     rc = mujoco_c.rollout_c(
         mjx_scene.layout_model(lay),
         np.asarray(env.qpos0, np.float64),
@@ -121,9 +122,9 @@ def test_mjx_and_c_agree_over_one_second(batch):
         mjx_inputs.footholds_for(lay, CFG),
         ControllerParams.make("full"),
         AGREE_TICKS,
-        record_every=RECORD,
+        record_every=1,
     )
-    n = AGREE_TICKS // RECORD  # the same ticks' samples in both
+    n = AGREE_TICKS  # the same ticks in both
     assert rc["outcome"] == res["outcome"][AGREE] == outcomes.SUCCESS
     assert np.max(np.abs(np.asarray(tel.com_m[AGREE])[:n] - rc["com_m"])) < COM_TOL_M
     assert np.max(np.abs(qpos[AGREE, :n] - rc["qpos"])) < QPOS_TOL

@@ -1,5 +1,5 @@
-"""The region builder against the shapely pipeline (regions.region_set, mjx_sim.footholds_for),
-closed-form offsets, and the backends' use of it."""
+"""The region builder against the shapely pipeline (regions.region_set,
+gaitlab.sim.mjx.inputs.footholds_for), closed-form offsets, and the backends' use of it."""
 
 import importlib.util
 import math

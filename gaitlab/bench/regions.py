@@ -6,7 +6,7 @@ batch) are stacked and the builder's device part, jit(vmap(stone_regions)) then
 jit(vmap(surfaces)), is timed on the default JAX device in float64 (what region_sets runs)
 and in float32. On the host, for the distinct layouts: the whole `region_sets` (device part
 plus the shapely pipeline for the layouts with a cluster of close stones), the shapely
-reference `mjx_sim.footholds_for` on a sample, and the layout generation itself.
+reference `gaitlab.sim.mjx.inputs.footholds_for` on a sample, and the layout generation itself.
 
     python -c "from gaitlab import bench_regions as b; print(b.format_rows(b.run([1024, 8192])))"
 """

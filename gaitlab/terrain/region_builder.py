@@ -22,7 +22,7 @@ nearby, so such a layout does not split into independent stones.
 Everything the reference rounds is rounded the same way here (the 1e-9 m snap of the
 footholds, the 12-decimal rounding of `polygon.from_points`, the float32 region vertices), so
 computed in float64 the region sets agree with `regions.region_set` to the last bit but for
-rounding ties; `surfaces` gives each region's height and normal as `mjx_sim.footholds_for`.
+rounding ties; `surfaces` gives each region's height and normal as `sim.mjx.inputs.footholds_for`.
 """
 
 import functools
@@ -42,7 +42,7 @@ SEPARATION_TOL_M = 1e-7  # dilated footholds closer than this count as meeting (
 MITRE_TOL = 1e-6  # relative margin below regions.MITRE_LIMIT for the device path
 ROUND_DECIMALS = 12  # polygon.from_points rounds vertices to this many decimals
 KEY_DECIMALS = 9  # regions.convex_pieces orders pieces by centroids rounded so
-INSIDE_TOL_M = 1e-9  # mjx_sim.footholds_for's tolerance of "centroid on the stone top"
+INSIDE_TOL_M = 1e-9  # inputs.footholds_for: tolerance of "centroid on the stone top"
 
 
 @flax.struct.dataclass
@@ -206,7 +206,7 @@ def stone_regions(
 
 def surfaces(regions_set: polygon.Polygon, layout: Layout):
     """Height (M,) [m] and upward unit normal (M, 3) of the highest stone top under each
-    region's centroid, level at 0 where none is: `mjx_sim.footholds_for`'s surfaces (JAX).
+    region's centroid, level at 0 where none is: `sim.mjx.inputs.footholds_for`'s surfaces (JAX).
 
     regions_set: vertices (M, N, 2) float32, count (M,). The centroid is the float32 mean of a
     region's vertices; the heights are computed in the layout's precision, then cast to
