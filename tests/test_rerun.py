@@ -38,17 +38,18 @@ def test_rerun_gives_the_rows_of_a_full_run_for_the_same_ids():
     spec = _lipm_spec()
     ids = np.arange(spec.n_rollouts)
     module = backends.load(spec.sim)
-    # The full run in batches of 2 in id order (the batch shape of the rerun below: one compile).
+    # The full run in batches of 8 in id order (the batch shape of the rerun below, and of the
+    # other 2 s pendulum sweeps of the suite: one compile).
     parts = []
-    for start in range(0, spec.n_rollouts, 2):
-        cells = grid.cells(spec, ids[start : start + 2])
+    for start in range(0, spec.n_rollouts, 8):
+        cells = grid.cells(spec, ids[start : start + 8])
         parts.append(
             backends.check_results(spec.sim, module.run_batch(spec, cells), cells["valid"])
         )
     results = {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
     full = engine.rollouts_table(spec, {**results, "rollout_id": ids})
-    pick = np.array([13, 2, 7, 9, 0])  # any order, batches of 2 (one padded)
-    table = rerun.rerun(spec, pick, batch_size=2)
+    pick = np.array([13, 2, 7, 9, 0, 15, 4, 11, 6])  # any order, two batches (one padded)
+    table = rerun.rerun(spec, pick, batch_size=8)
     np.testing.assert_array_equal(table["rollout_id"], pick)
     for name in ("strategy", "push_force_n", "gap_width_m", "replicate", "outcome"):
         np.testing.assert_array_equal(table[name], full[name][pick])

@@ -16,7 +16,7 @@ TINY = {
     "replicates": 4,
     "episode_s": 2.0,
     "seed": 3,
-    "batch_size": 72,
+    "batch_size": 8,  # 9 batches, the batch shape of the suite's other 2 s pendulum sweeps
     "terrain": {"kind": "ditch"},
     "axes": {
         "push_force_n": [0, 600, 1200],
