@@ -61,7 +61,7 @@ def assert_same(a, b):
 @pytest.mark.slow
 @pytest.mark.parametrize("code", sorted(METHODS))
 def test_the_switch_gives_the_method_s_own_decision(code):
-    states, sole, regs, params = inputs(64)
+    states, sole, regs, params = inputs(70)  # the batch of the mixing test: one DECIDE
     own = jax.jit(jax.vmap(METHODS[code], in_axes=(0, None, None, None)))(
         states, sole, regs, params
     )
@@ -87,10 +87,11 @@ def test_a_batch_mixing_all_seven_strategies_decides_each_robot_as_alone():
         codes, states, sole, regs, params
     )
     for code in F.Strategy:
+        # every robot under this one code (rows decide independently), then its rows
         rows = np.flatnonzero(np.asarray(codes) == int(code))
         pick = functools.partial(lambda x, rows: x[rows], rows=rows)
-        alone = DECIDE(jnp.int32(code), jax.tree.map(pick, states), sole, regs, params)
-        assert_same(jax.tree.map(pick, mixed), alone)
+        alone = DECIDE(jnp.int32(code), states, sole, regs, params)
+        assert_same(jax.tree.map(pick, mixed), jax.tree.map(pick, alone))
 
 
 def test_every_strategy_has_a_name():
