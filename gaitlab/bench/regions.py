@@ -8,7 +8,7 @@ and in float32. On the host, for the distinct layouts: the whole `region_sets` (
 plus the shapely pipeline for the layouts with a cluster of close stones), the shapely
 reference `gaitlab.sim.mjx.inputs.footholds_for` on a sample, and the layout generation itself.
 
-    python -c "from gaitlab import bench_regions as b; print(b.format_rows(b.run([1024, 8192])))"
+    python -c "from gaitlab.bench import regions as b; print(b.format_rows(b.run([1024, 8192])))"
 """
 
 import time
