@@ -7,11 +7,14 @@ argument, run on tests/mjx_batch.py's pushed `full` rollout and its NaN one (the
 rollouts, shared with the other MJX tests, are the reference) and on two randomized layouts.
 """
 
+import functools
+
 import jax
 import mjx_batch
 import numpy as np
 import pytest
 from brax.envs.wrappers import training
+from brax.envs.wrappers.training import DomainRandomizationVmapWrapper
 
 from gaitlab import terrain
 from gaitlab.humanoid import robot
@@ -82,7 +85,11 @@ def test_env_steps_equal_the_rollout_and_report_the_failure(setup):
 def test_randomized_batch_runs_under_brax_wrapper(setup):
     env, _, run = setup
     keys = jax.random.split(jax.random.PRNGKey(0), 2)
-    scene_v, _ = brax_env.randomize(env.sys, keys, **RANDOMIZE)
+    # brax_env.randomize as brax's randomization_fn: the scenes the wrapper draws, run below
+    venv = DomainRandomizationVmapWrapper(
+        env, functools.partial(brax_env.randomize, rng=keys, **RANDOMIZE)
+    )
+    scene_v = venv._sys_v
     far = stones.stone_ids(env.sys.model)[1]  # the ditch's far ground: starts past the gap
     m = scene_v.model
     far_start_x_m = np.asarray(m.geom_pos[:, far, 0] - m.geom_size[:, far, 0])
