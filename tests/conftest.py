@@ -58,8 +58,8 @@ SHARED_PROGRAMS = {
     "test_brax_env.py": "mjx_batch.py",
     "test_paper_ditch_long.py": "mjx_batch.py",
     "test_angular_impulse.py": "mjx_batch.py",
-    "test_footstep.py": "test_footstep.py",  # decide_footstep, 4 regions of 8 rows, both dtypes
-    "test_footstep_rounding.py": "test_footstep.py",
+    "test_footstep.py": "decisions.py",  # decide_footstep, single and batched, both dtypes
+    "test_footstep_rounding.py": "decisions.py",
     # gaitlab.sim.mujoco_c.jit_tick on 4 regions of 8 rows, as test_push.py's MuJoCo C rollout
     "test_controller.py": "mjx_batch.py",
     "test_walk.py": "mjx_batch.py",

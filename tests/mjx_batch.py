@@ -11,11 +11,14 @@
 
 All on paper-ditch's scene (CFG: 2 stones, 4 regions of 8 rows, 5 s), each rollout with its own
 ControllerParams (vmapped, so both presets share the program), every tick recorded; and the
-same program again on a batch of copies of rollout ALONE (batch independence)."""
+same program again on a batch of copies of rollout ALONE (batch independence). Each rollout's
+controller tick at PROBE_TICK is kept (Probe) for tests/test_controller.py's check that the
+batched tick equals the tick alone."""
 
 import functools
 import math
 
+import flax.struct
 import jax
 import jax.numpy as jnp
 import mujoco
@@ -24,7 +27,7 @@ from mujoco import mjx
 
 from gaitlab import terrain
 from gaitlab.core import footstep
-from gaitlab.humanoid import robot, start_state
+from gaitlab.humanoid import controller, gait, robot, start_state
 from gaitlab.humanoid.params import ControllerParams
 from gaitlab.scenarios import push, runner
 from gaitlab.sim.mjx import inputs as mjx_inputs
@@ -43,6 +46,7 @@ AGREE = 6  # the unpushed rollout that MuJoCo C runs too
 PAPER = (7, 8, 9)  # paper-ditch's pushes: at EARLY_S, at LATE_S, the scenario's own case
 GAP_M = 0.15
 EARLY_S, LATE_S = 1.2, 1.45
+PROBE_TICK = 650  # 1.3 s: the tick whose controller inputs and outputs are kept (Probe)
 
 
 def layout_pillar():
@@ -115,10 +119,23 @@ def rollout_items():
     return items
 
 
+@flax.struct.dataclass
+class Probe:
+    """One rollout's controller tick at PROBE_TICK inside the batch: its inputs (the controller
+    state, the sensors and the command before it) and its outputs (the joint targets and the
+    state after it), so that a test can run the tick alone on the same inputs."""
+
+    st: controller.ControllerState
+    sensordata: jax.Array
+    cmd: gait.Command
+    ctrl: jax.Array
+    st_after: controller.ControllerState
+
+
 @functools.cache
 def _compiled():
-    """jit(vmap(one)) over (model, inputs, params): results (B,), Telemetry (B, T, ...) and the
-    per-tick record (B, T, ...) of every rollout."""
+    """jit(vmap(one)) over (model, inputs, params): results (B,), Telemetry (B, T, ...), the
+    per-tick record (B, T, ...) and the Probe (B, ...) of every rollout."""
     mc = CFG.model()
     template = mjx.put_data(mc, mujoco.MjData(mc))
     torso = mjx_scene.ids(CFG.k_stones).torso
@@ -128,28 +145,36 @@ def _compiled():
     )
 
     def one(m_env, env, params):
-        def tick(c, _):
+        def tick(c_probe, i):
+            c, probe = c_probe
             before = dict(time_s=c.d.time, qpos=c.d.qpos, qvel=c.d.qvel, outcome=c.outcome)
-            c, tel, qpos = mjx_rollout.step(CFG, m_env, env, params, c, zero)
-            return c, (tel, dict(before, qpos_after=qpos, push_force_n=c.d.xfrc_applied[torso, :3]))
+            new, tel, qpos = mjx_rollout.step(CFG, m_env, env, params, c, zero)
+            probe = jax.tree_util.tree_map(
+                lambda x, kept: jnp.where(i == PROBE_TICK, x, kept),
+                Probe(c.st, c.d.sensordata, c.cmd, new.d.ctrl, new.st),
+                probe,
+            )
+            force = new.d.xfrc_applied[torso, :3]
+            return (new, probe), (tel, dict(before, qpos_after=qpos, push_force_n=force))
 
         carry = mjx_rollout.init(CFG, m_env, template, env, params)
-        carry, (tel, rec) = jax.lax.scan(tick, carry, None, length=CFG.n_ticks)
-        return mjx_rollout.results(CFG, env, carry), tel, rec
+        probe = Probe(carry.st, carry.d.sensordata, carry.cmd, carry.d.ctrl, carry.st)
+        (carry, probe), (tel, rec) = jax.lax.scan(tick, (carry, probe), jnp.arange(CFG.n_ticks))
+        return mjx_rollout.results(CFG, env, carry), tel, rec, probe
 
     return jax.jit(jax.vmap(one, in_axes=(in_axes, 0, 0)))
 
 
 def rollout_batch(items):
-    """(results, Telemetry, record) of the items' rollouts, as numpy: results the rollouts
-    table's columns (B,); Telemetry each field (B, T, ...); record time_s, qpos, qvel, outcome
-    (the state before each tick), qpos_after (after it) and push_force_n (the tick's force on
-    the torso), each (B, T, ...)."""
+    """(results, Telemetry, record, Probe) of the items' rollouts, as numpy: results the
+    rollouts table's columns (B,); Telemetry each field (B, T, ...); record time_s, qpos, qvel,
+    outcome (the state before each tick), qpos_after (after it) and push_force_n (the tick's
+    force on the torso), each (B, T, ...); Probe each field (B, ...)."""
     model, _ = stones.randomize(
         mjx.put_model(CFG.model()), terrain.stack_layouts([lay for lay, _, _ in items])
     )
     stack = lambda xs: jax.tree_util.tree_map(lambda *x: jnp.stack(x), *xs)  # noqa: E731
-    res, tel, rec = jax.device_get(
+    res, tel, rec, probe = jax.device_get(
         _compiled()(
             model,
             mjx_inputs.stack_inputs([e for _, e, _ in items]),
@@ -160,6 +185,7 @@ def rollout_batch(items):
         {k: np.asarray(v) for k, v in res.items()},
         tel,
         {k: np.asarray(v) for k, v in rec.items()},
+        probe,
     )
 
 
@@ -177,7 +203,7 @@ def paper_ditch():
     the state before the tick (time_s, qpos, qvel, outcome), the tick's COG torque
     (cog_torque_nm, (T, 2)), push force on the torso (push_force_n, (T, 3)), gait phase and
     landings so far (steps_done)."""
-    _, (res, tel, rec), _ = batch()
+    _, (res, tel, rec, _), _ = batch()
     rows = list(PAPER)
     results = {k: v[rows] for k, v in res.items()}
     records = [

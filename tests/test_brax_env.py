@@ -62,7 +62,7 @@ def setup():
 def test_env_steps_equal_the_rollout_and_report_the_failure(setup):
     env, pair, run = setup
     state, (done, reward, obs) = jax.device_get(run(pair, WHOLE))
-    _, (res, _, rec), _ = mjx_batch.batch()
+    _, (res, _, rec, _), _ = mjx_batch.batch()
     qpos = rec["qpos_after"]
     row = PAIR[0]
     carry = jax.tree_util.tree_map(lambda x: x[0], state.pipeline_state)

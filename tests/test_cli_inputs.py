@@ -54,24 +54,6 @@ def one_line_exit(capsys, argv, code=2) -> str:
     return err
 
 
-def command(*argv, env=None, **kwargs) -> subprocess.CompletedProcess:
-    """`python -m gaitlab.cli ARGV` in a process of its own."""
-    env = {
-        **os.environ,
-        "JAX_PLATFORMS": "cpu",
-        **(env or {}),
-        "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
-    }
-    return subprocess.run(
-        [sys.executable, "-m", "gaitlab.cli", *map(str, argv)],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        **kwargs,
-    )
-
-
 # --------------------------------------------------------------------------- the parser
 
 
@@ -383,8 +365,7 @@ def lipm_folder(tmp_path) -> pathlib.Path:
     return run
 
 
-@pytest.mark.slow
-def test_plot_without_tables_a_cut_table_or_a_file_is_one_line(lipm_folder, tmp_path):
+def test_plot_without_tables_a_cut_table_or_a_file_is_one_line(lipm_folder, tmp_path, capsys):
     cases = [(lipm_folder, f"{lipm_folder / store.ROLLOUTS_FILE}: no such file")]
     cut = tmp_path / "cut"
     cut.mkdir()
@@ -394,14 +375,14 @@ def test_plot_without_tables_a_cut_table_or_a_file_is_one_line(lipm_folder, tmp_
     cases.append((cut, f"{cut / store.ROLLOUTS_FILE}: cut short (its last row has no line end)"))
     cases.append((cut / store.SPEC_FILE, f"{cut / store.SPEC_FILE}: a file, not a results folder"))
     for run, message in cases:
-        done = command("plot", run)
-        assert done.returncode == 2, done.stderr
-        assert done.stderr.startswith("gaitlab plot: error: "), done.stderr
-        assert done.stderr.count("\n") == 1 and message in done.stderr, done.stderr
-        assert done.stdout == ""
-    done = command("plot", cut, "--compare", cut)
-    assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
-    assert f"{cut / store.GRID_FILE}: cut short" in done.stderr
+        with pytest.raises(SystemExit) as exit_info:
+            cli.main(["plot", str(run)])
+        out, err = capsys.readouterr()
+        assert exit_info.value.code == 2 and out == "", out
+        assert err.startswith("gaitlab plot: error: ") and err.count("\n") == 1, err
+        assert message in err and "Traceback" not in err, err
+    err = one_line_exit(capsys, ["plot", str(cut), "--compare", str(cut)])
+    assert f"{cut / store.GRID_FILE}: cut short" in err
 
 
 # --------------------------------------------------------------------------- Ctrl-C, OSError

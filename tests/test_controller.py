@@ -4,6 +4,7 @@ import functools
 
 import jax
 import jax.numpy as jnp
+import mjx_batch
 import mujoco
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ from gaitlab.humanoid.support import (
     support_polygon,
 )
 from gaitlab.scenarios import flat
-from gaitlab.sim import mujoco_c
+from gaitlab.sim import mujoco_c, outcomes
 from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx.scene import MjxConfig
 
@@ -118,18 +119,38 @@ def test_tick_is_deterministic_and_finite(ticked):
 
 
 @pytest.mark.slow
-def test_tick_vmap_equals_single(ticked):
-    tick, st, sd, cmd, fh, params = ticked
-    sd2 = jnp.stack([sd, sd.at[3].add(0.05)])  # second robot: a different COM velocity
-    st2 = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), st)
-    batched = jax.jit(jax.vmap(controller.tick, in_axes=(0, 0, None, None, None)))(
-        st2, sd2, cmd, fh, params
-    )
-    for i in range(2):
-        single = tick(st, sd2[i], cmd, fh, params)
-        for a, b in zip(jax.tree_util.tree_leaves(single), jax.tree_util.tree_leaves(batched)):
-            np.testing.assert_allclose(np.asarray(b)[i], np.asarray(a), atol=1e-6)
-    assert not np.allclose(np.asarray(batched[0][0]), np.asarray(batched[0][1]))
+def test_the_batched_tick_equals_the_tick_alone():
+    """tests/mjx_batch.py's rollouts (the controller vmapped inside the MJX program) at its
+    PROBE_TICK, each still running: the tick alone on the same inputs (the MuJoCo C loop's
+    program) gives the same joint targets, state and telemetry."""
+    items, (_, tel, rec, probe), _ = mjx_batch.batch()
+    tick = mujoco_c.jit_tick(robot.TIMESTEP_S)
+    t = mjx_batch.PROBE_TICK
+    running = [
+        i
+        for i in range(len(items))
+        if rec["outcome"][i, t] == outcomes.RUNNING and rec["outcome"][i, t + 1] == outcomes.RUNNING
+    ]
+    # the pushed, the unpushed and paper-ditch's rollouts; the others have failed by then
+    assert running == [mjx_batch.ALONE, mjx_batch.AGREE, *mjx_batch.PAPER], running
+
+    def row(tree, *index):
+        return jax.tree_util.tree_map(lambda x: np.asarray(x)[index], tree)
+
+    for i in running:
+        _, env, params = items[i]
+        alone = tick(
+            row(probe.st, i),
+            row(probe.sensordata, i),
+            row(probe.cmd, i),
+            env.footholds,
+            params.replace(strategy=env.strategy),
+        )
+        batched = (row(probe.ctrl, i), row(probe.st_after, i), row(tel, i, t))
+        for a, b in zip(jax.tree_util.tree_leaves(alone), jax.tree_util.tree_leaves(batched)):
+            np.testing.assert_allclose(np.asarray(a), b, rtol=1e-6, atol=1e-6, err_msg=str(i))
+    ctrls = np.asarray(probe.ctrl)[running]
+    assert not np.allclose(ctrls[0], ctrls[1])  # the rows are different robots
 
 
 @pytest.mark.slow

@@ -5,6 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import shapely.geometry as sg
+from decisions import decide, decide_batch
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
@@ -18,7 +19,6 @@ W = float(np.sqrt(9.80665 / 1.0))
 T0, T_MIN, T_MAX = 0.5, 0.3, 1.5
 SOLE = (-0.095, 0.115, -0.065, 0.065)
 ZMIN, ZMAX = np.array([SOLE[0], SOLE[2]]), np.array([SOLE[1], SOLE[3]])
-decide = jax.jit(F.decide_footstep)
 
 
 def params():
@@ -469,32 +469,34 @@ def test_padding_of_the_region_set_never_changes_a_result():
 
 
 @pytest.mark.slow
-def test_jit_and_vmap_equal_the_plain_call():
+def test_vmap_equals_the_single_decision():
     regs = regions(DITCH_NEAR, DITCH_FAR)
-    cps = jnp.asarray(np.random.default_rng(0).uniform([-0.1, -0.1], [0.4, 0.1], (32, 2)))
-    f = lambda v: jnp.asarray(v, jnp.float64)  # noqa: E731
-    batch = jax.vmap(
-        lambda cp: F.StepState(
-            cp_m=cp,
-            omega_per_s=f(W),
-            foot_pos_m=jnp.zeros(2),
-            foot_yaw_rad=f(0.0),
-            nominal_landing_m=f([0.0, 0.2]),
-            time_to_liftoff_s=f(T0),
-            t_min_s=f(T_MIN),
-            t_max_s=f(T_MAX),
-        )
-    )(cps)
-    out = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))(
-        jnp.int32(F.Strategy.FULL), batch, support(), regs, params()
+    n = 800  # test_footstep_rounding's batch: one compiled decide_batch
+    cps = jnp.asarray(np.random.default_rng(0).uniform([-0.1, -0.1], [0.4, 0.1], (n, 2)))
+    f = lambda v: jnp.asarray(np.broadcast_to(v, (n, *np.shape(v))), jnp.float64)  # noqa: E731
+    batch = F.StepState(
+        cp_m=cps,
+        omega_per_s=f(W),
+        foot_pos_m=f([0.0, 0.0]),
+        foot_yaw_rad=f(0.0),
+        nominal_landing_m=f([0.0, 0.2]),
+        time_to_liftoff_s=f(T0),
+        t_min_s=f(T_MIN),
+        t_max_s=f(T_MAX),
     )
+    rows = lambda tree: jax.tree_util.tree_map(  # noqa: E731
+        lambda x: jnp.broadcast_to(x, (n, *x.shape)), tree
+    )
+    sole = P.rectangle(*SOLE, n_max=4, dtype=np.float64)  # the rounding test's sole rows
+    out = decide_batch(jnp.int32(F.Strategy.FULL), batch, rows(sole), rows(regs), params())
     pick = lambda i: jax.tree_util.tree_map(lambda x: x[i], batch)  # noqa: E731
-    plain = F.decide_footstep(F.Strategy.FULL, pick(3), support(), regs, params())  # eager
-    np.testing.assert_allclose(out.landing_m[3], plain.landing_m, atol=1e-12)
-    for i in range(0, 32, 5):
+    cases = set()
+    for i in range(0, n, 25):
         one = decide(jnp.int32(F.Strategy.FULL), pick(i), support(), regs, params())
-        np.testing.assert_allclose(out.landing_m[i], one.landing_m, atol=1e-12)
-        assert int(out.case[i]) == int(one.case)
+        for name, x in vars(one).items():
+            np.testing.assert_allclose(getattr(out, name)[i], x, atol=1e-12, err_msg=name)
+        cases.add(int(one.case))
+    assert len(cases) >= 3, cases  # the rows compared decide by several of Fig. 5's cases
 
 
 @pytest.mark.slow

@@ -10,6 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from decisions import decide, decide_batch
 
 from gaitlab.core import footstep as F
 from gaitlab.core import polygon as P
@@ -82,9 +83,7 @@ def _decide(dtype, region_top_y):
     )
     support = P.rectangle(*SOLE, n_max=8, dtype=np.float64)
     support = P.Polygon(vertices_m=f(support.vertices_m), count=jnp.asarray(support.count))
-    return jax.jit(F.decide_footstep)(
-        jnp.int32(F.Strategy.FULL), state, support, regions, F.step_params(dtype=dtype)
-    )
+    return decide(jnp.int32(F.Strategy.FULL), state, support, regions, F.step_params(dtype=dtype))
 
 
 @pytest.mark.parametrize("dtype", [jnp.float32, jnp.float64])
@@ -153,9 +152,6 @@ def random_decisions(n, seed=0, m_max=4, n_max=8):
     return state, support, regions
 
 
-_decide_batch = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, 0, 0, None)))
-
-
 def decide_random(decisions, dtype, strategy=F.Strategy.FULL):
     """The decisions of `random_decisions` computed in dtype (NumPy outputs)."""
     state, support, regions = decisions
@@ -164,7 +160,7 @@ def decide_random(decisions, dtype, strategy=F.Strategy.FULL):
     sup = P.Polygon(vertices_m=f(support[0]), count=jnp.asarray(support[1]))
     reg = P.Polygon(vertices_m=f(regions[0]), count=jnp.asarray(regions[1]))
     return jax.device_get(
-        _decide_batch(jnp.int32(strategy), st, sup, reg, F.step_params(dtype=dtype))
+        decide_batch(jnp.int32(strategy), st, sup, reg, F.step_params(dtype=dtype))
     )
 
 

@@ -1,7 +1,7 @@
 """The lipm backend against one-step capturability theory, and its outcome codes and invariants.
 
-All rollouts here share one compiled shape (BATCH envs, one config per test group) to keep CI
-compile time low.
+Two compiled rollouts: the one-step configuration on its boundary grid, and the backend's own
+2 s configuration in the sweeps' batches of 8 (shared with the suite's 2 s pendulum sweeps).
 """
 
 import jax
@@ -11,12 +11,11 @@ import pytest
 
 from gaitlab import terrain
 from gaitlab.core import capturability, footstep
-from gaitlab.sim import outcomes, pendulum
+from gaitlab.sim import outcomes, pendulum, sharding
 from gaitlab.sim.pendulum import LipmInputs
 from gaitlab.sweep import backend_lipm
 from gaitlab.terrain import regions
 
-BATCH = 48
 PUSH_S = 0.01  # short pushes: the impulse J is what matters (closed form)
 ONE_STEP = pendulum.LipmConfig(
     episode_s=2.0,
@@ -25,7 +24,10 @@ ONE_STEP = pendulum.LipmConfig(
     velocity_noise_mps=0.0,
     reach=regions.ReachableRect(x_min_m=-0.3, x_max_m=0.7, y_min_m=-0.1, y_max_m=0.1),
 )
-STEPPING = pendulum.LipmConfig(episode_s=2.5, velocity_noise_mps=0.0)
+# Stepping in place: the lipm backend's configuration of a 2 s sweep, in its batches of 8 (the
+# other 2 s pendulum sweeps of the suite: one compiled rollout).
+STEPPING = backend_lipm.config_for(2.0)
+BATCH = {ONE_STEP: 48, STEPPING: 8}  # rollouts per call (ONE_STEP: the boundary grid)
 
 
 def run(
@@ -38,23 +40,23 @@ def run(
     direction_rad=0.0,
     key_ids=None,
 ):
-    """Run len(impulse_ns) <= BATCH rollouts (padded to BATCH) and return the results."""
-    n = len(impulse_ns)
+    """Run len(impulse_ns) <= BATCH[cfg] rollouts (padded to it) and return the results."""
+    n, batch = len(impulse_ns), BATCH[cfg]
     pad = lambda x: np.concatenate(
-        [np.asarray(x, np.float64), np.full(BATCH - n, np.asarray(x)[-1])]
+        [np.asarray(x, np.float64), np.full(batch - n, np.asarray(x)[-1])]
     )  # noqa
     gaps = pad(np.broadcast_to(gap_m, (n,)))
-    ids = np.arange(BATCH) if key_ids is None else pad(key_ids).astype(np.int64)
+    ids = np.arange(batch) if key_ids is None else pad(key_ids).astype(np.int64)
     env = LipmInputs(
-        regions=backend_lipm.region_sets(cfg, {"kind": "ditch"}, gaps, np.zeros(BATCH)),
-        strategy=jnp.full(BATCH, int(footstep.strategy_from_name(strategy)), jnp.int32),
+        regions=backend_lipm.region_sets(cfg, {"kind": "ditch"}, gaps, np.zeros(batch)),
+        strategy=jnp.full(batch, int(footstep.strategy_from_name(strategy)), jnp.int32),
         push_force_n=jnp.asarray(pad(np.asarray(impulse_ns) / duration_s), jnp.float32),
-        push_duration_s=jnp.full(BATCH, duration_s, jnp.float32),
+        push_duration_s=jnp.full(batch, duration_s, jnp.float32),
         push_direction_rad=jnp.asarray(pad(np.broadcast_to(direction_rad, (n,))), jnp.float32),
-        push_onset_s=jnp.full(BATCH, onset_s, jnp.float32),
+        push_onset_s=jnp.full(batch, onset_s, jnp.float32),
         key=jax.vmap(lambda i: jax.random.fold_in(jax.random.PRNGKey(0), i))(jnp.asarray(ids)),
     )
-    out = jax.device_get(pendulum.batched_rollout(cfg)(env))
+    out = jax.device_get(pendulum.batched_rollout(cfg)(sharding.shard_rows(env)))  # as the backend
     return {k: np.asarray(v)[:n] for k, v in out.items()}
 
 
@@ -146,7 +148,7 @@ def test_each_failure_code_is_produced_by_its_scenario():
 
 @pytest.mark.slow
 def test_a_rollout_does_not_depend_on_its_batch_neighbours():
-    impulses = np.linspace(0.0, 90.0, 12)
+    impulses = np.linspace(0.0, 90.0, 8)
     together = run(STEPPING, "full", impulses, 0.35, onset_s=0.2, duration_s=0.1)
     alone = run(STEPPING, "full", impulses[5:6], 0.35, onset_s=0.2, duration_s=0.1, key_ids=[5])
     for k in together:

@@ -34,7 +34,7 @@ DT = robot.TIMESTEP_S
 @pytest.fixture(scope="module")
 def batch():
     """(items, (results, Telemetry, qpos after each tick), (the copies' results, None, qpos))."""
-    items, (res, tel, rec), (copies, _, rec_copies) = mjx_batch.batch()
+    items, (res, tel, rec, _), (copies, _, rec_copies, _) = mjx_batch.batch()
     return items, (res, tel, rec["qpos_after"]), (copies, None, rec_copies["qpos_after"])
 
 

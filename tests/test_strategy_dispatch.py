@@ -19,9 +19,15 @@ METHODS = {
     F.Strategy.CAPTURE_REGION: capture_region.decide,
     F.Strategy.DCM_TIMING: dcm_timing.decide,
 }
-# decide_footstep on a batch of robots under one traced strategy code: one jitted function for
-# every call below (a compile per batch size, not per call).
-DECIDE = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, None, None, None)))
+# decide_footstep on a batch of robots, each under its own traced strategy code (as in the
+# rollouts, where each env carries its strategy): one jitted function for every call below.
+DECIDE = jax.jit(jax.vmap(F.decide_footstep, in_axes=(0, 0, None, None, None)))
+BATCH = 70
+
+
+def every(code):
+    """(BATCH,) codes, all `code`."""
+    return jnp.full(BATCH, int(code), jnp.int32)
 
 
 def inputs(batch, seed=0):
@@ -61,36 +67,34 @@ def assert_same(a, b):
 @pytest.mark.slow
 @pytest.mark.parametrize("code", sorted(METHODS))
 def test_the_switch_gives_the_method_s_own_decision(code):
-    states, sole, regs, params = inputs(70)  # the batch of the mixing test: one DECIDE
+    states, sole, regs, params = inputs(BATCH)
     own = jax.jit(jax.vmap(METHODS[code], in_axes=(0, None, None, None)))(
         states, sole, regs, params
     )
     by_int = jax.jit(jax.vmap(lambda s: F.decide_footstep(int(code), s, sole, regs, params)))(
         states
     )
-    traced = DECIDE(jnp.int32(code), states, sole, regs, params)
+    traced = DECIDE(every(code), states, sole, regs, params)
     assert_same(by_int, own)
     np.testing.assert_allclose(traced.landing_m, own.landing_m, atol=1e-6)
     np.testing.assert_allclose(traced.time_to_liftoff_s, own.time_to_liftoff_s, atol=1e-6)
     np.testing.assert_array_equal(traced.region, own.region)
     # The methods change something in this set-up: a test of the switch, not of no-ops.
-    paper = DECIDE(jnp.int32(F.Strategy.POSITION_TIME), states, sole, regs, params)
+    paper = DECIDE(every(F.Strategy.POSITION_TIME), states, sole, regs, params)
     assert np.any(np.abs(np.asarray(own.landing_m) - np.asarray(paper.landing_m)) > 1e-3)
     assert np.all(np.asarray(own.cog_torque_nm) == 0.0)
 
 
 @pytest.mark.slow
 def test_a_batch_mixing_all_seven_strategies_decides_each_robot_as_alone():
-    states, sole, regs, params = inputs(70, seed=1)
-    codes = jnp.asarray(np.arange(70) % len(F.Strategy), jnp.int32)
-    mixed = jax.jit(jax.vmap(F.decide_footstep, in_axes=(0, 0, None, None, None)))(
-        codes, states, sole, regs, params
-    )
+    states, sole, regs, params = inputs(BATCH, seed=1)
+    codes = jnp.asarray(np.arange(BATCH) % len(F.Strategy), jnp.int32)
+    mixed = DECIDE(codes, states, sole, regs, params)
     for code in F.Strategy:
         # every robot under this one code (rows decide independently), then its rows
         rows = np.flatnonzero(np.asarray(codes) == int(code))
         pick = functools.partial(lambda x, rows: x[rows], rows=rows)
-        alone = DECIDE(jnp.int32(code), states, sole, regs, params)
+        alone = DECIDE(every(code), states, sole, regs, params)
         assert_same(jax.tree.map(pick, mixed), jax.tree.map(pick, alone))
 
 
