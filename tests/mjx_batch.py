@@ -29,6 +29,7 @@ from gaitlab import terrain
 from gaitlab.core import footstep
 from gaitlab.humanoid import controller, gait, robot, start_state
 from gaitlab.humanoid.params import ControllerParams
+from gaitlab.humanoid.support import reachable_regions
 from gaitlab.scenarios import push, runner
 from gaitlab.sim.mjx import inputs as mjx_inputs
 from gaitlab.sim.mjx import rollout as mjx_rollout
@@ -155,7 +156,13 @@ def _compiled():
                 probe,
             )
             force = new.d.xfrc_applied[torso, :3]
-            return (new, probe), (tel, dict(before, qpos_after=qpos, push_force_n=force))
+            # the regions kept since lift-off against those of the support foot now
+            fresh = reachable_regions(new.st.gait, env.footholds, params)
+            kept = jnp.all(fresh.vertices_m == new.st.reachable.vertices_m) & jnp.all(
+                fresh.count == new.st.reachable.count
+            )
+            rec = dict(before, qpos_after=qpos, push_force_n=force, reachable_kept=kept)
+            return (new, probe), (tel, rec)
 
         carry = mjx_rollout.init(CFG, m_env, template, env, params)
         probe = Probe(carry.st, carry.d.sensordata, carry.cmd, carry.d.ctrl, carry.st)
@@ -168,8 +175,9 @@ def _compiled():
 def rollout_batch(items):
     """(results, Telemetry, record, Probe) of the items' rollouts, as numpy: results the
     rollouts table's columns (B,); Telemetry each field (B, T, ...); record time_s, qpos, qvel,
-    outcome (the state before each tick), qpos_after (after it) and push_force_n (the tick's
-    force on the torso), each (B, T, ...); Probe each field (B, ...)."""
+    outcome (the state before each tick), qpos_after (after it), push_force_n (the tick's
+    force on the torso) and reachable_kept (the controller's reachable regions after the tick
+    equal those recomputed from its gait state), each (B, T, ...); Probe each field (B, ...)."""
     model, _ = stones.randomize(
         mjx.put_model(CFG.model()), terrain.stack_layouts([lay for lay, _, _ in items])
     )

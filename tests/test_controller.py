@@ -13,13 +13,12 @@ from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
 from gaitlab import terrain
-from gaitlab.core import footstep, polygon
+from gaitlab.core import polygon
 from gaitlab.humanoid import controller, gait, robot, start_state
 from gaitlab.humanoid.footholds import Footholds, landing_pose
 from gaitlab.humanoid.params import ControllerParams
 from gaitlab.humanoid.support import (
     SAFE_SOLE_HALF_M,
-    reachable_regions,
     sole_polygon,
     support_polygon,
 )
@@ -342,39 +341,17 @@ def test_footholds_for_takes_the_normal_of_the_stone_under_each_region():
 
 @pytest.mark.slow
 def test_reachable_regions_kept_from_lift_off_equal_those_of_the_current_support_foot():
-    """ControllerState.reachable is computed at each lift-off; through two steps in place in
-    front of a ditch (several regions) it equals, exactly, the regions recomputed every tick."""
-    _, d = _standing_sensordata()
-    params = ControllerParams.make("full")
-    cfg = MjxConfig(k_stones=2, episode_s=1.0)
-    env = mjx_inputs.env_inputs(
-        terrain.ditch(0.35, k_stones=2),
-        cfg,
-        int(footstep.Strategy.FULL),
-        0.0,
-        0.1,
-        0.0,
-        1.0,
-        seed=0,
-    )
-    fh = jax.tree_util.tree_map(jnp.asarray, env.footholds)
-    cmd = gait.Command.make(gait.MODE_STEP, 0.15, 10)
-    sd = jnp.asarray(d.sensordata, jnp.float32)
-
-    def body(st, _):
-        _, st, _ = controller.tick(st, sd, cmd, fh, params)
-        fresh = reachable_regions(st.gait, fh, params)
-        same = jnp.all(fresh.vertices_m == st.reachable.vertices_m) & jnp.all(
-            fresh.count == st.reachable.count
-        )
-        return st, (same, st.gait.phase, st.gait.stance_side)
-
-    st0 = controller.init_state(sd, params, fh)
-    _, (same, phase, side) = jax.jit(lambda s: jax.lax.scan(body, s, None, length=1500))(st0)
-    single = np.asarray(phase) == gait.PHASE_SINGLE
-    assert set(np.asarray(side)[single]) == {0, 1}  # both feet supported in turn
-    assert np.all(np.asarray(same)[single])
-    assert np.any(np.asarray(st0.reachable.count) > 0)
+    """ControllerState.reachable is computed at each lift-off; through tests/mjx_batch.py's
+    walks (pushed, in front of ditches, with several regions) it equals, exactly, the regions
+    recomputed at every tick of single support."""
+    items, (_, tel, rec, _), _ = mjx_batch.batch()
+    # each tick after which the rollout still runs, in single support
+    running = rec["outcome"][:, 1:] == outcomes.RUNNING
+    single = running & (np.asarray(tel.phase)[:, :-1] == gait.PHASE_SINGLE)
+    assert np.all(rec["reachable_kept"][:, :-1][single])
+    for i in (mjx_batch.ALONE, mjx_batch.AGREE, *mjx_batch.PAPER):  # the walks that go on
+        assert set(np.asarray(tel.stance_side)[i, :-1][single[i]]) == {0, 1}, i  # both feet
+        assert np.sum(np.asarray(items[i][1].footholds.regions.count) > 0) >= 2, i
 
 
 @pytest.mark.slow

@@ -34,6 +34,9 @@ def test_a_plan_gives_step_k_its_own_length_and_repeats_the_last():
     np.testing.assert_allclose(_landing(0.15, 4), _landing((0.15,), 4), atol=0)
 
 
+contains = jax.jit(polygon.contains)  # one program for every region and point
+
+
 def _sole_x(plan):
     """Sole-centre x of every planned landing: right, left, right, ... from x = 0.01 m."""
     feet = [float(robot.SOLE_CENTER_M[0])] * 2  # left, right
@@ -60,7 +63,7 @@ def test_path_plan_puts_every_nominal_footstep_inside_a_region_with_margin():
             if rs.count[i] == 0:
                 continue
             region = polygon.Polygon(rs.vertices_m[i], rs.count[i])
-            if bool(polygon.contains(region, jnp.asarray([x, y]))):
+            if bool(contains(region, jnp.asarray([x, y]))):
                 xs = np.asarray(rs.vertices_m[i, : int(rs.count[i])])[:, 0]
                 hits.append((x - xs.min(), xs.max() - x))
         assert len(hits) == 1, (k, x)

@@ -80,22 +80,28 @@ def test_shrink_by_zero_keeps_a_full_polygon(dtype, extra):
         assert int(out.count) <= 16 + extra
 
 
+# The capacities drawn (a compile each): the sole's, the regions', the reachable regions' and
+# the largest; an n-gon fills its capacity or leaves one or two rows free.
+CAPACITIES = st.sampled_from([4, 8, 12, 16])
+
+
 @given(
-    st.integers(3, 16),
+    CAPACITIES,
+    st.integers(0, 2),
     st.integers(0, 10**6),
     st.sampled_from([0.0, 1e-3, 0.05, 0.2]),
-    st.integers(0, 2),
 )
-def test_shrink_at_capacity_matches_shapely(n, seed, margin, extra):
+def test_shrink_at_capacity_matches_shapely(n_max, free, seed, margin):
+    n = max(n_max - free, 3)
     verts = ngon(n, seed)
-    out = shrink(as_poly(verts, n + extra, np.float64), margin)
+    out = shrink(as_poly(verts, n_max, np.float64), margin)
     ref = reference_area(verts, margin)
     assert float(area(out)) == pytest.approx(ref, abs=1e-9 + sliver_tol(verts, np.float64))
     if int(out.count):
-        assert P.validity(out) == P.POLY_OK and int(out.count) <= n + extra
+        assert P.validity(out) == P.POLY_OK and int(out.count) <= n_max
 
 
-@given(st.integers(3, 16), st.integers(0, 10**6))
+@given(CAPACITIES, st.integers(0, 10**6))
 def test_intersection_with_itself_at_capacity_is_itself(n, seed):
     verts = ngon(n, seed)
     poly = as_poly(verts, n, np.float64)

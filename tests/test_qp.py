@@ -55,7 +55,7 @@ M_MAX = 12
 @pytest.mark.slow
 def test_random_instances_match_the_kkt_enumeration_to_1e6():
     # Each instance as the solver's users pass it, its m rows padded to M_MAX with inactive
-    # ones (a compile per n), and at its own shape where m is 1, 7 or M_MAX (a compile each).
+    # ones (a compile per n), and at its own shape where m is 1 or M_MAX (a compile each).
     rng, pad_rng = np.random.default_rng(0), np.random.default_rng(10)
     for _ in range(150):
         n, m = int(rng.integers(2, 6)), int(rng.integers(1, M_MAX + 1))
@@ -64,7 +64,7 @@ def test_random_instances_match_the_kkt_enumeration_to_1e6():
         pad_a = np.concatenate([a, pad_rng.normal(size=(M_MAX - m, n))])
         pad_b = np.concatenate([b, pad_rng.normal(size=M_MAX - m) - 10.0])  # violated if active
         runs = [(h, g, pad_a, pad_b, np.arange(M_MAX) < m)]
-        if m in (1, 7, M_MAX):
+        if m in (1, M_MAX):
             runs.append((h, g, a, b))
         for args in runs:
             out = solve(*map(jnp.asarray, args))
@@ -119,7 +119,7 @@ def test_unconstrained_and_inactive_problems_give_the_closed_form():
 
 @pytest.mark.slow
 @settings(max_examples=50)
-@given(st.integers(0, 2**31 - 1), st.integers(1, 6))
+@given(st.integers(0, 2**31 - 1), st.sampled_from([1, 6]))  # a compile per padding
 def test_inactive_rows_do_not_change_a_result(seed, extra):
     rng = np.random.default_rng(seed)
     h, g, a, b = random_qp(rng, 3, 6)
