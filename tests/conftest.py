@@ -1,6 +1,8 @@
 """Shared test set-up: CPU JAX, float64 and strict ranks for the math tests, hypothesis profile,
-and one compilation cache for the whole run."""
+one compilation cache for the whole run, the cycle collector's threshold for tracing, and the
+order and grouping of the files on pytest-xdist's workers."""
 
+import gc
 import os
 import shutil
 import tempfile
@@ -24,9 +26,19 @@ def pytest_configure(config):
     if _CACHE_ENV not in os.environ:  # the run's first process (xdist's controller)
         os.environ[_CACHE_ENV] = tempfile.mkdtemp(prefix="gaitlab-test-xla-")
         config._gaitlab_owns_cache = True
-    jax.config.update("jax_compilation_cache_dir", os.environ[_CACHE_ENV])
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    # Set in the environment too, so that the processes the tests start (the command line, the
+    # host pool's workers) read and write the same cache.
+    for name, value in [
+        ("jax_compilation_cache_dir", os.environ[_CACHE_ENV]),
+        ("jax_persistent_cache_min_compile_time_secs", 0.5),
+        ("jax_persistent_cache_min_entry_size_bytes", 0),
+    ]:
+        os.environ[name.upper()] = str(value)
+        jax.config.update(name, value)
+    # JAX's tracing makes millions of short-lived objects, and at Python's default threshold
+    # (700 allocations) the cycle collector runs thousands of times a trace: at 50000 the MJX
+    # programs trace in about two thirds of the time (tests/mjx_batch.py's: 22 s -> 15 s).
+    gc.set_threshold(50_000, 50, 50)
 
 
 # The longest files (minutes each: MJX compiles), first: with `make test`'s --dist loadfile
@@ -89,6 +101,7 @@ def pytest_collection_modifyitems(config, items):
 def pytest_unconfigure(config):
     if getattr(config, "_gaitlab_owns_cache", False):
         shutil.rmtree(os.environ.pop(_CACHE_ENV), ignore_errors=True)
+        os.environ.pop("JAX_COMPILATION_CACHE_DIR", None)
 
 
 settings.register_profile(
