@@ -75,6 +75,12 @@ SHARED_PROGRAMS = {
     # gaitlab.sim.mujoco_c.jit_tick on 4 regions of 8 rows, as test_push.py's MuJoCo C rollout
     "test_controller.py": "mjx_batch.py",
     "test_walk.py": "mjx_batch.py",
+    # gaitlab.sim.pendulum.batched_rollout's 2 s sweep (batches of 8) and one-step programs
+    "test_rerun.py": "pendulum",
+    "test_lipm_sim.py": "pendulum",
+    "test_methods_lipm.py": "pendulum",
+    "test_input_checks.py": "pendulum",
+    "test_sweep_lipm.py": "pendulum",
 }
 
 
