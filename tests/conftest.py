@@ -20,6 +20,11 @@ from hypothesis import HealthCheck, settings  # noqa: E402
 # that is removed when the run ends, so a run starts with none. Tracing is not skipped, and
 # the executable is the one XLA compiles for that computation.
 _CACHE_ENV = "GAITLAB_TEST_COMPILATION_CACHE"
+_CACHE_SETTINGS = {
+    "jax_compilation_cache_dir": None,  # the run's folder, set below
+    "jax_persistent_cache_min_compile_time_secs": 0.5,
+    "jax_persistent_cache_min_entry_size_bytes": 0,
+}
 
 
 def pytest_configure(config):
@@ -28,11 +33,8 @@ def pytest_configure(config):
         config._gaitlab_owns_cache = True
     # Set in the environment too, so that the processes the tests start (the command line, the
     # host pool's workers) read and write the same cache.
-    for name, value in [
-        ("jax_compilation_cache_dir", os.environ[_CACHE_ENV]),
-        ("jax_persistent_cache_min_compile_time_secs", 0.5),
-        ("jax_persistent_cache_min_entry_size_bytes", 0),
-    ]:
+    cache = dict(_CACHE_SETTINGS, jax_compilation_cache_dir=os.environ[_CACHE_ENV])
+    for name, value in cache.items():
         os.environ[name.upper()] = str(value)
         jax.config.update(name, value)
     # JAX's tracing makes millions of short-lived objects, and at Python's default threshold
@@ -107,7 +109,8 @@ def pytest_collection_modifyitems(config, items):
 def pytest_unconfigure(config):
     if getattr(config, "_gaitlab_owns_cache", False):
         shutil.rmtree(os.environ.pop(_CACHE_ENV), ignore_errors=True)
-        os.environ.pop("JAX_COMPILATION_CACHE_DIR", None)
+        for name in _CACHE_SETTINGS:
+            os.environ.pop(name.upper(), None)
 
 
 settings.register_profile(

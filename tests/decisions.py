@@ -15,8 +15,8 @@ decide_batch = jax.jit(jax.vmap(F.decide_footstep, in_axes=(None, 0, 0, 0, None)
 
 
 def decide(strategy, state, support, regions, params, region_safety=None):
-    """The jitted decision; no region safety is given as zeros (Eq. 37's term vanishes), so that
-    the calls with and without it share one program."""
+    """The jitted decision; a call without region safety passes zeros (Eq. 37's term vanishes),
+    so that the calls with and without it share one program."""
     if region_safety is None:
         region_safety = jnp.zeros(regions.count.shape, state.cp_m.dtype)
     return _decide(strategy, state, support, regions, params, region_safety)

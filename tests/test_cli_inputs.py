@@ -43,14 +43,16 @@ def no_rollouts(monkeypatch):
     monkeypatch.setattr(backend_mjx, "simulate", refuse)
 
 
-def one_line_exit(capsys, argv, code=2) -> str:
-    """The one stderr line of `gaitlab ARGV`, which must exit with status code."""
+def one_line_exit(capsys, argv, code=2, quiet=False) -> str:
+    """The one stderr line of `gaitlab ARGV`, which must exit with status code (and, if quiet,
+    print nothing on stdout)."""
     with pytest.raises(SystemExit) as exit_info:
         cli.main(argv)
     assert exit_info.value.code == code
-    err = capsys.readouterr().err
+    out, err = capsys.readouterr()
     assert err.count("\n") == 1 and err.endswith("\n"), err
     assert "Traceback" not in err
+    assert not quiet or out == "", out
     return err
 
 
@@ -375,12 +377,8 @@ def test_plot_without_tables_a_cut_table_or_a_file_is_one_line(lipm_folder, tmp_
     cases.append((cut, f"{cut / store.ROLLOUTS_FILE}: cut short (its last row has no line end)"))
     cases.append((cut / store.SPEC_FILE, f"{cut / store.SPEC_FILE}: a file, not a results folder"))
     for run, message in cases:
-        with pytest.raises(SystemExit) as exit_info:
-            cli.main(["plot", str(run)])
-        out, err = capsys.readouterr()
-        assert exit_info.value.code == 2 and out == "", out
-        assert err.startswith("gaitlab plot: error: ") and err.count("\n") == 1, err
-        assert message in err and "Traceback" not in err, err
+        err = one_line_exit(capsys, ["plot", str(run)], quiet=True)
+        assert err.startswith("gaitlab plot: error: ") and message in err, err
     err = one_line_exit(capsys, ["plot", str(cut), "--compare", str(cut)])
     assert f"{cut / store.GRID_FILE}: cut short" in err
 

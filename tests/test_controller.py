@@ -147,7 +147,7 @@ def test_the_batched_tick_equals_the_tick_alone():
         )
         batched = (row(probe.ctrl, i), row(probe.st_after, i), row(tel, i, t))
         for a, b in zip(jax.tree_util.tree_leaves(alone), jax.tree_util.tree_leaves(batched)):
-            np.testing.assert_allclose(np.asarray(a), b, rtol=1e-6, atol=1e-6, err_msg=str(i))
+            np.testing.assert_allclose(np.asarray(a), b, rtol=0, atol=1e-6, err_msg=str(i))
     ctrls = np.asarray(probe.ctrl)[running]
     assert not np.allclose(ctrls[0], ctrls[1])  # the rows are different robots
 

@@ -469,7 +469,7 @@ def test_padding_of_the_region_set_never_changes_a_result():
 
 
 @pytest.mark.slow
-def test_vmap_equals_the_single_decision():
+def test_jit_and_vmap_equal_the_plain_call():
     regs = regions(DITCH_NEAR, DITCH_FAR)
     n = 800  # test_footstep_rounding's batch: one compiled decide_batch
     cps = jnp.asarray(np.random.default_rng(0).uniform([-0.1, -0.1], [0.4, 0.1], (n, 2)))
@@ -490,6 +490,8 @@ def test_vmap_equals_the_single_decision():
     sole = P.rectangle(*SOLE, n_max=4, dtype=np.float64)  # the rounding test's sole rows
     out = decide_batch(jnp.int32(F.Strategy.FULL), batch, rows(sole), rows(regs), params())
     pick = lambda i: jax.tree_util.tree_map(lambda x: x[i], batch)  # noqa: E731
+    plain = F.decide_footstep(F.Strategy.FULL, pick(3), support(), regs, params())  # eager
+    np.testing.assert_allclose(out.landing_m[3], plain.landing_m, atol=1e-12)
     cases = set()
     for i in range(0, n, 25):
         one = decide(jnp.int32(F.Strategy.FULL), pick(i), support(), regs, params())
