@@ -49,7 +49,6 @@ def pytest_configure(config):
 LONG_FIRST = (
     "test_brax_env.py",
     "test_push.py",
-    "test_rerun.py",
     "test_angular_impulse.py",
     "test_controller.py",
     "test_paper_ditch_long.py",

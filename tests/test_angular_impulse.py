@@ -47,24 +47,27 @@ def _spinner():
 
 
 @functools.cache
-def _spin_fn(n_ticks):
-    """The jitted scan of n_ticks spinner steps (one compile per n_ticks, shared by the calls;
-    the command and the push moment's weight are its arguments)."""
+def _spin_fn():
+    """The jitted loop of spinner steps, compiled once for every call: the number of ticks, the
+    command and the push moment's weight are its arguments. Returns ((data, stats), the sensor
+    angmom after the first and after the last tick (2, 3))."""
     _, mx = _spinner()
     tip = 2
 
-    def run(d, stats, torque_cmd, subtract_push):
-        def tick(carry, _):
-            d, stats = carry
+    def run(d, stats, torque_cmd, subtract_push, n_ticks):
+        def tick(i, carry):
+            d, stats, first, _ = carry
             d_new = mjx.step(mx, d)
             angmom, com = d_new.sensordata[:3], d_new.sensordata[3:6]
             moment = jnp.cross(d_new.xipos[tip] - com, d_new.xfrc_applied[tip, :3])
             stats = mjx_stats.angular_impulse_update(
                 stats, angmom, jnp.zeros(3), torque_cmd, moment * subtract_push, jnp.bool_(True), DT
             )
-            return (d_new, stats), angmom
+            return d_new, stats, jnp.where(i == 0, angmom, first), angmom
 
-        return jax.lax.scan(tick, (d, stats), None, length=n_ticks)
+        none = jnp.zeros(3, jnp.float32)
+        d, stats, first, last = jax.lax.fori_loop(0, n_ticks, tick, (d, stats, none, none))
+        return (d, stats), jnp.stack([first, last])
 
     return jax.jit(run)
 
@@ -72,15 +75,15 @@ def _spin_fn(n_ticks):
 def _spin(qvel0, xfrc, n_ticks, torque_cmd, subtract_push):
     """MJX: the spinner from rest at qvel0 under xfrc (nbody, 6) for n_ticks; the impulse
     statistics of a command torque_cmd (2,) held throughout, the push moment (the force of
-    xfrc's tip row about the COM) subtracted or not. Returns (stats, sensor angmom at the start,
-    the model)."""
+    xfrc's tip row about the COM) subtracted or not. Returns (stats, the sensor angmom after the
+    first and the last tick (2, 3), the model)."""
     m, _ = _spinner()
     d = mjx.put_data(m, mujoco.MjData(m)).replace(
         qvel=jnp.asarray(qvel0, jnp.float32), xfrc_applied=jnp.asarray(xfrc, jnp.float32)
     )
     stats0 = mjx_stats.CaptureStats.zeros(jnp.float32)
-    (_, stats), angmom = _spin_fn(n_ticks)(
-        d, stats0, jnp.asarray(torque_cmd, jnp.float32), jnp.float32(subtract_push)
+    (_, stats), angmom = _spin_fn()(
+        d, stats0, jnp.asarray(torque_cmd, jnp.float32), jnp.float32(subtract_push), n_ticks
     )
     return stats, np.asarray(angmom), m
 

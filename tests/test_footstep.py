@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 import shapely.geometry as sg
-from decisions import decide, decide_batch
+from decisions import BATCH_ROWS, decide, decide_batch, rows
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
@@ -454,24 +454,22 @@ def test_world_frame_rotation_and_translation_commute():
 
 @pytest.mark.slow
 def test_padding_of_the_region_set_never_changes_a_result():
-    small = regions(DITCH_NEAR, DITCH_FAR)  # 4 rows of 8 (the other tests' shape)
-    big = P.stack(
-        [P.rectangle(*r, n_max=12, dtype=np.float64) for r in (DITCH_NEAR, DITCH_FAR)],
-        7,
-        12,
-        np.float64,
-    )
+    """The single decision (4 regions of 8 rows, a sole of 8) against a row of the batch's (the
+    regions padded to decisions.BATCH_REGIONS, the sole's 4 corners unpadded)."""
+    small = regions(DITCH_NEAR, DITCH_FAR)
+    st_ = state(PUSHED["cp"], PUSHED["nominal"])
+    sole = P.rectangle(*SOLE, n_max=4, dtype=np.float64)
     for s in F.Strategy:
         a = run(s, PUSHED["cp"], PUSHED["nominal"], small)
-        b = run(s, PUSHED["cp"], PUSHED["nominal"], big)
+        b = decide_batch(jnp.int32(s), rows(st_), rows(sole), rows(small), params())
         for x, y in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
-            np.testing.assert_allclose(x, y, atol=1e-12)
+            np.testing.assert_allclose(x, y[0], atol=1e-12)
 
 
 @pytest.mark.slow
 def test_jit_and_vmap_equal_the_plain_call():
     regs = regions(DITCH_NEAR, DITCH_FAR)
-    n = 800  # test_footstep_rounding's batch: one compiled decide_batch
+    n = BATCH_ROWS  # test_footstep_rounding's batch: one compiled decide_batch
     cps = jnp.asarray(np.random.default_rng(0).uniform([-0.1, -0.1], [0.4, 0.1], (n, 2)))
     f = lambda v: jnp.asarray(np.broadcast_to(v, (n, *np.shape(v))), jnp.float64)  # noqa: E731
     batch = F.StepState(
@@ -483,9 +481,6 @@ def test_jit_and_vmap_equal_the_plain_call():
         time_to_liftoff_s=f(T0),
         t_min_s=f(T_MIN),
         t_max_s=f(T_MAX),
-    )
-    rows = lambda tree: jax.tree_util.tree_map(  # noqa: E731
-        lambda x: jnp.broadcast_to(x, (n, *x.shape)), tree
     )
     sole = P.rectangle(*SOLE, n_max=4, dtype=np.float64)  # the rounding test's sole rows
     out = decide_batch(jnp.int32(F.Strategy.FULL), batch, rows(sole), rows(regs), params())

@@ -10,7 +10,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from decisions import decide, decide_batch
+from decisions import BATCH_ROWS, decide, decide_batch
 
 from gaitlab.core import footstep as F
 from gaitlab.core import polygon as P
@@ -168,7 +168,7 @@ def test_float32_decisions_agree_with_float64_on_random_decisions():
     """Same (float32-exact) inputs, both dtypes: the same step time and torque, and the same
     Fig. 5 case except where float64's deficient length is within float32's rounding of the
     threshold (a deficiency float32 cannot resolve)."""
-    decisions = random_decisions(800, seed=1)
+    decisions = random_decisions(BATCH_ROWS, seed=1)
     d32, d64 = decide_random(decisions, jnp.float32), decide_random(decisions, jnp.float64)
     dt = np.abs(d32.time_to_liftoff_s - d64.time_to_liftoff_s)
     assert np.sum(dt > 1e-3) == 0, np.nonzero(dt > 1e-3)

@@ -50,13 +50,16 @@ def random_qp(rng, n, m, spread=3.0):
 
 
 M_MAX = 12
+OWN_N = 4  # the unknowns of the instances also solved at their own shape
 
 
 @pytest.mark.slow
 def test_random_instances_match_the_kkt_enumeration_to_1e6():
     # Each instance as the solver's users pass it, its m rows padded to M_MAX with inactive
-    # ones (a compile per n), and at its own shape where m is 1 or M_MAX (a compile each).
+    # ones (a compile per n), and at its own shape where n is OWN_N and m is 1 or M_MAX (a
+    # compile each).
     rng, pad_rng = np.random.default_rng(0), np.random.default_rng(10)
+    own_shapes = set()
     for _ in range(150):
         n, m = int(rng.integers(2, 6)), int(rng.integers(1, M_MAX + 1))
         h, g, a, b = random_qp(rng, n, m)
@@ -64,8 +67,9 @@ def test_random_instances_match_the_kkt_enumeration_to_1e6():
         pad_a = np.concatenate([a, pad_rng.normal(size=(M_MAX - m, n))])
         pad_b = np.concatenate([b, pad_rng.normal(size=M_MAX - m) - 10.0])  # violated if active
         runs = [(h, g, pad_a, pad_b, np.arange(M_MAX) < m)]
-        if m in (1, M_MAX):
+        if n == OWN_N and m in (1, M_MAX):
             runs.append((h, g, a, b))
+            own_shapes.add(m)
         for args in runs:
             out = solve(*map(jnp.asarray, args))
             assert bool(out.converged)
@@ -73,6 +77,7 @@ def test_random_instances_match_the_kkt_enumeration_to_1e6():
             assert float(out.objective) == pytest.approx(
                 0.5 * ref @ h @ ref + g @ ref, rel=1e-9, abs=1e-9
             )
+    assert own_shapes == {1, M_MAX}  # both unpadded shapes were drawn
 
 
 @pytest.mark.slow

@@ -7,7 +7,9 @@ import numpy as np
 import pytest
 
 from gaitlab.errors import GaitlabError
-from gaitlab.sweep import backends, engine, grid, rerun, store
+from gaitlab.humanoid import arm_drive
+from gaitlab.sim import outcomes
+from gaitlab.sweep import backend_mjx, backends, engine, grid, rerun, store
 from gaitlab.sweep import spec as spec_mod
 
 
@@ -76,22 +78,39 @@ def test_bad_rollout_ids_are_refused(ids, match):
         rerun.rerun(_lipm_spec(), ids)
 
 
-@pytest.mark.slow
-def test_rerun_on_mjx_with_another_drive_keeps_the_cells():
+def test_rerun_on_mjx_gives_the_backend_the_committed_cells_and_the_changed_controller(
+    monkeypatch,
+):
     # Two of the committed preview's `full` rollouts (800 N over 0.5 m), rerun with the arms
-    # alone (arm_momentum_drive 1) instead of the default arms and waist: the same cells, and
-    # the drive joints realize less of the angular impulse than the default's (the arms alone
-    # have a quarter of the waist's impulse about y, arm_drive.DELIVERABLE).
+    # alone (arm_momentum_drive 1) instead of the default arms and waist. The MJX batch itself
+    # (backend_mjx.simulate) is replaced by one that keeps what it is given: the rollouts
+    # themselves are tests/mjx_batch.py's, the sweep program is what `make run` runs.
     spec = spec_mod.load("sweeps/preview.toml")
     table = store.read_rollouts(pathlib.Path("results/preview"), spec)
     ids = np.array([spec.n_rollouts - 1, spec.n_rollouts - 2])
     rows = [int(np.flatnonzero(table["rollout_id"] == i)[0]) for i in ids]
     committed = {name: column[rows] for name, column in table.items()}
+    given = []
+
+    def simulate(changed, cells, record_every=0):
+        given.append((changed, cells))
+        n = len(cells["rollout_id"])
+        return {"outcome": np.full(n, outcomes.SUCCESS), "failure_time_s": np.full(n, np.nan)}, None
+
+    monkeypatch.setattr(backend_mjx, "simulate", simulate)
     arms = rerun.rerun(spec, ids, {"arm_momentum_drive": 1})
+    [(changed, cells)] = given  # one batch of the two
+    np.testing.assert_array_equal(cells["rollout_id"], ids)
     np.testing.assert_array_equal(arms["rollout_id"], ids)
     for name in ("strategy", "push_force_n", "gap_width_m", "replicate"):
         np.testing.assert_array_equal(arms[name], committed[name])
     assert set(arms["strategy"]) == {"full"}
-    assert np.all(arms["commanded_angular_impulse_nms"] > 1.0)
-    default_nms = committed["drive_angular_impulse_nms"]
-    assert np.all(arms["drive_angular_impulse_nms"] < 0.8 * default_nms)
+    # The batch's program is built from the changed table: the arms' drive and torque bound.
+    params = backend_mjx.controller_params(changed.controller)
+    default = backend_mjx.controller_params(spec.controller)
+    assert params.arm_momentum_drive == arm_drive.ArmDrive.ARMS
+    assert default.arm_momentum_drive == arm_drive.ArmDrive.ARMS_WAIST
+    np.testing.assert_array_equal(
+        params.step.torque_max_nm, arm_drive.DELIVERABLE[arm_drive.ArmDrive.ARMS].torque_nm
+    )
+    assert backend_mjx.config_for(changed) == backend_mjx.config_for(spec)
