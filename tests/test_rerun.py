@@ -105,7 +105,8 @@ def test_rerun_on_mjx_gives_the_backend_the_committed_cells_and_the_changed_cont
     for name in ("strategy", "push_force_n", "gap_width_m", "replicate"):
         np.testing.assert_array_equal(arms[name], committed[name])
     assert set(arms["strategy"]) == {"full"}
-    # The batch's program is built from the changed table: the arms' drive and torque bound.
+    # The changed table gives the arms' drive and its torque bound (the parameters
+    # backend_mjx._compiled builds the batch's program from), the same MJX configuration.
     params = backend_mjx.controller_params(changed.controller)
     default = backend_mjx.controller_params(spec.controller)
     assert params.arm_momentum_drive == arm_drive.ArmDrive.ARMS
